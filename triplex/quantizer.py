@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._arrays import FloatArray, IntArray, as_array, check_int, check_positive
+from .errors import ConfigError
 
 __all__ = ["Quantizer"]
 
@@ -57,14 +58,12 @@ class Quantizer:
         a = as_array(x, "x")
         scaled = a / self.lsb
         codes = np.sign(scaled) * np.floor(np.abs(scaled) + 0.5) + self.mid_word
-        return np.clip(codes, 0, self.max_word).astype(np.int64)
+        return np.asarray(np.clip(codes, 0, self.max_word), dtype=np.int64)
 
     def decode(self, words: ArrayLike) -> FloatArray:
         """Decode integer words back to values; words out of ``0..2**bits-1`` are an error."""
         w = as_array(words, "words", dtype=np.int64, finite=False)
         if w.size and (int(w.min()) < 0 or int(w.max()) > self.max_word):
-            from .errors import ConfigError
-
             raise ConfigError(f"words: expected integers in 0..{self.max_word}")
         return np.asarray((w - self.mid_word) * self.lsb, dtype=np.float64)
 

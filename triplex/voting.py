@@ -1,0 +1,190 @@
+"""The majority-voting node of plane 2 (paper section 7.b, fig. 14).
+
+Three processors send their value of a controller parameter (an HDC gain) as 12-bit words; the
+voting node compares them with the parity equations (eq. 12-14), flags magnitudes above a
+threshold (eq. 15 with ``|P|``), isolates with the corrected Boolean logic (eq. 16-18, see
+:mod:`triplex.parity`) and sends one selected word to all three channels.
+
+Behaviour (at least that of the Lockheed Martin triplex signal monitor requirements TSM-001..004,
+``hbourbouh/lm_challenges``, ``FRET_CoCoSim/0_triplex``), per run of the batch:
+
+- three channels in service, no miscompare: the output is the mid value (TSM-002);
+- a *miscompare* is exactly one channel disagreeing with the other two beyond the threshold (one
+  ``L`` true). Persisting for ``persistence`` consecutive frames it isolates that channel, and the
+  isolation latches (TSM-001). While it is being confirmed the output stays the mid value, which
+  a single bad channel cannot move outside the two good ones;
+- one channel isolated: the output is the mean of the other two (TSM-003); while a new
+  miscompare is being confirmed (the remaining two disagree beyond the threshold) the output holds
+  its last value (TSM-004);
+- the node can no longer decide when all three flags are set (no two channels agree) or when the
+  last two disagree: the output holds the last vouched value and ``valid`` is False. If that lasts
+  ``persistence`` frames the node latches :attr:`VoterStatus.FAILED`: it never again outputs a
+  value it cannot vouch for (fail-safe), and says so.
+
+Thresholds count in LSB (integer words), not in floats: a check on quantised data in absolute
+floats trips on healthy channels (see ``notes/glr.md``, PX4's stale-data check).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from .errors import ConfigError, DimensionError
+from .midvalue import mid_value_select
+from .parity import isolate
+
+__all__ = ["MajorityVoter", "VoteResult", "VoterStatus"]
+
+
+class VoterStatus(IntEnum):
+    """What the voting node can vouch for, per run."""
+
+    NOMINAL = 0
+    """Three channels in service and no miscompare: output is the mid value."""
+    CONFIRMING = 1
+    """Three channels, one miscompares and is being confirmed: output is still the mid value."""
+    DEGRADED = 2
+    """One channel isolated, the other two agree: output is their mean."""
+    HOLDING = 3
+    """The node cannot decide (all three flags, or the last two disagree): output holds the last
+    vouched value, ``valid`` is False. Clears if the disagreement goes away within
+    ``persistence`` frames."""
+    FAILED = 4
+    """The node could not decide for ``persistence`` frames: latched, output frozen at the last
+    vouched value, ``valid`` False for good."""
+
+
+@dataclass(frozen=True)
+class VoteResult:
+    """One frame of the voting node, per run.
+
+    ``output`` (B,) is the selected value in word units (a float: the mean of two words may be a
+    half LSB); the same value goes to all three channels. ``isolated`` (B, 3) latches.
+    ``flags`` (B, 3) are the parity flags of eq. 15 for pairs (1,2), (2,3), (3,1).
+    """
+
+    output: FloatArray
+    isolated: BoolArray
+    status: IntArray
+    valid: BoolArray
+    flags: BoolArray
+    isolated_at: IntArray
+
+
+class MajorityVoter:
+    """A stateful majority-voting node over 12-bit words, batched over runs.
+
+    ``threshold`` is in LSB (a pair disagrees when ``|Yi - Yj| > threshold``), ``persistence`` the
+    number of consecutive frames a miscompare must last to isolate. The state is plain arrays
+    (``isolated``, ``counts``, ``hold``, ...), sized on the first :meth:`vote`. Before any value
+    has been vouched for, the held value is the mid-scale word ``2**(bits-1)`` (the value 0.0).
+
+    >>> v = MajorityVoter(threshold=8, persistence=2)
+    >>> r = v.vote([[2048, 2050, 2600]])
+    >>> r.output.tolist(), r.isolated.tolist(), VoterStatus(int(r.status[0])).name
+    ([2050.0], [[False, False, False]], 'CONFIRMING')
+    >>> r = v.vote([[2048, 2050, 2600]])
+    >>> r.output.tolist(), r.isolated.tolist(), VoterStatus(int(r.status[0])).name
+    ([2049.0], [[False, False, True]], 'DEGRADED')
+    """
+
+    def __init__(self, threshold: float, persistence: int = 3, *, bits: int = 12) -> None:
+        self.threshold = check_positive(threshold, "threshold")
+        self.persistence = check_int(persistence, "persistence", 1)
+        self.bits = check_int(bits, "bits", 1, 16)
+        self._batch: int | None = None
+        self.frame = 0
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget all state: the next :meth:`vote` starts a fresh node (isolations cleared)."""
+        self._batch = None
+        self.frame = 0
+
+    def _init_state(self, batch: int) -> None:
+        self._batch = batch
+        self.isolated = np.zeros((batch, 3), dtype=np.bool_)
+        self.isolated_at = np.full((batch, 3), -1, dtype=np.int64)
+        self.counts = np.zeros((batch, 3), dtype=np.int64)
+        self.undecided = np.zeros(batch, dtype=np.int64)
+        self.failed = np.zeros(batch, dtype=np.bool_)
+        self.hold = np.full(batch, float(2 ** (self.bits - 1)))
+
+    def _check_words(self, words: ArrayLike) -> IntArray:
+        w = as_array(words, "words", ndim=2, last=3, dtype=np.float64)
+        if not np.all(w == np.round(w)):
+            raise ConfigError("words: expected integer words")
+        wi = w.astype(np.int64)
+        if wi.size and (int(wi.min()) < 0 or int(wi.max()) > 2**self.bits - 1):
+            raise ConfigError(f"words: expected integers in 0..{2**self.bits - 1}")
+        if self._batch is not None and wi.shape[0] != self._batch:
+            raise DimensionError(
+                f"words: expected batch size {self._batch} (as in the first frame), "
+                f"got shape {wi.shape}; call reset() to start a new batch"
+            )
+        return wi
+
+    # -- step --------------------------------------------------------------------------------
+    def vote(self, words: ArrayLike) -> VoteResult:
+        """Vote one frame of words ``(B, 3)`` and return the selected value and status."""
+        w = self._check_words(words)
+        if self._batch is None:
+            self._init_state(w.shape[0])
+        y = w.astype(np.float64)
+        p = y - np.roll(y, -1, axis=-1)  # eq. 12-14
+        flags = np.abs(p) > self.threshold  # eq. 15 with |P|
+        n_in = 3 - self.isolated.sum(axis=1)
+        three = (n_in == 3) & ~self.failed
+        two = (n_in == 2) & ~self.failed
+
+        # Three in service: count miscompares per channel (eq. 16-18, corrected).
+        lk = isolate(flags) & three[:, None]
+        self.counts = np.where(lk, self.counts + 1, 0)
+        newly = self.counts >= self.persistence
+        if np.any(newly):
+            self.isolated_at = np.where(newly, self.frame, self.isolated_at)
+            self.isolated = self.isolated | newly
+            self.counts = np.where(newly, 0, self.counts)
+        no_majority = three & flags.all(axis=1)
+
+        # Two in service (as of the start of this frame): do they agree?
+        # Pair (i, j) flag index: pair k compares channel k and k+1; the remaining pair is the
+        # one that excludes the isolated channel c, i.e. pair (c + 1) mod 3.
+        iso_idx = np.argmax(self.isolated & ~newly, axis=1)
+        remaining_pair = (iso_idx + 1) % 3
+        pair_disagree = np.take_along_axis(flags, remaining_pair[:, None], axis=1)[:, 0]
+        two_disagree = two & pair_disagree
+
+        undecided = no_majority | two_disagree
+        self.undecided = np.where(undecided, self.undecided + 1, 0)
+        self.failed = self.failed | (self.undecided >= self.persistence)
+
+        # Output.
+        mid = mid_value_select(y)
+        in_service = ~self.isolated
+        n_now = in_service.sum(axis=1)
+        mean_good = np.where(n_now > 0, (y * in_service).sum(axis=1) / np.maximum(n_now, 1), 0.0)
+        out = np.where(n_now == 3, mid, mean_good)
+        vouched = ~undecided & ~self.failed & (n_now >= 2)
+        out = np.where(vouched, out, self.hold)
+        self.hold = out
+
+        status = np.full(w.shape[0], VoterStatus.NOMINAL, dtype=np.int64)
+        status = np.where(three & lk.any(axis=1) & (n_now == 3), VoterStatus.CONFIRMING, status)
+        status = np.where(n_now == 2, VoterStatus.DEGRADED, status)
+        status = np.where(undecided, VoterStatus.HOLDING, status)
+        status = np.where(self.failed, VoterStatus.FAILED, status)
+        self.frame += 1
+        return VoteResult(
+            output=out.astype(np.float64),
+            isolated=self.isolated.copy(),
+            status=status,
+            valid=vouched,
+            flags=flags,
+            isolated_at=self.isolated_at.copy(),
+        )
