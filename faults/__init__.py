@@ -1,5 +1,24 @@
-"""Fault models and their injection into the triplex system."""
+"""Fault models and their injection into the triplex system.
+
+>>> from faults import Fault, FaultInjector
+>>> import numpy as np
+>>> inj = FaultInjector([Fault("sensor", 1, "zero", at=0.5)], batch=2)
+>>> inj.sensor(0.6, np.ones((2, 3))).tolist()
+[[0.0, 1.0, 1.0], [0.0, 1.0, 1.0]]
+"""
 
 from __future__ import annotations
 
-__all__: list[str] = []
+from .inject import ActuatorFaultArrays, CompiledFault, FaultInjector
+from .model import KINDS, PLANES, Fault, FaultError, ParamSpec
+
+__all__ = [
+    "KINDS",
+    "PLANES",
+    "ActuatorFaultArrays",
+    "CompiledFault",
+    "Fault",
+    "FaultError",
+    "FaultInjector",
+    "ParamSpec",
+]

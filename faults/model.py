@@ -1,0 +1,197 @@
+"""What a fault is: where it enters (plane, channel), what it does (kind and parameters) and when.
+
+A :class:`Fault` is a specification, checked when it is built; it holds no state. Its time and
+size may be scalars (every run of a batch alike) or arrays over runs, shape ``(B,)``: every fault
+can differ per run. :func:`faults.plan.compile_faults` turns a list of faults into arrays for one
+batch, and the system applies each one inside the step where it belongs (the sensor reading, the
+12-bit word a processor sends, the servo lane), never by editing results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from triplex.errors import ConfigError
+
+__all__ = ["KINDS", "PLANES", "Fault", "FaultError", "ParamSpec"]
+
+
+class FaultError(ConfigError):
+    """A fault specification is invalid (unknown plane or kind, bad parameter)."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter of a fault kind: its unit, its legal range and its default (None: required)."""
+
+    unit: str
+    lo: float | None = None
+    hi: float | None = None
+    default: float | None = None
+    integer: bool = False
+    nonzero: bool = False
+
+
+PLANES = ("sensor", "controller", "actuator")
+
+#: Fault kinds per plane and their parameters (name -> ParamSpec).
+KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
+    "sensor": {
+        "bias": {"size": ParamSpec("m", nonzero=True)},
+        "zero": {},
+        "stuck": {},
+        "drift": {"rate": ParamSpec("m/s", nonzero=True)},
+        "noise": {"std": ParamSpec("m", lo=0.0)},
+        "intermittent": {
+            "size": ParamSpec("m", nonzero=True),
+            "period": ParamSpec("s", lo=0.0),
+            "duty": ParamSpec("1", lo=0.0, hi=1.0, default=0.5),
+        },
+    },
+    "controller": {
+        "offset": {"size": ParamSpec("LSB", integer=True, nonzero=True)},
+        "stuck": {},
+        "bitflip": {"bit": ParamSpec("bit", lo=0, hi=11, integer=True)},
+        "omission": {},
+    },
+    "actuator": {
+        "hardover": {"polarity": ParamSpec("+1/-1", lo=-1, hi=1, integer=True, nonzero=True)},
+        "drift": {"rate": ParamSpec("A/s", nonzero=True)},
+        "loss_of_command": {},
+        "loss_of_supply": {},
+    },
+}
+
+
+def _check_value(name: str, value: Any, spec: ParamSpec, where: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise FaultError(f"{where}: {name} expected a number ({spec.unit}), got {value!r}") from e
+    if a.ndim > 1:
+        raise FaultError(f"{where}: {name} expected a scalar or an array over runs (B,)")
+    if not np.all(np.isfinite(a)):
+        raise FaultError(f"{where}: {name} expected finite values ({spec.unit})")
+    if spec.integer and not np.all(a == np.round(a)):
+        raise FaultError(f"{where}: {name} expected an integer ({spec.unit}), got {value!r}")
+    if spec.lo is not None and np.any(a < spec.lo):
+        raise FaultError(f"{where}: {name} expected >= {spec.lo} ({spec.unit}), got {value!r}")
+    if spec.hi is not None and np.any(a > spec.hi):
+        raise FaultError(f"{where}: {name} expected <= {spec.hi} ({spec.unit}), got {value!r}")
+    if spec.nonzero and np.any(a == 0):
+        raise FaultError(f"{where}: {name} expected a non-zero value ({spec.unit})")
+    if name == "period" and np.any(a <= 0):
+        raise FaultError(f"{where}: period expected > 0 (s), got {value!r}")
+    return a
+
+
+class Fault:
+    """A fault in one plane of one channel.
+
+    ``Fault(plane, channel, kind, at, until=None, **params)``.
+
+    ``plane`` is ``sensor``, ``controller`` or ``actuator``; ``channel`` 1..3; ``kind`` one of
+    :data:`KINDS` for that plane; ``at`` the onset time (s) and ``until`` the end (s, None for
+    permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs.
+
+    Sensor kinds (on the channel's displacement reading, before its 12-bit ADC): ``bias``
+    (``size``, m), ``zero`` (reads 0), ``stuck`` (reads its value at onset), ``drift`` (``rate``,
+    m/s, a ramp from onset), ``noise`` (``std``, m, added white noise), ``intermittent``
+    (``size`` m, ``period`` s, ``duty`` 0..1: a bias present for the first ``duty`` of each
+    period). Controller kinds (on the 12-bit gain words the processor sends): ``offset``
+    (``size``, LSB), ``stuck`` (sends its word at onset), ``bitflip`` (``bit`` 0-11 inverted),
+    ``omission`` (sends nothing; the receivers read 0x000). Actuator kinds (on the servo lane):
+    ``hardover`` (``polarity`` +1/-1: coil current at its limit), ``drift`` (``rate``: coil current
+    ramp, in units of the current limit per second), ``loss_of_command`` (the lane's command
+    reads 0), ``loss_of_supply`` (the lane's servovalve stage delivers no flow).
+
+    >>> f = Fault("sensor", 2, "bias", at=1.0, size=2e-4)
+    >>> f.plane, f.channel, f.kind, float(f.at), float(f.params["size"])
+    ('sensor', 2, 'bias', 1.0, 0.0002)
+    >>> Fault("sensor", 4, "bias", at=1.0, size=1e-4)
+    Traceback (most recent call last):
+    ...
+    faults.model.FaultError: Fault(sensor, channel 4, bias): channel expected 1, 2 or 3, got 4
+    """
+
+    __slots__ = ("at", "channel", "kind", "params", "plane", "until")
+
+    plane: str
+    channel: int
+    kind: str
+    at: np.ndarray
+    until: np.ndarray | None
+    params: Mapping[str, np.ndarray]
+
+    def __init__(
+        self,
+        plane: str,
+        channel: int,
+        kind: str,
+        at: Any,
+        until: Any = None,
+        **params: Any,
+    ) -> None:
+        where = f"Fault({plane}, channel {channel}, {kind})"
+        if plane not in KINDS:
+            raise FaultError(f"{where}: plane expected one of {', '.join(PLANES)}, got {plane!r}")
+        kinds = KINDS[plane]
+        if kind not in kinds:
+            raise FaultError(
+                f"{where}: kind expected one of {', '.join(kinds)} for plane {plane}, got {kind!r}"
+            )
+        if isinstance(channel, bool) or not isinstance(channel, int | np.integer):
+            raise FaultError(f"{where}: channel expected 1, 2 or 3, got {channel!r}")
+        if int(channel) not in (1, 2, 3):
+            raise FaultError(f"{where}: channel expected 1, 2 or 3, got {channel}")
+        specs = kinds[kind]
+        unknown = sorted(set(params) - set(specs))
+        if unknown:
+            known = ", ".join(specs) or "none"
+            raise FaultError(
+                f"{where}: unknown parameter(s) {', '.join(unknown)}; {kind} takes: {known}"
+            )
+        checked: dict[str, np.ndarray] = {}
+        for name, spec in specs.items():
+            if name not in params:
+                if spec.default is None:
+                    raise FaultError(f"{where}: parameter {name} ({spec.unit}) is required")
+                checked[name] = np.asarray(spec.default, dtype=np.float64)
+            else:
+                checked[name] = _check_value(name, params[name], spec, where)
+        at_a = _check_value("at", at, ParamSpec("s", lo=0.0), where)
+        until_a = None
+        if until is not None:
+            until_a = _check_value("until", until, ParamSpec("s", lo=0.0), where)
+            if np.any(
+                np.broadcast_to(until_a, np.broadcast_shapes(until_a.shape, at_a.shape)) <= at_a
+            ):
+                raise FaultError(f"{where}: until expected > at")
+        object.__setattr__(self, "plane", plane)
+        object.__setattr__(self, "channel", int(channel))
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "at", at_a)
+        object.__setattr__(self, "until", until_a)
+        object.__setattr__(self, "params", dict(checked))
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"Fault is immutable; cannot set {name}")
+
+    def __repr__(self) -> str:
+        def fmt(a: np.ndarray) -> str:
+            return repr(float(a)) if a.ndim == 0 else f"array(shape={a.shape})"
+
+        parts = [repr(self.plane), str(self.channel), repr(self.kind), f"at={fmt(self.at)}"]
+        if self.until is not None:
+            parts.append(f"until={fmt(self.until)}")
+        parts += [f"{k}={fmt(v)}" for k, v in self.params.items()]
+        return f"Fault({', '.join(parts)})"
+
+    @property
+    def label(self) -> str:
+        """A short name, e.g. ``sensor.2.bias``, as a campaign table names it."""
+        return f"{self.plane}.{self.channel}.{self.kind}"
