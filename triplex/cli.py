@@ -1,0 +1,58 @@
+"""The ``triplex`` command line.
+
+``triplex demo`` runs the built-in default scenario, ``triplex paper --out DIR`` regenerates the
+paper's figures and numbers. Errors in what the user gave are printed as one line naming what was
+wrong, with exit status 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import TriplexError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="triplex",
+        description="Triplex fault-tolerant redundancy management (voting, mid-value select, "
+        "Kalman + GLR fault detection) for the active vibration isolation system.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    demo = sub.add_parser("demo", help="inject a fault in each plane and show what was caught")
+    demo.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
+    demo.add_argument("--seed", type=int, default=2026, help="seed of the run")
+    paper = sub.add_parser("paper", help="regenerate the paper's figures 5-12 and paper.json")
+    paper.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``triplex`` console script."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "demo":
+            from .demo import run_demo
+
+            print(run_demo(out_dir=args.out, seed=args.seed))
+        elif args.command == "paper":
+            from .paper import write_paper
+
+            result = write_paper(args.out)
+            print(f"wrote {args.out / 'paper.json'} and {len(result.get('figures', []))} figures")
+    except TriplexError as e:
+        print(f"triplex: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"triplex: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
