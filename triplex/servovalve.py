@@ -1,0 +1,682 @@
+"""Plane 3: the triplex electrohydraulic servovalve with lane monitor (paper section 7.c).
+
+Three lanes drive one flow-summed actuator. Lane ``k`` forms the mid value ``c`` of the three
+lane commands (the three band-pass filter outputs of fig 14), closes an electrical feedback loop
+on the actuator output ``y`` and drives its coil::
+
+    i_k = sat(K_e g_k s (c_k - y) + b_k + d_k)          |i_k| <= i_max      (coil current)
+    tau_v q_k' = i_k - q_k                                                  (spool, first order)
+    y' = K_q sum_k active_k supply_k q_k                                    (flow summing)
+
+``g_k`` and ``b_k`` are the lane's gain and null-bias tolerances, ``d_k`` a drift, and
+``s = 3 / n_active`` rescales the gain of the remaining lanes after a shutdown (the paper's "high
+gain of the electrical feedback from the remaining good channels"), so that the total loop gain
+``K_q K_e sum_k s = 3 K_q K_e = g`` is the same with 3, 2 or 1 lanes. With nominal lanes the
+command-to-output transfer function is::
+
+    y / c = g / (tau_v s^2 + s + g),   g = (tau - tau_v) / tau^2
+          = 1 / ((tau s + 1) (tau_f s + 1)),   tau_f = tau tau_v / (tau - tau_v)
+
+so the dominant pole is exactly the reference actuator ``G11 = G21 = 1 / (tau s + 1)`` of the
+paper's eq. 1 and 2, and the spool adds a fast real pole (``tau_f`` = 0.23 ms at the defaults;
+``tau_v = 0`` gives exactly the first order). Both are tested against the exact zero-order-hold
+discretisation.
+
+**Faults** (:class:`LaneFaults`, each per run and per lane): hardover (the coil current goes to
+``+/- i_max``), drift (a ramp added to the coil current), loss of command (the lane's amplifier
+input after its mid-value select goes to zero, so the lane drives the output to zero), open coil
+(``i_k = 0``) and loss of hydraulic supply (the lane's flow is zero). A fault on one of the three
+*commands* (a bad band-pass filter output) needs no lane shutdown: every lane's mid-value select
+masks it.
+
+**Monitor** (sampled once per step): the monitored signal of lane ``k`` is its flow
+``supply_k q_k`` (spool position and supply pressure). With three lanes active it is compared with
+the mid value of the three; with two or one left, the mid value of two is ambiguous, so each lane
+is compared with the monitor's model of a healthy lane (the same spool lag driven by
+``sat(K_e s (c - y))`` from the mid-value command and the measured output); the good lane then
+matches to within its tolerances and only the faulty one is shut down. A miscompare
+``|difference| > monitor_threshold`` (or a supply pressure switch, ``supply_monitor``) that
+persists for ``confirmation_steps`` consecutive samples shuts the lane down (latched: flow cut,
+coil de-energised). After two shutdowns the last lane drives the actuator alone (two-fail
+operative). A third detected failure shuts the last lane down too: status ``FAILED``, the actuator
+goes to bypass (output force decays to zero with time constant ``tau``; the elastomeric mount then
+carries the load passively). Two failures in the same confirmation window are outside the design
+case (the mid value of three may then be a failed lane).
+
+**Hardover bound**: while a hardover lane is opposed by two good lanes whose fault-free current
+stays within ``u_max <= i_max / 3``, the output stays within ``(i_max + u_max) / (2 K_e)`` of the
+fault-free output (:meth:`ServovalveConfig.single_failure_bound`; 389 N plus ``u_max / (2 K_e)``
+at the defaults); it holds for every single lane failure modelled here and is tested.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from .errors import ConfigError, DimensionError, ScenarioError
+from .midvalue import mid_value_select
+
+__all__ = [
+    "FaultKind",
+    "LaneFaultSchedule",
+    "LaneFaults",
+    "ServoRun",
+    "ServoStatus",
+    "ServovalveConfig",
+    "ServovalveOutput",
+    "ServovalveState",
+    "TriplexServovalve",
+    "simulate_servovalve",
+]
+
+
+class ServoStatus(IntEnum):
+    """Redundancy status of a triplex servovalve (one value per run)."""
+
+    OPERATIVE = 0
+    ONE_LANE_DOWN = 1
+    TWO_LANES_DOWN = 2
+    FAILED = 3
+
+
+class FaultKind(IntEnum):
+    """Kinds of lane fault a :class:`LaneFaultSchedule` can inject."""
+
+    NONE = 0
+    HARDOVER_POS = 1
+    HARDOVER_NEG = 2
+    DRIFT = 3
+    LOSS_OF_COMMAND = 4
+    OPEN_COIL = 5
+    LOSS_OF_SUPPLY = 6
+
+
+def _tuple3(value: tuple[float, float, float], name: str) -> tuple[float, float, float]:
+    a = as_array(value, name, ndim=1, last=3)
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+@dataclass(frozen=True)
+class ServovalveConfig:
+    """Parameters of the triplex servovalve; units are s, N (actuator force) and mA (coil).
+
+    >>> cfg = ServovalveConfig()
+    >>> round(cfg.loop_gain, 3), cfg.confirmation_steps, round(cfg.force_fight_offset, 1)
+    (577.778, 20, 389.4)
+    """
+
+    tau: float = 1.5e-3
+    """Time constant of the reference actuator ``1 / (tau s + 1)`` (s)."""
+    tau_v: float = 0.2e-3
+    """Spool (flow stage) time constant (s); ``0 <= tau_v < tau / 2``; 0 makes the spool static."""
+    dt: float = 5e-4
+    """Sample time of :meth:`TriplexServovalve.step` (s): the 2 kHz controller rate."""
+    substeps: int = 4
+    """Fixed-step RK4 substeps per sample (1..1000)."""
+    i_max: float = 10.0
+    """Rated coil current (mA): the current limit and the hardover level."""
+    lane_rate: float = 1.5e5
+    """Output rate one supplied lane gives at rated current (N/s), ``K_q i_max``. One lane alone
+    must follow the command: it needs about ``amplitude * omega`` (1.36e5 N/s for 1000 N at
+    21.6 Hz). The hardover transient grows with it (``force_fight_offset``)."""
+    monitor_threshold: float = 1.0
+    """Lane miscompare threshold on the monitored flow (mA-equivalent of spool position)."""
+    confirmation_time: float = 10e-3
+    """A miscompare must persist this long (s) before the lane is shut down."""
+    lane_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Electrical gain tolerance of each lane's amplifier (1.0 = nominal, each in 0.5..1.5)."""
+    lane_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Null bias of each lane's coil current (mA), each ``|b| < monitor_threshold``."""
+    supply_monitor: bool = True
+    """A supply pressure switch per lane: loss of supply miscompares whatever the command."""
+    rescale_gain: bool = True
+    """Rescale the remaining lanes' gain by ``3 / n_active`` after a shutdown."""
+
+    def __post_init__(self) -> None:
+        tau = check_positive(self.tau, "tau")
+        try:
+            tau_v = float(self.tau_v)
+        except (TypeError, ValueError) as e:
+            raise ConfigError(f"tau_v: expected a number, got {self.tau_v!r}") from e
+        if not math.isfinite(tau_v) or tau_v < 0.0 or tau_v >= tau / 2.0:
+            raise ConfigError(
+                f"tau_v: expected 0 <= tau_v < tau / 2 = {tau / 2.0!r}, got {self.tau_v!r}"
+            )
+        check_positive(self.dt, "dt")
+        check_int(self.substeps, "substeps", 1, 1000)
+        check_positive(self.i_max, "i_max")
+        check_positive(self.lane_rate, "lane_rate")
+        check_positive(self.monitor_threshold, "monitor_threshold")
+        check_positive(self.confirmation_time, "confirmation_time")
+        gains = _tuple3(self.lane_gain, "lane_gain")
+        if any(not 0.5 <= g <= 1.5 for g in gains):
+            raise ConfigError(f"lane_gain: expected three values in 0.5..1.5, got {gains}")
+        biases = _tuple3(self.lane_bias, "lane_bias")
+        if any(abs(b) >= self.monitor_threshold for b in biases):
+            raise ConfigError(
+                f"lane_bias: expected |bias| < monitor_threshold = {self.monitor_threshold}, "
+                f"got {biases}"
+            )
+        object.__setattr__(self, "lane_gain", gains)
+        object.__setattr__(self, "lane_bias", biases)
+        for name in ("supply_monitor", "rescale_gain"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: expected True or False, got {getattr(self, name)!r}")
+        if self.substep_stiffness > 2.0:
+            raise ConfigError(
+                f"substeps: dt / substeps = {self.dt / self.substeps!r} s is too long for "
+                f"tau_v = {tau_v!r} s (RK4 needs h / tau_v <= 2); raise substeps"
+            )
+
+    @property
+    def loop_gain(self) -> float:
+        """Total loop gain ``g = 3 K_e K_q = (tau - tau_v) / tau^2`` (1/s)."""
+        return (self.tau - self.tau_v) / self.tau**2
+
+    @property
+    def k_q(self) -> float:
+        """Flow gain ``K_q = lane_rate / i_max`` (N/s per mA of one lane's flow)."""
+        return self.lane_rate / self.i_max
+
+    @property
+    def k_e(self) -> float:
+        """Electrical feedback gain of one lane with three lanes active (mA/N)."""
+        return self.loop_gain / (3.0 * self.k_q)
+
+    @property
+    def tau_fast(self) -> float:
+        """Time constant of the spool's fast closed-loop pole, ``tau tau_v / (tau - tau_v)``."""
+        return self.tau * self.tau_v / (self.tau - self.tau_v)
+
+    @property
+    def confirmation_steps(self) -> int:
+        """Consecutive miscompare samples that shut a lane down, ``ceil(confirmation_time/dt)``."""
+        return max(1, math.ceil(self.confirmation_time / self.dt - 1e-9))
+
+    @property
+    def force_fight_offset(self) -> float:
+        """``i_max / (2 K_e)`` (N): the output error at which two good lanes cancel a hardover."""
+        return self.i_max / (2.0 * self.k_e)
+
+    @property
+    def substep_stiffness(self) -> float:
+        """``h / tau_v`` of the RK4 substep (0 if ``tau_v == 0``)."""
+        return 0.0 if self.tau_v == 0.0 else self.dt / self.substeps / self.tau_v
+
+    def single_failure_bound(self, fault_free_current: float) -> float:
+        """Bound on ``|y - y_fault_free|`` after any one lane failure (N).
+
+        ``fault_free_current`` is the largest ``|i_k|`` of the fault-free run (mA). The bound
+        ``(i_max + u_max) / (2 K_e)`` is the force-fight equilibrium of a hardover against two
+        good lanes (the worst case); it holds while ``u_max <= i_max / 3`` (the good lanes do not
+        saturate), so a larger ``fault_free_current`` is an error.
+        """
+        u = float(fault_free_current)
+        if not 0.0 <= u <= self.i_max / 3.0:
+            raise ConfigError(
+                f"fault_free_current: expected 0..i_max/3 = {self.i_max / 3.0!r} mA, got {u!r}"
+            )
+        return (self.i_max + u) / (2.0 * self.k_e)
+
+
+def _lane_array(x: ArrayLike | None, name: str, batch: int, dtype: type) -> FloatArray:
+    if x is None:
+        return np.zeros((batch, 3), dtype=dtype)
+    a = as_array(x, name, dtype=dtype)
+    if a.ndim not in (0, 1, 2) or (a.ndim >= 1 and a.shape[-1] != 3):
+        raise DimensionError(f"{name}: expected shape (3,) or ({batch}, 3), got {a.shape}")
+    if a.ndim == 2 and a.shape[0] != batch:
+        raise DimensionError(f"{name}: expected shape ({batch}, 3), got {a.shape}")
+    return np.broadcast_to(a, (batch, 3)).copy()
+
+
+@dataclass(frozen=True)
+class LaneFaults:
+    """Faults active during one step, each ``(B, 3)`` (a ``(3,)`` array applies to every run).
+
+    ``hardover``: -1, 0 or +1 (coil current at ``hardover * i_max``); ``drift_rate``: mA/s added
+    to the coil current's accumulated drift each step; ``loss_of_command``: the lane's amplifier
+    input is zero; ``open_coil``: ``i_k = 0``; ``loss_of_supply``: the lane's flow is zero.
+    Build with :meth:`none` and keyword overrides, e.g. ``LaneFaults.none(2, hardover=[1, 0, 0])``.
+    """
+
+    hardover: IntArray
+    drift_rate: FloatArray
+    loss_of_command: BoolArray
+    open_coil: BoolArray
+    loss_of_supply: BoolArray
+    batch: int = field(default=0)
+
+    def __post_init__(self) -> None:
+        arrays = {
+            "hardover": (self.hardover, np.int64),
+            "drift_rate": (self.drift_rate, np.float64),
+            "loss_of_command": (self.loss_of_command, np.bool_),
+            "open_coil": (self.open_coil, np.bool_),
+            "loss_of_supply": (self.loss_of_supply, np.bool_),
+        }
+        batch = int(self.batch)
+        if batch <= 0:
+            shapes = [np.shape(v) for v, _ in arrays.values()]
+            batch = max([s[0] for s in shapes if len(s) == 2] or [1])
+        for name, (value, dtype) in arrays.items():
+            object.__setattr__(self, name, _lane_array(value, name, batch, dtype))
+        object.__setattr__(self, "batch", batch)
+        if np.any(np.abs(self.hardover) > 1):
+            raise ConfigError("hardover: expected values in -1, 0, +1")
+
+    @classmethod
+    def none(cls, batch: int, **overrides: ArrayLike) -> LaneFaults:
+        """No fault in any lane of ``batch`` runs, except the given keyword fields."""
+        check_int(batch, "batch", 1)
+        names = ("hardover", "drift_rate", "loss_of_command", "open_coil", "loss_of_supply")
+        unknown = sorted(set(overrides) - set(names))
+        if unknown:
+            raise ScenarioError(f"LaneFaults: unknown fields {unknown}; known: {list(names)}")
+        values: dict[str, ArrayLike] = {n: np.zeros((batch, 3)) for n in names}
+        values.update(overrides)
+        return cls(
+            hardover=np.asarray(values["hardover"]),
+            drift_rate=np.asarray(values["drift_rate"]),
+            loss_of_command=np.asarray(values["loss_of_command"]),
+            open_coil=np.asarray(values["open_coil"]),
+            loss_of_supply=np.asarray(values["loss_of_supply"]),
+            batch=batch,
+        )
+
+
+@dataclass(frozen=True)
+class LaneFaultSchedule:
+    """Ground truth of a fault campaign: per run and lane a kind, an onset step, a drift rate.
+
+    ``kind`` holds :class:`FaultKind` values ``(B, 3)``; ``onset`` the first step index at which
+    the fault acts (it stays from then on); ``drift_rate`` (mA/s) is used by ``DRIFT`` only.
+
+    >>> s = LaneFaultSchedule.single(batch=1, lane=2, kind=FaultKind.HARDOVER_NEG, onset=4)
+    >>> s.at(3).hardover.tolist(), s.at(4).hardover.tolist()
+    ([[0, 0, 0]], [[0, 0, -1]])
+    """
+
+    kind: IntArray
+    onset: IntArray
+    drift_rate: FloatArray
+
+    def __post_init__(self) -> None:
+        kind = as_array(self.kind, "kind", ndim=2, last=3, dtype=np.int64)
+        batch = kind.shape[0]
+        if np.any((kind < 0) | (kind > max(FaultKind))):
+            raise ScenarioError(
+                f"kind: expected FaultKind values {[k.name for k in FaultKind]}, got "
+                f"{sorted(set(kind.ravel().tolist()))}"
+            )
+        onset = _lane_array(self.onset, "onset", batch, np.int64)
+        if np.any(onset < 0):
+            raise ScenarioError("onset: expected step indices >= 0")
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "onset", onset)
+        object.__setattr__(self, "drift_rate", _lane_array(self.drift_rate, "drift_rate", batch, float))
+
+    @property
+    def batch(self) -> int:
+        """Number of runs."""
+        return int(self.kind.shape[0])
+
+    @classmethod
+    def single(
+        cls, batch: int, lane: int, kind: FaultKind, onset: int, drift_rate: float = 0.0
+    ) -> LaneFaultSchedule:
+        """The same single fault in lane ``lane`` (0..2) of every run."""
+        check_int(batch, "batch", 1)
+        check_int(lane, "lane", 0, 2)
+        check_int(onset, "onset", 0)
+        k = np.zeros((batch, 3), dtype=np.int64)
+        k[:, lane] = int(FaultKind(kind))
+        rate = np.zeros((batch, 3))
+        rate[:, lane] = drift_rate
+        return cls(kind=k, onset=np.full((batch, 3), onset, dtype=np.int64), drift_rate=rate)
+
+    def at(self, k: int) -> LaneFaults:
+        """The :class:`LaneFaults` acting during step ``k``."""
+        on = self.onset <= k
+        kind = np.where(on, self.kind, FaultKind.NONE)
+        hardover = (kind == FaultKind.HARDOVER_POS).astype(np.int64) - (
+            kind == FaultKind.HARDOVER_NEG
+        ).astype(np.int64)
+        return LaneFaults(
+            hardover=hardover,
+            drift_rate=np.where(kind == FaultKind.DRIFT, self.drift_rate, 0.0),
+            loss_of_command=kind == FaultKind.LOSS_OF_COMMAND,
+            open_coil=kind == FaultKind.OPEN_COIL,
+            loss_of_supply=kind == FaultKind.LOSS_OF_SUPPLY,
+            batch=self.batch,
+        )
+
+
+class ServovalveState(NamedTuple):
+    """State of ``B`` triplex servovalves (plain arrays; ``step`` returns a new one)."""
+
+    y: FloatArray
+    """Actuator output force (B,) (N)."""
+    q: FloatArray
+    """Spool positions (B, 3), in mA of steady-state coil current."""
+    q_model: FloatArray
+    """The monitor's model of a healthy lane's spool (B,)."""
+    drift: FloatArray
+    """Accumulated drift of each coil current (B, 3) (mA)."""
+    active: BoolArray
+    """Lanes not shut down (B, 3)."""
+    count: IntArray
+    """Consecutive miscompare samples of each lane (B, 3)."""
+    shut_down_at: IntArray
+    """Step index at whose end each lane was shut down, -1 if active (B, 3)."""
+    k: int
+    """Index of the next step."""
+
+
+class ServovalveOutput(NamedTuple):
+    """Outputs of one :meth:`TriplexServovalve.step`, at the end of the step."""
+
+    y: FloatArray
+    """Actuator output force (B,) (N)."""
+    active: BoolArray
+    """Lanes not shut down (B, 3)."""
+    shut_down_at: IntArray
+    """Step index of each lane's shutdown, -1 if active (B, 3)."""
+    status: IntArray
+    """:class:`ServoStatus` per run (B,)."""
+    current: FloatArray
+    """Coil currents (B, 3) (mA); 0 in a shut-down lane."""
+    flow: FloatArray
+    """Monitored lane flows ``supply_k q_k`` (B, 3) (mA-equivalent)."""
+    miscompare: BoolArray
+    """Lanes that miscompared at this sample (B, 3)."""
+
+
+@dataclass(frozen=True)
+class _StepInputs:
+    c_lane: FloatArray  # (B, 3) amplifier input of each lane
+    c_mid: FloatArray  # (B,)
+    gain: FloatArray  # (B, 3) electrical gain of each lane incl. rescale
+    model_gain: FloatArray  # (B,)
+    offset: FloatArray  # (B, 3) bias + drift
+    forced: BoolArray  # (B, 3) current forced (hardover, open coil, shut down)
+    forced_value: FloatArray  # (B, 3)
+    effective: FloatArray  # (B, 3) 1.0 where the lane's flow reaches the actuator
+    bypass: BoolArray  # (B,) no lane active
+
+
+class TriplexServovalve:
+    """Discrete-time triplex servovalve with lane monitor; see the module docstring.
+
+    >>> sv = TriplexServovalve(ServovalveConfig(tau_v=0.0))
+    >>> state = sv.initial_state(batch=1)
+    >>> for _ in range(3):
+    ...     state, out = sv.step(state, [[100.0, 100.0, 100.0]])
+    >>> ref = 100.0 * (1.0 - np.exp(-3 * 5e-4 / 1.5e-3))
+    >>> bool(abs(out.y[0] - ref) < 1e-3), ServoStatus(int(out.status[0])).name
+    (True, 'OPERATIVE')
+    """
+
+    def __init__(self, config: ServovalveConfig | None = None) -> None:
+        self.config = ServovalveConfig() if config is None else config
+        if not isinstance(self.config, ServovalveConfig):
+            raise ConfigError(
+                f"config: expected a ServovalveConfig, got {type(self.config).__name__}"
+            )
+        self._gain = np.asarray(self.config.lane_gain, dtype=np.float64)
+        self._bias = np.asarray(self.config.lane_bias, dtype=np.float64)
+
+    def initial_state(self, batch: int, y0: ArrayLike = 0.0) -> ServovalveState:
+        """At rest at output ``y0`` (scalar or (B,)), all three lanes active."""
+        check_int(batch, "batch", 1)
+        y = np.broadcast_to(as_array(y0, "y0"), (batch,)).astype(np.float64)
+        z = np.zeros((batch, 3))
+        return ServovalveState(
+            y=y.copy(),
+            q=z.copy(),
+            q_model=np.zeros(batch),
+            drift=z.copy(),
+            active=np.ones((batch, 3), dtype=np.bool_),
+            count=np.zeros((batch, 3), dtype=np.int64),
+            shut_down_at=np.full((batch, 3), -1, dtype=np.int64),
+            k=0,
+        )
+
+    # -- continuous dynamics -------------------------------------------------------------------
+
+    def _currents(self, y: FloatArray, u: _StepInputs) -> FloatArray:
+        i_max = self.config.i_max
+        i = np.clip(u.gain * (u.c_lane - y[:, None]) + u.offset, -i_max, i_max)
+        return np.where(u.forced, u.forced_value, i)
+
+    def _model_current(self, y: FloatArray, u: _StepInputs) -> FloatArray:
+        i_max = self.config.i_max
+        return np.clip(u.model_gain * (u.c_mid - y), -i_max, i_max)
+
+    def _rates(
+        self, y: FloatArray, q: FloatArray, qm: FloatArray, u: _StepInputs
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        cfg = self.config
+        i = self._currents(y, u)
+        im = self._model_current(y, u)
+        if cfg.tau_v == 0.0:
+            flow, dq, dqm = i, np.zeros_like(q), np.zeros_like(qm)
+        else:
+            flow, dq, dqm = q, (i - q) / cfg.tau_v, (im - qm) / cfg.tau_v
+        dy = cfg.k_q * np.sum(u.effective * flow, axis=-1)
+        dy = np.where(u.bypass, -y / cfg.tau, dy)
+        return dy, dq, dqm
+
+    def dynamics(self, t: float, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """Continuous fault-free dynamics, python-control ``nlsys`` style (for ``solve_ivp``).
+
+        ``x = [y, q_1, q_2, q_3]`` (..., 4) with all lanes active and supplied, ``u`` the three
+        lane commands (..., 3); returns ``dx/dt``. Requires ``tau_v > 0``.
+        """
+        if self.config.tau_v == 0.0:
+            raise ConfigError("dynamics: needs tau_v > 0 (with tau_v = 0 the spool is static)")
+        xa = as_array(x, "x", min_ndim=1, last=4)
+        ua = as_array(u, "u", min_ndim=1, last=3)
+        shape = np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
+        xb = np.broadcast_to(xa, (*shape, 4)).reshape(-1, 4)
+        ub = np.broadcast_to(ua, (*shape, 3)).reshape(-1, 3)
+        n = xb.shape[0]
+        inp = self._inputs(ub, LaneFaults.none(n), np.zeros((n, 3)), np.ones((n, 3), bool))
+        dy, dq, _ = self._rates(xb[:, 0], xb[:, 1:], np.zeros(n), inp)
+        return np.concatenate([dy[:, None], dq], axis=-1).reshape(*shape, 4)
+
+    # -- discrete step -------------------------------------------------------------------------
+
+    def _inputs(
+        self, commands: FloatArray, faults: LaneFaults, drift: FloatArray, active: BoolArray
+    ) -> _StepInputs:
+        cfg = self.config
+        n_active = np.sum(active, axis=-1)
+        if cfg.rescale_gain:
+            scale = 3.0 / np.maximum(n_active, 1)
+        else:
+            scale = np.ones(n_active.shape)
+        c_mid = mid_value_select(commands)
+        c_lane = np.where(faults.loss_of_command, 0.0, c_mid[:, None])
+        forced = (faults.hardover != 0) | faults.open_coil | ~active
+        forced_value = np.where(
+            active & ~faults.open_coil, faults.hardover * cfg.i_max, 0.0
+        ).astype(np.float64)
+        return _StepInputs(
+            c_lane=c_lane,
+            c_mid=c_mid,
+            gain=cfg.k_e * self._gain * scale[:, None],
+            model_gain=cfg.k_e * scale,
+            offset=self._bias + drift,
+            forced=forced,
+            forced_value=forced_value,
+            effective=(active & ~faults.loss_of_supply).astype(np.float64),
+            bypass=n_active == 0,
+        )
+
+    def step(
+        self, state: ServovalveState, commands: ArrayLike, faults: LaneFaults | None = None
+    ) -> tuple[ServovalveState, ServovalveOutput]:
+        """Advance one sample ``dt`` with the three lane commands held (zero-order hold).
+
+        ``commands`` (B, 3) are the lane commands in N (the band-pass filter outputs, e.g.
+        decoded 12-bit DAC words); ``faults`` acts during this step (``None``: no fault).
+        """
+        cfg = self.config
+        batch = state.y.shape[0]
+        c = as_array(commands, "commands", ndim=2, last=3)
+        if c.shape[0] != batch:
+            raise DimensionError(f"commands: expected shape ({batch}, 3), got {c.shape}")
+        f = LaneFaults.none(batch) if faults is None else faults
+        if f.batch != batch:
+            raise DimensionError(f"faults: expected a batch of {batch}, got {f.batch}")
+        drift = state.drift + f.drift_rate * cfg.dt
+        u = self._inputs(c, f, drift, state.active)
+
+        h = cfg.dt / cfg.substeps
+        y, q, qm = state.y, state.q, state.q_model
+        for _ in range(cfg.substeps):
+            k1 = self._rates(y, q, qm, u)
+            k2 = self._rates(y + 0.5 * h * k1[0], q + 0.5 * h * k1[1], qm + 0.5 * h * k1[2], u)
+            k3 = self._rates(y + 0.5 * h * k2[0], q + 0.5 * h * k2[1], qm + 0.5 * h * k2[2], u)
+            k4 = self._rates(y + h * k3[0], q + h * k3[1], qm + h * k3[2], u)
+            y = y + (h / 6.0) * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+            q = q + (h / 6.0) * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+            qm = qm + (h / 6.0) * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        current = self._currents(y, u)
+        if cfg.tau_v == 0.0:
+            q, qm = current, self._model_current(y, u)
+
+        # Lane monitor, sampled at the end of the step.
+        active = state.active
+        supply = ~f.loss_of_supply
+        flow = np.where(supply, q, 0.0)
+        n_active = np.sum(active, axis=-1)
+        ref = np.where(n_active == 3, mid_value_select(flow), qm)
+        miscompare = active & (np.abs(flow - ref[:, None]) > cfg.monitor_threshold)
+        if cfg.supply_monitor:
+            miscompare |= active & ~supply
+        count = np.where(miscompare, state.count + 1, 0)
+        trip = count >= cfg.confirmation_steps
+        new_active = active & ~trip
+        shut = np.where(trip & active, state.k, state.shut_down_at)
+        count = np.where(trip, 0, count)
+        n_new = np.sum(new_active, axis=-1)
+        status = (3 - n_new).astype(np.int64)
+        new_state = ServovalveState(
+            y=y,
+            q=np.where(new_active, q, 0.0),
+            q_model=qm,
+            drift=drift,
+            active=new_active,
+            count=count,
+            shut_down_at=shut,
+            k=state.k + 1,
+        )
+        out = ServovalveOutput(
+            y=y,
+            active=new_active,
+            shut_down_at=shut,
+            status=status,
+            current=np.where(active, current, 0.0),
+            flow=flow,
+            miscompare=miscompare,
+        )
+        return new_state, out
+
+
+class ServoRun(NamedTuple):
+    """A simulated time series with its fault-free reference (same commands, same run)."""
+
+    y: FloatArray
+    """Output (T, B) (N)."""
+    y_fault_free: FloatArray
+    """Output of the same servovalve without faults (T, B) (N)."""
+    status: IntArray
+    """:class:`ServoStatus` (T, B)."""
+    current: FloatArray
+    """Coil currents (T, B, 3) (mA)."""
+    current_fault_free: FloatArray
+    """Coil currents of the fault-free reference (T, B, 3) (mA)."""
+    shut_down_at: IntArray
+    """Step index of each lane's shutdown, -1 if never (B, 3)."""
+    transient_peak: FloatArray
+    """``max_t |y - y_fault_free|`` over the whole run (B,) (N)."""
+    time_to_shutdown: FloatArray
+    """``(shut_down_at + 1 - onset) dt`` for faulted lanes (B, 3) (s); nan if no fault or not
+    shut down."""
+    false_shutdowns: IntArray
+    """Lanes shut down without a scheduled fault, per run (B,)."""
+
+
+def simulate_servovalve(
+    config: ServovalveConfig,
+    commands: ArrayLike,
+    schedule: LaneFaultSchedule | None = None,
+    *,
+    y0: ArrayLike = 0.0,
+    faults: Callable[[int], LaneFaults] | None = None,
+) -> ServoRun:
+    """Run ``T`` steps of ``B`` servovalves, with and without faults, and measure the transient.
+
+    ``commands`` is (T, B, 3) (three lane commands) or (T, B) (the same command in every lane).
+    Faults come from ``schedule`` (ground truth kept for ``time_to_shutdown``) or, for anything
+    a schedule cannot express, from ``faults(k)``. The fault-free reference runs in the same
+    batch, so ``transient_peak`` is the largest deviation the faults cause.
+    """
+    c = as_array(commands, "commands", min_ndim=2)
+    if c.ndim == 2:
+        c = np.repeat(c[:, :, None], 3, axis=-1)
+    if c.ndim != 3 or c.shape[-1] != 3:
+        raise DimensionError(f"commands: expected shape (T, B, 3) or (T, B), got {c.shape}")
+    if schedule is not None and faults is not None:
+        raise ScenarioError("simulate_servovalve: give schedule or faults, not both")
+    n_t, batch = c.shape[0], c.shape[1]
+    if schedule is not None and schedule.batch != batch:
+        raise DimensionError(f"schedule: expected a batch of {batch}, got {schedule.batch}")
+    sv = TriplexServovalve(config)
+    y0a = np.broadcast_to(as_array(y0, "y0"), (batch,))
+    state = sv.initial_state(2 * batch, np.concatenate([y0a, y0a]))
+    free = LaneFaults.none(batch)
+    y = np.empty((n_t, 2 * batch))
+    status = np.empty((n_t, 2 * batch), dtype=np.int64)
+    current = np.empty((n_t, 2 * batch, 3))
+    for k in range(n_t):
+        fk = schedule.at(k) if schedule is not None else faults(k) if faults is not None else free
+        both = LaneFaults(
+            hardover=np.concatenate([fk.hardover, free.hardover]),
+            drift_rate=np.concatenate([fk.drift_rate, free.drift_rate]),
+            loss_of_command=np.concatenate([fk.loss_of_command, free.loss_of_command]),
+            open_coil=np.concatenate([fk.open_coil, free.open_coil]),
+            loss_of_supply=np.concatenate([fk.loss_of_supply, free.loss_of_supply]),
+            batch=2 * batch,
+        )
+        state, out = sv.step(state, np.concatenate([c[k], c[k]]), both)
+        y[k], status[k], current[k] = out.y, out.status, out.current
+    shut = state.shut_down_at[:batch]
+    if schedule is not None:
+        faulted = schedule.kind != FaultKind.NONE
+        tts = np.where(faulted & (shut >= 0), (shut + 1 - schedule.onset) * config.dt, np.nan)
+        false = np.sum(~faulted & (shut >= 0), axis=-1)
+    else:
+        tts = np.full((batch, 3), np.nan)
+        false = np.zeros(batch, dtype=np.int64)
+    return ServoRun(
+        y=y[:, :batch],
+        y_fault_free=y[:, batch:],
+        status=status[:, :batch],
+        current=current[:, :batch],
+        current_fault_free=current[:, batch:],
+        shut_down_at=shut,
+        transient_peak=np.max(np.abs(y[:, :batch] - y[:, batch:]), axis=0, initial=0.0),
+        time_to_shutdown=tts,
+        false_shutdowns=false.astype(np.int64),
+    )
