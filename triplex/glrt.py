@@ -55,6 +55,7 @@ __all__ = [
     "calibrate_threshold",
     "glr_threshold",
     "harmonic_signature",
+    "measurement_fault_signature",
     "state_jump_signature",
     "variance_glr_threshold",
 ]
@@ -188,8 +189,10 @@ class GLRDetector(_Streaming):
     signature:
         Failure signature ``G(a)`` for ages ``a = 0..W-1``, shape (W, m, p), or (W,) when m == 1.
         ``None``: ``G(a) = I_m``, a jump that adds ``nu`` to every innovation from ``theta`` on.
-        Ages whose information ``C(a)`` is singular (too few samples to identify ``p``
-        parameters) are not candidates (:attr:`min_age`).
+        At young ages where ``C(a)`` has rank below ``p`` (too few samples to identify every
+        component) the pseudo-inverse is used: ``l`` is the GLR over the identifiable directions
+        (chi-square with ``rank C(a)`` dof under H0, so a ``p``-dof threshold stays conservative)
+        and ``jump_size`` the minimum-norm estimate. Ages with ``C(a) = 0`` are not candidates.
 
     ``update(e)`` takes ``e`` of shape (B,) or (B, m); the batch size is fixed by the first
     update. Alarms latch until :meth:`reset`.
@@ -231,14 +234,16 @@ class GLRDetector(_Streaming):
         self._gv = np.einsum("wmp,mn->wpn", g, vinv)  # G(a)^T V^-1, (W, p, m)
         self._info = np.cumsum(np.einsum("wpm,wmq->wpq", self._gv, g), axis=0)  # C(a)
         sv = np.linalg.svd(self._info, compute_uv=False)
-        self._identifiable = sv[:, -1] > _RCOND * np.maximum(sv[:, 0], np.finfo(float).tiny)
+        self._rank = np.sum(sv > _RCOND * sv[:, :1], axis=1) * (sv[:, 0] > 0.0)
+        self._identifiable = self._rank > 0
         if not self._identifiable.any():
             raise ConfigError(
-                "signature: the jump is not identifiable at any age of the window "
-                "(information C(a) singular for a = 0..W-1); lengthen the window"
+                "signature: the jump leaves no trace at any age of the window "
+                "(information C(a) = 0 for a = 0..W-1)"
             )
-        self._cinv = np.zeros_like(self._info)
-        self._cinv[self._identifiable] = np.linalg.inv(self._info[self._identifiable])
+        # Pseudo-inverse: at young ages fewer than p directions are identifiable and the GLR
+        # maximises the likelihood over the others (l is then chi-square with rank(C(a)) dof).
+        self._cinv = np.linalg.pinv(self._info, rcond=_RCOND, hermitian=True)
         self._init_state()
 
     @property
@@ -263,6 +268,11 @@ class GLRDetector(_Streaming):
     def min_age(self) -> int:
         """Smallest age (samples since the jump, minus one) at which a jump is a candidate."""
         return int(np.argmax(self._identifiable))
+
+    @property
+    def rank(self) -> IntArray:
+        """Rank of ``C(a)`` for each age, (W,): ages with rank ``p`` identify the whole jump."""
+        return np.asarray(self._rank, dtype=np.int64)
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Forget everything (``mask=None``: also the batch size and the update count), or only
@@ -416,13 +426,32 @@ def bias_jump_signature(phi: ArrayLike, h: ArrayLike, k: ArrayLike, window: int)
     >>> g[:, 0, 0].tolist()
     [1.0, 0.5, 0.25]
     """
-    f_, h_, k_ = _phk(phi, h, k)
     w = _check_window(window)
-    m = h_.shape[0]
-    g = np.zeros((w, m, m))
-    f_prev = np.zeros((f_.shape[0], m))
+    m = as_array(h, "h", ndim=2).shape[0]
+    return measurement_fault_signature(phi, h, k, np.broadcast_to(np.eye(m), (w, m, m)))
+
+
+def measurement_fault_signature(
+    phi: ArrayLike, h: ArrayLike, k: ArrayLike, raw: ArrayLike
+) -> FloatArray:
+    """Innovation signature of an additive measurement fault ``f(a) = raw(a) nu`` seen through a
+    steady-state filter, (W, m, p): ``G(a) = raw(a) - H Phi F(a-1)``,
+    ``F(a) = K G(a) + Phi F(a-1)``. ``raw`` (W, m, p) is e.g. :func:`harmonic_signature`; with
+    ``raw = I`` this is :func:`bias_jump_signature`.
+
+    >>> raw = harmonic_signature(3, 1.0, bias=False, ramp=True)  # f(a) = a nu
+    >>> measurement_fault_signature([[1.0]], [[1.0]], [[0.5]], raw)[:, 0, 0].tolist()
+    [0.0, 1.0, 1.5]
+    """
+    f_, h_, k_ = _phk(phi, h, k)
+    r = as_array(raw, "raw", ndim=3)
+    if r.shape[1] != h_.shape[0]:
+        raise DimensionError(f"raw: expected shape (W, {h_.shape[0]}, p), got {r.shape}")
+    w, m, p = r.shape
+    g = np.zeros((w, m, p))
+    f_prev = np.zeros((f_.shape[0], p))
     for a in range(w):
-        g[a] = np.eye(m) - h_ @ f_ @ f_prev
+        g[a] = r[a] - h_ @ f_ @ f_prev
         f_prev = k_ @ g[a] + f_ @ f_prev
     return g
 

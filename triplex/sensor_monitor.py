@@ -1,0 +1,366 @@
+"""Plane 1 of the redundancy management: sensor fault detection and isolation (section 7.a).
+
+Three sensors measure the same relative displacement; they are combined in the pairs (1,2),
+(2,3), (3,1). Each pair difference goes through a Kalman filter whose innovations (eq. 9) feed a
+GLR test (eq. 10-11). Sensor ``k`` is isolated when exactly the two pairs containing it alarm; its
+reading is then replaced by the mean of the other two (the paper's reconfiguration).
+
+Residual model. Healthy pair differences cancel the common signal (the 21.6 Hz vibration, the
+manoeuvre transient) and are zero-mean white noise, std ``noise_std * sqrt(2)`` plus quantisation.
+Each pair's filter has one state, the pair bias, with process noise ``bias_process_noise``
+(default 0: the filter does not follow a bias, so it cannot absorb the jump it must detect, the
+signature stays whole and the information grows with every sample). With a non-zero process noise
+the signature is computed through the steady-state filter (:func:`measurement_fault_signature`),
+so the test stays matched, but the information then saturates and small faults go unseen.
+
+Fault signature. A bias step is ``G = 1``. A zero-output sensor turns the difference into
+``+/- Delta(t)``, a sinusoid of about 1.8 mm at ``omega_b`` that averages to zero over a period;
+a stuck sensor gives a bias plus that sinusoid. The default signature therefore has a step and
+in-phase/quadrature terms at ``omega_b`` and ``2 omega_b`` (:func:`harmonic_signature`), so
+zero-output, stuck and scale-factor faults accumulate evidence like a bias does, whatever the
+vibration amplitude. A variance GLR per pair (:class:`VarianceGLRDetector`) catches extra noise.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from .errors import ConfigError, DimensionError, ThresholdError
+from .glrt import (
+    GLRDetector,
+    VarianceGLRDetector,
+    glr_threshold,
+    harmonic_signature,
+    measurement_fault_signature,
+    variance_glr_threshold,
+)
+from .kalman import KalmanFilter, steady_state_filter
+from .midvalue import mid_value_select
+
+__all__ = [
+    "PAIRS",
+    "SensorMonitor",
+    "SensorMonitorConfig",
+    "SensorMonitorResult",
+    "SensorStatus",
+    "capability",
+]
+
+OMEGA_B = 135.72  # rad/s, blade passage frequency (21.6 Hz)
+
+PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (1, 2), (2, 0))
+"""The sensor pairs (1,2), (2,3), (3,1), 0-based; pair p is y[PAIRS[p][0]] - y[PAIRS[p][1]]."""
+
+# Pair-alarm pattern (bit p set when pair p alarms) -> the one sensor in exactly those two pairs.
+_ISOLATE = np.array([-1, -1, -1, 1, -1, 0, 2, -1], dtype=np.int64)
+# After sensor s is isolated, the only pair without it.
+_REMAINING_PAIR = np.array([1, 2, 0], dtype=np.int64)
+
+
+class SensorStatus(enum.IntEnum):
+    """State of a run's sensor set.
+
+    - ``ALL_GOOD``: three sensors in use, no pair alarms.
+    - ``DISAGREEMENT_UNRESOLVED``: no sensor isolated, but the pair alarms do not single one out
+      (one pair alone, or all three): nothing is isolated, ``valid`` is false. Momentary: it ends
+      when the pattern clears or resolves to one sensor.
+    - ``ONE_ISOLATED``: one sensor isolated and replaced by the mean of the other two; the remaining
+      pair is still monitored: a second fault can be detected, not located.
+    - ``FAILED``: after one isolation, the remaining pair disagreed: one of the two remaining
+      sensors is wrong and the monitor cannot say which; latched until reset; ``valid`` false.
+    """
+
+    ALL_GOOD = 0
+    DISAGREEMENT_UNRESOLVED = 1
+    ONE_ISOLATED = 2
+    FAILED = 3
+
+
+_CAPABILITY = {
+    SensorStatus.ALL_GOOD: "detects and isolates one sensor fault",
+    SensorStatus.DISAGREEMENT_UNRESOLVED: (
+        "pair alarms match no single sensor: nothing isolated, readings not vouched for"
+    ),
+    SensorStatus.ONE_ISOLATED: (
+        "detects a second disagreement on the remaining pair but cannot isolate which sensor"
+    ),
+    SensorStatus.FAILED: "cannot vouch for any reading: the two remaining sensors disagree",
+}
+
+
+def capability(status: SensorStatus | int) -> str:
+    """What the monitor can still do in ``status``.
+
+    >>> capability(SensorStatus.ONE_ISOLATED)
+    'detects a second disagreement on the remaining pair but cannot isolate which sensor'
+    """
+    return _CAPABILITY[SensorStatus(int(status))]
+
+
+@dataclass(frozen=True)
+class SensorMonitorConfig:
+    """Configuration of :class:`SensorMonitor`; defaults are the vibration isolation system's.
+
+    ``dt`` sample time (s); ``noise_std`` white noise std of one sensor; ``lsb`` ADC step (12 bit
+    over +/-5 mm; 0 for none), whose uniform error adds ``lsb**2 / 12`` per sensor; ``window`` GLR
+    window ``W`` (samples); ``false_alarm`` per-step false-alarm probability per pair, split evenly
+    between the mean and the variance test and turned into thresholds with the Bonferroni bound
+    (the per-step rate is at most this); ``threshold`` / ``variance_threshold`` override those
+    (e.g. from :func:`calibrate_threshold`); ``harmonics`` angular frequencies (rad/s) of the
+    in-phase/quadrature terms of the signature (empty: a bias step only); ``ramp`` adds a ramp
+    term; ``variance_test`` enables the extra-noise GLR; ``bias_process_noise`` process noise
+    variance per step of each pair filter's bias state; ``persistence`` the number of consecutive
+    steps a pair must exceed its threshold before it counts as alarming.
+    """
+
+    dt: float = 5e-4
+    noise_std: float = 5e-6
+    lsb: float = 10e-3 / 4096
+    window: int = 100
+    false_alarm: float = 1e-6
+    threshold: float | None = None
+    variance_threshold: float | None = None
+    harmonics: tuple[float, ...] = (OMEGA_B, 2.0 * OMEGA_B)
+    ramp: bool = False
+    variance_test: bool = True
+    bias_process_noise: float = 0.0
+    persistence: int = 1
+
+    def __post_init__(self) -> None:
+        check_positive(self.dt, "dt")
+        check_positive(self.noise_std, "noise_std")
+        if not (np.isfinite(self.lsb) and self.lsb >= 0.0):
+            raise ConfigError(f"lsb: expected a finite number >= 0, got {self.lsb!r}")
+        if isinstance(self.window, bool) or not isinstance(self.window, int) or self.window < 1:
+            raise ThresholdError(f"window: expected an integer >= 1, got {self.window!r}")
+        fa = check_positive(self.false_alarm, "false_alarm")
+        if fa >= 1.0:
+            raise ThresholdError(f"false_alarm: expected a probability in (0, 1), got {fa}")
+        if self.threshold is not None:
+            check_positive(self.threshold, "threshold")
+        if self.variance_threshold is not None:
+            check_positive(self.variance_threshold, "variance_threshold")
+        nyquist = np.pi / self.dt
+        for i, om in enumerate(self.harmonics):
+            check_positive(om, f"harmonics[{i}]")
+            if om >= nyquist:
+                raise ConfigError(
+                    f"harmonics[{i}]: expected an angular frequency below Nyquist "
+                    f"{nyquist:.1f} rad/s, got {om}"
+                )
+        if not (np.isfinite(self.bias_process_noise) and self.bias_process_noise >= 0.0):
+            raise ConfigError(
+                "bias_process_noise: expected a finite number >= 0, "
+                f"got {self.bias_process_noise!r}"
+            )
+        check_int(self.persistence, "persistence", 1)
+
+    @property
+    def pair_noise_var(self) -> float:
+        """Variance of a healthy pair difference: ``2 (noise_std**2 + lsb**2 / 12)``."""
+        return 2.0 * (self.noise_std**2 + self.lsb**2 / 12.0)
+
+
+class SensorMonitorResult(NamedTuple):
+    """Result of :meth:`SensorMonitor.update` for ``B`` runs.
+
+    ``values`` (B, 3): validated readings, an isolated sensor's replaced by the mean of the other
+    two; ``selected`` (B,): mid value of ``values`` (the mean of the two in use after one
+    isolation); ``valid`` (B,): false when the monitor cannot vouch for ``selected``
+    (``DISAGREEMENT_UNRESOLVED``, ``FAILED``); ``isolated`` (B, 3) latched; ``isolated_at``
+    (B, 3) update index of the isolation or -1; ``fault_onset`` (B, 3) the GLR's estimate, at
+    the isolating step, of the update at which the isolated sensor's fault began, or -1 (a fault
+    large enough to alarm on its first sample is fit by several recent candidates, so the
+    estimate can then be a few samples early); ``pair_alarm`` (B, 3) pairs (1,2),
+    (2,3), (3,1) alarming at this step; ``pair_statistic`` (B, 3) the mean GLR statistic over its
+    threshold (>= 1 alarms); ``status`` (B,) :class:`SensorStatus` codes; ``can_isolate``,
+    ``can_detect`` (B,) what the monitor can still do.
+    """
+
+    values: FloatArray
+    selected: FloatArray
+    valid: BoolArray
+    isolated: BoolArray
+    isolated_at: IntArray
+    fault_onset: IntArray
+    pair_alarm: BoolArray
+    pair_statistic: FloatArray
+    status: IntArray
+    can_isolate: BoolArray
+    can_detect: BoolArray
+
+
+class SensorMonitor:
+    """Triplex sensor FDI: a Kalman filter and GLR tests per pair, isolation logic of eq. 11.
+
+    >>> mon = SensorMonitor()
+    >>> rng = np.random.default_rng(0)
+    >>> for k in range(40):
+    ...     delta = 1.8e-3 * np.sin(135.72 * k * 5e-4)
+    ...     y = delta + 5e-6 * rng.standard_normal((1, 3))
+    ...     y[:, 2] = 0.0 if k >= 20 else y[:, 2]  # sensor 3 output goes to zero
+    ...     r = mon.update(y)
+    >>> r.isolated.tolist(), SensorStatus(int(r.status[0])).name, int(r.isolated_at[0, 2])
+    ([[False, False, True]], 'ONE_ISOLATED', 20)
+    """
+
+    def __init__(self, config: SensorMonitorConfig | None = None) -> None:
+        self.config = SensorMonitorConfig() if config is None else config
+        if not isinstance(self.config, SensorMonitorConfig):
+            raise ConfigError(
+                f"config: expected a SensorMonitorConfig, got {type(config).__name__}"
+            )
+        c = self.config
+        r = c.pair_noise_var
+        raw = harmonic_signature(c.window, c.dt, c.harmonics, bias=True, ramp=c.ramp)
+        if c.bias_process_noise > 0.0:
+            ss = steady_state_filter([[1.0]], [[1.0]], [[c.bias_process_noise]], [[r]])
+            self._p0 = ss.P_prior
+            v = float(ss.S[0, 0])
+            sig = measurement_fault_signature([[1.0]], [[1.0]], ss.K, raw)
+        else:
+            self._p0 = np.zeros((1, 1))
+            v = r
+            sig = raw
+        self.innovation_var = v
+        n_tests = 2 if c.variance_test else 1
+        alpha = c.false_alarm / n_tests / c.window
+        self._probe = GLRDetector(c.window, 1.0, v, sig)
+        self.threshold = (
+            glr_threshold(alpha, self._probe.dof) if c.threshold is None else float(c.threshold)
+        )
+        self.variance_threshold = (
+            variance_glr_threshold(alpha, c.window)
+            if c.variance_threshold is None
+            else float(c.variance_threshold)
+        )
+        self._signature = sig
+        self._batch: int | None = None
+        self._k = 0
+
+    def _allocate(self, b: int) -> None:
+        c = self.config
+        self._batch = b
+        self._kf = KalmanFilter(
+            [[1.0]], [[1.0]], [[c.bias_process_noise]], [[c.pair_noise_var]],
+            P0=self._p0, batch=3 * b,
+        )  # fmt: skip
+        self._glr = GLRDetector(c.window, self.threshold, self.innovation_var, self._signature)
+        self._var = VarianceGLRDetector(c.window, self.variance_threshold, self.innovation_var)
+        self._count = np.zeros((b, 3), dtype=np.int64)
+        self._isolated = np.zeros((b, 3), dtype=bool)
+        self._isolated_at = np.full((b, 3), -1, dtype=np.int64)
+        self._onset = np.full((b, 3), -1, dtype=np.int64)
+        self._failed = np.zeros(b, dtype=bool)
+        self._failed_at = np.full(b, -1, dtype=np.int64)
+
+    @property
+    def n_updates(self) -> int:
+        """Number of updates since construction or the last full reset."""
+        return self._k
+
+    @property
+    def failed_at(self) -> IntArray:
+        """Update index at which each run became ``FAILED``, or -1 (B,)."""
+        if self._batch is None:
+            return np.zeros(0, dtype=np.int64)
+        return self._failed_at.copy()
+
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Re-admit all sensors and clear the tests (all runs, or those where ``mask`` is true)."""
+        if mask is None or self._batch is None:
+            self._batch = None
+            self._k = 0
+            return
+        m = as_array(mask, "mask", dtype=bool, ndim=1)
+        if m.shape[0] != self._batch:
+            raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
+        m3 = np.repeat(m, 3)
+        self._kf.x[m3] = 0.0
+        self._kf.P[m3] = self._p0
+        self._glr.reset(m3)
+        self._var.reset(m3)
+        self._count[m] = 0
+        self._isolated[m] = False
+        self._isolated_at[m] = -1
+        self._onset[m] = -1
+        self._failed[m] = False
+        self._failed_at[m] = -1
+
+    def update(self, y: ArrayLike) -> SensorMonitorResult:
+        """Check the three readings ``y`` (B, 3) of one sample; return validated values."""
+        ya = as_array(y, "y", ndim=2, last=3)
+        if self._batch is None:
+            self._allocate(ya.shape[0])
+        elif ya.shape[0] != self._batch:
+            raise DimensionError(
+                f"y: expected {self._batch} runs as in the previous updates, got {ya.shape[0]}"
+            )
+        b, k = ya.shape[0], self._k
+        diff = ya[:, [0, 1, 2]] - ya[:, [1, 2, 0]]
+        self._kf.predict()
+        e = self._kf.update(diff.reshape(-1, 1)).y
+        rm = self._glr.update(e)
+        exceed = rm.statistic >= self.threshold
+        onset = rm.jump_time.copy()
+        if self.config.variance_test:
+            rv = self._var.update(e)
+            vex = rv.statistic >= self.variance_threshold
+            onset = np.where(exceed | ~vex, onset, rv.jump_time)
+            exceed = exceed | vex
+        exceed = exceed.reshape(b, 3)
+        onset = onset.reshape(b, 3)
+        self._count = np.where(exceed, self._count + 1, 0)
+        alarm = self._count >= self.config.persistence
+
+        rows = np.arange(b)
+        n_iso = self._isolated.sum(axis=1)
+        code = alarm[:, 0] + 2 * alarm[:, 1] + 4 * alarm[:, 2]
+        # plane-1 isolation (eq. 11): exactly the two pairs containing sensor s alarm
+        cand = _ISOLATE[code]
+        new = (n_iso == 0) & ~self._failed & (cand >= 0)
+        s_new = cand[new]
+        r_new = rows[new]
+        self._isolated[r_new, s_new] = True
+        self._isolated_at[r_new, s_new] = k
+        pa, pb = (s_new + 2) % 3, s_new  # the two pairs containing sensor s: (s-1, s) and (s, s+1)
+        self._onset[r_new, s_new] = np.minimum(onset[r_new, pa], onset[r_new, pb])
+        # after one isolation only the remaining pair is meaningful; its alarm cannot be located
+        one = (n_iso == 1) & ~self._failed
+        iso_idx = np.argmax(self._isolated, axis=1)
+        second = one & alarm[rows, _REMAINING_PAIR[iso_idx]]
+        self._failed_at[second] = k
+        self._failed |= second
+
+        n_iso = self._isolated.sum(axis=1)
+        status = np.full(b, int(SensorStatus.ALL_GOOD), dtype=np.int64)
+        status[(n_iso == 0) & (code != 0)] = int(SensorStatus.DISAGREEMENT_UNRESOLVED)
+        status[n_iso == 1] = int(SensorStatus.ONE_ISOLATED)
+        status[self._failed] = int(SensorStatus.FAILED)
+
+        values = ya.copy()
+        iso = self._isolated
+        others = (ya.sum(axis=1, keepdims=True) - ya) / 2.0  # mean of the other two, per sensor
+        values = np.where(iso, others, values)
+        self._k += 1
+        stat_ratio = rm.statistic.reshape(b, 3) / self.threshold
+        return SensorMonitorResult(
+            values=values,
+            selected=mid_value_select(values),
+            valid=(status == int(SensorStatus.ALL_GOOD))
+            | (status == int(SensorStatus.ONE_ISOLATED)),
+            isolated=iso.copy(),
+            isolated_at=self._isolated_at.copy(),
+            fault_onset=self._onset.copy(),
+            pair_alarm=alarm,
+            pair_statistic=stat_ratio,
+            status=status,
+            can_isolate=n_iso == 0,
+            can_detect=(n_iso <= 1) & ~self._failed,
+        )
