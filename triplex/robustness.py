@@ -37,7 +37,8 @@ Where the paper is wrong or ambiguous
   That is right for an additive perturbation of the loop gain (and for an inverse
   multiplicative one), but for an ordinary multiplicative perturbation the bound is
   ``1/||T|| = 1/||G (I + G)^-1||``, which for SISO is ``|1 + G| / |G|``. Where ``|G| > 1``
-  the printed eq. 5 overstates the tolerable perturbation by the factor ``|G|``. Eq. 7 and 8 repeat the same misprint at ``n w_b``.
+  the printed eq. 5 overstates the tolerable perturbation by the factor ``|G|``. Eq. 7
+  repeats the misprint at ``n w_b``; eq. 8 (additive) is right.
 * The paper's later figures are consistent with the *correct* eq. 5: its ``a_m`` are the
   principal gains of ``[I + G^-1]^-1 = G (I + G)^-1 = T``, so ``1/sup a_m`` (4.57e-5 at
   ``w_b``, 1.58e-4 at ``2 w_b``) is :func:`multiplicative_bound`. (``1/21837 = 4.579e-5`` and
@@ -455,7 +456,8 @@ def mu_upper_bound(
     ``tol``. For up to three blocks the bound equals ``mu`` (Doyle, 1982).
 
     ``lower`` is ``max(rho(M), rho(M Q))`` with ``Q`` the diagonal unitary built from the phases
-    of the optimal singular vectors (scalar blocks), a valid lower bound that is usually tight.
+    of the optimal singular vectors (scalar blocks), a valid lower bound; for up to three scalar
+    blocks the tests find ``(upper - lower) / upper < 1e-7`` on random complex 2x2 and 3x3 ``M``.
     Always ``rho(M) <= lower <= mu <= upper <= sigma_max(M)``.
 
     >>> M = np.array([[1.0, 10.0], [0.1, 1.0]])
@@ -542,6 +544,7 @@ def mu_upper_bound(
             upd = (k * k / (k * k - 1.0)) * (
                 p_mat - (2.0 / (k + 1)) * gt[..., :, None] * gt[..., None, :]
             )
+            upd = 0.5 * (upd + np.swapaxes(upd, -1, -2))  # else round-off grows by k²/(k²-1)
             p_mat = np.where(live[..., None, None], upd, p_mat)
     scaling = np.exp(best_x @ indicator.T) if k > 0 else np.ones((*batch, n))
     lower = rho
@@ -663,7 +666,8 @@ def tf_margins(num: ArrayLike, den: ArrayLike) -> StabilityMargins:
 
     The phase crossovers are the positive real roots of ``Im[N(j w) conj(D(j w))] = 0`` with a
     negative real part, the gain crossovers those of ``|N(j w)|^2 - |D(j w)|^2 = 0``; the
-    stability margin is ``min |1 + L|`` over those and the roots of its derivative. Fields are
+    stability margin is ``min |1 + L|`` over ``w = 0``, the roots of its derivative and the limit
+    ``w -> inf`` (reported at frequency ``inf``). Fields are
     0-d arrays. Crossings at ``w = 0`` (static gain) are ignored, as in python-control.
 
     >>> r = tf_margins([1.0], [1.0, 3.0, 3.0, 1.0])     # 1 / (s + 1)^3
@@ -728,6 +732,12 @@ def tf_margins(num: ArrayLike, den: ArrayLike) -> StabilityMargins:
     if cand.size == 0:
         cand = np.array([1.0])
     dvals = np.abs(1.0 + lval(cand))
+    # the limit w -> inf (a strictly proper loop has |1 + L| -> 1 there)
+    nt, dtr = np.trim_zeros(nu, "f"), np.trim_zeros(de, "f")
+    if nt.size <= dtr.size:
+        lim = 1.0 + (nt[0] / dtr[0] if nt.size == dtr.size else 0.0)
+        cand = np.append(cand, np.inf)
+        dvals = np.append(dvals, abs(lim))
     j = int(np.argmin(dvals))
     gm_db = 20.0 * np.log10(gm) if np.isfinite(gm) else np.inf
     return StabilityMargins(
