@@ -429,21 +429,20 @@ def _finish(
 class _Identifier:
     """Adapter from :class:`triplex.identification.OnlineIdentifier` to the loop's gain array."""
 
-    def __init__(self, ident: Any, batch: int, omegas: FloatArray) -> None:
+    def __init__(self, ident: Any, batch: int) -> None:
         self._ident = ident
-        self._omegas = omegas
-        res = ident.reset(batch)
-        self._g = self._to_gains(res)
-
-    def _to_gains(self, res: Any) -> FloatArray:
-        g = np.asarray(res.gains)
-        return np.stack([g.real, g.imag / self._omegas], axis=-1)
+        ident.reset(batch)
+        self._g = np.stack([ident.k_op, ident.c_op], axis=-1)
+        self.last: Any = None
 
     def gains(self) -> FloatArray:
         return self._g
 
     def update(self, ft: FloatArray, delta: FloatArray) -> None:
-        self._g = self._to_gains(self._ident.update(ft, delta))
+        res = self._ident.update(ft, delta)
+        self.last = res
+        if res.updated:
+            self._g = np.stack([res.k_op, res.c_op], axis=-1)
 
 
 def identification_config(config: LoopConfig, **overrides: Any) -> Any:
@@ -465,7 +464,7 @@ def _make_identifier(config: LoopConfig, ident_cfg: Any, batch: int) -> _Identif
     from .identification import OnlineIdentifier
 
     cfg = identification_config(config) if ident_cfg is None else ident_cfg
-    return _Identifier(OnlineIdentifier(cfg), batch, np.asarray(config.controller.omegas))
+    return _Identifier(OnlineIdentifier(cfg), batch)
 
 
 # ------------------------------------------------------------------------------------------
