@@ -50,6 +50,7 @@ __all__ = [
     "SensorMonitorResult",
     "SensorStatus",
     "capability",
+    "isolation_logic",
 ]
 
 OMEGA_B = 135.72  # rad/s, blade passage frequency (21.6 Hz)
@@ -92,6 +93,20 @@ _CAPABILITY = {
     ),
     SensorStatus.FAILED: "cannot vouch for any reading: the two remaining sensors disagree",
 }
+
+
+def isolation_logic(pair_alarm: ArrayLike) -> IntArray:
+    """The sensor (0-based) that a pair-alarm pattern (..., 3) isolates, or -1 (eq. 11 logic).
+
+    Sensor ``k`` is isolated only when exactly the two pairs containing it alarm; no alarm, one
+    pair alone or all three pairs isolate nothing.
+
+    >>> isolation_logic([[True, False, True], [True, True, True], [False, True, False]]).tolist()
+    [0, -1, -1]
+    """
+    a = as_array(pair_alarm, "pair_alarm", dtype=bool, min_ndim=1, last=3)
+    code = a[..., 0].astype(np.int64) + 2 * a[..., 1] + 4 * a[..., 2]
+    return np.asarray(_ISOLATE[code], dtype=np.int64)
 
 
 def capability(status: SensorStatus | int) -> str:
@@ -221,7 +236,7 @@ class SensorMonitor:
         raw = harmonic_signature(c.window, c.dt, c.harmonics, bias=True, ramp=c.ramp)
         if c.bias_process_noise > 0.0:
             ss = steady_state_filter([[1.0]], [[1.0]], [[c.bias_process_noise]], [[r]])
-            self._p0 = ss.P_prior
+            self._p0 = ss.P_post  # predict() first turns it into P_prior
             v = float(ss.S[0, 0])
             sig = measurement_fault_signature([[1.0]], [[1.0]], ss.K, raw)
         else:
@@ -321,9 +336,9 @@ class SensorMonitor:
 
         rows = np.arange(b)
         n_iso = self._isolated.sum(axis=1)
-        code = alarm[:, 0] + 2 * alarm[:, 1] + 4 * alarm[:, 2]
+        code = alarm.any(axis=1)
         # plane-1 isolation (eq. 11): exactly the two pairs containing sensor s alarm
-        cand = _ISOLATE[code]
+        cand = isolation_logic(alarm)
         new = (n_iso == 0) & ~self._failed & (cand >= 0)
         s_new = cand[new]
         r_new = rows[new]
@@ -340,7 +355,7 @@ class SensorMonitor:
 
         n_iso = self._isolated.sum(axis=1)
         status = np.full(b, int(SensorStatus.ALL_GOOD), dtype=np.int64)
-        status[(n_iso == 0) & (code != 0)] = int(SensorStatus.DISAGREEMENT_UNRESOLVED)
+        status[(n_iso == 0) & code] = int(SensorStatus.DISAGREEMENT_UNRESOLVED)
         status[n_iso == 1] = int(SensorStatus.ONE_ISOLATED)
         status[self._failed] = int(SensorStatus.FAILED)
 
