@@ -32,7 +32,10 @@ from triplex.robustness import (
 
 
 def crandn(rng: np.random.Generator, *shape: int) -> np.ndarray:
-    return rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+    out = np.empty(shape, dtype=complex)
+    out.real = rng.standard_normal(shape)
+    out.imag = rng.standard_normal(shape)
+    return out
 
 
 def unitary2(theta: float, a: float, b: float) -> np.ndarray:
@@ -341,6 +344,16 @@ def test_margins_type1_third_order_analytic() -> None:
     assert e.stability_margin == pytest.approx(r.stability_margin, rel=1e-4)
 
 
+def test_margin_interpolation_is_second_order() -> None:
+    # L = 1.5 / (s (s+1) (s+2)): halving the log spacing cuts the error about fourfold
+    errs = []
+    for h in (0.04, 0.02, 0.01):  # the crossover sqrt(2) always mid-interval in log w
+        w = np.sqrt(2.0) * np.exp(h * (np.arange(-int(2.5 / h), int(2.5 / h)) + 0.5))
+        r = stability_margins(tf_response([1.5], [1.0, 3.0, 2.0, 0.0], w), w)
+        errs.append(abs(float(r.gain_margin) - 4.0) + abs(float(r.phase_crossover) - np.sqrt(2)))
+    assert errs[0] / errs[1] > 3.0 and errs[1] / errs[2] > 3.0
+
+
 def test_margins_triple_pole_analytic_and_batch() -> None:
     # L = k / (s+1)^3: phase crossover tan(60 deg) = sqrt(3), gain margin 8/k,
     # gain crossover (1 + w^2)^(3/2) = k, phase margin 180 - 3 atan(w)
@@ -430,6 +443,11 @@ def test_poles_and_discrete_stability() -> None:
             "dt",
         ),
         (lambda: stability_margins(np.ones(3), [1.0, 2.0]), DimensionError, "L"),
+        (
+            lambda: frequency_response([[0.0]], [[1.0]], [[1.0]], None, [0.0, 1.0]),
+            ConfigError,
+            "pole",
+        ),
         (lambda: stability_margins(np.ones(3), [1.0, 3.0, 2.0]), ConfigError, "increasing"),
         (lambda: mu_upper_bound(np.eye(3), blocks=[1, 1]), ConfigError, "blocks"),
         (lambda: mu_upper_bound(np.ones((2, 3))), DimensionError, "square"),

@@ -192,7 +192,12 @@ def frequency_response(
     eye = np.eye(n)
     # (..., n_omega, n, n)
     lhs = s[:, None, None] * eye - a[..., None, :, :]
-    x = np.linalg.solve(lhs, np.broadcast_to(b[..., None, :, :], (*lhs.shape[:-1], m)))
+    try:
+        x = np.linalg.solve(lhs, np.broadcast_to(b[..., None, :, :], (*lhs.shape[:-1], m)))
+    except np.linalg.LinAlgError as e:
+        raise ConfigError(
+            "omega: a frequency of the grid is a pole of the system (s I - A is singular there)"
+        ) from e
     return np.asarray(c[..., None, :, :] @ x + d[..., None, :, :], dtype=np.complex128)
 
 
