@@ -41,7 +41,8 @@ def crandn(rng: np.random.Generator, *shape: int) -> np.ndarray:
 def unitary2(theta: float, a: float, b: float) -> np.ndarray:
     """A 2x2 unitary: rotation by theta with phases a, b."""
     c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, -s], [s, c]]) @ np.diag([np.exp(1j * a), np.exp(1j * b)])
+    rot = np.array([[c, -s], [s, c]], dtype=complex)
+    return rot * np.array([np.exp(1j * a), np.exp(1j * b)])[None, :]
 
 
 # ------------------------------------------------------------------ frequency responses
