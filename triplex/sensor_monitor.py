@@ -281,6 +281,11 @@ class SensorMonitor:
         return self._k
 
     @property
+    def information(self) -> FloatArray:
+        """Information ``C(a)`` (W, p, p) of each pair's mean GLR (see :class:`GLRDetector`)."""
+        return self._probe.information
+
+    @property
     def failed_at(self) -> IntArray:
         """Update index at which each run became ``FAILED``, or -1 (B,)."""
         if self._batch is None:
