@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import cmath
+import math
+
 import numpy as np
 import pytest
 import scipy.optimize
@@ -40,9 +43,10 @@ def crandn(rng: np.random.Generator, *shape: int) -> np.ndarray:
 
 def unitary2(theta: float, a: float, b: float) -> np.ndarray:
     """A 2x2 unitary: rotation by theta with phases a, b."""
-    c, s = np.cos(theta), np.sin(theta)
+    c, s = math.cos(theta), math.sin(theta)
     rot = np.array([[c, -s], [s, c]], dtype=complex)
-    return rot * np.array([np.exp(1j * a), np.exp(1j * b)])[None, :]
+    out: np.ndarray = rot * np.array([cmath.exp(1j * a), cmath.exp(1j * b)])[None, :]
+    return out
 
 
 # ------------------------------------------------------------------ frequency responses
