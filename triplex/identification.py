@@ -72,7 +72,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._arrays import BoolArray, FloatArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError
+from .errors import ConfigError, DimensionError, NonFiniteError
 
 __all__ = [
     "OMEGA_B",
@@ -295,8 +295,13 @@ def step_size_limit(
     the mean of the last ``window`` per-sample errors; every ``update_every`` samples
     ``x <- x - mu r mean``. This map is periodic; the function returns the supremum of ``mu`` for
     which the spectral radius of its monodromy matrix is below 1 for every step in ``(0, mu)``
-    (0.0 if no step is stable). With ``lag = 0`` and ``update_every >= window`` it equals
-    ``2 cos(phi) / rho``; ``update_every`` defaults to ``window``.
+    (0.0 if no step is stable; the search stops at ``4 / rho``). With ``lag = 0`` and
+    ``update_every >= window`` it equals ``2 cos(phi) / rho``; ``update_every`` defaults to
+    ``window``. With ``update_every >= window + 5 lag`` it is within 1 % of that value again.
+
+    The mean over the window models the least-squares fit exactly when every sample in the window
+    was taken with the same gains (``update_every >= window`` after the plant has settled); for
+    ``update_every < window`` it is an approximation (measured: 10 % above the limit diverges).
 
     >>> round(step_size_limit(np.exp(1j * np.pi / 4), window=93), 4)
     1.4142
@@ -387,7 +392,9 @@ class IdentificationConfig:
         separation, rounded up (93 at 2 kHz for ``w_b, 2 w_b``). Longer windows average noise.
     update_every:
         Samples between gain updates; default (None) ``window``, so each update uses data taken
-        with the current gains only. Use more if the plant takes long to settle after a change.
+        with the current gains only. If the plant responds to a gain change with a lag ``tau``,
+        use ``window + 5 tau / dt``: the transient in the window otherwise leaks between
+        harmonics and lowers the limit of the higher one.
     leakage:
         Leak per update, ``0 <= leakage < 1``; biases the converged gain to
         ``g* mu / (mu + leakage)`` (exact model), in exchange for bounded gains without
@@ -429,6 +436,8 @@ class IdentificationConfig:
             raise DimensionError(
                 f"secondary_path: expected {n} complex values (one per omega), got shape {h.shape}"
             )
+        if not np.all(np.isfinite(h)):
+            raise NonFiniteError(f"secondary_path: expected finite values, got {h.tolist()}")
         if np.any(h == 0):
             raise ConfigError(f"secondary_path: expected nonzero values, got {h.tolist()}")
         object.__setattr__(self, "secondary_path", tuple(complex(v) for v in h))
@@ -549,6 +558,7 @@ class OnlineIdentifier:
         self._omega = np.asarray(config.omegas, dtype=np.float64)
         self._h = np.asarray(config.secondary_path, dtype=np.complex128)
         self._demod = HarmonicDemodulator(config.dt, config.omegas, config.window_samples)
+        self._n_update = config.update_samples
         self._batch = 0
         self._g: ComplexArray = np.zeros((0, config.n_harmonics), dtype=np.complex128)
         self._ratio: FloatArray = np.zeros((0, config.n_harmonics))
@@ -626,7 +636,7 @@ class OnlineIdentifier:
         e = est.phasors[:, 0, :]
         dd = est.phasors[:, 1, :]
         self._since += 1
-        updated = est.ready and self._since >= self.config.update_samples
+        updated = est.ready and self._since >= self._n_update
         if updated:
             self._since = 0
             self._adapt(e, dd)
