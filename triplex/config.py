@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +55,7 @@ GRAVITY = 9.80665
 """Standard gravity (m/s^2), used to turn a manoeuvre's load factor into a force."""
 
 KNOWN_SYSTEMS = ("paper",)
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
 def _nonneg(value: float, name: str) -> float:
@@ -342,6 +344,8 @@ def _check_scalar(kind: type[Any], name: str, value: Any, where: str) -> Any:
     section = {v: k for k, v in _SECTIONS.items()}[kind]
     label = f"{where}: {section}.{name}"
     if ftype in ("float", float):
+        if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
+            value = float(value)  # PyYAML reads 8.0e5 (no exponent sign) as a string
         if not _is_number(value):
             raise ScenarioError(f"{label}: expected a number, got {value!r}")
         return float(value)
