@@ -139,7 +139,7 @@ def test_tracking_unchanged_after_shutdowns(lane: int) -> None:
     n_down = lane + 1  # shut lanes 0..lane down by hand
     state = sv.initial_state(2)
     active = np.ones((2, 3), dtype=bool)
-    active[1, : n_down] = False
+    active[1, :n_down] = False
     state = state._replace(active=active)
     u = harmonic_command(200, 500.0, 150.0)  # one lane alone: coil current below i_max
     for k in range(200):
@@ -269,14 +269,14 @@ def harmonics(draw: st.DrawFn, a1_min: float = 0.0, a1_max: float = 600.0, a2_ma
     lane=st.integers(0, 2),
     onset=st.integers(0, 150),
     rate=st.floats(100.0, 50000.0) | st.floats(-50000.0, -100.0),
-    h=harmonics(a1_max=500.0, a2_max=200.0),  # keeps the fault-free current <= i_max / 3
+    h=harmonics(a1_max=700.0, a2_max=200.0),  # keeps K_e * error <= i_max / 3
 )
 def test_any_single_failure_stays_within_bound(kind, lane, onset, rate, h) -> None:  # type: ignore[no-untyped-def]
     n = 260
     sched = LaneFaultSchedule.single(1, lane, kind, onset, drift_rate=rate)
     u = harmonic_command(n, *h)
     run = simulate_servovalve(CFG, u[:, None], sched, y0=u[0])
-    bound = CFG.single_failure_bound(float(np.max(np.abs(run.current_fault_free))))
+    bound = CFG.single_failure_bound(float(run.fault_free_error_peak[0]))
     assert run.transient_peak[0] <= bound
     assert run.false_shutdowns[0] == 0
     assert run.status[-1, 0] <= ServoStatus.ONE_LANE_DOWN
@@ -330,14 +330,16 @@ def test_batch_of_one_equals_large_batch(rng: np.random.Generator) -> None:
     kind = rng.integers(0, len(FaultKind), size=(b, 3))
     onset = rng.integers(0, 120, size=(b, 3))
     rate = rng.uniform(-5000.0, 5000.0, size=(b, 3))
-    cmds = rng.uniform(-300.0, 300.0, size=(1, b, 3)) + 500.0 * np.sin(
-        W1 * CFG.dt * np.arange(n)
-    )[:, None, None] * rng.uniform(0.0, 1.0, size=(1, b, 1))
+    cmds = rng.uniform(-300.0, 300.0, size=(1, b, 3)) + 500.0 * np.sin(W1 * CFG.dt * np.arange(n))[
+        :, None, None
+    ] * rng.uniform(0.0, 1.0, size=(1, b, 1))
     sched = LaneFaultSchedule(kind=kind, onset=onset, drift_rate=rate)
     big = simulate_servovalve(CFG, cmds, sched)
     for r in range(0, b, 7):
         one = simulate_servovalve(
-            CFG, cmds[:, r : r + 1], LaneFaultSchedule(kind[r : r + 1], onset[r : r + 1], rate[r : r + 1])
+            CFG,
+            cmds[:, r : r + 1],
+            LaneFaultSchedule(kind[r : r + 1], onset[r : r + 1], rate[r : r + 1]),
         )
         np.testing.assert_array_equal(one.y[:, 0], big.y[:, r])
         np.testing.assert_array_equal(one.shut_down_at[0], big.shut_down_at[r])
@@ -378,8 +380,8 @@ def test_invalid_inputs_raise() -> None:
         sv.step(state, np.zeros((2, 3)), LaneFaults.none(3))
     with pytest.raises(ConfigError, match="hardover"):
         LaneFaults.none(1, hardover=[2, 0, 0])
-    with pytest.raises(ConfigError, match="fault_free_current"):
-        CFG.single_failure_bound(CFG.i_max)
+    with pytest.raises(ConfigError, match="fault_free_error"):
+        CFG.single_failure_bound(CFG.i_max / CFG.k_e)
     with pytest.raises(ConfigError, match="config"):
         TriplexServovalve("fast")  # type: ignore[arg-type]
 

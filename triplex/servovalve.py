@@ -44,9 +44,13 @@ carries the load passively). Two failures in the same confirmation window are ou
 case (the mid value of three may then be a failed lane).
 
 **Hardover bound**: while a hardover lane is opposed by two good lanes whose fault-free current
-stays within ``u_max <= i_max / 3``, the output stays within ``(i_max + u_max) / (2 K_e)`` of the
-fault-free output (:meth:`ServovalveConfig.single_failure_bound`; 389 N plus ``u_max / (2 K_e)``
-at the defaults); it holds for every single lane failure modelled here and is tested.
+stays within ``u_max <= i_max / 3`` (fault-free servo error <= 260 N at the defaults: commands up
+to about 900 N at 21.6 Hz), the output stays within ``(i_max + u_max) / (2 K_e)`` of the
+fault-free output (:meth:`ServovalveConfig.single_failure_bound`: 389 N at the defaults plus half
+the largest fault-free servo error); it holds for every single lane failure modelled here and is
+tested. A hardover of one of the last two lanes is opposed by one good lane only, which
+saturates: the transient is then larger (about 1300 N for 10 ms with a 1000 N, 21.6 Hz command,
+``benchmarks/bench_servovalve.py``).
 """
 
 from __future__ import annotations
@@ -211,20 +215,27 @@ class ServovalveConfig:
         """``h / tau_v`` of the RK4 substep (0 if ``tau_v == 0``)."""
         return 0.0 if self.tau_v == 0.0 else self.dt / self.substeps / self.tau_v
 
-    def single_failure_bound(self, fault_free_current: float) -> float:
-        """Bound on ``|y - y_fault_free|`` after any one lane failure (N).
+    def single_failure_bound(self, fault_free_error: float) -> float:
+        """Bound on ``|y - y_fault_free|`` after any one lane failure (N), nominal lanes.
 
-        ``fault_free_current`` is the largest ``|i_k|`` of the fault-free run (mA). The bound
-        ``(i_max + u_max) / (2 K_e)`` is the force-fight equilibrium of a hardover against two
-        good lanes (the worst case); it holds while ``u_max <= i_max / 3`` (the good lanes do not
-        saturate), so a larger ``fault_free_current`` is an error.
+        ``fault_free_error`` is the largest servo error ``|c - y|`` (N) of the fault-free run in
+        continuous time, i.e. just after each command update (:attr:`ServoRun.fault_free_error_peak`).
+        With ``u_max = K_e fault_free_error`` the bound is ``(i_max + u_max) / (2 K_e)``
+        ``= force_fight_offset + fault_free_error / 2``: the error obeys
+        ``e = K_q / (tau_v s^2 + s + 2 K_q K_e) (i_max - u)`` while a hardover fights two good
+        lanes, an overdamped filter of DC gain ``1 / (2 K_e)`` whose impulse response is
+        positive, so ``|e| <= sup |i_max - u| / (2 K_e)``. The other failures give less (loss of
+        command ``|c| / 3``, open coil or loss of supply ``fault_free_error / 2``, a drift at most
+        a hardover). It needs ``u_max <= i_max / 3`` (the good lanes do not saturate), so a
+        larger ``fault_free_error`` is an error.
         """
-        u = float(fault_free_current)
-        if not 0.0 <= u <= self.i_max / 3.0:
+        e = float(fault_free_error)
+        if not math.isfinite(e) or not 0.0 <= self.k_e * e <= self.i_max / 3.0:
             raise ConfigError(
-                f"fault_free_current: expected 0..i_max/3 = {self.i_max / 3.0!r} mA, got {u!r}"
+                f"fault_free_error: expected 0..i_max / (3 K_e) = {self.i_max / 3.0 / self.k_e!r}"
+                f" N, got {fault_free_error!r}"
             )
-        return (self.i_max + u) / (2.0 * self.k_e)
+        return self.force_fight_offset + 0.5 * e
 
 
 def _lane_array(x: ArrayLike | None, name: str, batch: int, dtype: type) -> FloatArray:
@@ -322,7 +333,9 @@ class LaneFaultSchedule:
             raise ScenarioError("onset: expected step indices >= 0")
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "onset", onset)
-        object.__setattr__(self, "drift_rate", _lane_array(self.drift_rate, "drift_rate", batch, float))
+        object.__setattr__(
+            self, "drift_rate", _lane_array(self.drift_rate, "drift_rate", batch, float)
+        )
 
     @property
     def batch(self) -> int:
@@ -373,7 +386,7 @@ class ServovalveState(NamedTuple):
     """Accumulated drift of each coil current (B, 3) (mA)."""
     active: BoolArray
     """Lanes not shut down (B, 3)."""
-    count: IntArray
+    miscompare_count: IntArray
     """Consecutive miscompare samples of each lane (B, 3)."""
     shut_down_at: IntArray
     """Step index at whose end each lane was shut down, -1 if active (B, 3)."""
@@ -445,7 +458,7 @@ class TriplexServovalve:
             q_model=np.zeros(batch),
             drift=z.copy(),
             active=np.ones((batch, 3), dtype=np.bool_),
-            count=np.zeros((batch, 3), dtype=np.int64),
+            miscompare_count=np.zeros((batch, 3), dtype=np.int64),
             shut_down_at=np.full((batch, 3), -1, dtype=np.int64),
             k=0,
         )
@@ -564,7 +577,7 @@ class TriplexServovalve:
         miscompare = active & (np.abs(flow - ref[:, None]) > cfg.monitor_threshold)
         if cfg.supply_monitor:
             miscompare |= active & ~supply
-        count = np.where(miscompare, state.count + 1, 0)
+        count = np.where(miscompare, state.miscompare_count + 1, 0)
         trip = count >= cfg.confirmation_steps
         new_active = active & ~trip
         shut = np.where(trip & active, state.k, state.shut_down_at)
@@ -577,7 +590,7 @@ class TriplexServovalve:
             q_model=qm,
             drift=drift,
             active=new_active,
-            count=count,
+            miscompare_count=count,
             shut_down_at=shut,
             k=state.k + 1,
         )
@@ -615,6 +628,10 @@ class ServoRun(NamedTuple):
     shut down."""
     false_shutdowns: IntArray
     """Lanes shut down without a scheduled fault, per run (B,)."""
+    fault_free_error_peak: FloatArray
+    """``max_k |c_k - y_{k-1}|`` of the fault-free run (B,) (N): the largest servo error, just
+    after a command update (``c`` the mid value of the three commands); the argument of
+    :meth:`ServovalveConfig.single_failure_bound`."""
 
 
 def simulate_servovalve(
@@ -662,6 +679,8 @@ def simulate_servovalve(
         state, out = sv.step(state, np.concatenate([c[k], c[k]]), both)
         y[k], status[k], current[k] = out.y, out.status, out.current
     shut = state.shut_down_at[:batch]
+    c_mid = mid_value_select(c)
+    y_prev = np.concatenate([y0a[None, :], y[:-1, batch:]], axis=0)
     if schedule is not None:
         faulted = schedule.kind != FaultKind.NONE
         tts = np.where(faulted & (shut >= 0), (shut + 1 - schedule.onset) * config.dt, np.nan)
@@ -679,4 +698,5 @@ def simulate_servovalve(
         transient_peak=np.max(np.abs(y[:, :batch] - y[:, batch:]), axis=0, initial=0.0),
         time_to_shutdown=tts,
         false_shutdowns=false.astype(np.int64),
+        fault_free_error_peak=np.max(np.abs(c_mid - y_prev), axis=0, initial=0.0),
     )
