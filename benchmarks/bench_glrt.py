@@ -39,7 +39,8 @@ def delay_table() -> None:
     w, runs, theta = 50, 4000, 60
     cal = calibrate_threshold(GLRDetector(w, 1.0, 1.0), 1e-3, n_runs=4000, n_steps=150, seed=2)
     print(
-        f"\nGLR bias-jump delay (alarm update minus jump update; 0 = the first jumped sample), G = I, W = {w}, threshold "
+        "\nGLR bias-jump delay (alarm update minus jump update; 0 = the first jumped sample), "
+        f"G = I, W = {w}, threshold "
         f"{cal.threshold:.2f} calibrated to 1e-3 per step ({cal.n_samples} samples; chi2 1e-3: "
         f"{cal.per_candidate:.2f}, Bonferroni: {cal.bonferroni:.2f})"
     )
