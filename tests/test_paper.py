@@ -77,9 +77,9 @@ def test_configs_are_frozen_and_checked() -> None:
     cfg = reference_config()
     with pytest.raises(AttributeError):
         cfg.controller.k_u = 1.0  # type: ignore[misc]
-    with pytest.raises(ConfigError, match="controller.harmonics"):
+    with pytest.raises(ConfigError, match=r"controller\.harmonics"):
         ControllerConfig(harmonics=(1, 1))
-    with pytest.raises(ThresholdError, match="plant.m_f"):
+    with pytest.raises(ThresholdError, match=r"plant\.m_f"):
         PlantConfig(m_f=0.0)
 
 

@@ -209,9 +209,11 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
     wide = cfg.replace(controller={"bpf_damping": 0.3})
     wide_poles = closed_loop_poles(wide, solve_hdc_gains(wide).gains)
 
-    notch = {
-        "width_90db_hz": notch_width_hz(cfg, opt.gains, wb, 90.0),
-        "width_40db_hz": notch_width_hz(cfg, opt.gains, wb, 40.0),
+    width_90 = notch_width_hz(cfg, opt.gains, wb, 90.0)
+    width_40 = notch_width_hz(cfg, opt.gains, wb, 40.0)
+    notch: dict[str, Any] = {
+        "width_90db_hz": width_90,
+        "width_40db_hz": width_40,
         "isolation_at_0.5pct_speed_error_db": float(
             isolation_response(cfg, opt.gains, np.array([wb * 1.005]))[0]
         ),
@@ -260,8 +262,8 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
         "notch": notch,
         "notes": [
             "Isolation above 90 dB holds only at the design frequency: the band above 90 dB is "
-            f"{notch['width_90db_hz'] * 1e3:.2g} mHz wide (above 40 dB: "
-            f"{notch['width_40db_hz'] * 1e3:.3g} mHz); a 0.5% rotor speed error leaves "
+            f"{width_90 * 1e3:.2g} mHz wide (above 40 dB: "
+            f"{width_40 * 1e3:.3g} mHz); a 0.5% rotor speed error leaves "
             f"{notch['isolation_at_0.5pct_speed_error_db']:.1f} dB.",
             "The float figures are a measurement floor: images of the DAC staircase pass the "
             "300 Hz filter and alias onto the harmonics at 2 kHz (a 50 Hz filter measures "
