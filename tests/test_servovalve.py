@@ -27,13 +27,17 @@ W1 = 2.0 * np.pi * 21.6
 W2 = 2.0 * W1
 
 
-def harmonic_command(n_steps: int, a1: float, a2: float, p1: float = 0.0, p2: float = 0.0):  # type: ignore[no-untyped-def]
+def harmonic_command(
+    n_steps: int, a1: float, a2: float, p1: float = 0.0, p2: float = 0.0
+) -> np.ndarray:
     """12-bit DAC staircase of a1 sin(w1 t + p1) + a2 sin(w2 t + p2), shape (T,)."""
     t = np.arange(n_steps) * CFG.dt
     return DAC.quantize(a1 * np.sin(W1 * t + p1) + a2 * np.sin(W2 * t + p2))
 
 
-def zoh_response(a: np.ndarray, b: np.ndarray, c_row: np.ndarray, u: np.ndarray, dt: float):  # type: ignore[no-untyped-def]
+def zoh_response(
+    a: np.ndarray, b: np.ndarray, c_row: np.ndarray, u: np.ndarray, dt: float
+) -> np.ndarray:
     """Exact response at the samples of x' = A x + B u with u held over each dt."""
     n = a.shape[0]
     m = np.zeros((n + 1, n + 1))
@@ -48,14 +52,14 @@ def zoh_response(a: np.ndarray, b: np.ndarray, c_row: np.ndarray, u: np.ndarray,
     return out
 
 
-def second_order(cfg: ServovalveConfig):  # type: ignore[no-untyped-def]
+def second_order(cfg: ServovalveConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nominal fault-free model x = [y, q]: the three identical lanes lumped."""
     a = np.array([[0.0, 3.0 * cfg.k_q], [-cfg.k_e / cfg.tau_v, -1.0 / cfg.tau_v]])
     b = np.array([0.0, cfg.k_e / cfg.tau_v])
     return a, b, np.array([1.0, 0.0])
 
 
-def first_order(tau: float):  # type: ignore[no-untyped-def]
+def first_order(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array([[-1.0 / tau]]), np.array([1.0 / tau]), np.array([1.0])
 
 

@@ -219,7 +219,8 @@ class ServovalveConfig:
         """Bound on ``|y - y_fault_free|`` after any one lane failure (N), nominal lanes.
 
         ``fault_free_error`` is the largest servo error ``|c - y|`` (N) of the fault-free run in
-        continuous time, i.e. just after each command update (:attr:`ServoRun.fault_free_error_peak`).
+        continuous time, i.e. just after each command update
+        (:attr:`ServoRun.fault_free_error_peak`).
         With ``u_max = K_e fault_free_error`` the bound is ``(i_max + u_max) / (2 K_e)``
         ``= force_fight_offset + fault_free_error / 2``: the error obeys
         ``e = K_q / (tau_v s^2 + s + 2 K_q K_e) (i_max - u)`` while a hardover fights two good
