@@ -337,6 +337,34 @@ def test_simulated_limit_matches_prediction() -> None:
             assert np.all(err[-1] > 1.0) and np.all(err[-1] > 1.4 * err[1800])
 
 
+def test_settling_before_update_keeps_harmonics_apart() -> None:
+    # Config docstring: with a plant lag, updating right after the window (update_every =
+    # window) lets the transient leak between harmonics and the weaker one suffers near its
+    # limit; waiting 5 lags more (update_every = window + 5 tau / dt) restores the prediction.
+    r = np.exp(1j * np.pi / 4)
+    errs = []
+    for every in (93, 93 + SETTLE):
+        mu = 0.9 * step_size_limit(r, window=93, update_every=every, lag=LAG / DT)
+        _, err, _ = simulate(nominal(mu=mu, update_every=every), r * H, 4000)
+        errs.append(err[-1, 0])
+    assert errs[0][1] > 5 * errs[0][0]
+    np.testing.assert_allclose(errs[1][1], errs[1][0], rtol=0.1)
+
+
+def test_per_sample_update_limit_is_approximate_but_bounds() -> None:
+    # step_size_limit docstring: for update_every < window the model is approximate; 10 % above
+    # its limit the per-sample update diverges, half of it converges.
+    for r in (1.0, np.exp(1j * np.pi / 4)):
+        lim = step_size_limit(r, window=93, update_every=1)
+        for factor, diverges in ((1.1, True), (0.5, False)):
+            cfg = IdentificationConfig(
+                secondary_path=(H[0],), omegas=(OMEGA_B,), mu=factor * lim, update_every=1
+            )
+            _, err, _ = simulate(cfg, r * H[:1], 1500, lag=0.0)
+            e_end, e_mid = err[-1, 0, 0], err[750, 0, 0]
+            assert (e_end > 1.0 and e_end > e_mid) if diverges else (e_end < 0.05)
+
+
 # --------------------------------------------------------------------------------------------
 # Convergence and robustness on the test-double plant
 # --------------------------------------------------------------------------------------------

@@ -343,7 +343,7 @@ def step_size_limit(
         lo_mu = float(mu)
     else:
         return float(hi)
-    for _ in range(50):
+    for _ in range(32):  # the bracket is at most hi / 64 wide: 32 halvings reach 1e-11 hi
         mid = 0.5 * (lo_mu + hi_mu)
         if radius(mid) < 1.0:
             lo_mu = mid
