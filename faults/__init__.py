@@ -9,13 +9,12 @@
 
 from __future__ import annotations
 
-from .inject import ActuatorFaultArrays, CompiledFault, FaultInjector
+from .inject import CompiledFault, FaultInjector
 from .model import KINDS, PLANES, Fault, FaultError, ParamSpec
 
 __all__ = [
     "KINDS",
     "PLANES",
-    "ActuatorFaultArrays",
     "CompiledFault",
     "Fault",
     "FaultError",

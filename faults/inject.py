@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.servovalve import LaneFaults
 
 from .model import Fault, FaultError
 
-__all__ = ["ActuatorFaultArrays", "CompiledFault", "FaultInjector"]
+__all__ = ["CompiledFault", "FaultInjector"]
 
 
 @dataclass(frozen=True)
@@ -43,20 +44,6 @@ class CompiledFault:
     def active(self, t: float) -> BoolArray:
         """Runs in which the fault is present at time ``t``."""
         return np.asarray((t >= self.at) & (t < self.until), dtype=np.bool_)
-
-
-@dataclass(frozen=True)
-class ActuatorFaultArrays:
-    """The servo lanes' faults at one step, each ``(B, 3)``.
-
-    ``hardover`` is -1, 0 or +1; ``drift`` is the coil-current offset accumulated so far (in units
-    of the current limit); ``loss_of_command`` and ``loss_of_supply`` are bool.
-    """
-
-    hardover: FloatArray
-    drift: FloatArray
-    loss_of_command: BoolArray
-    loss_of_supply: BoolArray
 
 
 def _broadcast(a: np.ndarray, batch: int, name: str, label: str) -> FloatArray:
@@ -163,24 +150,29 @@ class FaultInjector:
                 w[:, c] = np.where(a, 0, w[:, c])
         return w
 
-    def actuator(self, t: float) -> ActuatorFaultArrays:
-        """The servo lanes' faults present at ``t``."""
+    def actuator(self, t: float) -> LaneFaults:
+        """The servo lanes' faults present at ``t``, as :class:`triplex.servovalve.LaneFaults`.
+
+        A ``drift`` fault gives its rate (mA/s) while active; the servovalve integrates it into
+        the lane's coil current.
+        """
         b = self.batch
-        hardover = np.zeros((b, 3))
+        hardover = np.zeros((b, 3), dtype=np.int64)
         drift = np.zeros((b, 3))
-        loc = np.zeros((b, 3), dtype=np.bool_)
-        los = np.zeros((b, 3), dtype=np.bool_)
+        flags = {k: np.zeros((b, 3), dtype=np.bool_) for k in _LANE_FLAGS}
         for f in self.faults:
             if f.plane != "actuator":
                 continue
             a = f.active(t)
             c = f.channel
             if f.kind == "hardover":
-                hardover[:, c] = np.where(a, f.params["polarity"], hardover[:, c])
+                pol = f.params["polarity"].astype(np.int64)
+                hardover[:, c] = np.where(a, pol, hardover[:, c])
             elif f.kind == "drift":
-                drift[:, c] = np.where(a, drift[:, c] + f.params["rate"] * (t - f.at), drift[:, c])
-            elif f.kind == "loss_of_command":
-                loc[:, c] |= a
-            elif f.kind == "loss_of_supply":
-                los[:, c] |= a
-        return ActuatorFaultArrays(hardover, drift, loc, los)
+                drift[:, c] = np.where(a, drift[:, c] + f.params["rate"], drift[:, c])
+            else:
+                flags[f.kind][:, c] |= a
+        return LaneFaults(hardover=hardover, drift_rate=drift, batch=b, **flags)
+
+
+_LANE_FLAGS = ("loss_of_command", "open_coil", "loss_of_supply")

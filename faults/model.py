@@ -60,8 +60,9 @@ KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
     },
     "actuator": {
         "hardover": {"polarity": ParamSpec("+1/-1", lo=-1, hi=1, integer=True, nonzero=True)},
-        "drift": {"rate": ParamSpec("A/s", nonzero=True)},
+        "drift": {"rate": ParamSpec("mA/s", nonzero=True)},
         "loss_of_command": {},
+        "open_coil": {},
         "loss_of_supply": {},
     },
 }
@@ -105,9 +106,10 @@ class Fault:
     period). Controller kinds (on the 12-bit gain words the processor sends): ``offset``
     (``size``, LSB), ``stuck`` (sends its word at onset), ``bitflip`` (``bit`` 0-11 inverted),
     ``omission`` (sends nothing; the receivers read 0x000). Actuator kinds (on the servo lane):
-    ``hardover`` (``polarity`` +1/-1: coil current at its limit), ``drift`` (``rate``: coil current
-    ramp, in units of the current limit per second), ``loss_of_command`` (the lane's command
-    reads 0), ``loss_of_supply`` (the lane's servovalve stage delivers no flow).
+    ``hardover`` (``polarity`` +1/-1: coil current at its limit), ``drift`` (``rate``, mA/s: a
+    ramp added to the coil current), ``loss_of_command`` (the lane's amplifier input reads 0),
+    ``open_coil`` (the coil carries no current), ``loss_of_supply`` (the lane's servovalve stage
+    delivers no flow).
 
     >>> f = Fault("sensor", 2, "bias", at=1.0, size=2e-4)
     >>> f.plane, f.channel, f.kind, float(f.at), float(f.params["size"])

@@ -145,7 +145,7 @@ def test_actuator_kinds() -> None:
     )
     a = inj.actuator(2.0)
     assert a.hardover.tolist() == [[-1, 0, 0], [-1, 0, 0]]
-    assert a.drift.tolist() == [[0, 0.5, 0], [0, 0.5, 0]]
+    assert a.drift_rate.tolist() == [[0, 0.5, 0], [0, 0.5, 0]]
     assert a.loss_of_supply.tolist() == [[False, False, True], [False, False, False]]
     assert not a.loss_of_command.any()
 
