@@ -84,7 +84,7 @@ class FaultInjector:
     def reset(self) -> None:
         """Forget what stuck faults froze at."""
         n = len(self.faults)
-        self._held = np.zeros((n, self.batch), dtype=np.float64)
+        self._held: dict[int, FloatArray] = {}
         self._caught = np.zeros((n, self.batch), dtype=np.bool_)
 
     def of_plane(self, plane: str) -> tuple[CompiledFault, ...]:
@@ -92,11 +92,17 @@ class FaultInjector:
         return tuple(f for f in self.faults if f.plane == plane)
 
     def _hold(self, i: int, active: BoolArray, current: FloatArray) -> FloatArray:
-        """Value frozen at the first active step of fault ``i`` (per run)."""
-        first = active & ~self._caught[i]
-        self._held[i] = np.where(first, current, self._held[i])
+        """Value frozen at the first active step of fault ``i`` (per run; ``current`` may have
+        trailing axes, e.g. one value per gain word)."""
+        held = self._held.get(i)
+        if held is None or held.shape != current.shape:
+            held = np.zeros_like(current, dtype=np.float64)
+        a = active.reshape(active.shape + (1,) * (current.ndim - 1))
+        first = a & ~self._caught[i].reshape(a.shape)
+        held = np.where(first, current, held)
+        self._held[i] = held
         self._caught[i] |= active
-        return np.asarray(self._held[i], dtype=np.float64)
+        return np.asarray(held, dtype=np.float64)
 
     def sensor(self, t: float, readings: FloatArray, noise: FloatArray | None = None) -> FloatArray:
         """Readings ``(B, 3)`` (m) with the sensor faults present at ``t`` applied.
@@ -129,25 +135,32 @@ class FaultInjector:
         return x
 
     def controller(self, t: float, words: IntArray, *, bits: int = 12) -> IntArray:
-        """12-bit words ``(B, 3)`` as sent, with the controller faults present at ``t`` applied."""
+        """12-bit words ``(B, ..., 3)`` as sent, with the controller faults at ``t`` applied.
+
+        A fault acts on every word its processor sends (the middle axes, e.g. one word per
+        gain).
+        """
         w = np.array(words, dtype=np.int64, copy=True)
         top = 2**bits - 1
+        extra = (1,) * (w.ndim - 2)
         for i, f in enumerate(self.faults):
             if f.plane != "controller":
                 continue
-            a = f.active(t)
+            active = f.active(t)
+            a = active.reshape(active.shape + extra)
             c = f.channel
+            col = w[..., c]
             if f.kind == "offset":
-                shifted = np.clip(w[:, c] + f.params["size"].astype(np.int64), 0, top)
-                w[:, c] = np.where(a, shifted, w[:, c])
+                size = f.params["size"].astype(np.int64).reshape(a.shape)
+                w[..., c] = np.where(a, np.clip(col + size, 0, top), col)
             elif f.kind == "stuck":
-                held = self._hold(i, a, w[:, c].astype(np.float64)).astype(np.int64)
-                w[:, c] = np.where(a, held, w[:, c])
+                held = self._hold(i, active, col.astype(np.float64)).astype(np.int64)
+                w[..., c] = np.where(a, held, col)
             elif f.kind == "bitflip":
-                mask = np.left_shift(1, f.params["bit"].astype(np.int64))
-                w[:, c] = np.where(a, np.bitwise_xor(w[:, c], mask), w[:, c])
+                mask = np.left_shift(1, f.params["bit"].astype(np.int64)).reshape(a.shape)
+                w[..., c] = np.where(a, np.bitwise_xor(col, mask), col)
             elif f.kind == "omission":
-                w[:, c] = np.where(a, 0, w[:, c])
+                w[..., c] = np.where(a, 0, col)
         return w
 
     def actuator(self, t: float) -> LaneFaults:

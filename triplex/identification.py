@@ -621,9 +621,16 @@ class OnlineIdentifier:
         c = np.clip(g.imag / self._omega, -self.config.c_limits, self.config.c_limits)
         return np.asarray(k + 1j * (c * self._omega), dtype=np.complex128)
 
-    def update(self, ft: ArrayLike, delta: ArrayLike) -> IdentificationResult:
+    def update(
+        self, ft: ArrayLike, delta: ArrayLike, adapt: ArrayLike | None = None
+    ) -> IdentificationResult:
         """Process one sample of ``ft`` (transmitted force) and ``delta`` (relative
-        displacement), each of shape ``(B,)``; return the gains for the next sample."""
+        displacement), each of shape ``(B,)``; return the gains for the next sample.
+
+        ``adapt`` (B,) bool, optional: runs where it is False keep demodulating but do not change
+        their gains at this sample (a caller freezes adaptation while a fault transient is in
+        the window, so that a transient does not send the gains the wrong way).
+        """
         f = as_array(ft, "ft", ndim=1)
         d = as_array(delta, "delta", ndim=1)
         if d.shape != f.shape:
@@ -635,11 +642,16 @@ class OnlineIdentifier:
         est = self._demod.update(np.stack([f, d], axis=1))
         e = est.phasors[:, 0, :]
         dd = est.phasors[:, 1, :]
+        mask = None
+        if adapt is not None:
+            mask = as_array(adapt, "adapt", ndim=1, dtype=np.bool_, finite=False)
+            if mask.shape != f.shape:
+                raise DimensionError(f"adapt: expected shape {f.shape}, got {mask.shape}")
         self._since += 1
         updated = est.ready and self._since >= self._n_update
         if updated:
             self._since = 0
-            self._adapt(e, dd)
+            self._adapt(e, dd, mask)
         return IdentificationResult(
             k_op=self.k_op,
             c_op=self.c_op,
@@ -654,11 +666,13 @@ class OnlineIdentifier:
             updated=bool(updated),
         )
 
-    def _adapt(self, e: ComplexArray, d: ComplexArray) -> None:
+    def _adapt(self, e: ComplexArray, d: ComplexArray, mask: BoolArray | None = None) -> None:
         cfg = self.config
         y = self._h * d  # the force one unit of gain would add, per the model
         power = np.abs(y) ** 2
         active = (np.abs(d) > cfg.min_excitation) & (power > 0.0)
+        if mask is not None:
+            active = active & mask[:, None]
         # residual ratio |E| / |E - Hm g D|: the relative gain error if the model is exact
         uncontrolled = np.abs(e - y * self._g)
         ratio = np.divide(

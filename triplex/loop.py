@@ -446,7 +446,14 @@ class _Identifier:
 
 
 def identification_config(config: LoopConfig, **overrides: Any) -> Any:
-    """The identifier's settings for this loop: secondary path incl. the ``F_t`` filter."""
+    """The identifier's settings for this loop: secondary path incl. the ``F_t`` filter.
+
+    A branch adapts only while its harmonic of ``Delta`` exceeds ``min_excitation`` = 20 um
+    (the paper's 1000 N at ``omega_b`` gives about 1.8 mm; the demodulated noise of 5 um sensors
+    is about 0.6 um): a branch whose harmonic is absent from the disturbance would otherwise
+    adapt on noise alone, dividing by a phasor near zero, and diverge (tested with the single
+    1000 N sine, which has no ``2 omega_b`` component).
+    """
     from .identification import IdentificationConfig
 
     w = np.asarray(config.controller.omegas)
@@ -455,6 +462,7 @@ def identification_config(config: LoopConfig, **overrides: Any) -> Any:
         "secondary_path": tuple(complex(v) for v in h),
         "omegas": tuple(float(v) for v in w),
         "dt": config.controller.dt,
+        "min_excitation": 2e-5,
     }
     kw.update(overrides)
     return IdentificationConfig(**kw)

@@ -412,6 +412,9 @@ class ServovalveOutput(NamedTuple):
     """Monitored lane flows ``supply_k q_k`` (B, 3) (mA-equivalent)."""
     miscompare: BoolArray
     """Lanes that miscompared at this sample (B, 3)."""
+    y_substeps: FloatArray
+    """Mean output force over each integration substep (B, substeps) (N): the force a plant
+    integrated on the same substeps sees (zero-order hold per substep)."""
 
 
 @dataclass(frozen=True)
@@ -557,7 +560,9 @@ class TriplexServovalve:
 
         h = cfg.dt / cfg.substeps
         y, q, qm = state.y, state.q, state.q_model
-        for _ in range(cfg.substeps):
+        y_sub = np.empty((batch, cfg.substeps))
+        for j in range(cfg.substeps):
+            y_start = y
             k1 = self._rates(y, q, qm, u)
             k2 = self._rates(y + 0.5 * h * k1[0], q + 0.5 * h * k1[1], qm + 0.5 * h * k1[2], u)
             k3 = self._rates(y + 0.5 * h * k2[0], q + 0.5 * h * k2[1], qm + 0.5 * h * k2[2], u)
@@ -565,6 +570,8 @@ class TriplexServovalve:
             y = y + (h / 6.0) * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
             q = q + (h / 6.0) * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
             qm = qm + (h / 6.0) * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+            # Mean force over the substep (Simpson: RK4's k's give the slopes at both ends).
+            y_sub[:, j] = 0.5 * (y_start + y) + (h / 12.0) * (k1[0] - k4[0])
         current = self._currents(y, u)
         if cfg.tau_v == 0.0:
             q, qm = current, self._model_current(y, u)
@@ -603,6 +610,7 @@ class TriplexServovalve:
             current=np.where(active, current, 0.0),
             flow=flow,
             miscompare=miscompare,
+            y_substeps=y_sub,
         )
         return new_state, out
 

@@ -1,0 +1,616 @@
+"""The triplex system: three segregated channels around one plant (the paper's figure 14).
+
+Per controller sample ``t_k`` (2 kHz), for a whole batch of runs at once:
+
+1. **Sensor lanes** (plane 1). Channel ``c``'s displacement sensor reads ``Delta(t_k)`` plus its
+   own white noise (per-run stream), the sensor faults of :mod:`faults` act on that reading, and
+   the channel's 12-bit ADC turns it into a word. The three words are exchanged; every channel
+   runs the same :class:`~triplex.sensor_monitor.SensorMonitor` on the same three words and takes
+   its ``selected`` value (the mid value of the three, or the mean of the two left after an
+   isolation). Because the three copies see identical words and are deterministic, triplex
+   evaluates the monitor once per run and gives its result to all three channels; when channels
+   run in separate processes (or receive different words, as in Byzantine injection) each will
+   run its own copy: the monitor is already batched, so that is one more batch axis.
+2. **Processors** (plane 2). Each channel's processor runs its own
+   :class:`~triplex.identification.OnlineIdentifier` (its own state, batch ``3B``) on the
+   measured transmitted force and the selected ``Delta``, starting from the model-based HDC gains
+   (:func:`~triplex.control.solve_hdc_gains`). It sends ``K_op, C_op`` of every harmonic as
+   12-bit words (:class:`GainCodec`); the controller faults act on those words. A
+   :class:`~triplex.voting.MajorityVoter` per gain word selects one value that goes identically
+   to all three channels.
+3. **Controllers**. Each channel's controller (HDC with the voted gains, CDC, G3, its own BPF
+   states; batch ``3B``) gives the channel's command, which its 12-bit DAC turns into a word.
+4. **Servo lanes** (plane 3). The three command words drive the three lanes of the
+   :class:`~triplex.servovalve.TriplexServovalve` (each lane takes the mid value of the three),
+   with the actuator faults acting on the lanes; the lane monitor shuts a bad lane down.
+5. **Plant**. The servovalve's force ``U`` and the disturbance ``F_d`` drive the two-mass plant
+   of eq. 1-2, integrated exactly on the servovalve's substeps (``U`` and ``F_d`` held over each
+   substep).
+
+Only 12-bit words cross between channels (sensor words, gain words, command words); every other
+array is one channel's own state.
+
+Gain words. A 12-bit word over the full range of a gain would limit the notch: a step of
+``1/4096`` of the range leaves a residual transmitted force of order ``LSB * |Delta|``. The words
+therefore carry the gain relative to the model-based design value, ``g = g_ref (1 + x span)``
+with ``x`` in ``[-1, 1)`` coded in offset binary (``span = 0.5`` by default: +/-50 % of the design
+gain, one LSB is 0.024 % of it). The identifier cannot be voted outside that window: the words
+saturate, which also bounds what a runaway processor can command.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from faults import Fault, FaultInjector
+
+from ._arrays import FloatArray, IntArray, check_int, check_positive
+from .config import LoopConfig, reference_config
+from .control import DiscreteController, solve_hdc_gains
+from .errors import ConfigError, ScenarioError
+from .identification import IdentificationConfig, OnlineIdentifier
+from .loop import Disturbance, Harmonic, Manoeuvre, identification_config
+from .loop import measurement_filter_response as _filter_response
+from .parity import isolate
+from .plant import N_STATES, continuous_matrices
+from .quantizer import Quantizer
+from .sensor_monitor import SensorMonitor, SensorMonitorConfig, SensorStatus
+from .servovalve import ServoStatus, ServovalveConfig, TriplexServovalve
+from .voting import MajorityVoter, VoterStatus
+
+__all__ = [
+    "PLANES",
+    "GainCodec",
+    "SimulationResult",
+    "SystemConfig",
+    "reference_system",
+    "simulate",
+]
+
+PLANES = ("sensor", "controller", "actuator")
+
+OMEGA_B = 135.72
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """The triplex system: the loop, the three planes' monitors and the gain words.
+
+    ``loop`` is the closed-loop reference configuration (:func:`triplex.config.reference_config`);
+    ``monitor`` plane 1's sensor monitor; ``servo`` plane 3's triplex servovalve (its ``dt`` must
+    be the controller period; its ``substeps`` are also the plant's integration substeps);
+    ``voter_threshold`` (LSB) and ``voter_persistence`` (frames) plane 2's voting node on the gain
+    words; ``gain_bits`` and ``gain_span`` the gain words (see the module docstring);
+    ``identify`` runs the on-line identification in each processor (else the processors send the
+    design gains) from ``identify_after`` seconds on (the start-up transient from rest would
+    otherwise leak into the demodulated phasors and send the first updates the wrong way);
+    a processor also freezes its adaptation for ``identify_hold`` seconds after any plane flags
+    anything (a fault transient in the demodulation window would send the gains the wrong way;
+    measured: a hardover without the hold leaves 3.6 N at omega_b 0.25-0.5 s later);
+    ``identification`` overrides its settings.
+    """
+
+    loop: LoopConfig = field(default_factory=reference_config)
+    monitor: SensorMonitorConfig = field(default_factory=SensorMonitorConfig)
+    servo: ServovalveConfig = field(default_factory=ServovalveConfig)
+    voter_threshold: float = 24.0
+    voter_persistence: int = 4
+    gain_bits: int = 12
+    gain_span: float = 0.5
+    identify: bool = True
+    identify_after: float = 0.3
+    identify_hold: float = 0.25
+    identification: IdentificationConfig | None = None
+
+    def __post_init__(self) -> None:
+        for name, kind in (
+            ("loop", LoopConfig),
+            ("monitor", SensorMonitorConfig),
+            ("servo", ServovalveConfig),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"{name}: expected a {kind.__name__}")
+        dt = self.loop.controller.dt
+        if not math.isclose(self.servo.dt, dt, rel_tol=1e-9):
+            raise ConfigError(
+                f"servo.dt: expected the controller period {dt} s, got {self.servo.dt}"
+            )
+        if not math.isclose(self.monitor.dt, dt, rel_tol=1e-9):
+            raise ConfigError(
+                f"monitor.dt: expected the controller period {dt} s, got {self.monitor.dt}"
+            )
+        if self.loop.sensors.count != 3:
+            raise ConfigError(
+                "loop.sensors.count: the triplex system has 3 sensors, got "
+                f"{self.loop.sensors.count}"
+            )
+        check_positive(self.voter_threshold, "voter_threshold")
+        check_int(self.voter_persistence, "voter_persistence", 1)
+        check_int(self.gain_bits, "gain_bits", 2, 16)
+        span = check_positive(self.gain_span, "gain_span")
+        if span > 10.0:
+            raise ConfigError(
+                f"gain_span: expected a fraction of the design gain <= 10, got {span}"
+            )
+        if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
+            raise ConfigError(
+                f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"
+            )
+        if not (math.isfinite(self.identify_after) and self.identify_after >= 0.0):
+            raise ConfigError(
+                f"identify_after: expected a time >= 0 (s), got {self.identify_after!r}"
+            )
+        if self.identification is not None and not isinstance(
+            self.identification, IdentificationConfig
+        ):
+            raise ConfigError("identification: expected an IdentificationConfig or None")
+
+
+def reference_system() -> SystemConfig:
+    """The reference triplex system: the paper's loop with the three planes' default monitors.
+
+    >>> s = reference_system()
+    >>> s.loop.controller.rate_hz, s.voter_threshold, s.servo.confirmation_time
+    (2000.0, 24.0, 0.01)
+    >>> import dataclasses
+    >>> dataclasses.replace(s, voter_persistence=8).voter_persistence
+    8
+    """
+    return SystemConfig()
+
+
+@dataclass(frozen=True)
+class GainCodec:
+    """The 12-bit words a processor sends for its HDC gains, relative to the design gains.
+
+    ``reference`` (n, 2) are the design ``[K_op, C_op]`` per harmonic; a word codes
+    ``x = (g / g_ref - 1) / span`` over ``[-1, 1)`` in offset binary.
+
+    >>> c = GainCodec(np.array([[-1.0e5, -800.0]]), span=0.5, bits=12)
+    >>> w = c.encode(np.array([[[-1.0e5, -800.0]]]))
+    >>> w.tolist(), c.decode(w).tolist()
+    ([[[2048, 2048]]], [[[-100000.0, -800.0]]])
+    """
+
+    reference: FloatArray
+    span: float = 0.5
+    bits: int = 12
+
+    @property
+    def quantizer(self) -> Quantizer:
+        """The offset-binary quantizer of the normalised gain."""
+        return Quantizer(bits=self.bits, full_scale=1.0)
+
+    @property
+    def scale(self) -> FloatArray:
+        """Gain per unit of ``x``: ``span * |g_ref|`` (1 where the design gain is 0)."""
+        mag = np.abs(self.reference)
+        return np.asarray(self.span * np.where(mag > 0, mag, 1.0), dtype=np.float64)
+
+    def encode(self, gains: FloatArray) -> IntArray:
+        """Gains ``(..., n, 2)`` to words of the same shape (saturating)."""
+        return self.quantizer.encode((gains - self.reference) / self.scale)
+
+    def decode(self, words: Any) -> FloatArray:
+        """Words (integers, or the voter's float output in word units) back to gains."""
+        q = self.quantizer
+        w = np.asarray(words, dtype=np.float64)
+        return np.asarray(self.reference + self.scale * (w - q.mid_word) * q.lsb)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """What :func:`simulate` returns.
+
+    ``metrics`` maps each metric name to an array over runs ``(B,)`` (see :func:`simulate`);
+    ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
+    ``seeds`` and ``faults`` are what was simulated.
+    """
+
+    metrics: dict[str, FloatArray]
+    seeds: tuple[int, ...]
+    faults: tuple[Fault, ...]
+    duration: float
+    traces: dict[str, FloatArray] = field(default_factory=dict)
+
+    def run(self, i: int) -> dict[str, float]:
+        """The metrics of run ``i`` as plain floats."""
+        return {k: float(v[i]) for k, v in self.metrics.items()}
+
+
+class _Streams:
+    """Per-run standard normal streams, drawn in time blocks (one generator per run)."""
+
+    def __init__(self, seeds: Sequence[int], width: int, block: int = 512) -> None:
+        self._gens = [
+            np.random.default_rng(np.random.SeedSequence(int(s)).spawn(2)[0]) for s in seeds
+        ]
+        self._fault_gens = [
+            np.random.default_rng(np.random.SeedSequence(int(s)).spawn(2)[1]) for s in seeds
+        ]
+        self.width = width
+        self.block = block
+        self._k0 = 0
+        self._buf = np.zeros((0, len(seeds), width))
+        self._fbuf = np.zeros((0, len(seeds), width))
+
+    def draw(self, k: int) -> tuple[FloatArray, FloatArray]:
+        """Sensor-noise and fault-noise draws ``(B, width)`` for step ``k`` (k increasing)."""
+        i = k - self._k0
+        if i >= self._buf.shape[0]:
+            self._k0 = k
+            i = 0
+            n = self.block
+            # One call per run and block: setup cost, not a loop over runs per time step.
+            self._buf = np.stack([g.standard_normal((n, self.width)) for g in self._gens], 1)
+            self._fbuf = np.stack([g.standard_normal((n, self.width)) for g in self._fault_gens], 1)
+        return self._buf[i], self._fbuf[i]
+
+
+def _disturbance(disturbance: Any) -> Disturbance:
+    if disturbance is None:
+        return Disturbance.sine(1000.0, OMEGA_B)
+    if isinstance(disturbance, Disturbance):
+        return disturbance
+    if isinstance(disturbance, Harmonic | Manoeuvre):
+        disturbance = [disturbance]
+    harmonics: list[Harmonic] = []
+    manoeuvre: Manoeuvre | None = None
+    for i, d in enumerate(disturbance):
+        if isinstance(d, Harmonic):
+            harmonics.append(d)
+        elif isinstance(d, Manoeuvre):
+            if manoeuvre is not None:
+                raise ScenarioError(f"disturbance[{i}]: at most one Manoeuvre")
+            manoeuvre = d
+        else:
+            raise ScenarioError(
+                f"disturbance[{i}]: expected Harmonic or Manoeuvre, got {type(d).__name__}"
+            )
+    return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
+
+
+def _plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Exact ZOH matrices of the plant over one substep ``h`` with ``U`` an external input.
+
+    The plant's own actuator state (index 4) is frozen (zero row): the system writes the
+    servovalve's force there before each substep, so the other states integrate with ``U``
+    held exactly.
+    """
+    a, b, c = continuous_matrices(cfg.plant)
+    a = a.copy()
+    a[4, :] = 0.0
+    bd = b[:, 1:2]
+    n = N_STATES
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n] = a * h
+    big[:n, n:] = bd * h
+    e = scipy.linalg.expm(big)
+    return np.asarray(e[:n, :n]), np.asarray(e[:n, n]), c
+
+
+def _windowed_fit(
+    y: FloatArray, t: FloatArray, omega: float, t0: FloatArray, t1: FloatArray
+) -> FloatArray:
+    """Least-squares amplitude of ``omega`` in ``y`` (B, T) over per-run windows ``[t0, t1)``.
+
+    Fits an offset, a cosine and a sine; NaN where the window holds fewer than two periods.
+    """
+    mask = (t[None, :] >= t0[:, None]) & (t[None, :] < t1[:, None])
+    basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=0)  # (3, T)
+    gram = np.einsum("it,jt,bt->bij", basis, basis, mask.astype(np.float64))
+    rhs = np.einsum("it,bt->bi", basis, np.where(mask, y, 0.0))
+    enough = (t1 - t0) >= 2.0 * (2.0 * math.pi / omega)
+    gram = np.where(enough[:, None, None], gram, np.eye(3))
+    coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
+    amp = np.hypot(coef[:, 1], coef[:, 2])
+    return np.asarray(np.where(enough, amp, np.nan))
+
+
+def _whole_periods(t0: FloatArray, t1: FloatArray, omega: float) -> FloatArray:
+    period = 2.0 * math.pi / omega
+    n = np.floor((t1 - t0) / period)
+    return np.asarray(t0 + n * period)
+
+
+def simulate(
+    system: SystemConfig,
+    faults: Sequence[Fault] = (),
+    duration: float = 3.0,
+    seeds: Sequence[int] = (0,),
+    disturbance: Any = None,
+    traces: bool = False,
+) -> SimulationResult:
+    """Run a batch of the triplex system, one run per seed, and measure what faults did.
+
+    ``faults`` is a list of :class:`faults.Fault` (times and sizes may be arrays over runs);
+    ``disturbance`` a list of :class:`~triplex.loop.Harmonic` and at most one
+    :class:`~triplex.loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
+
+    Metrics (arrays over runs), per plane ``p`` and channel ``c`` (1-3):
+
+    - ``p.c.detected_at`` (s, NaN if never): first sample at which the plane's monitor flagged
+      channel ``c`` (sensor: the two pairs containing it alarmed; controller: a miscompare of
+      one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
+    - ``p.c.isolated`` (0/1) and ``p.c.isolated_at`` (s, NaN): latched isolation / shutdown;
+    - ``p.c.false_alarms``: times the plane flagged channel ``c`` while no fault of that plane
+      and channel had begun;
+    - ``p.status`` (final status code of the plane: :class:`~triplex.sensor_monitor.SensorStatus`,
+      :class:`~triplex.voting.VoterStatus` (the worst over the gain words),
+      :class:`~triplex.servovalve.ServoStatus`) and ``p.failed_at`` (s, NaN): when the plane
+      declared it could no longer vouch for its output;
+    - ``isolation_db``: ``20 log10(|F_d| / |F_t|)`` at ``omega_b`` over the whole periods in the
+      last 0.5 s (``F_t`` after the 300 Hz measurement filter, whose gain is divided out);
+    - for each fault ``f`` (named ``plane.channel.kind``): ``f.isolation_db_before`` over whole
+      periods in the 0.25 s before its onset, ``f.isolation_db_after`` from 0.3 s after its onset
+      to the next fault's onset (or the end); ``f.peak_force_n``, the peak ``|F_t|`` (raw) in
+      the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at``;
+    - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
+      ``peak_displacement_m``: peak ``|Delta|`` over the run.
+
+    A batch of runs gives, run for run, exactly the numbers of the same seeds run alone.
+    """
+    if not isinstance(system, SystemConfig):
+        raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
+    duration = check_positive(duration, "duration")
+    seeds_t = tuple(int(s) for s in seeds)
+    if not seeds_t:
+        raise ConfigError("seeds: expected at least one seed")
+    fault_list = tuple(faults)
+    batch = len(seeds_t)
+    injector = FaultInjector(fault_list, batch)
+    dist = _disturbance(disturbance)
+
+    cfg = system.loop
+    cc = cfg.controller
+    dt = cc.dt
+    n_steps = round(duration / dt)
+    if n_steps < 2:
+        raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
+    m = system.servo.substeps
+    h = dt / m
+    phi_h, gam_d, cmat = _plant_substep(cfg, h)
+    phi_t = phi_h.T
+
+    n_br = len(cc.harmonics)
+    design = solve_hdc_gains(cfg)
+    codec = GainCodec(design.gains, span=system.gain_span, bits=system.gain_bits)
+    cv = cfg.converters
+    adc = Quantizer(cv.adc_bits, cv.adc_full_scale)
+    dac = Quantizer(cv.dac_bits, cv.dac_full_scale)
+    noise_std = cfg.sensors.noise_std
+
+    monitor = SensorMonitor(system.monitor)
+    voter = MajorityVoter(system.voter_threshold, system.voter_persistence, bits=system.gain_bits)
+    ctrl = DiscreteController(cc)
+    servo = TriplexServovalve(system.servo)
+    ident: OnlineIdentifier | None = None
+    if system.identify:
+        icfg = system.identification or identification_config(cfg)
+        ident = OnlineIdentifier(icfg)
+        ident.reset(
+            3 * batch,
+            k_op=np.tile(design.k_op, (3 * batch, 1)),
+            c_op=np.tile(design.c_op, (3 * batch, 1)),
+        )
+    streams = _Streams(seeds_t, 3)
+
+    x = np.zeros((batch, N_STATES))
+    xc = ctrl.initial_state(3 * batch)
+    sv = servo.initial_state(batch)
+    own = np.broadcast_to(design.gains, (batch, 3, n_br, 2)).copy()  # each processor's gains
+    voted = np.broadcast_to(design.gains, (batch, n_br, 2)).copy()
+
+    t = np.arange(n_steps, dtype=np.float64) * dt
+    t_sub = t[:, None] + (np.arange(m) + 0.5) * h
+    fd_sub = dist.force(t_sub, cfg.plant.m_r)  # (T, m), the same in every run
+
+    # Per-step records for the metrics.
+    first_flag = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
+    iso_at = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
+    false_alarms = {p: np.zeros((batch, 3), dtype=np.int64) for p in PLANES}
+    prev_flag = {p: np.zeros((batch, 3), dtype=np.bool_) for p in PLANES}
+    failed_at = {p: np.full(batch, -1, dtype=np.int64) for p in PLANES}
+    onset = {p: np.full((batch, 3), np.inf) for p in PLANES}
+    for f in injector.faults:
+        onset[f.plane][:, f.channel] = np.minimum(onset[f.plane][:, f.channel], f.at)
+    ft_raw = np.empty((batch, n_steps))
+    ft_filt = np.empty((batch, n_steps))
+    delta_tr = np.empty((batch, n_steps))
+    keep = traces
+    u_tr = np.empty((batch, n_steps)) if keep else None
+    cmd_tr = np.empty((batch, n_steps, 3)) if keep else None
+    sensor_status = np.zeros(batch, dtype=np.int64)
+    voter_status = np.zeros(batch, dtype=np.int64)
+    servo_status = np.zeros(batch, dtype=np.int64)
+    words_per = n_br * 2
+    hold_until = np.zeros(batch)  # identification frozen until then (after any flag)
+
+    def record_flags(plane: str, k: int, flag: np.ndarray, isolated_idx: np.ndarray) -> None:
+        new = flag & (first_flag[plane] < 0)
+        first_flag[plane] = np.where(new, k, first_flag[plane])
+        rising = flag & ~prev_flag[plane]
+        false_alarms[plane] += rising & (t[k] < onset[plane])
+        prev_flag[plane] = flag
+        iso_at[plane] = np.where((iso_at[plane] < 0) & (isolated_idx >= 0), k, iso_at[plane])
+
+    for k in range(n_steps):
+        tk = t[k]
+        y = x @ cmat.T  # delta, delta', f_t, f_t filtered, u, x_r, x_f
+        delta = y[:, 0]
+        ft_raw[:, k] = y[:, 2]
+        ft_filt[:, k] = y[:, 3]
+        delta_tr[:, k] = delta
+        noise, fnoise = streams.draw(k)
+
+        # 1. Sensor lanes -> 12-bit words -> the monitor (plane 1).
+        lanes = delta[:, None] + noise_std * noise
+        lanes = injector.sensor(tk, lanes, fnoise)
+        readings = adc.quantize(lanes)
+        mon = monitor.update(readings)
+        selected = mon.selected
+        pa = mon.pair_alarm  # pairs (1,2), (2,3), (3,1)
+        sflag = np.stack([pa[:, 0] & pa[:, 2], pa[:, 0] & pa[:, 1], pa[:, 1] & pa[:, 2]], axis=1)
+        record_flags("sensor", k, sflag, np.where(mon.isolated, 1, -1))
+        sensor_status = mon.status
+        failed_at["sensor"] = np.where(
+            (failed_at["sensor"] < 0) & (mon.status == SensorStatus.FAILED), k, failed_at["sensor"]
+        )
+
+        # 2. Processors: identification, gain words, faults on the words, voting (plane 2).
+        f_meas = y[:, 3]
+        if ident is not None and tk >= system.identify_after:
+            adapt = np.repeat(tk >= hold_until, 3)
+            r = ident.update(np.repeat(f_meas, 3), np.repeat(selected, 3), adapt)
+            own = np.stack([r.k_op, r.c_op], axis=-1).reshape(batch, 3, n_br, 2)
+        words = codec.encode(own)  # (B, 3, n, 2)
+        words = words.reshape(batch, 3, words_per).transpose(0, 2, 1)  # (B, words, 3)
+        words = injector.controller(tk, words, bits=system.gain_bits)
+        vote = voter.vote(words.reshape(batch * words_per, 3))
+        voted = codec.decode(vote.output.reshape(batch, n_br, 2))
+        lk = np.asarray(isolate(vote.flags).reshape(batch, words_per, 3).any(axis=1))
+        viso = vote.isolated.reshape(batch, words_per, 3).any(axis=1)
+        record_flags("controller", k, lk, np.where(viso, 1, -1))
+        vst = vote.status.reshape(batch, words_per).max(axis=1)
+        voter_status = vst
+        failed_at["controller"] = np.where(
+            (failed_at["controller"] < 0) & (vst == VoterStatus.FAILED), k, failed_at["controller"]
+        )
+
+        # 3. Each channel's controller with the voted gains, then its 12-bit DAC.
+        g3 = np.repeat(voted, 3, axis=0)
+        xc, command = ctrl.step(xc, np.repeat(selected, 3), g3)
+        commands = dac.quantize(command.reshape(batch, 3))
+
+        # 4. Servo lanes (plane 3).
+        lane_faults = injector.actuator(tk)
+        sv, out = servo.step(sv, commands, lane_faults)
+        record_flags("actuator", k, out.miscompare, np.where(out.active, -1, 1))
+        servo_status = out.status
+        failed_at["actuator"] = np.where(
+            (failed_at["actuator"] < 0) & (out.status == ServoStatus.FAILED),
+            k,
+            failed_at["actuator"],
+        )
+
+        event = sflag.any(axis=1) | pa.any(axis=1) | lk.any(axis=1) | out.miscompare.any(axis=1)
+        hold_until = np.where(event, tk + system.identify_hold, hold_until)
+
+        # 5. Plant over the servovalve's substeps.
+        for j in range(m):
+            x[:, 4] = out.y_substeps[:, j]
+            x = x @ phi_t + fd_sub[k, j] * gam_d
+        if u_tr is not None and cmd_tr is not None:
+            u_tr[:, k] = out.y
+            cmd_tr[:, k] = commands
+
+    metrics = _metrics(
+        system,
+        injector,
+        t,
+        ft_raw,
+        ft_filt,
+        delta_tr,
+        first_flag,
+        iso_at,
+        false_alarms,
+        failed_at,
+        {"sensor": sensor_status, "controller": voter_status, "actuator": servo_status},
+        dist,
+        duration,
+    )
+    tr: dict[str, FloatArray] = {}
+    if keep:
+        tr = {
+            "t": t,
+            "f_t": ft_raw,
+            "f_t_filtered": ft_filt,
+            "delta": delta_tr,
+            "f_d": dist.force(t, cfg.plant.m_r),
+        }
+        if u_tr is not None and cmd_tr is not None:
+            tr["u"] = u_tr
+            tr["commands"] = cmd_tr
+    return SimulationResult(
+        metrics=metrics, seeds=seeds_t, faults=fault_list, duration=duration, traces=tr
+    )
+
+
+def _metrics(
+    system: SystemConfig,
+    injector: FaultInjector,
+    t: FloatArray,
+    ft_raw: FloatArray,
+    ft_filt: FloatArray,
+    delta: FloatArray,
+    first_flag: dict[str, IntArray],
+    iso_at: dict[str, IntArray],
+    false_alarms: dict[str, IntArray],
+    failed_at: dict[str, IntArray],
+    status: dict[str, IntArray],
+    dist: Disturbance,
+    duration: float,
+) -> dict[str, FloatArray]:
+    cfg = system.loop
+    dt = cfg.controller.dt
+    wb = cfg.controller.omega_b
+    batch = ft_raw.shape[0]
+
+    def when(idx: np.ndarray) -> FloatArray:
+        return np.asarray(np.where(idx >= 0, idx * dt, np.nan), dtype=np.float64)
+
+    out: dict[str, FloatArray] = {}
+    for p in PLANES:
+        for c in range(3):
+            out[f"{p}.{c + 1}.detected_at"] = when(first_flag[p][:, c])
+            out[f"{p}.{c + 1}.isolated"] = (iso_at[p][:, c] >= 0).astype(np.float64)
+            out[f"{p}.{c + 1}.isolated_at"] = when(iso_at[p][:, c])
+            out[f"{p}.{c + 1}.false_alarms"] = false_alarms[p][:, c].astype(np.float64)
+        out[f"{p}.status"] = status[p].astype(np.float64)
+        out[f"{p}.failed_at"] = when(failed_at[p])
+
+    # Isolation at omega_b, F_t after the measurement filter (its gain divided out).
+    gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
+    fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
+    fd_amp *= float(dist.level(np.array([duration]))[0])
+
+    def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
+        t1w = _whole_periods(t0, t1, wb)
+        amp = _windowed_fit(ft_filt, t, wb, t0, t1w) / gain
+        if fd_amp <= 0:
+            return np.full(batch, np.nan)
+        with np.errstate(divide="ignore"):
+            return np.asarray(20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300)))
+
+    end = np.full(batch, t[-1] + dt)
+    out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
+
+    onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in injector.faults]
+    first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
+    absf = np.abs(ft_raw)
+    after_first = t[None, :] >= first[:, None]
+    peak = np.where(after_first, absf, -np.inf).max(axis=1)
+    out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
+    out["peak_displacement_m"] = np.abs(delta).max(axis=1)
+
+    for i, f in enumerate(injector.faults):
+        later = [o for j, o in enumerate(onsets) if j != i]
+        nxt = np.full(batch, np.inf)
+        for o in later:
+            nxt = np.where((o > f.at) & (o < nxt), o, nxt)
+        stop = np.minimum(nxt, end)
+        out[f"{f.label}.isolation_db_before"] = np.where(
+            f.at >= 0.3, iso(f.at - 0.25, np.minimum(f.at, end)), np.nan
+        )
+        out[f"{f.label}.isolation_db_after"] = iso(f.at + 0.3, stop)
+        window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
+        pk = np.where(window, absf, -np.inf).max(axis=1)
+        out[f"{f.label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
+        out[f"{f.label}.detection_delay"] = out[f"{f.plane}.{f.channel + 1}.detected_at"] - f.at
+    return out
