@@ -68,15 +68,19 @@ KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
 }
 
 
-def _check_value(name: str, value: Any, spec: ParamSpec, where: str) -> np.ndarray:
+def _check_value(
+    name: str, value: Any, spec: ParamSpec, where: str, *, allow_inf: bool = False
+) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise FaultError(f"{where}: {name} expected a number ({spec.unit}), got {value!r}") from e
     if a.ndim > 1:
         raise FaultError(f"{where}: {name} expected a scalar or an array over runs (B,)")
-    if not np.all(np.isfinite(a)):
+    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
         raise FaultError(f"{where}: {name} expected finite values ({spec.unit})")
+    if allow_inf and np.any(a == -np.inf):
+        raise FaultError(f"{where}: {name} expected a time or +inf (never), got -inf")
     if spec.integer and not np.all(a == np.round(a)):
         raise FaultError(f"{where}: {name} expected an integer ({spec.unit}), got {value!r}")
     if spec.lo is not None and np.any(a < spec.lo):
@@ -97,7 +101,9 @@ class Fault:
 
     ``plane`` is ``sensor``, ``controller`` or ``actuator``; ``channel`` 1..3; ``kind`` one of
     :data:`KINDS` for that plane; ``at`` the onset time (s) and ``until`` the end (s, None for
-    permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs.
+    permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs; an
+    ``at`` of ``inf`` means the fault never happens in that run (one list of faults can then give
+    every run of a batch its own fault).
 
     Sensor kinds (on the channel's displacement reading, before its 12-bit ADC): ``bias``
     (``size``, m), ``zero`` (reads 0), ``stuck`` (reads its value at onset), ``drift`` (``rate``,
@@ -165,10 +171,10 @@ class Fault:
                 checked[name] = np.asarray(spec.default, dtype=np.float64)
             else:
                 checked[name] = _check_value(name, params[name], spec, where)
-        at_a = _check_value("at", at, ParamSpec("s", lo=0.0), where)
+        at_a = _check_value("at", at, ParamSpec("s", lo=0.0), where, allow_inf=True)
         until_a = None
         if until is not None:
-            until_a = _check_value("until", until, ParamSpec("s", lo=0.0), where)
+            until_a = _check_value("until", until, ParamSpec("s", lo=0.0), where, allow_inf=True)
             if np.any(
                 np.broadcast_to(until_a, np.broadcast_shapes(until_a.shape, at_a.shape)) <= at_a
             ):

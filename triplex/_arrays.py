@@ -71,3 +71,20 @@ def check_int(value: int, name: str, lo: int, hi: int | None = None) -> int:
         rng = f">= {lo}" if hi is None else f"in {lo}..{hi}"
         raise ConfigError(f"{name}: expected an integer {rng}, got {v}")
     return v
+
+
+def row_matmul(x: FloatArray, m: FloatArray) -> FloatArray:
+    """``x @ m.T`` for a batch ``x`` (B, n) and a matrix ``m`` (p, n), row by row.
+
+    BLAS picks different kernels (and summation orders) for different batch sizes, so
+    ``x @ m.T`` of one run can differ in the last bits from the same run inside a batch. This
+    product sums each row in the same order whatever ``B`` is: a run gives bit-identical numbers
+    alone or in a batch. For the small matrices of a step function it costs little.
+    """
+    return np.asarray((x[:, None, :] * m[None, :, :]).sum(axis=-1), dtype=np.float64)
+
+
+def row_dot(x: FloatArray, v: FloatArray) -> FloatArray:
+    """``x @ v`` for a batch ``x`` (B, n) and a vector ``v`` (n,), row by row (see
+    :func:`row_matmul`)."""
+    return np.asarray((x * v[None, :]).sum(axis=-1), dtype=np.float64)

@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_int
+from ._arrays import FloatArray, as_array, check_int, row_dot, row_matmul
 from .config import ControllerConfig, LoopConfig, PlantConfig
 from .errors import ConfigError, DimensionError
 
@@ -178,9 +178,13 @@ class DiscreteController:
         self, state: FloatArray, delta: FloatArray, gains: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """One sample (unchecked fast path of :func:`controller_step`)."""
-        y = np.einsum("bs,nks->bnk", state, self.cy) + delta[:, None, None] * self.dy
-        command = state @ self.cb + self.db * delta + np.einsum("bnk,bnk->b", gains, y)
-        new = state @ self.a.T + delta[:, None] * self.b
+        # Row-by-row products (not BLAS): a run gives bit-identical numbers alone or in a batch.
+        n = self.cy.shape[0]
+        y = row_matmul(state, self.cy.reshape(2 * n, -1)).reshape(-1, n, 2)
+        y = y + delta[:, None, None] * self.dy
+        hdc = (gains * y).reshape(state.shape[0], 2 * n).sum(axis=-1)
+        command = row_dot(state, self.cb) + self.db * delta + hdc
+        new = row_matmul(state, self.a) + delta[:, None] * self.b
         return new, command
 
     def frequency_response(self, omega: ArrayLike) -> ControllerResponse:

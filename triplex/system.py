@@ -50,7 +50,7 @@ import scipy.linalg
 
 from faults import Fault, FaultInjector
 
-from ._arrays import FloatArray, IntArray, check_int, check_positive
+from ._arrays import FloatArray, IntArray, check_int, check_positive, row_matmul
 from .config import LoopConfig, reference_config
 from .control import DiscreteController, solve_hdc_gains
 from .errors import ConfigError, ScenarioError
@@ -351,6 +351,8 @@ def simulate(
       periods in the 0.25 s before its onset, ``f.isolation_db_after`` from 0.3 s after its onset
       to the next fault's onset (or the end); ``f.peak_force_n``, the peak ``|F_t|`` (raw) in
       the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at``;
+    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (every channel commands
+      zero force) because plane 1 detected a second sensor fault it could not locate;
     - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
       ``peak_displacement_m``: peak ``|Delta|`` over the run.
 
@@ -376,7 +378,6 @@ def simulate(
     m = system.servo.substeps
     h = dt / m
     phi_h, gam_d, cmat = _plant_substep(cfg, h)
-    phi_t = phi_h.T
 
     n_br = len(cc.harmonics)
     design = solve_hdc_gains(cfg)
@@ -431,6 +432,7 @@ def simulate(
     servo_status = np.zeros(batch, dtype=np.int64)
     words_per = n_br * 2
     hold_until = np.zeros(batch)  # identification frozen until then (after any flag)
+    failsafe_at = np.full(batch, -1, dtype=np.int64)
 
     def record_flags(plane: str, k: int, flag: np.ndarray, isolated_idx: np.ndarray) -> None:
         new = flag & (first_flag[plane] < 0)
@@ -442,7 +444,7 @@ def simulate(
 
     for k in range(n_steps):
         tk = t[k]
-        y = x @ cmat.T  # delta, delta', f_t, f_t filtered, u, x_r, x_f
+        y = row_matmul(x, cmat)  # delta, delta', f_t, f_t filtered, u, x_r, x_f
         delta = y[:, 0]
         ft_raw[:, k] = y[:, 2]
         ft_filt[:, k] = y[:, 3]
@@ -466,7 +468,7 @@ def simulate(
         # 2. Processors: identification, gain words, faults on the words, voting (plane 2).
         f_meas = y[:, 3]
         if ident is not None and tk >= system.identify_after:
-            adapt = np.repeat(tk >= hold_until, 3)
+            adapt = np.repeat((tk >= hold_until) & (failsafe_at < 0), 3)
             r = ident.update(np.repeat(f_meas, 3), np.repeat(selected, 3), adapt)
             own = np.stack([r.k_op, r.c_op], axis=-1).reshape(batch, 3, n_br, 2)
         words = codec.encode(own)  # (B, 3, n, 2)
@@ -486,6 +488,14 @@ def simulate(
         # 3. Each channel's controller with the voted gains, then its 12-bit DAC.
         g3 = np.repeat(voted, 3, axis=0)
         xc, command = ctrl.step(xc, np.repeat(selected, 3), g3)
+        # Fail-passive: once plane 1 cannot vouch for Delta (a second sensor fault it can
+        # detect but not locate), every channel commands zero force: the actuator holds U = 0
+        # and the elastomeric mount isolates passively (explicit: system.failsafe_at).
+        failsafe_at = np.where(
+            (failsafe_at < 0) & (mon.status == SensorStatus.FAILED), k, failsafe_at
+        )
+        engaged = np.repeat(failsafe_at < 0, 3)
+        command = np.where(engaged, command, 0.0)
         commands = dac.quantize(command.reshape(batch, 3))
 
         # 4. Servo lanes (plane 3).
@@ -499,13 +509,21 @@ def simulate(
             failed_at["actuator"],
         )
 
-        event = sflag.any(axis=1) | pa.any(axis=1) | lk.any(axis=1) | out.miscompare.any(axis=1)
+        # Anything a plane flags, except what an isolated channel keeps showing, freezes the
+        # processors' adaptation for identify_hold.
+        iso_s = mon.isolated
+        pair_in_use = ~(iso_s | np.roll(iso_s, -1, axis=1))  # pair p = sensors (p, p+1)
+        event = (
+            (pa & pair_in_use).any(axis=1)
+            | (lk & ~viso).any(axis=1)
+            | out.miscompare.any(axis=1)
+        )
         hold_until = np.where(event, tk + system.identify_hold, hold_until)
 
         # 5. Plant over the servovalve's substeps.
         for j in range(m):
             x[:, 4] = out.y_substeps[:, j]
-            x = x @ phi_t + fd_sub[k, j] * gam_d
+            x = row_matmul(x, phi_h) + fd_sub[k, j] * gam_d
         if u_tr is not None and cmd_tr is not None:
             u_tr[:, k] = out.y
             cmd_tr[:, k] = commands
@@ -525,6 +543,7 @@ def simulate(
         dist,
         duration,
     )
+    metrics["system.failsafe_at"] = np.where(failsafe_at >= 0, failsafe_at * dt, np.nan)
     tr: dict[str, FloatArray] = {}
     if keep:
         tr = {
