@@ -123,13 +123,15 @@ class FaultInjector:
             elif f.kind == "stuck":
                 x[:, c] = np.where(a, self._hold(i, a, x[:, c]), x[:, c])
             elif f.kind == "drift":
-                x[:, c] = np.where(a, x[:, c] + f.params["rate"] * (t - f.at), x[:, c])
+                since = np.where(a, t - f.at, 0.0)
+                x[:, c] = np.where(a, x[:, c] + f.params["rate"] * since, x[:, c])
             elif f.kind == "noise":
                 if noise is None:
                     raise FaultError(f"{f.label}: the noise kind needs standard normal draws")
                 x[:, c] = np.where(a, x[:, c] + f.params["std"] * noise[:, c], x[:, c])
             elif f.kind == "intermittent":
-                phase = np.mod(t - f.at, f.params["period"]) / f.params["period"]
+                since = np.where(a, t - f.at, 0.0)  # at may be inf (never) in some runs
+                phase = np.mod(since, f.params["period"]) / f.params["period"]
                 on = a & (phase < f.params["duty"])
                 x[:, c] = np.where(on, x[:, c] + f.params["size"], x[:, c])
         return x

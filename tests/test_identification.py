@@ -536,3 +536,22 @@ def _table() -> None:  # pragma: no cover - a report script, not a test
 
 if __name__ == "__main__":  # pragma: no cover
     _table()
+
+
+def test_adapt_mask_freezes_only_the_masked_runs() -> None:
+    w = 135.72
+    a, h, d = 2.0e5 + 3.0e4j, 0.8 * np.exp(-0.6j), 1.0e-3
+    cfg = IdentificationConfig(secondary_path=(h,), omegas=(w,))
+    ident = OnlineIdentifier(cfg)
+    ident.reset(2)
+    g = ident.gains.copy()
+    adapt = np.array([True, False])
+    for k in range(600):
+        t = k * cfg.dt
+        delta = np.full(2, np.real(d * np.exp(1j * w * t)))
+        ft = np.real((a + h * g[:, 0]) * d * np.exp(1j * w * t))
+        g = ident.update(ft, delta, adapt).gains
+    assert g[1, 0] == 0.0  # frozen run kept its initial gain
+    assert abs(g[0, 0] - (-a / h)) < 0.05 * abs(a / h)  # the other one converged
+    with pytest.raises(DimensionError, match="adapt"):
+        ident.update(np.zeros(2), np.zeros(2), np.array([True]))

@@ -183,3 +183,17 @@ def test_disturbance_checks() -> None:
         Harmonic(-1.0, 1.0)
     d = Disturbance(harmonics=(Harmonic(1.0, 10.0),), levels=((0.5, 2.0),))
     np.testing.assert_allclose(d.level(np.array([0.0, 0.6])), [1.0, 2.0])
+
+
+def test_identification_with_a_single_harmonic_does_not_diverge() -> None:
+    # The paper's 1000 sin(w_b t) has no 2 w_b component: the second branch must not adapt on
+    # noise alone (it did, and the loop diverged to 1e21 N/m gains, before min_excitation).
+    cfg = reference_config()
+    dist = Disturbance.sine(1000.0, cfg.controller.omega_b)
+    r = simulate_loop(
+        cfg, 3.0, dist, gains="identify", converters="12bit", sensor_noise=True, seed=4
+    )
+    design = solve_hdc_gains(cfg).gains
+    assert np.all(np.isfinite(r.final_gains))
+    assert np.all(np.abs(r.final_gains) < 3.0 * np.abs(design))
+    assert r.isolation_db[0, 0] > 80.0

@@ -393,3 +393,22 @@ def test_invalid_inputs_raise() -> None:
 def test_config_is_frozen() -> None:
     with pytest.raises(AttributeError):
         CFG.tau = 1.0  # type: ignore[misc]
+
+
+def test_substep_mean_force_matches_a_fine_integration() -> None:
+    # y_substeps is the mean force over each substep: a plant integrated on those substeps
+    # sees the right impulse. Compare with the mean of a 16x finer run.
+    coarse = TriplexServovalve(ServovalveConfig(substeps=4))
+    fine = TriplexServovalve(ServovalveConfig(substeps=64))
+    sc, sf = coarse.initial_state(1), fine.initial_state(1)
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(40):
+        c = np.full((1, 3), rng.uniform(-800, 800))
+        sc, oc = coarse.step(sc, c)
+        sf, of = fine.step(sf, c)
+        ref = of.y_substeps.reshape(1, 4, 16).mean(axis=2)
+        worst = max(worst, float(np.abs(oc.y_substeps - ref).max()))
+    # 0.30 N measured for command steps of up to 1600 N (2e-4 of the step; the end value itself
+    # differs by 0.14 N between the two integrations, the RK4 error at 4 substeps).
+    assert worst < 0.5

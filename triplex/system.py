@@ -514,9 +514,7 @@ def simulate(
         iso_s = mon.isolated
         pair_in_use = ~(iso_s | np.roll(iso_s, -1, axis=1))  # pair p = sensors (p, p+1)
         event = (
-            (pa & pair_in_use).any(axis=1)
-            | (lk & ~viso).any(axis=1)
-            | out.miscompare.any(axis=1)
+            (pa & pair_in_use).any(axis=1) | (lk & ~viso).any(axis=1) | out.miscompare.any(axis=1)
         )
         hold_until = np.where(event, tk + system.identify_hold, hold_until)
 
@@ -600,12 +598,17 @@ def _metrics(
     fd_amp *= float(dist.level(np.array([duration]))[0])
 
     def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
-        t1w = _whole_periods(t0, t1, wb)
-        amp = _windowed_fit(ft_filt, t, wb, t0, t1w) / gain
+        """Isolation over per-run windows; NaN where a window is undefined (a fault that never
+        happens in that run) or shorter than two periods."""
+        ok = np.isfinite(t0) & np.isfinite(t1) & (t1 > t0)
+        a0 = np.where(ok, t0, 0.0)
+        a1 = np.where(ok, _whole_periods(a0, np.where(ok, t1, 0.0), wb), 0.0)
+        amp = _windowed_fit(ft_filt, t, wb, a0, a1) / gain
         if fd_amp <= 0:
             return np.full(batch, np.nan)
         with np.errstate(divide="ignore"):
-            return np.asarray(20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300)))
+            db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
+        return np.asarray(np.where(ok, db, np.nan))
 
     end = np.full(batch, t[-1] + dt)
     out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
@@ -624,9 +627,8 @@ def _metrics(
         for o in later:
             nxt = np.where((o > f.at) & (o < nxt), o, nxt)
         stop = np.minimum(nxt, end)
-        out[f"{f.label}.isolation_db_before"] = np.where(
-            f.at >= 0.3, iso(f.at - 0.25, np.minimum(f.at, end)), np.nan
-        )
+        before = iso(f.at - 0.25, np.minimum(f.at, end))
+        out[f"{f.label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
         out[f"{f.label}.isolation_db_after"] = iso(f.at + 0.3, stop)
         window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
         pk = np.where(window, absf, -np.inf).max(axis=1)

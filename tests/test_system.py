@@ -1,0 +1,324 @@
+"""The triplex system: the three planes inside the loop, faults injected where they belong.
+
+Most tests run one batch holding many cases: every run of a batch can have its own fault (a
+fault whose ``at`` is ``inf`` in a run never happens there), so the whole fault table costs one
+simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from faults import Fault, FaultError
+from triplex.errors import ConfigError, ScenarioError
+from triplex.loop import Harmonic, Manoeuvre
+from triplex.sensor_monitor import SensorStatus
+from triplex.servovalve import ServoStatus
+from triplex.system import GainCodec, SimulationResult, reference_system, simulate
+from triplex.voting import VoterStatus
+
+PLANES = ("sensor", "controller", "actuator")
+
+# Every kind the issue names, with the size used here.
+KINDS: dict[tuple[str, str], dict[str, float]] = {
+    ("sensor", "bias"): {"size": 5e-5},  # 10 sigma of one sensor
+    ("sensor", "zero"): {},
+    ("sensor", "stuck"): {},
+    ("sensor", "drift"): {"rate": 0.02},  # m/s
+    ("sensor", "noise"): {"std": 5e-5},  # 10x the nominal noise
+    ("sensor", "intermittent"): {"size": 1e-4, "period": 0.1, "duty": 0.5},
+    ("controller", "offset"): {"size": 200},  # LSB
+    ("controller", "stuck"): {},
+    ("controller", "bitflip"): {"bit": 10},
+    ("controller", "omission"): {},
+    ("actuator", "hardover"): {"polarity": 1},
+    ("actuator", "drift"): {"rate": 100.0},  # mA/s
+    ("actuator", "loss_of_command"): {},
+    ("actuator", "loss_of_supply"): {},
+    ("actuator", "open_coil"): {},  # not in the issue's list: latent here, tested below
+}
+ONSET = 1.0
+# A stuck gain word only shows once the true gain moves away from it: inject it while the
+# identification is still converging (it starts at 0.3 s); at steady state it stays latent.
+STUCK_WORD_ONSET = 0.35
+DURATION = 2.5
+N_FAULT_FREE = 6
+
+# Detection delay bounds (s) per plane, and isolation bounds after detection.
+DETECT_WITHIN = {"sensor": 5e-3, "controller": 1e-3, "actuator": 25e-3}
+CASES = [(p, k, c) for (p, k) in KINDS for c in (1, 2, 3)]
+
+
+def _onset(plane: str, kind: str) -> float:
+    return STUCK_WORD_ONSET if (plane, kind) == ("controller", "stuck") else ONSET
+
+
+@pytest.fixture(scope="module")
+def table() -> SimulationResult:
+    batch = len(CASES) + N_FAULT_FREE
+    faults = []
+    for i, (plane, kind, ch) in enumerate(CASES):
+        at = np.full(batch, np.inf)
+        at[i] = _onset(plane, kind)
+        faults.append(Fault(plane, ch, kind, at=at, **KINDS[(plane, kind)]))
+    return simulate(reference_system(), faults, duration=DURATION, seeds=range(batch))
+
+
+def _fault_free_median(r: SimulationResult) -> float:
+    return float(np.median(r.metrics["isolation_db"][len(CASES) :]))
+
+
+def test_fault_free_runs_in_the_table_isolate_nothing(table: SimulationResult) -> None:
+    m = table.metrics
+    for i in range(len(CASES), len(CASES) + N_FAULT_FREE):
+        for p in PLANES:
+            for c in (1, 2, 3):
+                assert m[f"{p}.{c}.isolated"][i] == 0
+                assert m[f"{p}.{c}.false_alarms"][i] == 0
+    # The reference figure the margins below are stated against.
+    assert _fault_free_median(table) > 85.0
+
+
+@pytest.mark.parametrize(("plane", "kind", "ch"), [c for c in CASES if c[1] != "open_coil"])
+def test_every_fault_kind_in_every_channel(
+    table: SimulationResult, plane: str, kind: str, ch: int
+) -> None:
+    i = CASES.index((plane, kind, ch))
+    m = table.run(i)
+    at = _onset(plane, kind)
+    key = f"{plane}.{ch}"
+    # Detected, within the plane's bound.
+    # (A stuck word is seen only once the true gain has moved a threshold away from it: measured
+    # 42.5 ms after the 0.35 s onset, while the identification converges.)
+    bound = 0.1 if kind == "stuck" and plane == "controller" else DETECT_WITHIN[plane]
+    assert at <= m[f"{key}.detected_at"] <= at + bound
+    # The right channel isolated, and nothing else anywhere.
+    assert m[f"{key}.isolated"] == 1
+    others = [
+        f"{p}.{c}"
+        for p in PLANES
+        for c in (1, 2, 3)
+        if m[f"{p}.{c}.isolated"] and f"{p}.{c}" != key
+    ]
+    assert others == []
+    assert all(m[f"{p}.{c}.false_alarms"] == 0 for p in PLANES for c in (1, 2, 3))
+    # Isolation is restored: over the last 0.5 s (1.0-1.5 s after the fault) the figure is
+    # within 15 dB of the fault-free median (margin for the 12-bit, noise-like residue: the
+    # fault-free runs themselves spread over about 10 dB).
+    assert m["isolation_db"] >= _fault_free_median(table) - 15.0
+    label = f"{plane}.{ch}.{kind}"
+    if at < ONSET:
+        return  # onset during the start-up transient: only the final figure above is meaningful
+    if plane in ("sensor", "controller"):
+        # A masked fault: F_t never sees it, isolation right after is as good as before.
+        assert m[f"{label}.peak_force_n"] < 10.0
+        assert m[f"{label}.isolation_db_after"] >= _fault_free_median(table) - 15.0
+    elif kind == "hardover":
+        # Force fight until shut-down (10 ms): bounded by the servovalve's single-failure bound
+        # (389 N plus half the fault-free servo error), then the loop's slowest poles ring down.
+        assert m[f"{label}.peak_force_n"] < 400.0
+        assert m[f"{key}.isolated_at"] - at <= 0.0105
+        assert m[f"{label}.isolation_db_after"] >= 45.0
+    else:
+        assert m[f"{label}.peak_force_n"] < 60.0
+        assert m[f"{label}.isolation_db_after"] >= 65.0
+
+
+@pytest.mark.parametrize("ch", [1, 2, 3])
+def test_open_coil_is_latent_at_this_operating_point(table: SimulationResult, ch: int) -> None:
+    # An open coil removes one lane's share of a small current (the servo error at 21.6 Hz stays
+    # below the monitor's 1 mA threshold): the lane monitor cannot see it, the other two lanes
+    # carry the load, and nothing is isolated by mistake.
+    m = table.run(CASES.index(("actuator", "open_coil", ch)))
+    assert all(m[f"{p}.{c}.isolated"] == 0 for p in PLANES for c in (1, 2, 3))
+    assert m[f"actuator.{ch}.open_coil.peak_force_n"] < 40.0
+    assert m["isolation_db"] >= _fault_free_median(table) - 15.0
+
+
+def test_two_hundred_fault_free_runs_with_a_3g_manoeuvre_isolate_nothing() -> None:
+    r = simulate(
+        reference_system(),
+        [],
+        duration=2.0,
+        seeds=range(1000, 1200),
+        disturbance=[Harmonic(1000.0, 135.72), Manoeuvre(3.0, ramp_time=1.0, start=0.5)],
+    )
+    m = r.metrics
+    for p in PLANES:
+        for c in (1, 2, 3):
+            assert m[f"{p}.{c}.isolated"].sum() == 0, f"{p}.{c}"
+            assert m[f"{p}.{c}.false_alarms"].sum() == 0, f"{p}.{c}"
+        assert np.isnan(m[f"{p}.failed_at"]).all()
+    assert (m["sensor.status"] == SensorStatus.ALL_GOOD).all()
+    assert (m["controller.status"] == VoterStatus.NOMINAL).all()
+    assert (m["actuator.status"] == ServoStatus.OPERATIVE).all()
+
+
+def test_a_batch_gives_exactly_the_numbers_of_single_runs() -> None:
+    system = dataclasses.replace(reference_system(), identify_after=0.02)
+    rng = np.random.default_rng(64)
+    n = 64
+    faults = [
+        Fault("sensor", 1, "bias", at=rng.uniform(0.03, 0.12, n), size=rng.uniform(3e-5, 1e-4, n)),
+        Fault("controller", 2, "offset", at=rng.uniform(0.03, 0.12, n), size=150),
+        Fault("actuator", 3, "hardover", at=rng.uniform(0.03, 0.12, n), polarity=1),
+    ]
+    seeds = list(range(500, 500 + n))
+    big = simulate(system, faults, duration=0.15, seeds=seeds, traces=True)
+    for i in range(n):
+        mine = [
+            Fault(
+                f.plane,
+                f.channel,
+                f.kind,
+                at=f.at[i],
+                **{k: v[i] if v.ndim else v for k, v in f.params.items()},
+            )
+            for f in faults
+        ]
+        one = simulate(system, mine, duration=0.15, seeds=[seeds[i]], traces=True)
+        for k, v in one.metrics.items():
+            a, b = big.metrics[k][i], v[0]
+            assert a == b or (math.isnan(a) and math.isnan(b)), (i, k, a, b)
+        for k in ("f_t", "delta", "u", "commands"):
+            assert np.array_equal(big.traces[k][i], one.traces[k][0]), (i, k)
+
+
+def test_each_run_of_a_batch_has_its_own_fault_time() -> None:
+    at = np.array([0.6, 0.8, 1.0, np.inf, 0.7])
+    r = simulate(
+        reference_system(),
+        [Fault("sensor", 2, "bias", at=at, size=5e-5)],
+        duration=1.1,
+        seeds=range(5),
+    )
+    det = r.metrics["sensor.2.detected_at"]
+    hit = np.isfinite(at)
+    assert np.all((det[hit] >= at[hit]) & (det[hit] <= at[hit] + 5e-3))
+    assert np.isnan(det[~hit]).all()
+    assert r.metrics["sensor.2.isolated"].tolist() == [1.0, 1.0, 1.0, 0.0, 1.0]
+
+
+@pytest.fixture(scope="module")
+def second_faults() -> SimulationResult:
+    scenarios = [
+        [("sensor", 1, "zero", 1.0, {}), ("sensor", 2, "bias", 1.5, {"size": 5e-5})],
+        [
+            ("controller", 1, "offset", 1.0, {"size": 200}),
+            ("controller", 2, "offset", 1.5, {"size": -300}),
+        ],
+        [
+            ("actuator", 1, "hardover", 1.0, {"polarity": 1}),
+            ("actuator", 2, "hardover", 1.5, {"polarity": -1}),
+        ],
+        [
+            ("actuator", 1, "hardover", 1.0, {"polarity": 1}),
+            ("actuator", 2, "loss_of_supply", 1.5, {}),
+            ("actuator", 3, "hardover", 2.0, {"polarity": 1}),
+        ],
+    ]
+    n = len(scenarios)
+    faults = []
+    for i, sc in enumerate(scenarios):
+        for plane, ch, kind, t, params in sc:
+            at = np.full(n, np.inf)
+            at[i] = t
+            faults.append(Fault(plane, ch, kind, at=at, **params))
+    return simulate(reference_system(), faults, duration=3.0, seeds=range(n))
+
+
+def test_second_sensor_fault_fails_passive_explicitly(second_faults: SimulationResult) -> None:
+    m = second_faults.run(0)
+    assert m["sensor.1.isolated"] == 1 and m["sensor.2.isolated"] == 0  # cannot be located
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.FAILED
+    assert 1.5 <= m["sensor.failed_at"] <= 1.505
+    assert m["system.failsafe_at"] == m["sensor.failed_at"]
+    # Fail-passive: zero force commanded, the elastomer isolates alone (passive: 13.6 dB).
+    assert 10.0 < m["isolation_db"] < 20.0
+    assert all(m[f"{p}.{c}.isolated"] == 0 for p in ("controller", "actuator") for c in (1, 2, 3))
+
+
+def test_second_processor_fault_freezes_the_voted_gains(second_faults: SimulationResult) -> None:
+    m = second_faults.run(1)
+    assert m["controller.1.isolated"] == 1 and m["controller.2.isolated"] == 0
+    assert VoterStatus(int(m["controller.status"])) is VoterStatus.FAILED
+    assert 1.5 <= m["controller.failed_at"] <= 1.505
+    assert math.isnan(m["system.failsafe_at"])
+    # Still operative: the last vouched gains keep the notch.
+    assert m["isolation_db"] > 75.0
+
+
+def test_second_servo_lane_failure_is_still_operative(second_faults: SimulationResult) -> None:
+    m = second_faults.run(2)
+    assert m["actuator.1.isolated"] == 1 and m["actuator.2.isolated"] == 1
+    assert m["actuator.3.isolated"] == 0
+    assert ServoStatus(int(m["actuator.status"])) is ServoStatus.TWO_LANES_DOWN
+    assert m["isolation_db"] > 75.0  # two-fail operative
+    assert m["actuator.2.hardover.peak_force_n"] < 600.0
+
+
+def test_third_servo_lane_failure_goes_to_bypass(second_faults: SimulationResult) -> None:
+    m = second_faults.run(3)
+    assert all(m[f"actuator.{c}.isolated"] == 1 for c in (1, 2, 3))
+    assert ServoStatus(int(m["actuator.status"])) is ServoStatus.FAILED
+    assert 2.0 <= m["actuator.failed_at"] <= 2.03
+    assert 10.0 < m["isolation_db"] < 20.0  # bypass: passive isolation, and said so
+
+
+def test_gain_words_round_trip_within_half_an_lsb() -> None:
+    ref = np.array([[-1.0e5, -800.0], [-6.0e4, -900.0]])
+    codec = GainCodec(ref, span=0.5, bits=12)
+    g = ref * (1 + np.linspace(-0.4, 0.4, 4).reshape(2, 2))
+    back = codec.decode(codec.encode(g))
+    assert np.all(np.abs(back - g) <= codec.scale * codec.quantizer.lsb / 2 * (1 + 1e-12))
+    # Saturation bounds what a runaway processor can send.
+    assert np.all(codec.decode(codec.encode(ref * 10)) <= ref * 0.5 + 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "match"),
+    [
+        (lambda: simulate("paper", []), ConfigError, "SystemConfig"),  # type: ignore[arg-type]
+        (lambda: simulate(reference_system(), [], duration=0.0), ConfigError, "duration"),
+        (lambda: simulate(reference_system(), [], seeds=[]), ConfigError, "seeds"),
+        (lambda: simulate(reference_system(), [], disturbance=[3.0]), ScenarioError, "Harmonic"),
+        (
+            lambda: simulate(
+                reference_system(), [Fault("sensor", 1, "zero", at=np.zeros(3))], seeds=[1, 2]
+            ),
+            FaultError,
+            r"shape \(2,\)",
+        ),
+        (
+            lambda: dataclasses.replace(reference_system(), voter_threshold=0),
+            ConfigError,
+            "voter_threshold",
+        ),
+        (lambda: dataclasses.replace(reference_system(), gain_span=-1.0), ConfigError, "gain_span"),
+        (
+            lambda: dataclasses.replace(reference_system(), identify_hold=float("nan")),
+            ConfigError,
+            "identify_hold",
+        ),
+    ],
+)
+def test_bad_arguments(call: object, error: type[Exception], match: str) -> None:
+    with pytest.raises(error, match=match):
+        call()  # type: ignore[operator]
+
+
+def test_demo_prints_the_table_and_writes_the_figure(tmp_path: Path) -> None:
+    from triplex.demo import run_demo
+
+    text = run_demo(out_dir=tmp_path, seed=2026)
+    for label in ("sensor.1.zero", "controller.2.offset", "actuator.3.hardover"):
+        assert label in text
+    assert "channels isolated without a fault: none" in text
+    png = tmp_path / "demo.png"
+    assert png.stat().st_size > 10_000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
