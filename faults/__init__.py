@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import triplex  # noqa: F401  (initialise triplex first: faults and triplex import each other)
+
 from .inject import CompiledFault, FaultInjector
 from .model import KINDS, PLANES, Fault, FaultError, ParamSpec
 

@@ -10,6 +10,8 @@ plane 1 (:mod:`~triplex.kalman`, :mod:`~triplex.glrt`, :mod:`~triplex.sensor_mon
 
 from __future__ import annotations
 
+from faults.model import Fault, FaultError
+
 from .config import (
     ControllerConfig,
     ConverterConfig,
@@ -75,6 +77,7 @@ from .servovalve import (
     TriplexServovalve,
     simulate_servovalve,
 )
+from .system import GainCodec, SimulationResult, SystemConfig, reference_system, simulate
 from .voting import MajorityVoter, VoteResult, VoterStatus
 
 __version__ = "0.1.0"
@@ -86,8 +89,11 @@ __all__ = [
     "DimensionError",
     "DiscreteController",
     "Disturbance",
+    "Fault",
+    "FaultError",
     "GLRDetector",
     "GLRResult",
+    "GainCodec",
     "Harmonic",
     "HdcGains",
     "IdentificationConfig",
@@ -111,6 +117,8 @@ __all__ = [
     "ServoStatus",
     "ServovalveConfig",
     "ServovalveOutput",
+    "SimulationResult",
+    "SystemConfig",
     "ThresholdCalibration",
     "ThresholdError",
     "TriplexError",
@@ -144,6 +152,8 @@ __all__ = [
     "parity_residuals",
     "principal_gains",
     "reference_config",
+    "reference_system",
+    "simulate",
     "simulate_loop",
     "simulate_servovalve",
     "solve_hdc_gains",

@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from faults import Fault, FaultInjector
+from faults.inject import FaultInjector
+from faults.model import Fault
 
 from ._arrays import FloatArray, IntArray, check_int, check_positive, row_matmul
 from .config import LoopConfig, reference_config

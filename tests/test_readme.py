@@ -1,0 +1,38 @@
+"""The README's library example runs and prints what the README says it prints."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _python_block() -> str:
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert len(blocks) == 1
+    return blocks[0]
+
+
+def test_readme_example_prints_what_it_says() -> None:
+    code = _python_block()
+    expected = []
+    lines = code.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("print(") and i + 1 < len(lines) and lines[i + 1].startswith("# "):
+            expected.append(lines[i + 1][2:])
+    assert len(expected) == 3
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, str(README), "exec"), {})
+    assert out.getvalue().splitlines() == expected
+
+
+def test_readme_opens_with_the_two_commands() -> None:
+    blocks = re.findall(r"```[a-z]*\n(.*?)```", README.read_text(), re.S)
+    assert blocks[0].strip() == "pip install . && triplex demo"
+    assert blocks[1].strip() == "pip install '.[test]' && python -m pytest"
+    ci = (README.parent / ".ci" / "run").read_text()
+    assert blocks[1].strip() in ci
