@@ -7,6 +7,7 @@ components on the last axis, ``(..., m)``. A scalar per run has shape ``(B,)`` (
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -59,6 +60,19 @@ def check_positive(value: float, name: str) -> float:
         raise ThresholdError(f"{name}: expected a positive number, got {value!r}") from e
     if not np.isfinite(v) or v <= 0.0:
         raise ThresholdError(f"{name}: expected a finite number > 0, got {value!r}")
+    return v
+
+
+def check_number(value: float, name: str, *, lo: float | None = None) -> float:
+    """Return ``value`` as a float if it is finite (and ``>= lo``), else raise
+    :class:`ConfigError` naming ``name``."""
+    what = "a finite number" if lo is None else f"a finite number >= {lo:g}"
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"{name}: expected {what}, got {value!r}") from e
+    if not math.isfinite(v) or (lo is not None and v < lo):
+        raise ConfigError(f"{name}: expected {what}, got {value!r}")
     return v
 
 

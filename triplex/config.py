@@ -38,7 +38,7 @@ from typing import Any
 
 import yaml
 
-from ._arrays import check_int, check_positive
+from ._arrays import check_int, check_number, check_positive
 from .errors import ConfigError, ScenarioError
 
 __all__ = [
@@ -59,23 +59,11 @@ _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
 def _nonneg(value: float, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as e:
-        raise ConfigError(f"{name}: expected a number >= 0, got {value!r}") from e
-    if not math.isfinite(v) or v < 0.0:
-        raise ConfigError(f"{name}: expected a finite number >= 0, got {value!r}")
-    return v
+    return check_number(value, name, lo=0.0)
 
 
 def _finite(value: float, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as e:
-        raise ConfigError(f"{name}: expected a finite number, got {value!r}") from e
-    if not math.isfinite(v):
-        raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-    return v
+    return check_number(value, name)
 
 
 def _is_number(value: object) -> bool:
