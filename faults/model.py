@@ -2,7 +2,7 @@
 
 A :class:`Fault` is a specification, checked when it is built; it holds no state. Its time and
 size may be scalars (every run of a batch alike) or arrays over runs, shape ``(B,)``: every fault
-can differ per run. :func:`faults.plan.compile_faults` turns a list of faults into arrays for one
+can differ per run. :class:`faults.inject.FaultInjector` turns a list of faults into arrays for one
 batch, and the system applies each one inside the step where it belongs (the sensor reading, the
 12-bit word a processor sends, the servo lane), never by editing results.
 """

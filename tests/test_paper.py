@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -151,3 +152,22 @@ def test_write_paper_meets_the_targets(paper: tuple[Path, dict[str, Any]]) -> No
     for entry in r["robustness"]:
         # for SISO, 1/|T| = |1 + G| / |G|
         assert entry["multiplicative_bound"] > 0 and math.isfinite(entry["inverse_sensitivity"])
+
+
+def test_duplicate_yaml_key_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "dup.yaml"
+    path.write_text("plant:\n  m_r: 30\n  m_r: 40\n")
+    with pytest.raises(
+        ScenarioError, match=r"dup\.yaml:3: m_r: duplicate key \(first given on line 2\)"
+    ):
+        load_config(path)
+
+
+def test_outputs_get_ordinary_file_permissions(tmp_path: Path) -> None:
+    from triplex._io import atomic_write
+
+    atomic_write(tmp_path / "x.json", b"{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "x.json").stat().st_mode & 0o777 == 0o666 & ~mask
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]  # no temporary left behind

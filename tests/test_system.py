@@ -270,6 +270,59 @@ def test_third_servo_lane_failure_goes_to_bypass(second_faults: SimulationResult
     assert 10.0 < m["isolation_db"] < 20.0  # bypass: passive isolation, and said so
 
 
+def test_two_sensors_failing_at_once_fail_passive() -> None:
+    # Two sensors at once: the pair alarms single out no sensor, plane 1 cannot vouch for
+    # Delta; after failsafe_after (20 ms) the system goes fail-passive, and says so.
+    r = simulate(
+        reference_system(),
+        [Fault("sensor", 1, "zero", at=0.5), Fault("sensor", 2, "bias", at=0.5, size=1e-3)],
+        duration=1.2,
+        seeds=[1],
+    )
+    m = r.run(0)
+    assert all(m[f"sensor.{c}.isolated"] == 0 for c in (1, 2, 3))
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.DISAGREEMENT_UNRESOLVED
+    assert 0.515 <= m["system.failsafe_at"] <= 0.525
+    assert all(m[f"sensor.{c}.false_alarms"] == 0 for c in (1, 2, 3))  # nobody singled out
+    assert 10.0 < m["isolation_db"] < 20.0  # passive
+
+
+def test_repeated_fault_names_get_their_own_metrics() -> None:
+    r = simulate(
+        reference_system(),
+        [
+            Fault("sensor", 1, "bias", at=0.4, size=5e-5),
+            Fault("sensor", 1, "bias", at=0.6, size=-5e-5),
+        ],
+        duration=0.8,
+        seeds=[2],
+    )
+    assert r.labels == ("sensor.1.bias", "sensor.1.bias#2")
+    m = r.run(0)
+    assert 0.0 <= m["sensor.1.bias.detection_delay"] <= 5e-3
+    assert math.isnan(m["sensor.1.bias#2.detection_delay"])  # sensor 1 was already isolated
+
+
+def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
+    fault = [Fault("actuator", 3, "hardover", at=1.0, polarity=1)]
+    base = reference_system()
+    res = {}
+    for hold in (0.0, base.identify_hold):
+        r = simulate(
+            dataclasses.replace(base, identify_hold=hold),
+            fault,
+            duration=1.6,
+            seeds=[1],
+            traces=True,
+        )
+        t, ft = r.traces["t"], r.traces["f_t_filtered"][0]
+        sel = (t >= 1.25) & (t < 1.25 + 10 * 2 * np.pi / 135.72)
+        basis = np.stack([np.cos(135.72 * t[sel]), np.sin(135.72 * t[sel]), np.ones(sel.sum())])
+        coef = np.linalg.lstsq(basis.T, ft[sel], rcond=None)[0]
+        res[hold] = float(np.hypot(coef[0], coef[1]))
+    assert res[base.identify_hold] < 0.5 * res[0.0]
+
+
 def test_gain_words_round_trip_within_half_an_lsb() -> None:
     ref = np.array([[-1.0e5, -800.0], [-6.0e4, -900.0]])
     codec = GainCodec(ref, span=0.5, bits=12)
@@ -286,6 +339,32 @@ def test_gain_words_round_trip_within_half_an_lsb() -> None:
         (lambda: simulate("paper", []), ConfigError, "SystemConfig"),  # type: ignore[arg-type]
         (lambda: simulate(reference_system(), [], duration=0.0), ConfigError, "duration"),
         (lambda: simulate(reference_system(), [], seeds=[]), ConfigError, "seeds"),
+        (lambda: simulate(reference_system(), [], seeds=[1.5]), ConfigError, r"seeds\[0\]"),
+        (lambda: simulate(reference_system(), [], seeds="12"), ConfigError, "sequence"),
+        (lambda: simulate(reference_system(), [], seeds=3), ConfigError, "sequence"),  # type: ignore[arg-type]
+        (lambda: simulate(reference_system(), [], seeds=[-1]), ConfigError, ">= 0"),
+        (lambda: simulate(reference_system(), [], disturbance=1000.0), ScenarioError, "list of"),
+        (lambda: simulate(reference_system(), [], disturbance={"a": 1}), ScenarioError, "list of"),
+        (
+            lambda: simulate(reference_system(), Fault("sensor", 1, "zero", at=0.1)),  # type: ignore[arg-type]
+            FaultError,
+            "list of Fault",
+        ),
+        (
+            lambda: simulate(
+                dataclasses.replace(reference_system(), gain_bits=8),
+                [Fault("controller", 1, "bitflip", at=0.1, bit=11)],
+            ),
+            FaultError,
+            r"controller\.1\.bitflip.*0\.\.7",
+        ),
+        (
+            lambda: dataclasses.replace(
+                reference_system(), loop=reference_system().loop.replace(plant_substeps=10)
+            ),
+            ConfigError,
+            "plant_substeps",
+        ),
         (lambda: simulate(reference_system(), [], disturbance=[3.0]), ScenarioError, "Harmonic"),
         (
             lambda: simulate(

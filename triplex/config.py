@@ -305,6 +305,11 @@ def _locate(node: yaml.Node, source: str) -> _Located:
                     f"{type(key_node).__name__}"
                 )
             key = str(key_node.value)
+            if key in loc.children:
+                raise ScenarioError(
+                    f"{source}:{key_node.start_mark.line + 1}: {key}: duplicate key (first "
+                    f"given on line {loc.children[key].line}); give each field once"
+                )
             child = _locate(value_node, source)
             child.line = key_node.start_mark.line + 1
             loc.children[key] = child

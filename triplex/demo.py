@@ -10,14 +10,13 @@ and writes a PNG of ``F_t`` and ``Delta`` with the fault times marked.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from faults import Fault
 
+from ._io import save_figure
 from .system import SimulationResult, reference_system, simulate
 
 __all__ = ["DEMO_FAULTS", "demo_table", "run_demo"]
@@ -39,14 +38,14 @@ def demo_table(result: SimulationResult, run: int = 0) -> str:
     m = result.run(run)
     head = f"{'fault':<26}{'injected':>9}{'detected':>10}{'isolated':>10}{'before':>9}{'after':>9}"
     lines = [head, f"{'':<26}{'(s)':>9}{'(s)':>10}{'(s)':>10}{'(dB)':>9}{'(dB)':>9}"]
-    for f in result.faults:
+    for f, label in zip(result.faults, result.labels, strict=True):
         key = f"{f.plane}.{f.channel}"
         at = float(np.broadcast_to(f.at, (len(result.seeds),))[run])
         lines.append(
-            f"{f.label:<26}{at:>9.3f}{_fmt(m[key + '.detected_at'], '.4f'):>10}"
+            f"{label:<26}{at:>9.3f}{_fmt(m[key + '.detected_at'], '.4f'):>10}"
             f"{_fmt(m[key + '.isolated_at'], '.4f'):>10}"
-            f"{_fmt(m[f.label + '.isolation_db_before'], '.1f'):>9}"
-            f"{_fmt(m[f.label + '.isolation_db_after'], '.1f'):>9}"
+            f"{_fmt(m[label + '.isolation_db_before'], '.1f'):>9}"
+            f"{_fmt(m[label + '.isolation_db_after'], '.1f'):>9}"
         )
     lines.append(
         f"isolation at omega_b over the last 0.5 s: {m['isolation_db']:.1f} dB; "
@@ -61,7 +60,23 @@ def demo_table(result: SimulationResult, run: int = 0) -> str:
         and not any(f.plane == p and f.channel == c for f in result.faults)
     ]
     lines.append("channels isolated without a fault: " + (", ".join(others) or "none"))
+    tau = _slowest_time_constant()
+    lines.append(
+        f"note: a transient rings down with the loop's slowest closed-loop time constant, "
+        f"{tau:.2f} s; a fault late in a run still shows in its 'after' window"
+    )
     return "\n".join(lines)
+
+
+def _slowest_time_constant() -> float:
+    """Time constant (s) of the closed loop's slowest pole, with the design HDC gains."""
+    from .config import reference_config
+    from .control import solve_hdc_gains
+    from .loop import closed_loop_poles
+
+    cfg = reference_config()
+    rho = closed_loop_poles(cfg, solve_hdc_gains(cfg).gains).spectral_radius
+    return float(-cfg.controller.dt / math.log(rho))
 
 
 def _plot(result: SimulationResult, path: Path) -> None:
@@ -100,15 +115,10 @@ def _plot(result: SimulationResult, path: Path) -> None:
     a2.legend(loc="lower left", fontsize=8)
     a1.set_title("triplex demo: one fault per plane, paper excitation 1000 sin(135.72 t) N")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        save_figure(fig, path)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def run_demo(out_dir: Path = Path("triplex-out"), seed: int = 2026) -> str:

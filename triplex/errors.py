@@ -26,7 +26,9 @@ class ConfigError(TriplexError, ValueError):
 
 
 class ThresholdError(ConfigError):
-    """A detection threshold, persistence or window is not strictly positive."""
+    """A value that must be strictly positive is not: a detection threshold, persistence or
+    window, and any other positive quantity (a mass, a time constant, a full scale, a
+    duration)."""
 
 
 class DimensionError(TriplexError, ValueError):

@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
@@ -37,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import atomic_write, save_figure
 from .config import LoopConfig, load_config
 from .control import continuous_hdc_gains, solve_hdc_gains
 from .loop import (
@@ -75,18 +74,6 @@ def notch_width_hz(cfg: LoopConfig, gains: Any, omega: float, level_db: float) -
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if above(mid) else (lo, mid)
     return 2.0 * lo
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _by_key(res: LoopResult) -> dict[str, float]:
@@ -279,11 +266,10 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
 
     def save(fig: Any, name: str) -> None:
         fig.tight_layout()
-        path = out / name
-        tmp = out / f".{name}.tmp.png"
-        fig.savefig(tmp, dpi=110)
-        plt.close(fig)
-        os.replace(tmp, path)
+        try:
+            save_figure(fig, out / name)
+        finally:
+            plt.close(fig)
         figures.append(name)
 
     t = with_c.t
@@ -369,5 +355,5 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
     save(fig, "fig12_identification.png")
 
     result["figures"] = figures
-    _atomic_write(out / "paper.json", (json.dumps(result, indent=2) + "\n").encode())
+    atomic_write(out / "paper.json", (json.dumps(result, indent=2) + "\n").encode())
     return result

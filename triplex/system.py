@@ -41,7 +41,7 @@ saturate, which also bounds what a runaway processor can command.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,7 +49,7 @@ import numpy as np
 import scipy.linalg
 
 from faults.inject import FaultInjector
-from faults.model import Fault
+from faults.model import Fault, FaultError
 
 from ._arrays import FloatArray, IntArray, check_int, check_positive, row_matmul
 from .config import LoopConfig, reference_config
@@ -70,6 +70,7 @@ __all__ = [
     "GainCodec",
     "SimulationResult",
     "SystemConfig",
+    "fault_labels",
     "reference_system",
     "simulate",
 ]
@@ -85,19 +86,22 @@ class SystemConfig:
 
     ``loop`` is the closed-loop reference configuration (:func:`triplex.config.reference_config`);
     ``monitor`` plane 1's sensor monitor; ``servo`` plane 3's triplex servovalve (its ``dt`` must
-    be the controller period; its ``substeps`` are also the plant's integration substeps);
+    be the controller period; the plant is integrated on its ``substeps``, so
+    ``loop.plant_substeps`` must equal them: 4 in the reference system, 8 kHz);
     ``voter_threshold`` (LSB) and ``voter_persistence`` (frames) plane 2's voting node on the gain
     words; ``gain_bits`` and ``gain_span`` the gain words (see the module docstring);
     ``identify`` runs the on-line identification in each processor (else the processors send the
     design gains) from ``identify_after`` seconds on (the start-up transient from rest would
     otherwise leak into the demodulated phasors and send the first updates the wrong way);
     a processor also freezes its adaptation for ``identify_hold`` seconds after any plane flags
-    anything (a fault transient in the demodulation window would send the gains the wrong way;
-    measured: a hardover without the hold leaves 3.6 N at omega_b 0.25-0.5 s later);
-    ``identification`` overrides its settings.
+    anything (a fault transient in the demodulation window would send the gains the wrong way:
+    ``tests/test_system.py`` shows the hold lowering the residual after a hardover);
+    ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
+    to vouch for ``Delta`` (pair alarms that single out no sensor) before the system goes
+    fail-passive.
     """
 
-    loop: LoopConfig = field(default_factory=reference_config)
+    loop: LoopConfig = field(default_factory=lambda: reference_config().replace(plant_substeps=4))
     monitor: SensorMonitorConfig = field(default_factory=SensorMonitorConfig)
     servo: ServovalveConfig = field(default_factory=ServovalveConfig)
     voter_threshold: float = 24.0
@@ -107,6 +111,7 @@ class SystemConfig:
     identify: bool = True
     identify_after: float = 0.3
     identify_hold: float = 0.25
+    failsafe_after: float = 0.02
     identification: IdentificationConfig | None = None
 
     def __post_init__(self) -> None:
@@ -118,6 +123,12 @@ class SystemConfig:
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: expected a {kind.__name__}")
         dt = self.loop.controller.dt
+        if self.loop.plant_substeps != self.servo.substeps:
+            raise ConfigError(
+                f"loop.plant_substeps: expected {self.servo.substeps} (servo.substeps): the "
+                "system integrates the plant on the servovalve's substeps, got "
+                f"{self.loop.plant_substeps}"
+            )
         if not math.isclose(self.servo.dt, dt, rel_tol=1e-9):
             raise ConfigError(
                 f"servo.dt: expected the controller period {dt} s, got {self.servo.dt}"
@@ -139,6 +150,7 @@ class SystemConfig:
             raise ConfigError(
                 f"gain_span: expected a fraction of the design gain <= 10, got {span}"
             )
+        check_positive(self.failsafe_after, "failsafe_after")
         if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
             raise ConfigError(
                 f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"
@@ -211,12 +223,13 @@ class SimulationResult:
 
     ``metrics`` maps each metric name to an array over runs ``(B,)`` (see :func:`simulate`);
     ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
-    ``seeds`` and ``faults`` are what was simulated.
+    ``seeds`` and ``faults`` are what was simulated, ``labels`` the faults' metric names.
     """
 
     metrics: dict[str, FloatArray]
     seeds: tuple[int, ...]
     faults: tuple[Fault, ...]
+    labels: tuple[str, ...]
     duration: float
     traces: dict[str, FloatArray] = field(default_factory=dict)
 
@@ -254,6 +267,62 @@ class _Streams:
         return self._buf[i], self._fbuf[i]
 
 
+def _check_seeds(seeds: Any) -> tuple[int, ...]:
+    """Seeds: a non-empty sequence of integers >= 0 (one run each)."""
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Sequence | range | np.ndarray):
+        raise ConfigError(
+            f"seeds: expected a sequence of integers >= 0 (one run each), got {seeds!r}"
+        )
+    out = []
+    for i, s in enumerate(seeds):
+        if isinstance(s, bool) or not isinstance(s, int | np.integer) or int(s) < 0:
+            raise ConfigError(f"seeds[{i}]: expected an integer >= 0, got {s!r}")
+        out.append(int(s))
+    if not out:
+        raise ConfigError("seeds: expected at least one seed")
+    return tuple(out)
+
+
+def _check_faults(faults: Any, system: SystemConfig) -> tuple[Fault, ...]:
+    """Faults: a sequence of :class:`faults.Fault` that fit this system's words."""
+    if isinstance(faults, Fault) or not isinstance(faults, Sequence):
+        raise FaultError(f"faults: expected a list of Fault, got {type(faults).__name__}")
+    top = 2**system.gain_bits - 1
+    for i, f in enumerate(faults):
+        if not isinstance(f, Fault):
+            raise FaultError(f"faults[{i}]: expected a Fault, got {type(f).__name__}")
+        if (
+            f.plane == "controller"
+            and f.kind == "bitflip"
+            and np.any(f.params["bit"] >= system.gain_bits)
+        ):
+            raise FaultError(
+                f"faults[{i}] ({f.label}): bit expected 0..{system.gain_bits - 1} for "
+                f"{system.gain_bits}-bit gain words"
+            )
+        if (
+            f.plane == "controller"
+            and f.kind == "offset"
+            and np.any(np.abs(f.params["size"]) > top)
+        ):
+            raise FaultError(
+                f"faults[{i}] ({f.label}): size expected within +/-{top} LSB for "
+                f"{system.gain_bits}-bit gain words"
+            )
+    return tuple(faults)
+
+
+def fault_labels(faults: Sequence[Any]) -> list[str]:
+    """Metric names of the faults: ``plane.channel.kind``, then ``#2``, ``#3`` for repeats."""
+    seen: dict[str, int] = {}
+    out = []
+    for f in faults:
+        n = seen.get(f.label, 0) + 1
+        seen[f.label] = n
+        out.append(f.label if n == 1 else f"{f.label}#{n}")
+    return out
+
+
 def _disturbance(disturbance: Any) -> Disturbance:
     if disturbance is None:
         return Disturbance.sine(1000.0, OMEGA_B)
@@ -261,6 +330,11 @@ def _disturbance(disturbance: Any) -> Disturbance:
         return disturbance
     if isinstance(disturbance, Harmonic | Manoeuvre):
         disturbance = [disturbance]
+    if isinstance(disturbance, str | bytes | Mapping) or not isinstance(disturbance, Sequence):
+        raise ScenarioError(
+            "disturbance: expected a list of Harmonic and at most one Manoeuvre (or None for "
+            f"the paper's 1000 sin(135.72 t) N), got {type(disturbance).__name__}"
+        )
     harmonics: list[Harmonic] = []
     manoeuvre: Manoeuvre | None = None
     for i, d in enumerate(disturbance):
@@ -337,8 +411,8 @@ def simulate(
     Metrics (arrays over runs), per plane ``p`` and channel ``c`` (1-3):
 
     - ``p.c.detected_at`` (s, NaN if never): first sample at which the plane's monitor flagged
-      channel ``c`` (sensor: the two pairs containing it alarmed; controller: a miscompare of
-      one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
+      channel ``c`` (sensor: exactly the two pairs containing it alarmed; controller: a
+      miscompare of one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
     - ``p.c.isolated`` (0/1) and ``p.c.isolated_at`` (s, NaN): latched isolation / shutdown;
     - ``p.c.false_alarms``: times the plane flagged channel ``c`` while no fault of that plane
       and channel had begun;
@@ -348,10 +422,13 @@ def simulate(
       declared it could no longer vouch for its output;
     - ``isolation_db``: ``20 log10(|F_d| / |F_t|)`` at ``omega_b`` over the whole periods in the
       last 0.5 s (``F_t`` after the 300 Hz measurement filter, whose gain is divided out);
-    - for each fault ``f`` (named ``plane.channel.kind``): ``f.isolation_db_before`` over whole
-      periods in the 0.25 s before its onset, ``f.isolation_db_after`` from 0.3 s after its onset
+    - for each fault ``f`` (named ``plane.channel.kind``, then ``#2``, ``#3`` for repeats of the
+      same name): ``f.isolation_db_before`` over whole periods in the 0.25 s before its onset
+      (NaN for an onset before 0.3 s), ``f.isolation_db_after`` from 0.3 s after its onset
       to the next fault's onset (or the end); ``f.peak_force_n``, the peak ``|F_t|`` (raw) in
-      the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at``;
+      the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at`` (NaN if never
+      detected or detected before ``at``); isolation figures are NaN for a fault that never
+      happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
     - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (every channel commands
       zero force) because plane 1 detected a second sensor fault it could not locate;
     - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
@@ -362,10 +439,8 @@ def simulate(
     if not isinstance(system, SystemConfig):
         raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
     duration = check_positive(duration, "duration")
-    seeds_t = tuple(int(s) for s in seeds)
-    if not seeds_t:
-        raise ConfigError("seeds: expected at least one seed")
-    fault_list = tuple(faults)
+    seeds_t = _check_seeds(seeds)
+    fault_list = _check_faults(faults, system)
     batch = len(seeds_t)
     injector = FaultInjector(fault_list, batch)
     dist = _disturbance(disturbance)
@@ -434,6 +509,8 @@ def simulate(
     words_per = n_br * 2
     hold_until = np.zeros(batch)  # identification frozen until then (after any flag)
     failsafe_at = np.full(batch, -1, dtype=np.int64)
+    invalid_for = np.zeros(batch, dtype=np.int64)
+    failsafe_steps = max(1, round(system.failsafe_after / dt))
 
     def record_flags(plane: str, k: int, flag: np.ndarray, isolated_idx: np.ndarray) -> None:
         new = flag & (first_flag[plane] < 0)
@@ -459,7 +536,8 @@ def simulate(
         mon = monitor.update(readings)
         selected = mon.selected
         pa = mon.pair_alarm  # pairs (1,2), (2,3), (3,1)
-        sflag = np.stack([pa[:, 0] & pa[:, 2], pa[:, 0] & pa[:, 1], pa[:, 1] & pa[:, 2]], axis=1)
+        # Sensor c is flagged when exactly the two pairs that contain it alarm (eq. 11).
+        sflag = np.asarray(isolate(pa))
         record_flags("sensor", k, sflag, np.where(mon.isolated, 1, -1))
         sensor_status = mon.status
         failed_at["sensor"] = np.where(
@@ -490,11 +568,12 @@ def simulate(
         g3 = np.repeat(voted, 3, axis=0)
         xc, command = ctrl.step(xc, np.repeat(selected, 3), g3)
         # Fail-passive: once plane 1 cannot vouch for Delta (a second sensor fault it can
-        # detect but not locate), every channel commands zero force: the actuator holds U = 0
-        # and the elastomeric mount isolates passively (explicit: system.failsafe_at).
-        failsafe_at = np.where(
-            (failsafe_at < 0) & (mon.status == SensorStatus.FAILED), k, failsafe_at
-        )
+        # detect but not locate, or pair alarms that single out no sensor for failsafe_after,
+        # e.g. two sensors failing at once), every channel commands zero force: the actuator
+        # holds U = 0 and the elastomeric mount isolates passively (system.failsafe_at).
+        invalid_for = np.where(mon.valid, 0, invalid_for + 1)
+        lost = (mon.status == SensorStatus.FAILED) | (invalid_for >= failsafe_steps)
+        failsafe_at = np.where((failsafe_at < 0) & lost, k, failsafe_at)
         engaged = np.repeat(failsafe_at < 0, 3)
         command = np.where(engaged, command, 0.0)
         commands = dac.quantize(command.reshape(batch, 3))
@@ -556,7 +635,12 @@ def simulate(
             tr["u"] = u_tr
             tr["commands"] = cmd_tr
     return SimulationResult(
-        metrics=metrics, seeds=seeds_t, faults=fault_list, duration=duration, traces=tr
+        metrics=metrics,
+        seeds=seeds_t,
+        faults=fault_list,
+        labels=tuple(fault_labels(fault_list)),
+        duration=duration,
+        traces=tr,
     )
 
 
@@ -622,17 +706,21 @@ def _metrics(
     out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
     out["peak_displacement_m"] = np.abs(delta).max(axis=1)
 
-    for i, f in enumerate(injector.faults):
+    for i, (f, label) in enumerate(
+        zip(injector.faults, fault_labels(injector.faults), strict=True)
+    ):
         later = [o for j, o in enumerate(onsets) if j != i]
         nxt = np.full(batch, np.inf)
         for o in later:
             nxt = np.where((o > f.at) & (o < nxt), o, nxt)
         stop = np.minimum(nxt, end)
         before = iso(f.at - 0.25, np.minimum(f.at, end))
-        out[f"{f.label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
-        out[f"{f.label}.isolation_db_after"] = iso(f.at + 0.3, stop)
+        out[f"{label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
+        out[f"{label}.isolation_db_after"] = iso(f.at + 0.3, stop)
         window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
         pk = np.where(window, absf, -np.inf).max(axis=1)
-        out[f"{f.label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
-        out[f"{f.label}.detection_delay"] = out[f"{f.plane}.{f.channel + 1}.detected_at"] - f.at
+        out[f"{label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
+        det = out[f"{f.plane}.{f.channel + 1}.detected_at"]
+        # NaN if never detected, or detected before this fault began (by an earlier one)
+        out[f"{label}.detection_delay"] = np.where(det >= f.at, det - f.at, np.nan)
     return out
