@@ -136,3 +136,20 @@ def test_controller_step_checks_and_broadcasts(rng: np.random.Generator) -> None
         controller_step(ctrl, x, d, np.zeros((4, 3, 2)))
     with pytest.raises(DimensionError, match="delta"):
         controller_step(ctrl, x, np.zeros(3), g)
+
+
+def test_hdc_solve_for_another_actuator_zeroes_its_numerator() -> None:
+    from triplex.config import reference_config
+    from triplex.control import sampled_numerator, solve_hdc_gains
+
+    cfg = reference_config()
+
+    def second_order(w: np.ndarray) -> np.ndarray:
+        s = 1j * w
+        return 1.0 / ((1.5e-3 * s + 1.0) * (2.3e-4 * s + 1.0))
+
+    g = solve_hdc_gains(cfg, second_order)
+    n = sampled_numerator(cfg, g.gains, g.omegas, second_order)
+    assert np.all(np.abs(n) < 1e-9 * cfg.plant.k_p)
+    # and it is not the first-order design
+    assert not np.allclose(g.gains, solve_hdc_gains(cfg).gains, rtol=1e-3)

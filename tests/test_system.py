@@ -323,6 +323,16 @@ def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
     assert res[base.identify_hold] < 0.5 * res[0.0]
 
 
+def test_design_gains_for_the_servovalve_null_the_system_without_identification() -> None:
+    # The processors design for the servovalve's response (servo_response): with the on-line
+    # identification off, the design gains alone keep the notch (89.7 dB measured; designing
+    # for the paper's first-order G21 instead gave 45.9 dB in this system).
+    r = simulate(
+        dataclasses.replace(reference_system(), identify=False), [], duration=2.0, seeds=[1]
+    )
+    assert r.metrics["isolation_db"][0] > 85.0
+
+
 def test_gain_words_round_trip_within_half_an_lsb() -> None:
     ref = np.array([[-1.0e5, -800.0], [-6.0e4, -900.0]])
     codec = GainCodec(ref, span=0.5, bits=12)

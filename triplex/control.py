@@ -37,6 +37,7 @@ every step (on-line identification) without touching the state.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -241,29 +242,39 @@ def actuator_response(cfg: PlantConfig, omega: ArrayLike) -> Any:
     return 1.0 / (1j * w * cfg.tau + 1.0)
 
 
-def numerator_parts(cfg: LoopConfig, omega: ArrayLike) -> tuple[Any, Any]:
+ActuatorModel = Callable[[FloatArray], Any]
+"""A frequency response ``omega (W,) -> complex (W,)`` from command to actuator force."""
+
+
+def numerator_parts(
+    cfg: LoopConfig, omega: ArrayLike, actuator: ActuatorModel | None = None
+) -> tuple[Any, Any]:
     """``(a0, b)`` with ``N(jw) = a0 + sum_n (K_n b[..., n, 0] + C_n b[..., n, 1])``.
 
     ``a0`` (W,) is the numerator with zero HDC gains, ``b`` (W, n, 2) the sensitivity of ``N``
-    to each gain: ``N`` is affine in the gains.
+    to each gain: ``N`` is affine in the gains. ``actuator`` replaces ``G21`` (default
+    :func:`actuator_response`), e.g. by the triplex servovalve's response.
     """
     ctrl = DiscreteController(cfg.controller)
     w = as_array(omega, "omega", ndim=1)
     resp = ctrl.frequency_response(w)
     p = cfg.plant
-    path = actuator_response(p, w) * zoh_response(w, ctrl.config.dt)
+    g21 = actuator_response(p, w) if actuator is None else np.asarray(actuator(w))
+    path = g21 * zoh_response(w, ctrl.config.dt)
     a0 = p.k_p + 1j * w * p.c_p + path * resp.base
     return a0, path[:, None, None] * resp.branch
 
 
-def sampled_numerator(cfg: LoopConfig, gains: ArrayLike, omega: ArrayLike) -> Any:
+def sampled_numerator(
+    cfg: LoopConfig, gains: ArrayLike, omega: ArrayLike, actuator: ActuatorModel | None = None
+) -> Any:
     """Numerator of eq. 2 for the sampled-data loop, ``N(jw) = k_p + j w c_p + U/Delta`` (N/m).
 
     ``U/Delta = G21(jw) ZOH(jw) C(e^{jwT})`` (fundamental component; the images of the hold are
     filtered by the plant). ``gains`` (n, 2) or (B, n, 2); result (W,) or (B, W).
     """
     g = as_array(gains, "gains", min_ndim=2, last=2)
-    a0, b = numerator_parts(cfg, omega)
+    a0, b = numerator_parts(cfg, omega, actuator)
     return a0 + np.einsum("...nk,wnk->...w", g, b)
 
 
@@ -301,20 +312,21 @@ def _solve(a0: Any, b: Any, omegas: FloatArray) -> FloatArray:
     return np.asarray(theta * scale)
 
 
-def solve_hdc_gains(cfg: LoopConfig) -> HdcGains:
+def solve_hdc_gains(cfg: LoopConfig, actuator: ActuatorModel | None = None) -> HdcGains:
     """Gains zeroing the sampled-data numerator of eq. 2 at every harmonic, solved jointly.
 
     ``N`` is affine in ``theta = (K_op,1, C_op,1, ..., K_op,n, C_op,n)``; its real and imaginary
     parts at the ``n`` harmonics give a ``2n x 2n`` real system. Jointly because each BPF leaks
     into the other harmonics; for the sampled-data loop (discrete controller, ZOH, actuator)
-    because a continuous design run at 2 kHz leaves a large residue.
+    because a continuous design run at 2 kHz leaves a large residue. ``actuator`` replaces
+    ``G21`` (see :func:`numerator_parts`).
     """
     w = np.asarray(cfg.controller.omegas)
     n = len(w)
-    a0, b = numerator_parts(cfg, w)
+    a0, b = numerator_parts(cfg, w, actuator)
     theta = _solve(a0, b.reshape(n, 2 * n), w)
     g = theta.reshape(n, 2)
-    return HdcGains(g[:, 0].copy(), g[:, 1].copy(), w, sampled_numerator(cfg, g, w))
+    return HdcGains(g[:, 0].copy(), g[:, 1].copy(), w, sampled_numerator(cfg, g, w, actuator))
 
 
 def continuous_hdc_gains(cfg: LoopConfig) -> HdcGains:
@@ -343,7 +355,7 @@ def continuous_hdc_gains(cfg: LoopConfig) -> HdcGains:
     return HdcGains(g[:, 0].copy(), g[:, 1].copy(), w, sampled_numerator(cfg, g, w))
 
 
-def secondary_path(cfg: LoopConfig) -> Any:
+def secondary_path(cfg: LoopConfig, actuator: ActuatorModel | None = None) -> Any:
     """``H_n = G21(j w_n) BPF_n(e^{j w_n T}) ZOH(j w_n)`` per harmonic, complex (n,).
 
     The path from a change of ``K_op,n + j w_n C_op,n`` to the actuator force at ``w_n`` per unit
@@ -354,7 +366,8 @@ def secondary_path(cfg: LoopConfig) -> Any:
     resp = ctrl.frequency_response(w)
     n = len(w)
     own = resp.branch[np.arange(n), np.arange(n), 0]
-    return actuator_response(cfg.plant, w) * own * zoh_response(w, cfg.controller.dt)
+    g21 = actuator_response(cfg.plant, w) if actuator is None else np.asarray(actuator(w))
+    return g21 * own * zoh_response(w, cfg.controller.dt)
 
 
 def ku_routh_bound(plant: PlantConfig, c3: float) -> float:

@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 from ._arrays import FloatArray, as_array, check_int, check_positive
 from .config import GRAVITY, LoopConfig
 from .control import (
+    ActuatorModel,
     DiscreteController,
     sampled_numerator,
     secondary_path,
@@ -445,19 +446,22 @@ class _Identifier:
             self._g = np.stack([res.k_op, res.c_op], axis=-1)
 
 
-def identification_config(config: LoopConfig, **overrides: Any) -> Any:
+def identification_config(
+    config: LoopConfig, actuator: ActuatorModel | None = None, **overrides: Any
+) -> Any:
     """The identifier's settings for this loop: secondary path incl. the ``F_t`` filter.
 
     A branch adapts only while its harmonic of ``Delta`` exceeds ``min_excitation`` = 20 um
     (the paper's 1000 N at ``omega_b`` gives about 1.8 mm; the demodulated noise of 5 um sensors
     is about 0.6 um): a branch whose harmonic is absent from the disturbance would otherwise
     adapt on noise alone, dividing by a phasor near zero, and diverge (tested with the single
-    1000 N sine, which has no ``2 omega_b`` component).
+    1000 N sine, which has no ``2 omega_b`` component). ``actuator`` replaces ``G21`` in the
+    secondary-path model (see :func:`triplex.control.numerator_parts`).
     """
     from .identification import IdentificationConfig
 
     w = np.asarray(config.controller.omegas)
-    h = secondary_path(config) * measurement_filter_response(config, w)
+    h = secondary_path(config, actuator) * measurement_filter_response(config, w)
     kw: dict[str, Any] = {
         "secondary_path": tuple(complex(v) for v in h),
         "omegas": tuple(float(v) for v in w),

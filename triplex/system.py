@@ -14,7 +14,8 @@ Per controller sample ``t_k`` (2 kHz), for a whole batch of runs at once:
 2. **Processors** (plane 2). Each channel's processor runs its own
    :class:`~triplex.identification.OnlineIdentifier` (its own state, batch ``3B``) on the
    measured transmitted force and the selected ``Delta``, starting from the model-based HDC gains
-   (:func:`~triplex.control.solve_hdc_gains`). It sends ``K_op, C_op`` of every harmonic as
+   (:func:`~triplex.control.solve_hdc_gains` for the servovalve's response,
+   :func:`servo_response`). It sends ``K_op, C_op`` of every harmonic as
    12-bit words (:class:`GainCodec`); the controller faults act on those words. A
    :class:`~triplex.voting.MajorityVoter` per gain word selects one value that goes identically
    to all three channels.
@@ -41,7 +42,7 @@ saturate, which also bounds what a runaway processor can command.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,6 +73,7 @@ __all__ = [
     "SystemConfig",
     "fault_labels",
     "reference_system",
+    "servo_response",
     "simulate",
 ]
 
@@ -351,6 +353,25 @@ def _disturbance(disturbance: Any) -> Disturbance:
     return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
 
 
+def servo_response(servo: ServovalveConfig) -> Callable[[FloatArray], Any]:
+    """Command-to-force response of the triplex servovalve as the system integrates it.
+
+    ``1 / ((tau s + 1)(tau_f s + 1))``: the servovalve's dominant and spool poles, the same
+    with 3, 2 or 1 lanes thanks to the gain rescale. (The plant sees ``U`` held per substep at
+    its mean over the substep: no net delay, unlike a zero-order hold of samples, so no hold
+    factor.) The processors design their HDC
+    gains and model their identification's secondary path with it, so the design gains already
+    null the numerator of eq. 2 for this actuator and the identification only refines them.
+    """
+    tau, tau_f = servo.tau, servo.tau_fast
+
+    def response(omega: FloatArray) -> Any:
+        s = 1j * np.asarray(omega, dtype=np.float64)
+        return 1.0 / ((tau * s + 1.0) * (tau_f * s + 1.0))
+
+    return response
+
+
 def _plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Exact ZOH matrices of the plant over one substep ``h`` with ``U`` an external input.
 
@@ -456,7 +477,8 @@ def simulate(
     phi_h, gam_d, cmat = _plant_substep(cfg, h)
 
     n_br = len(cc.harmonics)
-    design = solve_hdc_gains(cfg)
+    actuator = servo_response(system.servo)
+    design = solve_hdc_gains(cfg, actuator)
     codec = GainCodec(design.gains, span=system.gain_span, bits=system.gain_bits)
     cv = cfg.converters
     adc = Quantizer(cv.adc_bits, cv.adc_full_scale)
@@ -469,7 +491,7 @@ def simulate(
     servo = TriplexServovalve(system.servo)
     ident: OnlineIdentifier | None = None
     if system.identify:
-        icfg = system.identification or identification_config(cfg)
+        icfg = system.identification or identification_config(cfg, actuator)
         ident = OnlineIdentifier(icfg)
         ident.reset(
             3 * batch,
