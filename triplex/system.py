@@ -451,7 +451,9 @@ def simulate(
       detected or detected before ``at``); isolation figures are NaN for a fault that never
       happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
     - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (every channel commands
-      zero force) because plane 1 detected a second sensor fault it could not locate;
+      zero force) because plane 1 could no longer vouch for ``Delta``: a second sensor fault it
+      detected but could not locate, or pair alarms that single out no sensor for
+      ``failsafe_after`` (two sensors failing at once);
     - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
       ``peak_displacement_m``: peak ``|Delta|`` over the run.
 
