@@ -1,0 +1,66 @@
+"""Thorough Monte Carlo runs of the triplex system (``python -m pytest -m slow``, ~10 min)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from faults import Fault
+from triplex.loop import Harmonic, Manoeuvre
+from triplex.system import reference_system, simulate
+
+PLANES = ("sensor", "controller", "actuator")
+KINDS = {
+    ("sensor", "bias"): {"size": 5e-5},
+    ("sensor", "zero"): {},
+    ("sensor", "stuck"): {},
+    ("sensor", "drift"): {"rate": 0.02},
+    ("sensor", "noise"): {"std": 5e-5},
+    ("sensor", "intermittent"): {"size": 1e-4, "period": 0.1, "duty": 0.5},
+    ("controller", "offset"): {"size": 200},
+    ("controller", "stuck"): {},
+    ("controller", "bitflip"): {"bit": 10},
+    ("controller", "omission"): {},
+    ("actuator", "hardover"): {"polarity": 1},
+    ("actuator", "drift"): {"rate": 100.0},
+    ("actuator", "loss_of_command"): {},
+    ("actuator", "loss_of_supply"): {},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("plane", "kind"), list(KINDS))
+def test_every_kind_over_100_seeds_is_caught_in_its_channel(plane: str, kind: str) -> None:
+    seeds = list(range(100))
+    at0 = 0.35 if (plane, kind) == ("controller", "stuck") else 1.0
+    ch = np.array([s % 3 + 1 for s in seeds])
+    faults = [
+        Fault(plane, c, kind, at=np.where(ch == c, at0, np.inf), **KINDS[(plane, kind)])
+        for c in (1, 2, 3)
+    ]
+    m = simulate(reference_system(), faults, duration=2.0, seeds=seeds).metrics
+    rows = np.arange(len(seeds))
+    iso = np.stack([m[f"{plane}.{c}.isolated"] for c in (1, 2, 3)], 1)[rows, ch - 1]
+    assert iso.all()
+    wrong = sum(
+        (m[f"{p}.{c}.isolated"] * ~((p == plane) & (ch == c))).sum()
+        for p in PLANES
+        for c in (1, 2, 3)
+    )
+    assert wrong == 0
+    assert np.all(m["isolation_db"] > 75.0)
+
+
+@pytest.mark.slow
+def test_thousand_fault_free_manoeuvre_runs_isolate_nothing() -> None:
+    m = simulate(
+        reference_system(),
+        [],
+        duration=2.0,
+        seeds=range(10_000, 11_000),
+        disturbance=[Harmonic(1000.0, 135.72), Manoeuvre(3.0, ramp_time=1.0, start=0.5)],
+    ).metrics
+    for p in PLANES:
+        for c in (1, 2, 3):
+            assert m[f"{p}.{c}.isolated"].sum() == 0
+            assert m[f"{p}.{c}.false_alarms"].sum() == 0
