@@ -38,7 +38,9 @@ def test_every_kind_over_100_seeds_is_caught_in_its_channel(plane: str, kind: st
         Fault(plane, c, kind, at=np.where(ch == c, at0, np.inf), **KINDS[(plane, kind)])
         for c in (1, 2, 3)
     ]
-    m = simulate(reference_system(), faults, duration=2.0, seeds=seeds).metrics
+    # 2.5 s: the last 0.5 s starts 1.0 s after the fault, past a hardover's ring-down (the
+    # loop's slowest time constant is 0.14 s).
+    m = simulate(reference_system(), faults, duration=2.5, seeds=seeds).metrics
     rows = np.arange(len(seeds))
     iso = np.stack([m[f"{plane}.{c}.isolated"] for c in (1, 2, 3)], 1)[rows, ch - 1]
     assert iso.all()
