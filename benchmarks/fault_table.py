@@ -16,35 +16,20 @@ import os
 import sys
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
-from faults import Fault
+from faults import REFERENCE_SIZES, Fault, reference_onset
 from triplex.system import reference_system, simulate
 
-KINDS: dict[tuple[str, str], dict[str, float]] = {
-    ("sensor", "bias"): {"size": 5e-5},
-    ("sensor", "zero"): {},
-    ("sensor", "stuck"): {},
-    ("sensor", "drift"): {"rate": 0.02},
-    ("sensor", "noise"): {"std": 5e-5},
-    ("sensor", "intermittent"): {"size": 1e-4, "period": 0.1, "duty": 0.5},
-    ("controller", "offset"): {"size": 200},
-    ("controller", "stuck"): {},
-    ("controller", "bitflip"): {"bit": 10},
-    ("controller", "omission"): {},
-    ("actuator", "hardover"): {"polarity": 1},
-    ("actuator", "drift"): {"rate": 100.0},
-    ("actuator", "loss_of_command"): {},
-    ("actuator", "loss_of_supply"): {},
-    ("actuator", "open_coil"): {},
-}
+KINDS = REFERENCE_SIZES
 PLANES = ("sensor", "controller", "actuator")
 
 
-def run_kind(plane: str, kind: str, params: dict[str, float], seeds: list[int]) -> dict[str, float]:
+def run_kind(plane: str, kind: str, params: Any, seeds: list[int]) -> dict[str, float]:
     n = len(seeds)
-    at0 = 0.35 if (plane, kind) == ("controller", "stuck") else 1.0
+    at0 = reference_onset(plane, kind)
     ch = np.array([s % 3 + 1 for s in seeds])
     faults = []
     for c in (1, 2, 3):

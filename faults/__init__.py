@@ -11,15 +11,19 @@ from __future__ import annotations
 
 import triplex  # noqa: F401  (initialise triplex first: faults and triplex import each other)
 
+from .catalogue import REFERENCE_SIZES, reference_fault, reference_onset
 from .inject import CompiledFault, FaultInjector
 from .model import KINDS, PLANES, Fault, FaultError, ParamSpec
 
 __all__ = [
     "KINDS",
     "PLANES",
+    "REFERENCE_SIZES",
     "CompiledFault",
     "Fault",
     "FaultError",
     "FaultInjector",
     "ParamSpec",
+    "reference_fault",
+    "reference_onset",
 ]

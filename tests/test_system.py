@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from faults import Fault, FaultError
+from faults import REFERENCE_SIZES, Fault, FaultError, reference_fault, reference_onset
 from triplex.errors import ConfigError, ScenarioError
 from triplex.loop import Harmonic, Manoeuvre
 from triplex.sensor_monitor import SensorStatus
@@ -24,28 +24,11 @@ from triplex.voting import VoterStatus
 
 PLANES = ("sensor", "controller", "actuator")
 
-# Every kind the issue names, with the size used here.
-KINDS: dict[tuple[str, str], dict[str, float]] = {
-    ("sensor", "bias"): {"size": 5e-5},  # 10 sigma of one sensor
-    ("sensor", "zero"): {},
-    ("sensor", "stuck"): {},
-    ("sensor", "drift"): {"rate": 0.02},  # m/s
-    ("sensor", "noise"): {"std": 5e-5},  # 10x the nominal noise
-    ("sensor", "intermittent"): {"size": 1e-4, "period": 0.1, "duty": 0.5},
-    ("controller", "offset"): {"size": 200},  # LSB
-    ("controller", "stuck"): {},
-    ("controller", "bitflip"): {"bit": 10},
-    ("controller", "omission"): {},
-    ("actuator", "hardover"): {"polarity": 1},
-    ("actuator", "drift"): {"rate": 100.0},  # mA/s
-    ("actuator", "loss_of_command"): {},
-    ("actuator", "loss_of_supply"): {},
-    ("actuator", "open_coil"): {},  # not in the issue's list: latent here, tested below
-}
-ONSET = 1.0
-# A stuck gain word only shows once the true gain moves away from it: inject it while the
-# identification is still converging (it starts at 0.3 s); at steady state it stays latent.
-STUCK_WORD_ONSET = 0.35
+# Every kind the issue names (and open_coil), with the reference sizes of faults.catalogue.
+KINDS = REFERENCE_SIZES
+# Onsets from faults.catalogue.reference_onset: 1.0 s, except a stuck gain word at 0.35 s (it
+# only shows once the true gain moves away from it, i.e. while the identification converges).
+ONSET = reference_onset("sensor", "bias")
 DURATION = 2.5
 N_FAULT_FREE = 6
 
@@ -55,7 +38,7 @@ CASES = [(p, k, c) for (p, k) in KINDS for c in (1, 2, 3)]
 
 
 def _onset(plane: str, kind: str) -> float:
-    return STUCK_WORD_ONSET if (plane, kind) == ("controller", "stuck") else ONSET
+    return reference_onset(plane, kind)
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +48,7 @@ def table() -> SimulationResult:
     for i, (plane, kind, ch) in enumerate(CASES):
         at = np.full(batch, np.inf)
         at[i] = _onset(plane, kind)
-        faults.append(Fault(plane, ch, kind, at=at, **KINDS[(plane, kind)]))
+        faults.append(reference_fault(plane, ch, kind, at=at))
     return simulate(reference_system(), faults, duration=DURATION, seeds=range(batch))
 
 

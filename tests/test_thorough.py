@@ -5,39 +5,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from faults import Fault
+from faults import REFERENCE_SIZES, reference_fault, reference_onset
 from triplex.loop import Harmonic, Manoeuvre
 from triplex.system import reference_system, simulate
 
 PLANES = ("sensor", "controller", "actuator")
-KINDS = {
-    ("sensor", "bias"): {"size": 5e-5},
-    ("sensor", "zero"): {},
-    ("sensor", "stuck"): {},
-    ("sensor", "drift"): {"rate": 0.02},
-    ("sensor", "noise"): {"std": 5e-5},
-    ("sensor", "intermittent"): {"size": 1e-4, "period": 0.1, "duty": 0.5},
-    ("controller", "offset"): {"size": 200},
-    ("controller", "stuck"): {},
-    ("controller", "bitflip"): {"bit": 10},
-    ("controller", "omission"): {},
-    ("actuator", "hardover"): {"polarity": 1},
-    ("actuator", "drift"): {"rate": 100.0},
-    ("actuator", "loss_of_command"): {},
-    ("actuator", "loss_of_supply"): {},
-}
+KINDS = [k for k in REFERENCE_SIZES if k != ("actuator", "open_coil")]  # open coil: latent
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("plane", "kind"), list(KINDS))
+@pytest.mark.parametrize(("plane", "kind"), KINDS)
 def test_every_kind_over_100_seeds_is_caught_in_its_channel(plane: str, kind: str) -> None:
     seeds = list(range(100))
-    at0 = 0.35 if (plane, kind) == ("controller", "stuck") else 1.0
     ch = np.array([s % 3 + 1 for s in seeds])
-    faults = [
-        Fault(plane, c, kind, at=np.where(ch == c, at0, np.inf), **KINDS[(plane, kind)])
-        for c in (1, 2, 3)
-    ]
+    at0 = reference_onset(plane, kind)
+    faults = [reference_fault(plane, c, kind, at=np.where(ch == c, at0, np.inf)) for c in (1, 2, 3)]
     # 2.5 s: the last 0.5 s starts 1.0 s after the fault, past a hardover's ring-down (the
     # loop's slowest time constant is 0.14 s).
     m = simulate(reference_system(), faults, duration=2.5, seeds=seeds).metrics
