@@ -264,6 +264,24 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
 
     figures: list[str] = []
 
+    def finish(
+        fig: Any,
+        ax: Any,
+        name: str,
+        xlabel: str,
+        ylabel: str,
+        title: str,
+        legend: dict[str, Any] | None = None,
+    ) -> None:
+        """Label the axes, title, legend (if ``legend`` is given), grid; then save."""
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        if legend is not None:
+            ax.legend(**legend)
+        ax.grid(True, alpha=0.3)
+        save(fig, name)
+
     def save(fig: Any, name: str) -> None:
         fig.tight_layout()
         try:
@@ -281,50 +299,57 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
         fig, ax = plt.subplots(figsize=(8, 4))
         ax.plot(t, res.f_d, label="excitation force 1000 sin(135.72 t) (N)", lw=0.8)
         ax.plot(t, res.f_t[0], label="transmitted force to fuselage (N)", lw=0.8)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("force (N)")
-        ax.set_title(title)
-        ax.legend(loc="upper right")
-        ax.grid(True, alpha=0.3)
-        save(fig, name)
+        finish(fig, ax, name, "time (s)", "force (N)", title, legend=dict(loc="upper right"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(mr.t, mr.f_d, label="excitation force F_d (3 g on m_r, ramped in 1 s)")
     ax.plot(mr.t, mr.f_t[0], label="transmitted force F_t")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("force (N)")
-    ax.set_title("Figure 7: excitation force during a sudden manoeuvre")
-    ax.legend(loc="lower right")
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig07_manoeuvre_force.png")
+    finish(
+        fig,
+        ax,
+        "fig07_manoeuvre_force.png",
+        "time (s)",
+        "force (N)",
+        "Figure 7: excitation force during a sudden manoeuvre",
+        legend=dict(loc="lower right"),
+    )
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(mr.t, mr.delta[0] * 1e3, label="CDC on Delta (triplex)")
     ax.plot(behind.t, behind.delta[0] * 1e3, "--", label="CDC behind the BPF (paper's bracket)")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("relative displacement Delta (mm)")
-    ax.set_title("Figure 8: relative displacement during the manoeuvre")
-    ax.legend(loc="upper left")
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig08_manoeuvre_displacement.png")
+    finish(
+        fig,
+        ax,
+        "fig08_manoeuvre_displacement.png",
+        "time (s)",
+        "relative displacement Delta (mm)",
+        "Figure 8: relative displacement during the manoeuvre",
+        legend=dict(loc="upper left"),
+    )
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(lv.t, lv.f_d, lw=0.8)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("disturbance force F_d (N)")
-    ax.set_title("Figure 9: disturbance with three levels (500, 1000, 1500 N) in 1 s")
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig09_disturbance_levels.png")
+    finish(
+        fig,
+        ax,
+        "fig09_disturbance_levels.png",
+        "time (s)",
+        "disturbance force F_d (N)",
+        "Figure 9: disturbance with three levels (500, 1000, 1500 N) in 1 s",
+    )
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(lv_passive.t, lv_passive.f_t[0], lw=0.8, label="without control")
     ax.plot(lv.t, lv.f_t[0], lw=0.8, label="with control")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("transmitted force F_t (N)")
-    ax.set_title("Figure 10: transmitted force under the three levels")
-    ax.legend(loc="upper left")
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig10_transmitted_levels.png")
+    finish(
+        fig,
+        ax,
+        "fig10_transmitted_levels.png",
+        "time (s)",
+        "transmitted force F_t (N)",
+        "Figure 10: transmitted force under the three levels",
+        legend=dict(loc="upper left"),
+    )
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.plot(f, np.minimum(iso_f, 200.0), label="sampled-data HDC design (2 kHz), capped at 200 dB")
@@ -333,12 +358,15 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
     ax.axhline(90.0, color="k", ls=":", lw=0.8, label="90 dB")
     sim_f = np.array([wb, 2 * wb]) / (2 * math.pi)
     ax.plot(sim_f, [iso["bpf"]["12bit"], iso["h1"]["12bit"]], "o", label="time simulation, 12-bit")
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("isolation 20 log10 |F_d / F_t| (dB)")
-    ax.set_title("Figure 11: vibration isolation versus frequency")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig11_isolation_vs_frequency.png")
+    finish(
+        fig,
+        ax,
+        "fig11_isolation_vs_frequency.png",
+        "frequency (Hz)",
+        "isolation 20 log10 |F_d / F_t| (dB)",
+        "Figure 11: vibration isolation versus frequency",
+        legend=dict(loc="upper right", fontsize=8),
+    )
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     it = ident.t
@@ -347,12 +375,15 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
         ax.plot(it, ident.gains[0, :, i, 1] * 100.0, label=f"C_op,{n} x 100 (N s/m)")
         ax.axhline(opt.k_op[i], color="k", ls=":", lw=0.6)
         ax.axhline(opt.c_op[i] * 100.0, color="k", ls=":", lw=0.6)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("gain")
-    ax.set_title("Figure 12: on-line identification converging to the optimum (dotted)")
-    ax.legend(loc="lower right", fontsize=8)
-    ax.grid(True, alpha=0.3)
-    save(fig, "fig12_identification.png")
+    finish(
+        fig,
+        ax,
+        "fig12_identification.png",
+        "time (s)",
+        "gain",
+        "Figure 12: on-line identification converging to the optimum (dotted)",
+        legend=dict(loc="lower right", fontsize=8),
+    )
 
     result["figures"] = figures
     atomic_write(out / "paper.json", (json.dumps(result, indent=2) + "\n").encode())
