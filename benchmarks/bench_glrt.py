@@ -10,9 +10,9 @@ import time
 import numpy as np
 import scipy.stats
 
-from triplex.glrt import GLRDetector, calibrate_threshold, glr_threshold, harmonic_signature
 from triplex.quantizer import Quantizer
-from triplex.sensor_monitor import SensorMonitor
+from triplex.sensors.glrt import GLRDetector, calibrate_threshold, glr_threshold, harmonic_signature
+from triplex.sensors.monitor import SensorMonitor
 
 OMEGA, DT = 135.72, 5e-4
 

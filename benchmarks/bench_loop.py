@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import time
 
-from triplex.config import reference_config
-from triplex.loop import paper_disturbance, simulate_loop
+from triplex.loop.closed_loop import paper_disturbance, simulate_loop
+from triplex.loop.config import reference_config
 
 
 def _time(batch: int, converters: str, noise: bool, repeat: int = 1) -> float:

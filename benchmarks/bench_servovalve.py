@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from triplex.quantizer import Quantizer
-from triplex.servovalve import (
+from triplex.actuators.servovalve import (
     FaultKind,
     LaneFaultSchedule,
     ServovalveConfig,
     simulate_servovalve,
 )
+from triplex.quantizer import Quantizer
 
 
 def main() -> None:

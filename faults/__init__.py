@@ -1,4 +1,6 @@
-"""Fault models and their injection into the triplex system.
+"""Fault models and their injection at the ports of the triplex system.
+
+This package depends on numpy only; :mod:`triplex` imports it, never the reverse.
 
 >>> from faults import Fault, FaultInjector
 >>> import numpy as np
@@ -9,20 +11,22 @@
 
 from __future__ import annotations
 
-import triplex  # noqa: F401  (initialise triplex first: faults and triplex import each other)
-
 from .catalogue import REFERENCE_SIZES, reference_fault, reference_onset
-from .inject import CompiledFault, FaultInjector
-from .model import KINDS, PLANES, Fault, FaultError, ParamSpec
+from .inject import ALL_CHANNELS, CompiledFault, FaultInjector, LaneFaultArrays
+from .model import FAULT_PLANES, KINDS, PLANES, PROCESS_KINDS, Fault, FaultError, ParamSpec
 
 __all__ = [
+    "ALL_CHANNELS",
+    "FAULT_PLANES",
     "KINDS",
     "PLANES",
+    "PROCESS_KINDS",
     "REFERENCE_SIZES",
     "CompiledFault",
     "Fault",
     "FaultError",
     "FaultInjector",
+    "LaneFaultArrays",
     "ParamSpec",
     "reference_fault",
     "reference_onset",

@@ -1,12 +1,19 @@
-"""Apply faults inside the step where they belong, batched over runs.
+"""Apply faults at the ports where they enter, batched over runs.
 
 :class:`FaultInjector` compiles a list of :class:`~faults.model.Fault` for a batch of ``B`` runs
-(every time and size broadcast to ``(B,)``) and offers one method per plane, each called by the
-system inside its own step:
+(every time and size broadcast to ``(B,)``) and offers one method per port, each called by the
+part of the system that owns the port:
 
-- :meth:`FaultInjector.sensor` on the displacement readings ``(B, 3)`` before the ADC;
-- :meth:`FaultInjector.controller` on the 12-bit words ``(B, 3)`` a processor sends;
-- :meth:`FaultInjector.actuator` giving the servo lanes' fault arrays for this step.
+- :meth:`FaultInjector.sensor` on a channel's displacement readings before its ADC;
+- :meth:`FaultInjector.asymmetric` on the sensor words a channel sends, per receiver;
+- :meth:`FaultInjector.controller` on the 12-bit gain words a processor sends;
+- :meth:`FaultInjector.actuator` giving the servo lanes' fault arrays for this step;
+- :meth:`FaultInjector.silent` and :meth:`FaultInjector.garbled`: the channel faults (a killed
+  or hung channel sends nothing; a garbled frame fails its CRC), as masks over runs and channels.
+
+Every port method takes ``channels``, the channel indices (0-based) of the columns it is given:
+``(0, 1, 2)`` when the three channels are stacked in one process, ``(c,)`` in channel ``c``'s own
+process. This package imports nothing from :mod:`triplex` (triplex imports it).
 
 The only state is what a fault itself remembers (the value a ``stuck`` sensor or word froze at),
 kept in plain arrays. Random draws (the ``noise`` kind) are not made here: the caller passes
@@ -18,15 +25,32 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-
-from triplex._arrays import BoolArray, FloatArray, IntArray
-from triplex.servovalve import LaneFaults
+from numpy.typing import NDArray
 
 from .model import Fault, FaultError
 
-__all__ = ["CompiledFault", "FaultInjector"]
+__all__ = ["ALL_CHANNELS", "CompiledFault", "FaultInjector", "LaneFaultArrays"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+ALL_CHANNELS = (0, 1, 2)
+"""The three channels stacked in one array (the batched engine)."""
+
+
+class LaneFaultArrays(NamedTuple):
+    """The servo lanes' faults at one step, each ``(B, 3)`` (the fields of the servovalve's
+    ``LaneFaults``)."""
+
+    hardover: IntArray
+    drift_rate: FloatArray
+    loss_of_command: BoolArray
+    open_coil: BoolArray
+    loss_of_supply: BoolArray
 
 
 @dataclass(frozen=True)
@@ -104,18 +128,33 @@ class FaultInjector:
         self._caught[i] |= active
         return np.asarray(held, dtype=np.float64)
 
-    def sensor(self, t: float, readings: FloatArray, noise: FloatArray | None = None) -> FloatArray:
-        """Readings ``(B, 3)`` (m) with the sensor faults present at ``t`` applied.
+    def _ports(
+        self, plane: str, channels: Sequence[int], kinds: Sequence[str] | None = None
+    ) -> list[tuple[int, CompiledFault, int]]:
+        """``(index, fault, column)`` of the faults of ``plane`` on the given channels."""
+        out = []
+        for i, f in enumerate(self.faults):
+            if f.plane == plane and f.channel in channels and (kinds is None or f.kind in kinds):
+                out.append((i, f, list(channels).index(f.channel)))
+        return out
 
-        ``noise`` ``(B, 3)`` are standard normal draws for the ``noise`` kind (required only if
-        such a fault is present).
+    def sensor(
+        self,
+        t: float,
+        readings: FloatArray,
+        noise: FloatArray | None = None,
+        channels: Sequence[int] = ALL_CHANNELS,
+    ) -> FloatArray:
+        """Readings ``(B, len(channels))`` (m) with the sensor faults present at ``t`` applied.
+
+        ``noise`` (same shape) are standard normal draws for the ``noise`` kind (required only
+        if such a fault is present).
         """
         x = np.array(readings, dtype=np.float64, copy=True)
-        for i, f in enumerate(self.faults):
-            if f.plane != "sensor":
-                continue
+        for i, f, c in self._ports("sensor", channels):
+            if f.kind == "asymmetric":
+                continue  # on the words as sent: asymmetric()
             a = f.active(t)
-            c = f.channel
             if f.kind == "bias":
                 x[:, c] = np.where(a, x[:, c] + f.params["size"], x[:, c])
             elif f.kind == "zero":
@@ -136,8 +175,23 @@ class FaultInjector:
                 x[:, c] = np.where(on, x[:, c] + f.params["size"], x[:, c])
         return x
 
-    def controller(self, t: float, words: IntArray, *, bits: int = 12) -> IntArray:
-        """12-bit words ``(B, ..., 3)`` as sent, with the controller faults at ``t`` applied.
+    def asymmetric(
+        self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
+    ) -> IntArray:
+        """Sensor words ``(B, len(channels), 3)`` as each channel sends them to receivers 1-3,
+        with the ``asymmetric`` sensor faults at ``t`` applied (``to1..to3`` LSB, saturating)."""
+        w = np.array(words, dtype=np.int64, copy=True)
+        top = 2**bits - 1
+        for _, f, c in self._ports("sensor", channels, ("asymmetric",)):
+            a = f.active(t)[:, None]
+            off = np.stack([f.params[f"to{j}"] for j in (1, 2, 3)], axis=1).astype(np.int64)
+            w[:, c, :] = np.where(a, np.clip(w[:, c, :] + off, 0, top), w[:, c, :])
+        return w
+
+    def controller(
+        self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
+    ) -> IntArray:
+        """12-bit words ``(B, ..., len(channels))`` as sent, with the controller faults at ``t``.
 
         A fault acts on every word its processor sends (the middle axes, e.g. one word per
         gain).
@@ -145,12 +199,9 @@ class FaultInjector:
         w = np.array(words, dtype=np.int64, copy=True)
         top = 2**bits - 1
         extra = (1,) * (w.ndim - 2)
-        for i, f in enumerate(self.faults):
-            if f.plane != "controller":
-                continue
+        for i, f, c in self._ports("controller", channels):
             active = f.active(t)
             a = active.reshape(active.shape + extra)
-            c = f.channel
             col = w[..., c]
             if f.kind == "offset":
                 size = f.params["size"].astype(np.int64).reshape(a.shape)
@@ -165,8 +216,24 @@ class FaultInjector:
                 w[..., c] = np.where(a, 0, col)
         return w
 
-    def actuator(self, t: float) -> LaneFaults:
-        """The servo lanes' faults present at ``t``, as :class:`triplex.servovalve.LaneFaults`.
+    def silent(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
+        """Channels ``(B, len(channels))`` that are down at ``t`` (``kill`` or ``hang`` begun):
+        they send nothing from then on."""
+        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
+        for _, f, c in self._ports("channel", channels, ("kill", "hang")):
+            out[:, c] |= t >= f.at
+        return out
+
+    def garbled(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
+        """Channels ``(B, len(channels))`` whose frames are garbled at ``t``."""
+        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
+        for _, f, c in self._ports("channel", channels, ("garble",)):
+            out[:, c] |= f.active(t)
+        return out
+
+    def actuator(self, t: float) -> LaneFaultArrays:
+        """The servo lanes' faults present at ``t`` (the fields of the servovalve's
+        ``LaneFaults``).
 
         A ``drift`` fault gives its rate (mA/s) while active; the servovalve integrates it into
         the lane's coil current.
@@ -187,7 +254,7 @@ class FaultInjector:
                 drift[:, c] = np.where(a, drift[:, c] + f.params["rate"], drift[:, c])
             else:
                 flags[f.kind][:, c] |= a
-        return LaneFaults(hardover=hardover, drift_rate=drift, batch=b, **flags)
+        return LaneFaultArrays(hardover=hardover, drift_rate=drift, **flags)
 
 
 _LANE_FLAGS = ("loss_of_command", "open_coil", "loss_of_supply")

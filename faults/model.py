@@ -15,13 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from triplex.errors import ConfigError
-
-__all__ = ["KINDS", "PLANES", "Fault", "FaultError", "ParamSpec"]
+__all__ = ["FAULT_PLANES", "KINDS", "PLANES", "PROCESS_KINDS", "Fault", "FaultError", "ParamSpec"]
 
 
-class FaultError(ConfigError):
-    """A fault specification is invalid (unknown plane or kind, bad parameter)."""
+class FaultError(ValueError):
+    """A fault specification is invalid (unknown plane or kind, bad parameter).
+
+    ``faults`` is the lower layer (triplex imports it, never the reverse), so this subclasses
+    ``ValueError`` directly; :mod:`triplex.errors` re-exports it and the command line reports it
+    like every :class:`triplex.errors.TriplexError`.
+    """
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,13 @@ class ParamSpec:
 
 
 PLANES = ("sensor", "controller", "actuator")
+"""The three redundancy planes (each one has a monitor and isolates channels)."""
+
+FAULT_PLANES = (*PLANES, "channel")
+"""Where a fault can enter: a plane's port, or a whole channel (its process and its frames)."""
+
+PROCESS_KINDS = ("kill", "hang")
+"""Channel faults that act on a whole OS process (one per batch in the process engine)."""
 
 #: Fault kinds per plane and their parameters (name -> ParamSpec).
 KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
@@ -51,6 +61,11 @@ KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
             "period": ParamSpec("s", lo=0.0),
             "duty": ParamSpec("1", lo=0.0, hi=1.0, default=0.5),
         },
+        "asymmetric": {
+            "to1": ParamSpec("LSB", lo=-4095, hi=4095, integer=True, default=0.0),
+            "to2": ParamSpec("LSB", lo=-4095, hi=4095, integer=True, default=0.0),
+            "to3": ParamSpec("LSB", lo=-4095, hi=4095, integer=True, default=0.0),
+        },
     },
     "controller": {
         "offset": {"size": ParamSpec("LSB", integer=True, nonzero=True)},
@@ -64,6 +79,11 @@ KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
         "loss_of_command": {},
         "open_coil": {},
         "loss_of_supply": {},
+    },
+    "channel": {
+        "kill": {},
+        "hang": {},
+        "garble": {},
     },
 }
 
@@ -99,9 +119,9 @@ class Fault:
 
     ``Fault(plane, channel, kind, at, until=None, **params)``.
 
-    ``plane`` is ``sensor``, ``controller`` or ``actuator``; ``channel`` 1..3; ``kind`` one of
-    :data:`KINDS` for that plane; ``at`` the onset time (s) and ``until`` the end (s, None for
-    permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs; an
+    ``plane`` is ``sensor``, ``controller``, ``actuator`` or ``channel``; ``channel`` 1..3; ``kind``
+    one of :data:`KINDS` for that plane; ``at`` the onset time (s) and ``until`` the end (s, None
+    for permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs; an
     ``at`` of ``inf`` means the fault never happens in that run (one list of faults can then give
     every run of a batch its own fault).
 
@@ -111,11 +131,17 @@ class Fault:
     (``size`` m, ``period`` s, ``duty`` 0..1: a bias present for the first ``duty`` of each
     period). Controller kinds (on the 12-bit gain words the processor sends): ``offset``
     (``size``, LSB), ``stuck`` (sends its word at onset), ``bitflip`` (``bit`` 0-11 inverted),
-    ``omission`` (sends nothing; the receivers read 0x000). Actuator kinds (on the servo lane):
+    ``omission`` (sends nothing; the receivers read 0x000). Sensor kind ``asymmetric`` (a
+    Byzantine sensor interface: ``to1``, ``to2``, ``to3`` LSB added to the sensor word as channel
+    1, 2, 3 receives it; each channel runs its own monitor, so they may disagree). Actuator kinds
+    (on the servo lane):
     ``hardover`` (``polarity`` +1/-1: coil current at its limit), ``drift`` (``rate``, mA/s: a
     ramp added to the coil current), ``loss_of_command`` (the lane's amplifier input reads 0),
     ``open_coil`` (the coil carries no current), ``loss_of_supply`` (the lane's servovalve stage
-    delivers no flow).
+    delivers no flow). Channel kinds (plane ``channel``: the channel's process and every frame
+    it sends): ``kill`` (SIGKILL at ``at``; from then on it sends nothing), ``hang`` (stops
+    answering at ``at``), ``garble`` (flips bits in its frames while active: they fail their
+    CRC-32 and count as omissions for every receiver).
 
     >>> f = Fault("sensor", 2, "bias", at=1.0, size=2e-4)
     >>> f.plane, f.channel, f.kind, float(f.at), float(f.params["size"])
@@ -146,7 +172,9 @@ class Fault:
     ) -> None:
         where = f"Fault({plane}, channel {channel}, {kind})"
         if plane not in KINDS:
-            raise FaultError(f"{where}: plane expected one of {', '.join(PLANES)}, got {plane!r}")
+            raise FaultError(
+                f"{where}: plane expected one of {', '.join(FAULT_PLANES)}, got {plane!r}"
+            )
         kinds = KINDS[plane]
         if kind not in kinds:
             raise FaultError(
@@ -179,6 +207,8 @@ class Fault:
                 np.broadcast_to(until_a, np.broadcast_shapes(until_a.shape, at_a.shape)) <= at_a
             ):
                 raise FaultError(f"{where}: until expected > at")
+            if kind in PROCESS_KINDS and plane == "channel":
+                raise FaultError(f"{where}: until is not allowed: a {kind}ed process stays down")
         object.__setattr__(self, "plane", plane)
         object.__setattr__(self, "channel", int(channel))
         object.__setattr__(self, "kind", kind)

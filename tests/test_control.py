@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from triplex.config import ControllerConfig, reference_config
-from triplex.control import (
+from triplex.errors import DimensionError
+from triplex.loop.closed_loop import closed_loop_poles, isolation_response
+from triplex.loop.config import ControllerConfig, reference_config
+from triplex.loop.control import (
     DiscreteController,
     continuous_hdc_gains,
     controller_step,
@@ -15,8 +17,6 @@ from triplex.control import (
     sampled_numerator,
     solve_hdc_gains,
 )
-from triplex.errors import DimensionError
-from triplex.loop import closed_loop_poles, isolation_response
 
 
 @pytest.mark.parametrize(
@@ -139,8 +139,8 @@ def test_controller_step_checks_and_broadcasts(rng: np.random.Generator) -> None
 
 
 def test_hdc_solve_for_another_actuator_zeroes_its_numerator() -> None:
-    from triplex.config import reference_config
-    from triplex.control import sampled_numerator, solve_hdc_gains
+    from triplex.loop.config import reference_config
+    from triplex.loop.control import sampled_numerator, solve_hdc_gains
 
     cfg = reference_config()
 

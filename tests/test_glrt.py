@@ -7,7 +7,7 @@ import pytest
 import scipy.stats
 
 from triplex.errors import ConfigError, DimensionError, ThresholdError
-from triplex.glrt import (
+from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
     bias_jump_signature,
@@ -18,7 +18,7 @@ from triplex.glrt import (
     state_jump_signature,
     variance_glr_threshold,
 )
-from triplex.kalman import KalmanFilter, steady_state_filter
+from triplex.sensors.kalman import KalmanFilter, steady_state_filter
 
 
 def _naive(e: np.ndarray, det: GLRDetector) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

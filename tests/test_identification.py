@@ -1,4 +1,4 @@
-"""Tests of triplex.identification: demodulation, the normalised LMS and its stability limit.
+"""Tests of triplex.loop.identification: demodulation, the normalised LMS and its stability limit.
 
 The test double :func:`simulate` is a steady-state harmonic "plant": given the gains ``g_n`` it
 produces ``Delta`` and ``F_t`` sinusoids with ``F_t,n = (A_n + H_true,n g_n) Delta_n`` and
@@ -19,9 +19,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import triplex.identification as ident_mod
+import triplex.loop.identification as ident_mod
 from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
-from triplex.identification import (
+from triplex.loop.identification import (
     OMEGA_B,
     HarmonicDemodulator,
     IdentificationConfig,

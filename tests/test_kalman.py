@@ -7,7 +7,7 @@ import pytest
 from filterpy.kalman import KalmanFilter as FPKalmanFilter
 
 from triplex.errors import ConfigError, DimensionError
-from triplex.kalman import KalmanFilter, steady_state_filter
+from triplex.sensors.kalman import KalmanFilter, steady_state_filter
 
 
 def _random_model(rng: np.random.Generator, n: int, m: int) -> dict[str, np.ndarray]:

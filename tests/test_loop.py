@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from triplex.config import reference_config
-from triplex.control import solve_hdc_gains
 from triplex.errors import ConfigError, DimensionError, ScenarioError
-from triplex.loop import (
+from triplex.loop.closed_loop import (
     Disturbance,
     Harmonic,
     Manoeuvre,
@@ -19,7 +17,9 @@ from triplex.loop import (
     paper_disturbance,
     simulate_loop,
 )
-from triplex.metrics import fit_harmonics, isolation_db, settle_time, whole_periods
+from triplex.loop.config import reference_config
+from triplex.loop.control import solve_hdc_gains
+from triplex.loop.metrics import fit_harmonics, isolation_db, settle_time, whole_periods
 from triplex.quantizer import Quantizer
 
 CFG = reference_config()

@@ -10,9 +10,15 @@ from typing import Any
 
 import pytest
 
-from triplex.config import ControllerConfig, LoopConfig, PlantConfig, load_config, reference_config
+from triplex.apps.paper import paper_config, write_paper
 from triplex.errors import ConfigError, ScenarioError, ThresholdError
-from triplex.paper import paper_config, write_paper
+from triplex.loop.config import (
+    ControllerConfig,
+    LoopConfig,
+    PlantConfig,
+    load_config,
+    reference_config,
+)
 
 
 def test_shipped_yaml_is_the_reference_set() -> None:

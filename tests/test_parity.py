@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from triplex.errors import DimensionError, NonFiniteError, ThresholdError
-from triplex.parity import isolate, isolate_paper, parity_flags, parity_residuals
+from triplex.processors.parity import isolate, isolate_paper, parity_flags, parity_residuals
 
 # Flags (F1, F2, F3) for pairs (1,2), (2,3), (3,1) -> the channel to isolate (0-based) or None.
 ISOLATE_TABLE = {

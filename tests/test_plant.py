@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from triplex.config import PlantConfig, reference_config
 from triplex.errors import DimensionError
-from triplex.loop import Disturbance, Harmonic, simulate_loop
-from triplex.plant import TwoMassPlant, passive_transmissibility, plant_step
+from triplex.loop.closed_loop import Disturbance, Harmonic, simulate_loop
+from triplex.loop.config import PlantConfig, reference_config
+from triplex.loop.plant import TwoMassPlant, passive_transmissibility, plant_step
 
 
 def test_exact_discretisation_matches_solve_ivp(rng: np.random.Generator) -> None:

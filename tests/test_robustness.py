@@ -1,4 +1,4 @@
-"""Tests of triplex.robustness against answers derived by hand (paper section 6, eq. 5-8)."""
+"""Tests of triplex.loop.robustness against answers derived by hand (paper section 6, eq. 5-8)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
-from triplex.robustness import (
+from triplex.loop.robustness import (
     additive_bound,
     closed_loop_poles,
     complementary_sensitivity,

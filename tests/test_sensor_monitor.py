@@ -9,7 +9,7 @@ import pytest
 
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.quantizer import Quantizer
-from triplex.sensor_monitor import (
+from triplex.sensors.monitor import (
     SensorMonitor,
     SensorMonitorConfig,
     SensorStatus,

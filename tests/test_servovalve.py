@@ -9,9 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from triplex.errors import ConfigError, DimensionError, ThresholdError
-from triplex.quantizer import Quantizer
-from triplex.servovalve import (
+from triplex.actuators.servovalve import (
     FaultKind,
     LaneFaults,
     LaneFaultSchedule,
@@ -20,6 +18,8 @@ from triplex.servovalve import (
     TriplexServovalve,
     simulate_servovalve,
 )
+from triplex.errors import ConfigError, DimensionError, ThresholdError
+from triplex.quantizer import Quantizer
 
 CFG = ServovalveConfig()
 DAC = Quantizer(bits=12, full_scale=1000.0)

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 
 from faults import REFERENCE_SIZES, Fault, FaultError, reference_fault, reference_onset
+from triplex.actuators.servovalve import ServoStatus
 from triplex.errors import ConfigError, ScenarioError
-from triplex.loop import Harmonic, Manoeuvre
-from triplex.sensor_monitor import SensorStatus
-from triplex.servovalve import ServoStatus
+from triplex.loop.closed_loop import Harmonic, Manoeuvre
+from triplex.processors.voting import VoterStatus
+from triplex.sensors.monitor import SensorStatus
 from triplex.system import GainCodec, SimulationResult, reference_system, simulate
-from triplex.voting import VoterStatus
 
 PLANES = ("sensor", "controller", "actuator")
 
@@ -385,7 +385,7 @@ def test_bad_arguments(call: object, error: type[Exception], match: str) -> None
 
 
 def test_demo_prints_the_table_and_writes_the_figure(tmp_path: Path) -> None:
-    from triplex.demo import run_demo
+    from triplex.apps.demo import run_demo
 
     text = run_demo(out_dir=tmp_path, seed=2026)
     for label in ("sensor.1.zero", "controller.2.offset", "actuator.3.hardover"):

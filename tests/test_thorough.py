@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from faults import REFERENCE_SIZES, reference_fault, reference_onset
-from triplex.loop import Harmonic, Manoeuvre
+from triplex.loop.closed_loop import Harmonic, Manoeuvre
 from triplex.system import reference_system, simulate
 
 PLANES = ("sensor", "controller", "actuator")

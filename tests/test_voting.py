@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
 from triplex.errors import ConfigError, DimensionError, ThresholdError
-from triplex.voting import MajorityVoter, VoterStatus
+from triplex.processors.voting import MajorityVoter, VoterStatus
 
 TH = 10
 # Word triples realising each flag pattern (F1, F2, F3) at threshold 10.

@@ -1,27 +1,28 @@
 """triplex: triplex (three-channel) fault-tolerant redundancy management.
 
-The public API is re-exported here; each name lives in a small module named for what it is:
-plane 1 (:mod:`~triplex.kalman`, :mod:`~triplex.glrt`, :mod:`~triplex.sensor_monitor`), plane 2
-(:mod:`~triplex.quantizer`, :mod:`~triplex.parity`, :mod:`~triplex.voting`), plane 3
-(:mod:`~triplex.midvalue`, :mod:`~triplex.servovalve`), the loop (:mod:`~triplex.config`,
-:mod:`~triplex.plant`, :mod:`~triplex.control`, :mod:`~triplex.identification`,
-:mod:`~triplex.robustness`, :mod:`~triplex.loop`, :mod:`~triplex.metrics`).
+The public API is re-exported here; each name lives in a small module named for what it is, in
+one subpackage per part of the architecture: plane 1 (:mod:`triplex.sensors`: Kalman filters,
+GLR tests, the three-sensor monitor), plane 2 (:mod:`triplex.processors`: parity equations and
+majority voting), plane 3 (:mod:`triplex.actuators`: the triplex servovalve), the loop
+(:mod:`triplex.loop`: configuration, plant, control law, identification, robustness), the system
+(:mod:`triplex.system`: words, channels, voting node, physics, engines, recorders) and the
+applications (:mod:`triplex.apps`: command line, demo, paper figures; the library never imports
+matplotlib). Shared primitives: :mod:`~triplex.quantizer` (12-bit converters and words),
+:mod:`~triplex.midvalue`, :mod:`~triplex.errors`.
 """
 
 from __future__ import annotations
 
 from faults.model import Fault, FaultError
 
-from .config import (
-    ControllerConfig,
-    ConverterConfig,
-    LoopConfig,
-    PlantConfig,
-    SensorConfig,
-    load_config,
-    reference_config,
+from .actuators.servovalve import (
+    LaneFaults,
+    ServoStatus,
+    ServovalveConfig,
+    ServovalveOutput,
+    TriplexServovalve,
+    simulate_servovalve,
 )
-from .control import DiscreteController, HdcGains, controller_step, solve_hdc_gains
 from .errors import (
     ConfigError,
     DimensionError,
@@ -30,20 +31,7 @@ from .errors import (
     ThresholdError,
     TriplexError,
 )
-from .glrt import (
-    GLRDetector,
-    GLRResult,
-    ThresholdCalibration,
-    VarianceGLRDetector,
-    bias_jump_signature,
-    calibrate_threshold,
-    glr_threshold,
-    harmonic_signature,
-    variance_glr_threshold,
-)
-from .identification import IdentificationConfig, IdentificationResult, OnlineIdentifier
-from .kalman import KalmanFilter, steady_state_filter
-from .loop import (
+from .loop.closed_loop import (
     Disturbance,
     Harmonic,
     LoopResult,
@@ -52,12 +40,20 @@ from .loop import (
     paper_disturbance,
     simulate_loop,
 )
-from .metrics import fit_harmonic, fit_harmonics, isolation_db
-from .midvalue import mid_value_select
-from .parity import isolate, isolate_paper, parity_flags, parity_residuals
-from .plant import TwoMassPlant
-from .quantizer import Quantizer
-from .robustness import (
+from .loop.config import (
+    ControllerConfig,
+    ConverterConfig,
+    LoopConfig,
+    PlantConfig,
+    SensorConfig,
+    load_config,
+    reference_config,
+)
+from .loop.control import DiscreteController, HdcGains, controller_step, solve_hdc_gains
+from .loop.identification import IdentificationConfig, IdentificationResult, OnlineIdentifier
+from .loop.metrics import fit_harmonic, fit_harmonics, isolation_db
+from .loop.plant import TwoMassPlant
+from .loop.robustness import (
     additive_bound,
     closed_loop_poles,
     frequency_response,
@@ -68,21 +64,36 @@ from .robustness import (
     principal_gains,
     stability_margins,
 )
-from .sensor_monitor import SensorMonitor, SensorMonitorConfig, SensorMonitorResult, SensorStatus
-from .servovalve import (
-    LaneFaults,
-    ServoStatus,
-    ServovalveConfig,
-    ServovalveOutput,
-    TriplexServovalve,
-    simulate_servovalve,
+from .midvalue import mid_value_select
+from .processors.parity import isolate, isolate_paper, parity_flags, parity_residuals
+from .processors.voting import MajorityVoter, VoteResult, VoterStatus
+from .quantizer import Quantizer
+from .sensors.glrt import (
+    GLRDetector,
+    GLRResult,
+    ThresholdCalibration,
+    VarianceGLRDetector,
+    bias_jump_signature,
+    calibrate_threshold,
+    glr_threshold,
+    harmonic_signature,
+    variance_glr_threshold,
 )
-from .system import GainCodec, SimulationResult, SystemConfig, reference_system, simulate
-from .voting import MajorityVoter, VoteResult, VoterStatus
+from .sensors.kalman import KalmanFilter, steady_state_filter
+from .sensors.monitor import SensorMonitor, SensorMonitorConfig, SensorMonitorResult, SensorStatus
+from .system import (
+    ChannelProcess,
+    GainCodec,
+    SimulationResult,
+    SystemConfig,
+    reference_system,
+    simulate,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ChannelProcess",
     "ConfigError",
     "ControllerConfig",
     "ConverterConfig",

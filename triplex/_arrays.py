@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
+from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

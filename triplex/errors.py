@@ -2,14 +2,19 @@
 
 Every error triplex raises on bad input is one of these. They subclass the builtin that a caller
 would otherwise expect (``ValueError``), so ``except ValueError`` still works, and each message
-says which argument was wrong and what was expected.
+says which argument was wrong and what was expected. :class:`FaultError` (a bad fault
+specification) lives in :mod:`faults`, the lower layer, and is re-exported here; it subclasses
+``ValueError``, and the command line reports it like the others.
 """
 
 from __future__ import annotations
 
+from faults.model import FaultError
+
 __all__ = [
     "ConfigError",
     "DimensionError",
+    "FaultError",
     "NonFiniteError",
     "ScenarioError",
     "ThresholdError",

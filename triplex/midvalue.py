@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array
+from triplex._arrays import FloatArray, as_array
 
 __all__ = ["mid_value_select"]
 

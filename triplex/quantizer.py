@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, IntArray, as_array, check_int, check_positive
-from .errors import ConfigError
+from triplex._arrays import FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError
 
 __all__ = ["Quantizer"]
 

@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from faults import Fault
-
-from ._io import save_figure
-from .system import SimulationResult, reference_system, simulate
+from triplex._io import save_figure
+from triplex.system import SimulationResult, reference_system, simulate
 
 __all__ = ["DEMO_FAULTS", "demo_table", "run_demo"]
 
@@ -34,7 +33,7 @@ def _fmt(v: float, spec: str) -> str:
 
 
 def demo_table(result: SimulationResult, run: int = 0) -> str:
-    """The demo's table for one run of a :class:`~triplex.system.SimulationResult`."""
+    """The demo's table for one run of a :class:`~triplex.system.simulate.SimulationResult`."""
     m = result.run(run)
     head = f"{'fault':<26}{'injected':>9}{'detected':>10}{'isolated':>10}{'before':>9}{'after':>9}"
     lines = [head, f"{'':<26}{'(s)':>9}{'(s)':>10}{'(s)':>10}{'(dB)':>9}{'(dB)':>9}"]
@@ -70,9 +69,9 @@ def demo_table(result: SimulationResult, run: int = 0) -> str:
 
 def _slowest_time_constant() -> float:
     """Time constant (s) of the closed loop's slowest pole, with the design HDC gains."""
-    from .config import reference_config
-    from .control import solve_hdc_gains
-    from .loop import closed_loop_poles
+    from triplex.loop.closed_loop import closed_loop_poles
+    from triplex.loop.config import reference_config
+    from triplex.loop.control import solve_hdc_gains
 
     cfg = reference_config()
     rho = closed_loop_poles(cfg, solve_hdc_gains(cfg).gains).spectral_radius

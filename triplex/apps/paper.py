@@ -1,6 +1,6 @@
 """Reproduce the paper's simulation results (section 5, figures 5-12) and write ``paper.json``.
 
-:func:`write_paper` runs the loop of :mod:`triplex.loop` in the documented reference
+:func:`write_paper` runs the loop of :mod:`triplex.loop.closed_loop` in the documented reference
 configuration (``triplex/data/paper.yaml``) and writes ``paper.json`` (atomically) plus one PNG
 per figure. The numbers and their definitions:
 
@@ -19,7 +19,7 @@ per figure. The numbers and their definitions:
   the time after which both gains of both harmonics stay within 1% of the sampled-data optimum.
 * ``robustness``: per harmonic, ``|1 + G|`` (additive / inverse-multiplicative bound, eq. 6/8)
   and ``1/|T|`` (multiplicative bound, the corrected eq. 5/7), ``G`` broken at the command
-  (:func:`triplex.loop.open_loop_response`).
+  (:func:`triplex.loop.closed_loop.open_loop_response`).
 * ``stable``, ``closed_loop_poles`` (discrete ``z`` as ``[re, im]``), ``spectral_radius``.
 * ``notch``: how narrow the claims are (analytic sampled-data response).
 """
@@ -35,10 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_write, save_figure
-from .config import LoopConfig, load_config
-from .control import continuous_hdc_gains, solve_hdc_gains
-from .loop import (
+from triplex._io import atomic_write, save_figure
+from triplex.loop.closed_loop import (
     Disturbance,
     LoopResult,
     Manoeuvre,
@@ -48,7 +46,9 @@ from .loop import (
     paper_disturbance,
     simulate_loop,
 )
-from .metrics import settle_time, whole_periods
+from triplex.loop.config import LoopConfig, load_config
+from triplex.loop.control import continuous_hdc_gains, solve_hdc_gains
+from triplex.loop.metrics import settle_time, whole_periods
 
 __all__ = ["notch_width_hz", "paper_config", "write_paper"]
 
@@ -179,7 +179,7 @@ def write_paper(out_dir: Path, *, config: LoopConfig | None = None) -> dict[str,
     conv_t = _gain_convergence(ident, opt.gains)
 
     # Robustness at the harmonics and closed-loop poles.
-    from .robustness import harmonic_bounds
+    from triplex.loop.robustness import harmonic_bounds
 
     g_h = open_loop_response(cfg, opt.gains, np.asarray(cc.omegas))
     bounds = harmonic_bounds(g_h, list(cc.harmonics), wb)

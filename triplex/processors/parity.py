@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import BoolArray, FloatArray, as_array, check_positive
+from triplex._arrays import BoolArray, FloatArray, as_array, check_positive
 
 __all__ = ["isolate", "isolate_paper", "parity_flags", "parity_residuals"]
 

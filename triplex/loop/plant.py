@@ -16,7 +16,7 @@ which is neither observable from ``Delta`` nor controllable by the isolator's in
 exponential, zero-order hold of ``c`` over a controller period and of ``F_d`` over each of
 ``substeps`` plant substeps) for the fixed-rate engine: :meth:`TwoMassPlant.step`.
 
->>> from triplex.config import PlantConfig
+>>> from triplex.loop.config import PlantConfig
 >>> p = TwoMassPlant(PlantConfig(), dt=5e-4, substeps=10)
 >>> x = p.initial_state(batch=2)
 >>> x, out = p.step(x, np.zeros(2), np.full(2, 100.0))
@@ -34,9 +34,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_int, check_positive
-from .config import PlantConfig
-from .errors import DimensionError
+from triplex._arrays import FloatArray, as_array, check_int, check_positive
+from triplex.errors import DimensionError
+from triplex.loop.config import PlantConfig
 
 __all__ = [
     "N_STATES",
@@ -110,7 +110,8 @@ def passive_transmissibility(cfg: PlantConfig, omega: ArrayLike) -> Any:
     return (num / cfg.m) / (cfg.m_eff * s * s + num)
 
 
-def _zoh(a: FloatArray, b: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
+def zoh_matrices(a: FloatArray, b: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
+    """Exact zero-order-hold discretisation over ``h``: ``(exp(a h), int_0^h exp(a s) ds b)``."""
     n, m = b.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n] = a * h
@@ -145,7 +146,7 @@ class TwoMassPlant:
         check_int(self.substeps, "substeps", 1, 1000)
         a, b, c = continuous_matrices(self.config)
         h = self.dt / self.substeps
-        phi_h, gam_h = _zoh(a, b, h)
+        phi_h, gam_h = zoh_matrices(a, b, h)
         m = self.substeps
         powers = [np.eye(N_STATES)]
         for _ in range(m - 1):

@@ -30,9 +30,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError, ThresholdError
-from .glrt import (
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError, ThresholdError
+from triplex.midvalue import mid_value_select
+from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
     glr_threshold,
@@ -40,8 +41,7 @@ from .glrt import (
     measurement_fault_signature,
     variance_glr_threshold,
 )
-from .kalman import KalmanFilter, steady_state_filter
-from .midvalue import mid_value_select
+from triplex.sensors.kalman import KalmanFilter, steady_state_filter
 
 __all__ = [
     "PAIRS",

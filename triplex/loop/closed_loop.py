@@ -1,7 +1,7 @@
 """The closed isolation loop (paper sections 3-6): simulation, frequency response, poles.
 
-One plant (:mod:`triplex.plant`), one channel's controller (:mod:`triplex.control`), the sensor
-lanes with their 12-bit ADCs and the 12-bit DAC on the command. Per controller period ``T``:
+One plant (:mod:`triplex.loop.plant`), one channel's controller (:mod:`triplex.loop.control`), the
+sensor lanes with their 12-bit ADCs and the 12-bit DAC on the command. Per controller period ``T``:
 
 1. each displacement sensor reads ``Delta(t_k)`` plus its own white noise (if on), then its ADC;
    the controller uses the mid value of the sensor lanes (a stand-in for the validated Delta of
@@ -14,7 +14,7 @@ lanes with their 12-bit ADCs and the 12-bit DAC on the command. Per controller p
 Definitions used throughout (and in ``paper.json``):
 
 * **isolation** at a harmonic: ``20 log10(|F_d,n| / |F_t,n|)`` with both amplitudes fitted by
-  least squares over whole periods of ``omega_b`` (:func:`triplex.metrics.fit_harmonics`) and
+  least squares over whole periods of ``omega_b`` (:func:`triplex.loop.metrics.fit_harmonics`) and
   ``F_t`` taken after the 300 Hz measurement filter (its gain at ``n omega_b`` divided out): an
   unfiltered ``F_t`` sampled at 2 kHz aliases the DAC staircase onto the harmonics;
 * **manoeuvre**: a load factor ``n`` ramped over ``ramp_time``, ``F_d = n g m_r`` by default: the
@@ -40,20 +40,20 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_int, check_positive
-from .config import GRAVITY, LoopConfig
-from .control import (
+from triplex._arrays import FloatArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError, ScenarioError
+from triplex.loop.config import GRAVITY, LoopConfig
+from triplex.loop.control import (
     ActuatorModel,
     DiscreteController,
     sampled_numerator,
     secondary_path,
     solve_hdc_gains,
 )
-from .errors import ConfigError, DimensionError, ScenarioError
-from .metrics import fit_harmonics, isolation_db, whole_periods
-from .midvalue import mid_value_select
-from .plant import RELATIVE_STATES, TwoMassPlant, continuous_matrices
-from .quantizer import Quantizer
+from triplex.loop.metrics import fit_harmonics, isolation_db, whole_periods
+from triplex.loop.plant import RELATIVE_STATES, TwoMassPlant, continuous_matrices
+from triplex.midvalue import mid_value_select
+from triplex.quantizer import Quantizer
 
 __all__ = [
     "ClosedLoopPoles",
@@ -254,9 +254,9 @@ def simulate_loop(
 ) -> LoopResult:
     """Simulate ``batch`` runs of the closed loop for ``duration`` seconds.
 
-    ``gains``: ``"optimal"`` (:func:`triplex.control.solve_hdc_gains`), ``"identify"`` (the
-    on-line identifier of :mod:`triplex.identification` from zero gains; ``identification`` may
-    give its :class:`~triplex.identification.IdentificationConfig`), an array ``(n, 2)`` or
+    ``gains``: ``"optimal"`` (:func:`triplex.loop.control.solve_hdc_gains`), ``"identify"`` (the
+    on-line identifier of :mod:`triplex.loop.identification` from zero gains; ``identification`` may
+    give its :class:`~triplex.loop.identification.IdentificationConfig`), an array ``(n, 2)`` or
     ``(B, n, 2)`` of fixed ``[K_op, C_op]``, or ``None``/``"passive"``: no control (``U = 0``).
     ``converters="12bit"`` puts the ADCs and the DAC in the loop. ``sensor_noise`` adds each
     lane's white noise (``sensors.noise_std``) before its ADC, from per-run streams spawned from
@@ -428,7 +428,7 @@ def _finish(
 
 
 class _Identifier:
-    """Adapter from :class:`triplex.identification.OnlineIdentifier` to the loop's gain array."""
+    """Adapter from :class:`~triplex.loop.identification.OnlineIdentifier` to the loop's gains."""
 
     def __init__(self, ident: Any, batch: int) -> None:
         self._ident = ident
@@ -456,9 +456,9 @@ def identification_config(
     is about 0.6 um): a branch whose harmonic is absent from the disturbance would otherwise
     adapt on noise alone, dividing by a phasor near zero, and diverge (tested with the single
     1000 N sine, which has no ``2 omega_b`` component). ``actuator`` replaces ``G21`` in the
-    secondary-path model (see :func:`triplex.control.numerator_parts`).
+    secondary-path model (see :func:`triplex.loop.control.numerator_parts`).
     """
-    from .identification import IdentificationConfig
+    from triplex.loop.identification import IdentificationConfig
 
     w = np.asarray(config.controller.omegas)
     h = secondary_path(config, actuator) * measurement_filter_response(config, w)
@@ -473,7 +473,7 @@ def identification_config(
 
 
 def _make_identifier(config: LoopConfig, ident_cfg: Any, batch: int) -> _Identifier:
-    from .identification import OnlineIdentifier
+    from triplex.loop.identification import OnlineIdentifier
 
     cfg = identification_config(config) if ident_cfg is None else ident_cfg
     return _Identifier(OnlineIdentifier(cfg), batch)

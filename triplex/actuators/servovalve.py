@@ -64,9 +64,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError, ScenarioError
-from .midvalue import mid_value_select
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError, ScenarioError
+from triplex.midvalue import mid_value_select
 
 __all__ = [
     "FaultKind",

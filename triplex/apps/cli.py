@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import TriplexError
+from triplex.errors import FaultError, TriplexError
 
 __all__ = ["main"]
 
@@ -37,15 +37,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "demo":
-            from .demo import run_demo
+            from triplex.apps.demo import run_demo
 
             print(run_demo(out_dir=args.out, seed=args.seed))
         elif args.command == "paper":
-            from .paper import write_paper
+            from triplex.apps.paper import write_paper
 
             result = write_paper(args.out)
             print(f"wrote {args.out / 'paper.json'} and {len(result.get('figures', []))} figures")
-    except TriplexError as e:
+    except (TriplexError, FaultError) as e:
         print(f"triplex: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:

@@ -7,9 +7,9 @@ The paper's law is
 + (K_u / s) Delta + G3 Delta ]``
 
 with ``G_a = G11 = G21 = 1/(tau s + 1)`` the servoactuator (part of the plant, see
-:mod:`triplex.plant`), one band-pass filter ``BPF_n = 2 zeta w_n s / (s^2 + 2 zeta w_n s + w_n^2)``
-per harmonic followed by the HDC of eq. 3, the CDC of eq. 4 on ``Delta`` itself and
-``G3 = c3 s / (s / w_r + 1)``. The CDC sits on ``Delta``, not behind the BPF as the paper's
+:mod:`triplex.loop.plant`), one band-pass filter
+``BPF_n = 2 zeta w_n s / (s^2 + 2 zeta w_n s + w_n^2)`` per harmonic followed by the HDC of
+eq. 3, the CDC of eq. 4 on ``Delta`` itself and ``G3 = c3 s / (s / w_r + 1)``. The CDC sits on ``Delta``, not behind the BPF as the paper's
 bracket reads: a band-pass filter has no DC gain, so ``G_BPF K_u / s`` has none either and the
 manoeuvre deflection would not return to zero (``ControllerConfig.cdc_through_bpf=True``
 reproduces the paper's bracket as a counter-case).
@@ -27,7 +27,7 @@ The controller is a linear discrete system whose HDC gains enter its output line
 ``Y_n = Cy_n x[k] + Dy_n Delta[k]`` the BPF output and its derivative. So the gains can change at
 every step (on-line identification) without touching the state.
 
->>> from triplex.config import reference_config
+>>> from triplex.loop.config import reference_config
 >>> cfg = reference_config()
 >>> sol = solve_hdc_gains(cfg)
 >>> bool(np.all(sol.k_op < 0)), bool(np.max(np.abs(sol.residual)) < 1e-6)
@@ -44,9 +44,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_int, row_dot, row_matmul
-from .config import ControllerConfig, LoopConfig, PlantConfig
-from .errors import ConfigError, DimensionError
+from triplex._arrays import FloatArray, as_array, check_int, row_dot, row_matmul
+from triplex.errors import ConfigError, DimensionError
+from triplex.loop.config import ControllerConfig, LoopConfig, PlantConfig
+from triplex.loop.identification import zoh_response
 
 __all__ = [
     "ControllerResponse",
@@ -209,7 +210,7 @@ def controller_step(
     (B, n, 2) or (n, 2) with ``[..., 0] = K_op,n`` (N/m) and ``[..., 1] = C_op,n`` (N s/m).
     The command (N, shape (B,)) is what goes to the DAC.
 
-    >>> from triplex.config import ControllerConfig
+    >>> from triplex.loop.config import ControllerConfig
     >>> ctrl = DiscreteController(ControllerConfig())
     >>> x, c = controller_step(ctrl, ctrl.initial_state(3), [1e-3, 0.0, -1e-3], np.zeros((2, 2)))
     >>> c.shape, bool(c[0] > 0 and c[1] == 0 and c[2] < 0)
@@ -226,14 +227,6 @@ def controller_step(
             f"gains: expected shape ({x.shape[0]}, {ctrl.n_branches}, 2), got {g.shape}"
         )
     return ctrl.step(x, d, np.asarray(g))
-
-
-def zoh_response(omega: ArrayLike, dt: float) -> Any:
-    """Fundamental of a sampler followed by a zero-order hold: ``(1 - e^{-jwT}) / (jwT)``."""
-    w = as_array(omega, "omega")
-    x = 1j * w * dt
-    safe = np.where(w == 0.0, 1.0, x)
-    return np.where(w == 0.0, 1.0 + 0j, (1.0 - np.exp(-safe)) / safe)
 
 
 def actuator_response(cfg: PlantConfig, omega: ArrayLike) -> Any:
@@ -373,7 +366,7 @@ def secondary_path(cfg: LoopConfig, actuator: ActuatorModel | None = None) -> An
 def ku_routh_bound(plant: PlantConfig, c3: float) -> float:
     """Routh bound on the CDC gain, ``K_u < (c_p + c3) k_p m / m_r`` (actuator lag neglected).
 
-    >>> from triplex.config import PlantConfig
+    >>> from triplex.loop.config import PlantConfig
     >>> round(ku_routh_bound(PlantConfig(), 600.0) / 1e6, 3)
     2.927
     """

@@ -10,10 +10,11 @@ equations, Joseph-form covariance update) but keeps a whole batch at once: the s
 shape ``(B, n)``, the covariance ``P`` ``(B, n, n)``. Model matrices are either shared (``(n, n)``)
 or per run (``(B, n, n)``). After :meth:`KalmanFilter.update` the innovation ``y`` (eq. 9),
 its covariance ``S`` and ``SI = S^-1`` are exposed as filterpy does; they are the GLR test's
-inputs (:mod:`triplex.glrt`).
+inputs (:mod:`triplex.sensors.glrt`).
 
 :func:`steady_state_filter` gives the constant gain and innovation covariance a filter converges
-to; with them the failure signatures of :mod:`triplex.glrt` depend only on the age of a jump.
+to; with them the failure signatures of :mod:`triplex.sensors.glrt` depend only on the age of a
+jump.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_int
-from .errors import ConfigError, DimensionError
+from triplex._arrays import FloatArray, as_array, check_int
+from triplex.errors import ConfigError, DimensionError
 
 __all__ = ["KalmanFilter", "KalmanPrediction", "KalmanUpdate", "SteadyState", "steady_state_filter"]
 

@@ -3,7 +3,7 @@
 Three processors send their value of a controller parameter (an HDC gain) as 12-bit words; the
 voting node compares them with the parity equations (eq. 12-14), flags magnitudes above a
 threshold (eq. 15 with ``|P|``), isolates with the corrected Boolean logic (eq. 16-18, see
-:mod:`triplex.parity`) and sends one selected word to all three channels.
+:mod:`triplex.processors.parity`) and sends one selected word to all three channels.
 
 Behaviour (at least that of the Lockheed Martin triplex signal monitor requirements TSM-001..004,
 ``hbourbouh/lm_challenges``, ``FRET_CoCoSim/0_triplex``), per run of the batch:
@@ -33,10 +33,10 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError
-from .midvalue import mid_value_select
-from .parity import isolate
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError
+from triplex.midvalue import mid_value_select
+from triplex.processors.parity import isolate
 
 __all__ = ["MajorityVoter", "VoteResult", "VoterStatus"]
 

@@ -38,8 +38,11 @@ from typing import Any
 
 import yaml
 
-from ._arrays import check_int, check_number, check_positive
-from .errors import ConfigError, ScenarioError
+from triplex._arrays import check_int, check_number, check_positive
+from triplex.errors import ConfigError, ScenarioError
+
+OMEGA_B = 135.72
+"""The blade passing frequency of the paper, 21.6 Hz (rad/s): the one definition in triplex."""
 
 __all__ = [
     "ControllerConfig",
@@ -159,7 +162,7 @@ class ControllerConfig:
     """
 
     rate_hz: float = 2000.0
-    omega_b: float = 135.72
+    omega_b: float = OMEGA_B
     harmonics: tuple[int, ...] = (1, 2)
     bpf_damping: float = 0.1
     k_u: float = 8.0e5

@@ -43,8 +43,8 @@ import scipy.special
 import scipy.stats
 from numpy.typing import ArrayLike
 
-from ._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError, ThresholdError
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError, ThresholdError
 
 __all__ = [
     "GLRDetector",

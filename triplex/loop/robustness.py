@@ -70,8 +70,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._arrays import BoolArray, FloatArray, as_array, check_positive
-from .errors import ConfigError, DimensionError, NonFiniteError
+from triplex._arrays import BoolArray, FloatArray, as_array, check_positive
+from triplex.errors import ConfigError, DimensionError, NonFiniteError
 
 __all__ = [
     "HarmonicBound",

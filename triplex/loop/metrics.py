@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._arrays import FloatArray, as_array, check_positive
-from .errors import ConfigError, DimensionError
+from triplex._arrays import FloatArray, as_array, check_positive
+from triplex.errors import ConfigError, DimensionError
 
 __all__ = [
     "fit_harmonic",

@@ -71,8 +71,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._arrays import BoolArray, FloatArray, as_array, check_int, check_positive
-from .errors import ConfigError, DimensionError, NonFiniteError
+from triplex._arrays import BoolArray, FloatArray, as_array, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError, NonFiniteError
+from triplex.loop.config import OMEGA_B
 
 __all__ = [
     "OMEGA_B",
@@ -86,9 +87,6 @@ __all__ = [
 ]
 
 ComplexArray = NDArray[np.complex128]
-
-OMEGA_B = 135.72
-"""The blade passing frequency of the reference helicopter, rad/s (21.6 Hz, paper section 4)."""
 
 
 def zoh_response(omega: ArrayLike, dt: float) -> ComplexArray:

@@ -1,0 +1,1 @@
+"""Plane 3: the triplex servovalve with mid-value select and lane monitor."""

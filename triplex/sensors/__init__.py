@@ -1,0 +1,1 @@
+"""Plane 1: sensor FDI (Kalman filters, GLR tests, the three-sensor monitor)."""

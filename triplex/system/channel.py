@@ -1,0 +1,256 @@
+"""One segregated channel of the paper's figure 14: sensor lane, monitor, processor, controller.
+
+A :class:`Channel` holds only its own state and talks to the rest of the system through words
+(:mod:`triplex.system.words`). Per controller frame ``k`` it runs three phases, each a method
+that takes the frame's inputs and returns the words it sends:
+
+1. :meth:`Channel.sense` (from the physics: ``Delta``, its sensor's noise): the channel's sensor
+   lane (the sensor faults of :mod:`faults` act on the reading, before the ADC) and its 12-bit
+   ADC; it returns the sensor word it sends to each of the three receivers (the ``asymmetric``
+   fault makes them differ).
+2. :meth:`Channel.process` (the three sensor words it received, the measured force): **its own**
+   :class:`~triplex.sensors.monitor.SensorMonitor` on those words (plane 1: the mid value of
+   three, or the mean of the two left after an isolation), its processor's
+   :class:`~triplex.loop.identification.OnlineIdentifier` and the gain words it sends to the
+   voting node (the controller faults act on those words).
+3. :meth:`Channel.command` (the voted frame from the node): its controller (HDC with the voted
+   gains, CDC, G3, its own band-pass filters) and its 12-bit DAC: the command word it sends to
+   the servo lanes.
+
+The same class runs one channel (``ids=(c,)``, in a process of its own) or several stacked on
+an axis (``ids=(0, 1, 2)``, the batched engine): every array is ``(B, len(ids), ...)`` and the
+library parts inside run on a batch of ``B * len(ids)`` rows, run-major. Every operation is
+row-wise, so channel ``c`` of run ``b`` gives the same bits in either layout.
+
+**One monitor for three identical ones.** Stacked channels receive the same three sensor words
+in every frame unless an ``asymmetric`` fault makes the senders' words differ per receiver (an
+omission reads ``0x000`` for every receiver). Their monitors are then the same computation on
+the same inputs, so a stacked :class:`Channel` evaluates it once per run and gives the result to
+each channel (``share_monitor``, on by default when no ``asymmetric`` fault is in the batch),
+and checks every frame that the words are indeed identical. The process engine, where every
+channel runs its own monitor, gives the same bits (``tests/test_engines.py``).
+
+**Fail-passive** (per channel): once the channel's monitor cannot vouch for ``Delta`` (a second
+sensor fault it detects but cannot locate, status ``FAILED``, or pair alarms that single out no
+sensor for ``failsafe_after``, e.g. two sensors failing at once), the channel commands zero
+force from then on. With two channels fail-passive the servo lanes' mid value is zero: the
+actuator holds ``U = 0`` and the elastomeric mount isolates passively.
+
+**Adaptation hold**: anything the planes flag (an alarm of a pair of sensors still in use, the
+node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
+processor's adaptation for ``identify_hold``: a fault transient in the demodulation window would
+send the gains the wrong way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from faults import FaultInjector
+from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.errors import ConfigError
+from triplex.loop.closed_loop import identification_config
+from triplex.loop.control import DiscreteController, solve_hdc_gains
+from triplex.loop.identification import OnlineIdentifier
+from triplex.processors.parity import isolate
+from triplex.quantizer import Quantizer
+from triplex.sensors.monitor import SensorMonitor, SensorStatus
+from triplex.system.config import SystemConfig, servo_response
+from triplex.system.words import GainCodec
+
+__all__ = ["Channel", "ChannelReport"]
+
+
+class ChannelReport(NamedTuple):
+    """What a channel reports of one frame to the recorders (arrays ``(B, len(ids), ...)``).
+
+    These are observations of the channel's state for metrics and traces, not data the other
+    channels see.
+    """
+
+    pair_alarm: BoolArray
+    """The channel's monitor: pairs (1,2), (2,3), (3,1) alarming (B, n, 3)."""
+    sensor_flag: BoolArray
+    """Sensors singled out by exactly the two pairs containing them (eq. 11) (B, n, 3)."""
+    sensor_isolated: BoolArray
+    """Sensors the channel's monitor has isolated (latched) (B, n, 3)."""
+    sensor_status: IntArray
+    """:class:`~triplex.sensors.monitor.SensorStatus` of the channel's monitor (B, n)."""
+    failsafe: BoolArray
+    """The channel has gone fail-passive (B, n)."""
+
+    @staticmethod
+    def fields() -> tuple[tuple[str, int], ...]:
+        """``(name, values per channel)`` in order (a flat int8 layout for byte transport)."""
+        return (
+            ("pair_alarm", 3),
+            ("sensor_flag", 3),
+            ("sensor_isolated", 3),
+            ("sensor_status", 1),
+            ("failsafe", 1),
+        )
+
+    def pack(self) -> np.ndarray:
+        """The report as ``int8`` ``(B, n, 11)``."""
+        shape = self.failsafe.shape
+        cols = [np.asarray(getattr(self, f)).reshape(*shape, w) for f, w in self.fields()]
+        return np.concatenate(cols, axis=-1).astype(np.int8)
+
+    @classmethod
+    def unpack(cls, packed: np.ndarray) -> ChannelReport:
+        """Inverse of :meth:`pack`."""
+        out: dict[str, np.ndarray] = {}
+        i = 0
+        for f, w in cls.fields():
+            part = packed[..., i : i + w]
+            i += w
+            if f == "sensor_status":
+                out[f] = part[..., 0].astype(np.int64)
+            elif w == 1:
+                out[f] = part[..., 0].astype(np.bool_)
+            else:
+                out[f] = part.astype(np.bool_)
+        return cls(**out)
+
+    @classmethod
+    def silent(cls, batch: int, n: int) -> ChannelReport:
+        """The report of channels that are down (nothing flagged, nothing isolated)."""
+        z3 = np.zeros((batch, n, 3), dtype=np.bool_)
+        return cls(z3, z3, z3, np.zeros((batch, n), dtype=np.int64), np.zeros((batch, n), bool))
+
+
+class Channel:
+    """The channels ``ids`` (0-based) of a batch of ``batch`` runs; see the module docstring."""
+
+    def __init__(
+        self,
+        system: SystemConfig,
+        batch: int,
+        injector: FaultInjector,
+        ids: Sequence[int] = (0, 1, 2),
+        share_monitor: bool | None = None,
+    ) -> None:
+        self.system = system
+        self.ids = tuple(int(c) for c in ids)
+        self.batch = batch
+        n = len(self.ids)
+        self.n = n
+        rows = batch * n
+        cfg = system.loop
+        cc = cfg.controller
+        self.dt = cc.dt
+        self._injector = injector
+        cv = cfg.converters
+        self._adc = Quantizer(cv.adc_bits, cv.adc_full_scale)
+        self._dac = Quantizer(cv.dac_bits, cv.dac_full_scale)
+        self._noise_std = cfg.sensors.noise_std
+        actuator = servo_response(system.servo)
+        design = solve_hdc_gains(cfg, actuator)
+        self.codec = GainCodec(design.gains, span=system.gain_span, bits=system.gain_bits)
+        self.n_branches = len(cc.harmonics)
+        self.n_words = 2 * self.n_branches
+        self._monitor = SensorMonitor(system.monitor)
+        if share_monitor is None:
+            share_monitor = n > 1 and not any(f.kind == "asymmetric" for f in injector.faults)
+        elif share_monitor and any(f.kind == "asymmetric" for f in injector.faults):
+            raise ConfigError(
+                "share_monitor: an asymmetric fault gives each receiver its own words"
+            )
+        self.share_monitor = bool(share_monitor)
+        self._ctrl = DiscreteController(cc)
+        self._ident: OnlineIdentifier | None = None
+        if system.identify:
+            icfg = system.identification or identification_config(cfg, actuator)
+            self._ident = OnlineIdentifier(icfg)
+            self._ident.reset(
+                rows,
+                k_op=np.tile(design.k_op, (rows, 1)),
+                c_op=np.tile(design.c_op, (rows, 1)),
+            )
+        self._xc = self._ctrl.initial_state(rows)
+        self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
+        self._hold_until = np.zeros(rows)
+        self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
+        self._failsafe = np.zeros(rows, dtype=np.bool_)
+        self._invalid_for = np.zeros(rows, dtype=np.int64)
+        self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
+        self._selected = np.zeros(rows)
+        self._pair_in_use_alarm = np.zeros(rows, dtype=np.bool_)
+
+    # -- phase 1 ----------------------------------------------------------------------------
+    def sense(self, k: int, delta: FloatArray, noise: FloatArray, fault_noise: FloatArray,
+              servo_flag: BoolArray) -> IntArray:  # fmt: skip
+        """Sensor words ``(B, n, 3)`` this frame: what channel ``ids[i]`` sends to receivers
+        1-3. ``delta`` (B,), ``noise`` and ``fault_noise`` (B, n) the channels' sensor draws,
+        ``servo_flag`` (B,) the lane monitor's miscompare in the previous frame."""
+        tk = k * self.dt
+        # The previous frame's flags (own monitor, node; lane monitor as it arrives now).
+        event = self._event | np.repeat(servo_flag, self.n)
+        if k > 0:
+            self._hold_until = np.where(
+                event, (k - 1) * self.dt + self.system.identify_hold, self._hold_until
+            )
+        lanes = delta[:, None] + self._noise_std * noise
+        lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
+        own = self._adc.encode(lanes)  # (B, n)
+        words = np.repeat(own[:, :, None], 3, axis=2)
+        return self._injector.asymmetric(tk, words, bits=self._adc.bits, channels=self.ids)
+
+    # -- phase 2 ----------------------------------------------------------------------------
+    def process(
+        self, k: int, received: IntArray, f_meas: FloatArray
+    ) -> tuple[IntArray, ChannelReport]:
+        """Gain words ``(B, n_words, n)`` this frame, from the sensor words ``received``
+        ``(B, n, 3)`` (receiver ``ids[i]``'s words from senders 1-3) and ``f_meas`` (B,)."""
+        b, n = self.batch, self.n
+        tk = k * self.dt
+        if self.share_monitor:
+            if not np.array_equal(received, np.broadcast_to(received[:, :1], received.shape)):
+                raise ConfigError("share_monitor: the receivers' sensor words differ")
+            mon = self._monitor.update(self._adc.decode(received[:, 0]))
+            rep = n
+        else:
+            mon = self._monitor.update(self._adc.decode(received.reshape(b * n, 3)))
+            rep = 1
+        selected = np.repeat(mon.selected, rep)
+        pa = np.repeat(mon.pair_alarm, rep, axis=0)
+        iso_s = np.repeat(mon.isolated, rep, axis=0)
+        status = np.repeat(mon.status, rep)
+        valid = np.repeat(mon.valid, rep)
+        self._selected = selected
+        pair_in_use = ~(iso_s | np.roll(iso_s, -1, axis=1))  # pair p = sensors (p, p+1)
+        self._pair_in_use_alarm = np.asarray((pa & pair_in_use).any(axis=1))
+        if self._ident is not None and tk >= self.system.identify_after:
+            adapt = (tk >= self._hold_until) & ~self._failsafe
+            r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
+            self._own = np.stack([r.k_op, r.c_op], axis=-1)
+        words = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)
+        words = self._injector.controller(tk, words, bits=self.system.gain_bits, channels=self.ids)
+        # Fail-passive once the monitor cannot vouch for Delta (see the module docstring).
+        self._invalid_for = np.where(valid, 0, self._invalid_for + 1)
+        lost = (status == SensorStatus.FAILED) | (self._invalid_for >= self._failsafe_steps)
+        self._failsafe = self._failsafe | lost
+        report = ChannelReport(
+            pair_alarm=pa.reshape(b, n, 3),
+            sensor_flag=np.asarray(isolate(pa)).reshape(b, n, 3),
+            sensor_isolated=iso_s.reshape(b, n, 3),
+            sensor_status=status.reshape(b, n),
+            failsafe=self._failsafe.reshape(b, n),
+        )
+        return words, report
+
+    # -- phase 3 ----------------------------------------------------------------------------
+    def command(self, k: int, voted: IntArray) -> IntArray:
+        """Command words ``(B, n)`` from the node's frame ``voted`` ``(B, n_words + 1)``: the
+        voted gain words, then the node's status word."""
+        b, n = self.batch, self.n
+        gains = self.codec.decode(voted[:, : self.n_words].reshape(b, self.n_branches, 2))
+        status = voted[:, self.n_words]
+        flagged = (status & 0b111) & ~((status >> 3) & 0b111)  # miscompare, not isolated
+        self._xc, command = self._ctrl.step(self._xc, self._selected, np.repeat(gains, n, axis=0))
+        command = np.where(self._failsafe, 0.0, command)
+        self._event = self._pair_in_use_alarm | np.repeat(flagged != 0, n)
+        return self._dac.encode(command.reshape(b, n))

@@ -1,0 +1,142 @@
+"""The triplex system's configuration: the loop, the three planes' monitors and the gain words.
+
+:class:`SystemConfig` is what every part of the system is built from (each channel, the voting
+node and the physics build their own objects from it, so a channel in its own process needs
+nothing else); :func:`servo_response` is the actuator model the processors design with.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from triplex._arrays import FloatArray, check_int, check_positive
+from triplex.actuators.servovalve import ServovalveConfig
+from triplex.errors import ConfigError
+from triplex.loop.config import LoopConfig, reference_config
+from triplex.loop.identification import IdentificationConfig
+from triplex.sensors.monitor import SensorMonitorConfig
+
+__all__ = ["SystemConfig", "reference_system", "servo_response"]
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """The triplex system: the loop, the three planes' monitors and the gain words.
+
+    ``loop`` is the closed-loop reference configuration
+    (:func:`triplex.loop.config.reference_config`);
+    ``monitor`` plane 1's sensor monitor; ``servo`` plane 3's triplex servovalve (its ``dt`` must
+    be the controller period; the plant is integrated on its ``substeps``, so
+    ``loop.plant_substeps`` must equal them: 4 in the reference system, 8 kHz);
+    ``voter_threshold`` (LSB) and ``voter_persistence`` (frames) plane 2's voting node on the gain
+    words; ``gain_bits`` and ``gain_span`` the gain words (see the module docstring);
+    ``identify`` runs the on-line identification in each processor (else the processors send the
+    design gains) from ``identify_after`` seconds on (the start-up transient from rest would
+    otherwise leak into the demodulated phasors and send the first updates the wrong way);
+    a processor also freezes its adaptation for ``identify_hold`` seconds after any plane flags
+    anything (a fault transient in the demodulation window would send the gains the wrong way:
+    ``tests/test_system.py`` shows the hold lowering the residual after a hardover);
+    ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
+    to vouch for ``Delta`` (pair alarms that single out no sensor) before the system goes
+    fail-passive.
+    """
+
+    loop: LoopConfig = field(default_factory=lambda: reference_config().replace(plant_substeps=4))
+    monitor: SensorMonitorConfig = field(default_factory=SensorMonitorConfig)
+    servo: ServovalveConfig = field(default_factory=ServovalveConfig)
+    voter_threshold: float = 24.0
+    voter_persistence: int = 4
+    gain_bits: int = 12
+    gain_span: float = 0.5
+    identify: bool = True
+    identify_after: float = 0.3
+    identify_hold: float = 0.25
+    failsafe_after: float = 0.02
+    identification: IdentificationConfig | None = None
+
+    def __post_init__(self) -> None:
+        for name, kind in (
+            ("loop", LoopConfig),
+            ("monitor", SensorMonitorConfig),
+            ("servo", ServovalveConfig),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"{name}: expected a {kind.__name__}")
+        dt = self.loop.controller.dt
+        if self.loop.plant_substeps != self.servo.substeps:
+            raise ConfigError(
+                f"loop.plant_substeps: expected {self.servo.substeps} (servo.substeps): the "
+                "system integrates the plant on the servovalve's substeps, got "
+                f"{self.loop.plant_substeps}"
+            )
+        if not math.isclose(self.servo.dt, dt, rel_tol=1e-9):
+            raise ConfigError(
+                f"servo.dt: expected the controller period {dt} s, got {self.servo.dt}"
+            )
+        if not math.isclose(self.monitor.dt, dt, rel_tol=1e-9):
+            raise ConfigError(
+                f"monitor.dt: expected the controller period {dt} s, got {self.monitor.dt}"
+            )
+        if self.loop.sensors.count != 3:
+            raise ConfigError(
+                "loop.sensors.count: the triplex system has 3 sensors, got "
+                f"{self.loop.sensors.count}"
+            )
+        check_positive(self.voter_threshold, "voter_threshold")
+        check_int(self.voter_persistence, "voter_persistence", 1)
+        check_int(self.gain_bits, "gain_bits", 2, 16)
+        span = check_positive(self.gain_span, "gain_span")
+        if span > 10.0:
+            raise ConfigError(
+                f"gain_span: expected a fraction of the design gain <= 10, got {span}"
+            )
+        check_positive(self.failsafe_after, "failsafe_after")
+        if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
+            raise ConfigError(
+                f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"
+            )
+        if not (math.isfinite(self.identify_after) and self.identify_after >= 0.0):
+            raise ConfigError(
+                f"identify_after: expected a time >= 0 (s), got {self.identify_after!r}"
+            )
+        if self.identification is not None and not isinstance(
+            self.identification, IdentificationConfig
+        ):
+            raise ConfigError("identification: expected an IdentificationConfig or None")
+
+
+def reference_system() -> SystemConfig:
+    """The reference triplex system: the paper's loop with the three planes' default monitors.
+
+    >>> s = reference_system()
+    >>> s.loop.controller.rate_hz, s.voter_threshold, s.servo.confirmation_time
+    (2000.0, 24.0, 0.01)
+    >>> import dataclasses
+    >>> dataclasses.replace(s, voter_persistence=8).voter_persistence
+    8
+    """
+    return SystemConfig()
+
+
+def servo_response(servo: ServovalveConfig) -> Callable[[FloatArray], Any]:
+    """Command-to-force response of the triplex servovalve as the system integrates it.
+
+    ``1 / ((tau s + 1)(tau_f s + 1))``: the servovalve's dominant and spool poles, the same
+    with 3, 2 or 1 lanes thanks to the gain rescale. (The plant sees ``U`` held per substep at
+    its mean over the substep: no net delay, unlike a zero-order hold of samples, so no hold
+    factor.) The processors design their HDC
+    gains and model their identification's secondary path with it, so the design gains already
+    null the numerator of eq. 2 for this actuator and the identification only refines them.
+    """
+    tau, tau_f = servo.tau, servo.tau_fast
+
+    def response(omega: FloatArray) -> Any:
+        s = 1j * np.asarray(omega, dtype=np.float64)
+        return 1.0 / ((tau * s + 1.0) * (tau_f * s + 1.0))
+
+    return response

@@ -1,0 +1,155 @@
+"""Engines: who runs the three channels, and the one frame loop they share.
+
+An engine is a :class:`ChannelBank` (the three channels, however they run) driven by
+:func:`run_frames`, the same loop for every engine: per controller frame ``k``
+
+1. the physics shows its signals; every channel senses and sends its sensor words (to each
+   receiver);
+2. every channel receives the three sensor words, runs its monitor and processor and sends its
+   gain words to the voting node;
+3. the node votes and sends one frame to every channel; every channel runs its controller and
+   sends its command word;
+4. the physics drives the servo lanes with the command words and advances the plant;
+5. the recorders take the frame's reports.
+
+A word that did not arrive reads ``0x000`` (:data:`~triplex.system.words.OMITTED`). Two banks:
+
+- :class:`BatchedChannels` (``engine="batched"``, the default): the three channels stacked on an
+  axis of one :class:`~triplex.system.channel.Channel`, in this process. The channel faults are
+  emulated at the ports: a ``kill`` or ``hang`` channel sends nothing from ``at`` on, a
+  ``garble`` channel's frames are omissions while it is active.
+- :class:`~triplex.system.processes.ProcessChannels` (``engine="processes"``): three OS processes,
+  one channel each, exchanging framed bytes (:mod:`triplex.system.processes`).
+
+Both give the same bits for the same system, faults and seeds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from faults import FaultInjector
+from triplex._arrays import BoolArray, IntArray
+from triplex.system.channel import Channel, ChannelReport
+from triplex.system.config import SystemConfig
+from triplex.system.node import VotingNode
+from triplex.system.physics import Physics, PhysicsReport
+from triplex.system.recorders import Frame, Recorder
+from triplex.system.words import OMITTED
+
+__all__ = ["ENGINES", "BatchedChannels", "ChannelBank", "ChannelProcess", "run_frames"]
+
+ENGINES = ("batched", "processes")
+"""The engines :func:`triplex.simulate` can run."""
+
+
+@dataclass(frozen=True)
+class ChannelProcess:
+    """What became of one channel's OS process (``engine="processes"``).
+
+    ``channel`` 1-3; ``pid``; ``exit_code`` (0 after a clean stop, ``-9`` for a process killed
+    with SIGKILL, by a ``kill`` fault or, for a hung one, at the end of the run); ``down_at``
+    (s) when it was dropped, or None; ``reason``: ``"ok"``, ``"killed"``, ``"hung"`` (missed
+    its deadline) or ``"exited"`` (its pipe closed).
+    """
+
+    channel: int
+    pid: int
+    exit_code: int | None
+    down_at: float | None
+    reason: str
+
+
+class ChannelBank(Protocol):
+    """The three channels of a batch, however they run (see the module docstring)."""
+
+    def sense(self, k: int, ph: PhysicsReport) -> None:
+        """Phase 1: every channel senses and sends its sensor words."""
+
+    def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
+        """Phase 2: the gain words ``(B, n_words, 3)`` as the node receives them, and the
+        channels' reports ``(B, 3, ...)``."""
+
+    def command(self, k: int, frame: IntArray) -> IntArray:
+        """Phase 3: the command words ``(B, 3)`` as the servo lanes receive them."""
+
+    def up(self) -> BoolArray:
+        """Channels ``(B, 3)`` that were up in the frame just run."""
+
+    def omitted(self) -> BoolArray:
+        """Channels ``(B, 3)`` with an omitted word in the frame just run."""
+
+    def close(self) -> tuple[ChannelProcess, ...]:
+        """Stop the channels; what became of their processes (empty for one process)."""
+
+
+class BatchedChannels:
+    """The three channels stacked in one process (``engine="batched"``)."""
+
+    def __init__(self, system: SystemConfig, batch: int, injector: FaultInjector) -> None:
+        self.channel = Channel(system, batch, injector, ids=(0, 1, 2))
+        self._injector = injector
+        self._dt = system.loop.controller.dt
+        self._up = np.ones((batch, 3), dtype=np.bool_)
+        self._omit = np.zeros((batch, 3), dtype=np.bool_)
+        self._received = np.zeros((batch, 3, 3), dtype=np.int64)
+
+    def sense(self, k: int, ph: PhysicsReport) -> None:
+        t = k * self._dt
+        down = self._injector.silent(t)
+        self._up = ~down
+        self._omit = down | self._injector.garbled(t)
+        words = self.channel.sense(k, ph.delta, ph.noise, ph.fault_noise, ph.servo_flag)
+        words = np.where(self._omit[:, :, None], OMITTED, words)  # (B, sender, receiver)
+        self._received = words.transpose(0, 2, 1)
+
+    def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
+        words, report = self.channel.process(k, self._received, ph.f_meas)
+        return np.where(self._omit[:, None, :], OMITTED, words), report
+
+    def command(self, k: int, frame: IntArray) -> IntArray:
+        words = self.channel.command(k, frame)
+        return np.where(self._omit, OMITTED, words)
+
+    def up(self) -> BoolArray:
+        return self._up
+
+    def omitted(self) -> BoolArray:
+        return self._omit
+
+    def close(self) -> tuple[ChannelProcess, ...]:
+        return ()
+
+
+def run_frames(
+    physics: Physics,
+    bank: ChannelBank,
+    node: VotingNode,
+    n_steps: int,
+    recorders: Sequence[Recorder],
+) -> None:
+    """Run ``n_steps`` frames of the system (see the module docstring)."""
+    for k in range(n_steps):
+        ph = physics.sense(k)
+        bank.sense(k, ph)
+        gain_words, reports = bank.process(k, ph)
+        node_out = node.step(gain_words)
+        command_words = bank.command(k, node_out.frame)
+        omitted = bank.omitted()
+        servo = physics.actuate(k, command_words, omitted)
+        frame = Frame(
+            k=k,
+            physics=ph,
+            channels=reports,
+            node=node_out,
+            servo=servo,
+            commands=physics.decode_commands(command_words),
+            up=bank.up(),
+            omitted=omitted,
+        )
+        for r in recorders:
+            r.record(frame)

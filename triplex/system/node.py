@@ -1,0 +1,65 @@
+"""The majority-voting node of plane 2: one selected value of every gain word for every channel.
+
+The node receives the gain words of the three processors (a word that did not arrive reads
+``0x000``), runs one :class:`~triplex.processors.voting.MajorityVoter` per gain word (parity
+equations, thresholds and Boolean isolation of eq. 12-18) and sends the same frame to every
+channel: the voted words and a status word (:data:`~triplex.system.words.FLAG_BITS`).
+
+The voter's output is the mid value of three words, or the mean of the two left after an
+isolation, which may be half an LSB; the node sends a word, so that mean is rounded half up
+(half an LSB of a gain word is 0.012 % of the design gain at the default span).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from triplex._arrays import BoolArray, IntArray
+from triplex.processors.parity import isolate
+from triplex.processors.voting import MajorityVoter
+from triplex.system.config import SystemConfig
+
+__all__ = ["NodeReport", "VotingNode"]
+
+
+class NodeReport(NamedTuple):
+    """What the node did in one frame (arrays over runs)."""
+
+    frame: IntArray
+    """The frame it sends to every channel (B, n_words + 1): voted words, status word."""
+    flagged: BoolArray
+    """Channels with a miscompare ``L_c`` of any of their gain words (B, 3)."""
+    isolated: BoolArray
+    """Channels isolated on any gain word (latched) (B, 3)."""
+    status: IntArray
+    """The worst :class:`~triplex.processors.voting.VoterStatus` over the gain words (B,)."""
+
+
+class VotingNode:
+    """Plane 2's voting node for ``batch`` runs of ``n_words`` gain words each."""
+
+    def __init__(self, system: SystemConfig, batch: int, n_words: int) -> None:
+        self.batch = batch
+        self.n_words = n_words
+        self._voter = MajorityVoter(
+            system.voter_threshold, system.voter_persistence, bits=system.gain_bits
+        )
+
+    def step(self, words: IntArray) -> NodeReport:
+        """Vote the gain words ``(B, n_words, 3)`` of one frame."""
+        b, n = self.batch, self.n_words
+        vote = self._voter.vote(words.reshape(b * n, 3))
+        voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
+        lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1))
+        viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
+        bits = (lk.astype(np.int64) << np.arange(3)).sum(axis=1)
+        bits += (viso.astype(np.int64) << np.arange(3, 6)).sum(axis=1)
+        status = vote.status.reshape(b, n).max(axis=1)
+        return NodeReport(
+            frame=np.concatenate([voted, bits[:, None]], axis=1),
+            flagged=lk,
+            isolated=viso,
+            status=status,
+        )

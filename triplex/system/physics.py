@@ -1,0 +1,173 @@
+"""The physics around the three channels: the plant, the triplex servovalve and the noise streams.
+
+Per controller frame ``k`` the physics is read once (:meth:`Physics.sense`: the displacement
+``Delta`` every sensor sees, each sensor's noise draw, the measured transmitted force and the
+lane monitor's flag of the previous frame) and advanced once (:meth:`Physics.actuate`: the
+servovalve with the three command words, then the plant of eq. 1-2 integrated exactly on the
+servovalve's substeps, ``U`` and ``F_d`` held over each substep).
+
+The actuator faults of :mod:`faults` act on the servo lanes here. A lane whose own channel's
+command word did not arrive (the channel is down, or the frame failed its CRC) has no command for
+that frame: its amplifier input goes to zero (the ``loss_of_command`` state: the lane's
+electronics still close their loop on the actuator output, driving it to zero against the other
+two), so the lane monitor shuts a lane that keeps missing down like any other failed lane, within
+its confirmation time. (A de-energised coil, ``open_coil``, would be the other choice; it is
+latent at the reference operating point, ``tests/test_system.py``, so a dead channel's lane would
+stay in service unseen.) The other lanes' mid-value select reads the missing word as ``0x000``
+and masks it.
+
+Noise: every run has its own generator, a child of ``numpy.random.SeedSequence(seed)``
+(``spawn(2)[0]`` for the sensors' noise, ``spawn(2)[1]`` for the draws of the ``noise`` fault
+kind), drawn in time blocks of one call per run: the same numbers alone or in any batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from faults import FaultInjector
+from triplex._arrays import BoolArray, FloatArray, IntArray, row_matmul
+from triplex.actuators.servovalve import (
+    LaneFaults,
+    ServovalveOutput,
+    ServovalveState,
+    TriplexServovalve,
+)
+from triplex.loop.closed_loop import Disturbance
+from triplex.loop.config import LoopConfig
+from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
+from triplex.quantizer import Quantizer
+from triplex.system.config import SystemConfig
+
+__all__ = ["Physics", "PhysicsReport", "plant_substep"]
+
+
+class PhysicsReport(NamedTuple):
+    """What the physics shows at the start of frame ``k`` (each array over runs)."""
+
+    delta: FloatArray
+    """Relative displacement ``Delta`` (B,) (m), what every displacement sensor measures."""
+    noise: FloatArray
+    """Standard normal draws of the three sensors' noise (B, 3)."""
+    fault_noise: FloatArray
+    """Standard normal draws for the ``noise`` fault kind (B, 3)."""
+    f_t: FloatArray
+    """Transmitted force ``F_t`` (B,) (N)."""
+    f_meas: FloatArray
+    """``F_t`` after the 300 Hz measurement filter (B,) (N): what the processors identify on."""
+    servo_flag: BoolArray
+    """The lane monitor miscompared in the previous frame (B,): it freezes the adaptation."""
+
+
+class _Streams:
+    """Per-run standard normal streams, drawn in time blocks (one generator per run)."""
+
+    def __init__(self, seeds: Sequence[int], width: int, block: int = 512) -> None:
+        kids = [np.random.SeedSequence(int(s)).spawn(2) for s in seeds]
+        self._gens = [np.random.default_rng(k[0]) for k in kids]
+        self._fault_gens = [np.random.default_rng(k[1]) for k in kids]
+        self.width = width
+        self.block = block
+        self._k0 = 0
+        self._buf = np.zeros((0, len(seeds), width))
+        self._fbuf = np.zeros((0, len(seeds), width))
+
+    def draw(self, k: int) -> tuple[FloatArray, FloatArray]:
+        """Sensor-noise and fault-noise draws ``(B, width)`` for step ``k`` (k increasing)."""
+        i = k - self._k0
+        if i >= self._buf.shape[0]:
+            self._k0 = k
+            i = 0
+            n = self.block
+            # One call per run and block: setup cost, not a loop over runs per time step.
+            self._buf = np.stack([g.standard_normal((n, self.width)) for g in self._gens], 1)
+            self._fbuf = np.stack([g.standard_normal((n, self.width)) for g in self._fault_gens], 1)
+        return self._buf[i], self._fbuf[i]
+
+
+def plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Exact ZOH matrices of the plant over one substep ``h`` with ``U`` an external input.
+
+    The plant's own actuator state (index 4) is frozen (zero row): the physics writes the
+    servovalve's force there before each substep, so the other states integrate with ``U``
+    held exactly. Returns ``(Phi_h, Gamma_d, C)``: ``x+ = Phi_h x + F_d Gamma_d``, ``y = C x``.
+    """
+    a, b, c = continuous_matrices(cfg.plant)
+    a = a.copy()
+    a[4, :] = 0.0
+    phi, gam = zoh_matrices(a, b[:, 1:2], h)
+    return phi, np.asarray(gam[:, 0]), c
+
+
+class Physics:
+    """The plant, the servovalve and the noise streams of ``len(seeds)`` runs."""
+
+    def __init__(
+        self,
+        system: SystemConfig,
+        seeds: Sequence[int],
+        disturbance: Disturbance,
+        injector: FaultInjector,
+        n_steps: int,
+    ) -> None:
+        cfg = system.loop
+        self.system = system
+        self.batch = len(seeds)
+        self.dt = cfg.controller.dt
+        self.substeps = system.servo.substeps
+        h = self.dt / self.substeps
+        self._phi, self._gam, self._c = plant_substep(cfg, h)
+        self._servo = TriplexServovalve(system.servo)
+        self._dac = Quantizer(cfg.converters.dac_bits, cfg.converters.dac_full_scale)
+        self._streams = _Streams(seeds, 3)
+        self._injector = injector
+        t = np.arange(n_steps, dtype=np.float64) * self.dt
+        self.t = t
+        t_sub = t[:, None] + (np.arange(self.substeps) + 0.5) * h
+        self._fd_sub = disturbance.force(t_sub, cfg.plant.m_r)  # (T, m), the same in every run
+        self.x: FloatArray = np.zeros((self.batch, N_STATES))
+        self.servo_state: ServovalveState = self._servo.initial_state(self.batch)
+        self._flag = np.zeros(self.batch, dtype=np.bool_)
+
+    def sense(self, k: int) -> PhysicsReport:
+        """The signals of frame ``k`` (call once per frame, ``k`` increasing)."""
+        y = row_matmul(self.x, self._c)  # delta, delta', f_t, f_t filtered, u, x_r, x_f
+        noise, fnoise = self._streams.draw(k)
+        return PhysicsReport(
+            delta=y[:, 0],
+            noise=noise,
+            fault_noise=fnoise,
+            f_t=y[:, 2],
+            f_meas=y[:, 3],
+            servo_flag=self._flag,
+        )
+
+    def decode_commands(self, words: IntArray) -> FloatArray:
+        """The lane commands (N) of the three command words ``(B, 3)`` (the channels' DACs)."""
+        return self._dac.decode(words)
+
+    def actuate(self, k: int, command_words: IntArray, missing: BoolArray) -> ServovalveOutput:
+        """Drive the servovalve with the command words ``(B, 3)`` (``missing`` ``(B, 3)``: words
+        that did not arrive, already read as ``0x000``) and advance the plant one frame."""
+        lane = self._injector.actuator(float(self.t[k]))
+        faults = LaneFaults(
+            hardover=lane.hardover,
+            drift_rate=lane.drift_rate,
+            loss_of_command=lane.loss_of_command | missing,
+            open_coil=lane.open_coil,
+            loss_of_supply=lane.loss_of_supply,
+            batch=self.batch,
+        )
+        self.servo_state, out = self._servo.step(
+            self.servo_state, self.decode_commands(command_words), faults
+        )
+        self._flag = np.asarray(out.miscompare.any(axis=1))
+        x = self.x
+        for j in range(self.substeps):
+            x[:, 4] = out.y_substeps[:, j]
+            x = row_matmul(x, self._phi) + self._fd_sub[k, j] * self._gam
+        self.x = x
+        return out

@@ -1,0 +1,356 @@
+"""Recorders: metrics and traces computed from what each frame's parts report.
+
+The engines feed a :class:`Recorder` every frame (the physics' signals, each channel's
+:class:`~triplex.system.channel.ChannelReport`, the voting node's and the servovalve's outputs,
+which channels are up); nothing is measured inside a step. :class:`MetricsRecorder` gives the
+metrics of :func:`triplex.simulate`, :class:`TraceRecorder` the time traces.
+
+**Plane 1 with three monitors.** Each channel runs its own sensor monitor, so plane 1's
+decisions are the channels' majority: a sensor is flagged (isolated) when at least two channels
+that are up flag (have isolated) it; ``sensor.status`` is the worst status a channel that is up
+reports, ``sensor.failed_at`` when the first one reported ``FAILED``. ``sensor.c.isolated_by``
+counts the channels that isolated sensor ``c`` by the end, and ``sensor.disagreement_at`` is the
+first frame at which the channels that are up disagree on which sensors are isolated (an
+asymmetric fault can do that: three channels cannot agree by comparison alone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from faults import PLANES, CompiledFault
+from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.actuators.servovalve import ServoStatus, ServovalveOutput
+from triplex.loop.closed_loop import Disturbance
+from triplex.loop.closed_loop import measurement_filter_response as _filter_response
+from triplex.processors.voting import VoterStatus
+from triplex.sensors.monitor import SensorStatus
+from triplex.system.channel import ChannelReport
+from triplex.system.config import SystemConfig
+from triplex.system.node import NodeReport
+from triplex.system.physics import PhysicsReport
+
+__all__ = ["Frame", "MetricsRecorder", "Recorder", "TraceRecorder", "fault_labels"]
+
+
+class Frame:
+    """Everything the parts reported in one frame ``k`` (arrays over runs)."""
+
+    __slots__ = ("channels", "commands", "k", "node", "omitted", "physics", "servo", "up")
+
+    def __init__(
+        self,
+        k: int,
+        physics: PhysicsReport,
+        channels: ChannelReport,
+        node: NodeReport,
+        servo: ServovalveOutput,
+        commands: FloatArray,
+        up: BoolArray,
+        omitted: BoolArray,
+    ) -> None:
+        self.k = k
+        self.physics = physics
+        self.channels = channels
+        self.node = node
+        self.servo = servo
+        self.commands = commands
+        self.up = up
+        self.omitted = omitted
+
+
+class Recorder(Protocol):
+    """Anything fed every frame by an engine."""
+
+    def record(self, frame: Frame) -> None:
+        """Take one frame's reports."""
+
+
+def fault_labels(faults: Sequence[Any]) -> list[str]:
+    """Metric names of the faults: ``plane.channel.kind``, then ``#2``, ``#3`` for repeats."""
+    seen: dict[str, int] = {}
+    out = []
+    for f in faults:
+        n = seen.get(f.label, 0) + 1
+        seen[f.label] = n
+        out.append(f.label if n == 1 else f"{f.label}#{n}")
+    return out
+
+
+class TraceRecorder:
+    """Time traces ``(B, T)``: ``f_t``, ``f_t_filtered``, ``delta``, ``u`` and ``commands``
+    ``(B, T, 3)`` (the lane commands in N, as the lanes decode the command words)."""
+
+    def __init__(self, batch: int, n_steps: int) -> None:
+        self.f_t = np.empty((batch, n_steps))
+        self.f_t_filtered = np.empty((batch, n_steps))
+        self.delta = np.empty((batch, n_steps))
+        self.u = np.empty((batch, n_steps))
+        self.commands = np.empty((batch, n_steps, 3))
+
+    def record(self, frame: Frame) -> None:
+        k = frame.k
+        self.f_t[:, k] = frame.physics.f_t
+        self.f_t_filtered[:, k] = frame.physics.f_meas
+        self.delta[:, k] = frame.physics.delta
+        self.u[:, k] = frame.servo.y
+        self.commands[:, k] = frame.commands
+
+    def traces(self, t: FloatArray, f_d: FloatArray) -> dict[str, FloatArray]:
+        """The traces with the time axis ``t`` and the disturbance force ``f_d``."""
+        return {
+            "t": t,
+            "f_t": self.f_t,
+            "f_t_filtered": self.f_t_filtered,
+            "delta": self.delta,
+            "f_d": f_d,
+            "u": self.u,
+            "commands": self.commands,
+        }
+
+
+class MetricsRecorder:
+    """The metrics of :func:`triplex.simulate` (see there for their definitions)."""
+
+    def __init__(
+        self,
+        system: SystemConfig,
+        faults: tuple[CompiledFault, ...],
+        t: FloatArray,
+        disturbance: Disturbance,
+    ) -> None:
+        batch = faults[0].at.shape[0] if faults else None
+        self.system = system
+        self.faults = faults
+        self.t = t
+        self.disturbance = disturbance
+        self._batch = batch
+        self._n = t.shape[0]
+        self._ready = False
+
+    def _allocate(self, batch: int) -> None:
+        n = self._n
+        self.first_flag = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
+        self.iso_at = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
+        self.false_alarms = {p: np.zeros((batch, 3), dtype=np.int64) for p in PLANES}
+        self.prev_flag = {p: np.zeros((batch, 3), dtype=np.bool_) for p in PLANES}
+        self.failed_at = {p: np.full(batch, -1, dtype=np.int64) for p in PLANES}
+        self.status = {p: np.zeros(batch, dtype=np.int64) for p in PLANES}
+        self.onset = {p: np.full((batch, 3), np.inf) for p in PLANES}
+        for f in self.faults:
+            if f.plane in self.onset:
+                self.onset[f.plane][:, f.channel] = np.minimum(
+                    self.onset[f.plane][:, f.channel], f.at
+                )
+        self.ft_raw = np.empty((batch, n))
+        self.ft_filt = np.empty((batch, n))
+        self.delta = np.empty((batch, n))
+        self.failsafe_at = np.full((batch, 3), -1, dtype=np.int64)
+        self.system_failsafe_at = np.full(batch, -1, dtype=np.int64)
+        self.down_at = np.full((batch, 3), -1, dtype=np.int64)
+        self.omitted = np.zeros((batch, 3), dtype=np.int64)
+        self.disagree_at = np.full(batch, -1, dtype=np.int64)
+        self.isolated_by = np.zeros((batch, 3), dtype=np.int64)
+        self._ready = True
+
+    def _flags(self, plane: str, k: int, flag: BoolArray, isolated: BoolArray) -> None:
+        first = self.first_flag[plane]
+        self.first_flag[plane] = np.where(flag & (first < 0), k, first)
+        rising = flag & ~self.prev_flag[plane]
+        self.false_alarms[plane] += rising & (self.t[k] < self.onset[plane])
+        self.prev_flag[plane] = flag
+        iso = self.iso_at[plane]
+        self.iso_at[plane] = np.where((iso < 0) & isolated, k, iso)
+
+    def _failed(self, plane: str, k: int, failed: BoolArray) -> None:
+        f = self.failed_at[plane]
+        self.failed_at[plane] = np.where((f < 0) & failed, k, f)
+
+    def record(self, frame: Frame) -> None:
+        k = frame.k
+        if not self._ready:
+            self._allocate(frame.up.shape[0])
+        ph = frame.physics
+        self.ft_raw[:, k] = ph.f_t
+        self.ft_filt[:, k] = ph.f_meas
+        self.delta[:, k] = ph.delta
+
+        # Plane 1: the majority of the channels that are up (see the module docstring).
+        ch = frame.channels
+        up = frame.up
+        up3 = up[:, :, None]
+        flag = (ch.sensor_flag & up3).sum(axis=1) >= 2
+        isolated = (ch.sensor_isolated & up3).sum(axis=1) >= 2
+        self._flags("sensor", k, flag, isolated)
+        status = np.where(up, ch.sensor_status, 0)
+        self.status["sensor"] = status.max(axis=1)
+        self._failed("sensor", k, (status == SensorStatus.FAILED).any(axis=1))
+        self.isolated_by = (ch.sensor_isolated & up3).sum(axis=1)
+        iso_up = np.where(up3, ch.sensor_isolated, False)
+        ref = np.take_along_axis(iso_up, np.argmax(up, axis=1)[:, None, None], axis=1)
+        differ = (up3 & (iso_up != ref)).any(axis=(1, 2))
+        self.disagree_at = np.where((self.disagree_at < 0) & differ, k, self.disagree_at)
+
+        # Plane 2: the voting node.
+        nd = frame.node
+        self._flags("controller", k, nd.flagged, nd.isolated)
+        self.status["controller"] = nd.status
+        self._failed("controller", k, nd.status == VoterStatus.FAILED)
+
+        # Plane 3: the lane monitor.
+        sv = frame.servo
+        self._flags("actuator", k, sv.miscompare, ~sv.active)
+        self.status["actuator"] = sv.status
+        self._failed("actuator", k, sv.status == ServoStatus.FAILED)
+
+        # The channels.
+        fs = ch.failsafe & up
+        self.failsafe_at = np.where((self.failsafe_at < 0) & fs, k, self.failsafe_at)
+        two = fs.sum(axis=1) >= 2
+        self.system_failsafe_at = np.where(
+            (self.system_failsafe_at < 0) & two, k, self.system_failsafe_at
+        )
+        self.down_at = np.where((self.down_at < 0) & ~up, k, self.down_at)
+        self.omitted += frame.omitted
+
+    def metrics(self, duration: float) -> dict[str, FloatArray]:
+        """The metrics once every frame is recorded."""
+        out = _metrics(
+            self.system,
+            self.faults,
+            self.t,
+            self.ft_raw,
+            self.ft_filt,
+            self.delta,
+            self.first_flag,
+            self.iso_at,
+            self.false_alarms,
+            self.failed_at,
+            self.status,
+            self.disturbance,
+            duration,
+        )
+        dt = self.system.loop.controller.dt
+
+        def when(idx: IntArray) -> FloatArray:
+            return np.asarray(np.where(idx >= 0, idx * dt, np.nan), dtype=np.float64)
+
+        out["system.failsafe_at"] = when(self.system_failsafe_at)
+        out["sensor.disagreement_at"] = when(self.disagree_at)
+        for c in range(3):
+            out[f"sensor.{c + 1}.isolated_by"] = self.isolated_by[:, c].astype(np.float64)
+            out[f"channel.{c + 1}.failsafe_at"] = when(self.failsafe_at[:, c])
+            out[f"channel.{c + 1}.down_at"] = when(self.down_at[:, c])
+            out[f"channel.{c + 1}.omitted_frames"] = self.omitted[:, c].astype(np.float64)
+        return out
+
+
+def _metrics(
+    system: SystemConfig,
+    faults: tuple[CompiledFault, ...],
+    t: FloatArray,
+    ft_raw: FloatArray,
+    ft_filt: FloatArray,
+    delta: FloatArray,
+    first_flag: dict[str, IntArray],
+    iso_at: dict[str, IntArray],
+    false_alarms: dict[str, IntArray],
+    failed_at: dict[str, IntArray],
+    status: dict[str, IntArray],
+    dist: Disturbance,
+    duration: float,
+) -> dict[str, FloatArray]:
+    cfg = system.loop
+    dt = cfg.controller.dt
+    wb = cfg.controller.omega_b
+    batch = ft_raw.shape[0]
+
+    def when(idx: np.ndarray) -> FloatArray:
+        return np.asarray(np.where(idx >= 0, idx * dt, np.nan), dtype=np.float64)
+
+    out: dict[str, FloatArray] = {}
+    for p in PLANES:
+        for c in range(3):
+            out[f"{p}.{c + 1}.detected_at"] = when(first_flag[p][:, c])
+            out[f"{p}.{c + 1}.isolated"] = (iso_at[p][:, c] >= 0).astype(np.float64)
+            out[f"{p}.{c + 1}.isolated_at"] = when(iso_at[p][:, c])
+            out[f"{p}.{c + 1}.false_alarms"] = false_alarms[p][:, c].astype(np.float64)
+        out[f"{p}.status"] = status[p].astype(np.float64)
+        out[f"{p}.failed_at"] = when(failed_at[p])
+
+    # Isolation at omega_b, F_t after the measurement filter (its gain divided out).
+    gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
+    fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
+    fd_amp *= float(dist.level(np.array([duration]))[0])
+
+    def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
+        """Isolation over per-run windows; NaN where a window is undefined (a fault that never
+        happens in that run) or shorter than two periods."""
+        ok = np.isfinite(t0) & np.isfinite(t1) & (t1 > t0)
+        a0 = np.where(ok, t0, 0.0)
+        a1 = np.where(ok, _whole_periods(a0, np.where(ok, t1, 0.0), wb), 0.0)
+        amp = _windowed_fit(ft_filt, t, wb, a0, a1) / gain
+        if fd_amp <= 0:
+            return np.full(batch, np.nan)
+        with np.errstate(divide="ignore"):
+            db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
+        return np.asarray(np.where(ok, db, np.nan))
+
+    end = np.full(batch, t[-1] + dt)
+    out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
+
+    onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in faults]
+    first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
+    absf = np.abs(ft_raw)
+    after_first = t[None, :] >= first[:, None]
+    peak = np.where(after_first, absf, -np.inf).max(axis=1)
+    out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
+    out["peak_displacement_m"] = np.abs(delta).max(axis=1)
+
+    for i, (f, label) in enumerate(zip(faults, fault_labels(faults), strict=True)):
+        later = [o for j, o in enumerate(onsets) if j != i]
+        nxt = np.full(batch, np.inf)
+        for o in later:
+            nxt = np.where((o > f.at) & (o < nxt), o, nxt)
+        stop = np.minimum(nxt, end)
+        before = iso(f.at - 0.25, np.minimum(f.at, end))
+        out[f"{label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
+        out[f"{label}.isolation_db_after"] = iso(f.at + 0.3, stop)
+        window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
+        pk = np.where(window, absf, -np.inf).max(axis=1)
+        out[f"{label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
+        if f.plane in PLANES:
+            det = out[f"{f.plane}.{f.channel + 1}.detected_at"]
+        else:  # a channel fault: the first plane that flagged the channel
+            det = np.fmin.reduce([out[f"{p}.{f.channel + 1}.detected_at"] for p in PLANES])
+        # NaN if never detected, or detected before this fault began (by an earlier one)
+        out[f"{label}.detection_delay"] = np.where(det >= f.at, det - f.at, np.nan)
+    return out
+
+
+def _windowed_fit(
+    y: FloatArray, t: FloatArray, omega: float, t0: FloatArray, t1: FloatArray
+) -> FloatArray:
+    """Least-squares amplitude of ``omega`` in ``y`` (B, T) over per-run windows ``[t0, t1)``.
+
+    Fits an offset, a cosine and a sine; NaN where the window holds fewer than two periods.
+    """
+    mask = (t[None, :] >= t0[:, None]) & (t[None, :] < t1[:, None])
+    basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=0)  # (3, T)
+    gram = np.einsum("it,jt,bt->bij", basis, basis, mask.astype(np.float64))
+    rhs = np.einsum("it,bt->bi", basis, np.where(mask, y, 0.0))
+    enough = (t1 - t0) >= 2.0 * (2.0 * math.pi / omega)
+    gram = np.where(enough[:, None, None], gram, np.eye(3))
+    coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
+    amp = np.hypot(coef[:, 1], coef[:, 2])
+    return np.asarray(np.where(enough, amp, np.nan))
+
+
+def _whole_periods(t0: FloatArray, t1: FloatArray, omega: float) -> FloatArray:
+    period = 2.0 * math.pi / omega
+    n = np.floor((t1 - t0) / period)
+    return np.asarray(t0 + n * period)

@@ -1,0 +1,222 @@
+"""``triplex.simulate``: the batched engine (or the process engine) plus the recorders.
+
+:func:`simulate` checks its arguments, builds the parts of :mod:`triplex.system` (the channels,
+the voting node, the physics), runs them with the chosen engine (:mod:`triplex.system.engines`)
+and returns what the recorders (:mod:`triplex.system.recorders`) measured.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from faults import Fault, FaultError, FaultInjector
+from triplex._arrays import FloatArray, check_positive
+from triplex.errors import ConfigError, ScenarioError
+from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
+from triplex.loop.config import OMEGA_B
+from triplex.system.config import SystemConfig
+from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, ChannelProcess, run_frames
+from triplex.system.node import VotingNode
+from triplex.system.physics import Physics
+from triplex.system.recorders import MetricsRecorder, Recorder, TraceRecorder, fault_labels
+
+__all__ = ["SimulationResult", "simulate"]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """What :func:`simulate` returns.
+
+    ``metrics`` maps each metric name to an array over runs ``(B,)`` (see :func:`simulate`);
+    ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
+    ``seeds`` and ``faults`` are what was simulated, ``labels`` the faults' metric names;
+    ``engine`` the engine that ran it and ``processes`` (process engine) what became of each
+    channel's OS process (:class:`~triplex.system.engines.ChannelProcess`: pid, exit code).
+    """
+
+    metrics: dict[str, FloatArray]
+    seeds: tuple[int, ...]
+    faults: tuple[Fault, ...]
+    labels: tuple[str, ...]
+    duration: float
+    traces: dict[str, FloatArray] = field(default_factory=dict)
+    engine: str = "batched"
+    processes: tuple[ChannelProcess, ...] = ()
+
+    def run(self, i: int) -> dict[str, float]:
+        """The metrics of run ``i`` as plain floats."""
+        return {k: float(v[i]) for k, v in self.metrics.items()}
+
+
+def _check_seeds(seeds: Any) -> tuple[int, ...]:
+    """Seeds: a non-empty sequence of integers >= 0 (one run each)."""
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Sequence | range | np.ndarray):
+        raise ConfigError(
+            f"seeds: expected a sequence of integers >= 0 (one run each), got {seeds!r}"
+        )
+    out = []
+    for i, s in enumerate(seeds):
+        if isinstance(s, bool) or not isinstance(s, int | np.integer) or int(s) < 0:
+            raise ConfigError(f"seeds[{i}]: expected an integer >= 0, got {s!r}")
+        out.append(int(s))
+    if not out:
+        raise ConfigError("seeds: expected at least one seed")
+    return tuple(out)
+
+
+def _check_faults(faults: Any, system: SystemConfig) -> tuple[Fault, ...]:
+    """Faults: a sequence of :class:`faults.Fault` that fit this system's words."""
+    if isinstance(faults, Fault) or not isinstance(faults, Sequence):
+        raise FaultError(f"faults: expected a list of Fault, got {type(faults).__name__}")
+    top = 2**system.gain_bits - 1
+    for i, f in enumerate(faults):
+        if not isinstance(f, Fault):
+            raise FaultError(f"faults[{i}]: expected a Fault, got {type(f).__name__}")
+        if (
+            f.plane == "controller"
+            and f.kind == "bitflip"
+            and np.any(f.params["bit"] >= system.gain_bits)
+        ):
+            raise FaultError(
+                f"faults[{i}] ({f.label}): bit expected 0..{system.gain_bits - 1} for "
+                f"{system.gain_bits}-bit gain words"
+            )
+        if (
+            f.plane == "controller"
+            and f.kind == "offset"
+            and np.any(np.abs(f.params["size"]) > top)
+        ):
+            raise FaultError(
+                f"faults[{i}] ({f.label}): size expected within +/-{top} LSB for "
+                f"{system.gain_bits}-bit gain words"
+            )
+    return tuple(faults)
+
+
+def _disturbance(disturbance: Any) -> Disturbance:
+    if disturbance is None:
+        return Disturbance.sine(1000.0, OMEGA_B)
+    if isinstance(disturbance, Disturbance):
+        return disturbance
+    if isinstance(disturbance, Harmonic | Manoeuvre):
+        disturbance = [disturbance]
+    if isinstance(disturbance, str | bytes | Mapping) or not isinstance(disturbance, Sequence):
+        raise ScenarioError(
+            "disturbance: expected a list of Harmonic and at most one Manoeuvre (or None for "
+            f"the paper's 1000 sin(135.72 t) N), got {type(disturbance).__name__}"
+        )
+    harmonics: list[Harmonic] = []
+    manoeuvre: Manoeuvre | None = None
+    for i, d in enumerate(disturbance):
+        if isinstance(d, Harmonic):
+            harmonics.append(d)
+        elif isinstance(d, Manoeuvre):
+            if manoeuvre is not None:
+                raise ScenarioError(f"disturbance[{i}]: at most one Manoeuvre")
+            manoeuvre = d
+        else:
+            raise ScenarioError(
+                f"disturbance[{i}]: expected Harmonic or Manoeuvre, got {type(d).__name__}"
+            )
+    return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
+
+
+def simulate(
+    system: SystemConfig,
+    faults: Sequence[Fault] = (),
+    duration: float = 3.0,
+    seeds: Sequence[int] = (0,),
+    disturbance: Any = None,
+    traces: bool = False,
+    *,
+    engine: str = "batched",
+    deadline: float = 2.0,
+) -> SimulationResult:
+    """Run a batch of the triplex system, one run per seed, and measure what faults did.
+
+    ``faults`` is a list of :class:`faults.Fault` (times and sizes may be arrays over runs);
+    ``disturbance`` a list of :class:`~triplex.loop.closed_loop.Harmonic` and at most one
+    :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
+
+    Metrics (arrays over runs), per plane ``p`` and channel ``c`` (1-3):
+
+    - ``p.c.detected_at`` (s, NaN if never): first sample at which the plane's monitor flagged
+      channel ``c`` (sensor: exactly the two pairs containing it alarmed; controller: a
+      miscompare of one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
+    - ``p.c.isolated`` (0/1) and ``p.c.isolated_at`` (s, NaN): latched isolation / shutdown;
+    - ``p.c.false_alarms``: times the plane flagged channel ``c`` while no fault of that plane
+      and channel had begun;
+    - ``p.status`` (final status code of the plane:
+      :class:`~triplex.sensors.monitor.SensorStatus`,
+      :class:`~triplex.processors.voting.VoterStatus` (the worst over the gain words),
+      :class:`~triplex.actuators.servovalve.ServoStatus`) and ``p.failed_at`` (s, NaN): when the
+      plane declared it could no longer vouch for its output;
+    - ``isolation_db``: ``20 log10(|F_d| / |F_t|)`` at ``omega_b`` over the whole periods in the
+      last 0.5 s (``F_t`` after the 300 Hz measurement filter, whose gain is divided out);
+    - for each fault ``f`` (named ``plane.channel.kind``, then ``#2``, ``#3`` for repeats of the
+      same name): ``f.isolation_db_before`` over whole periods in the 0.25 s before its onset
+      (NaN for an onset before 0.3 s), ``f.isolation_db_after`` from 0.3 s after its onset
+      to the next fault's onset (or the end); ``f.peak_force_n``, the peak ``|F_t|`` (raw) in
+      the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at`` (NaN if never
+      detected or detected before ``at``); isolation figures are NaN for a fault that never
+      happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
+    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (every channel commands
+      zero force) because plane 1 could no longer vouch for ``Delta``: a second sensor fault it
+      detected but could not locate, or pair alarms that single out no sensor for
+      ``failsafe_after`` (two sensors failing at once);
+    - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
+      ``peak_displacement_m``: peak ``|Delta|`` over the run.
+
+    A batch of runs gives, run for run, exactly the numbers of the same seeds run alone.
+    """
+    if not isinstance(system, SystemConfig):
+        raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
+    if engine not in ENGINES:
+        raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+    duration = check_positive(duration, "duration")
+    deadline = check_positive(deadline, "deadline")
+    seeds_t = _check_seeds(seeds)
+    fault_list = _check_faults(faults, system)
+    batch = len(seeds_t)
+    injector = FaultInjector(fault_list, batch)
+    dist = _disturbance(disturbance)
+    dt = system.loop.controller.dt
+    n_steps = round(duration / dt)
+    if n_steps < 2:
+        raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
+
+    physics = Physics(system, seeds_t, dist, injector, n_steps)
+    node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
+    metrics = MetricsRecorder(system, injector.faults, physics.t, dist)
+    recorders: list[Recorder] = [metrics]
+    trace = TraceRecorder(batch, n_steps) if traces else None
+    if trace is not None:
+        recorders.append(trace)
+    bank: ChannelBank
+    if engine == "processes":
+        from triplex.system.processes import ProcessChannels
+
+        bank = ProcessChannels(system, batch, fault_list, deadline=deadline)
+    else:
+        bank = BatchedChannels(system, batch, injector)
+    try:
+        run_frames(physics, bank, node, n_steps, recorders)
+    finally:
+        processes = bank.close()
+    tr: dict[str, FloatArray] = {}
+    if trace is not None:
+        tr = trace.traces(physics.t, dist.force(physics.t, system.loop.plant.m_r))
+    return SimulationResult(
+        metrics=metrics.metrics(duration),
+        seeds=seeds_t,
+        faults=fault_list,
+        labels=tuple(fault_labels(fault_list)),
+        duration=duration,
+        traces=tr,
+        engine=engine,
+        processes=processes,
+    )

@@ -1,0 +1,252 @@
+"""What crosses a channel boundary, and how it is framed when it travels as bytes.
+
+Everything the three channels exchange is a 12-bit word array (unsigned, ``0..4095``), batched
+over runs, with the index of the controller frame it belongs to:
+
+==============  ============================  ======================================
+frame           words per run                 from -> to
+==============  ============================  ======================================
+``SENSOR``      1 (the channel's ADC word)    each channel -> each channel (one per receiver)
+``GAIN``        ``2 n`` (``K_op``, ``C_op``)  each processor -> the voting node
+``VOTED``       ``2 n + 1``                   the voting node -> every channel
+``COMMAND``     1 (the channel's DAC word)    each channel -> every servo lane
+==============  ============================  ======================================
+
+The last word of a ``VOTED`` frame is the node's status word (:data:`FLAG_BITS`: bit ``c`` set
+when the node saw a miscompare of channel ``c``'s words, bit ``3 + c`` when it has isolated
+``c``). The analog signals a channel reads from the physics (its sensor's output, the measured
+force) are not words: they are what the channel's ADC and force sensor see.
+
+**Omission.** A word that did not arrive (its sender is down, or its frame came late or failed
+its CRC) reads ``0x000`` (:data:`OMITTED`) for every receiver, as the ``omission`` fault of the
+paper's data links; the ordinary monitors then isolate the sender.
+
+**Framing** (:func:`encode_frame`, :func:`decode_frame`): a header (magic ``b"TX"``, kind,
+sender, receiver, sequence number = frame index, batch size, words per run), the words as
+little-endian ``uint16`` ``(B, n)``, then one CRC-32 (IEEE 802.3, the polynomial of
+:func:`zlib.crc32`) per run over that run's record (sequence number, kind, sender, receiver and
+its words). A CRC per run keeps runs independent: a garbled run is an omission for that run only,
+so a batch gives the numbers of its runs alone. A frame whose header does not match what the
+receiver expects (another frame index, a stale frame) is an omission for every run.
+
+>>> w = np.array([[2048], [17]])
+>>> data = encode_frame(FrameKind.SENSOR, seq=5, sender=1, receiver=2, words=w)
+>>> words, ok = decode_frame(data, FrameKind.SENSOR, seq=5, sender=1, receiver=2, batch=2, n=1)
+>>> words.tolist(), ok.tolist()
+([[2048], [17]], [True, True])
+>>> bad = bytearray(data); bad[HEADER.size] ^= 0x01  # flip one bit of run 0's word
+>>> words, ok = decode_frame(bytes(bad), FrameKind.SENSOR, 5, 1, 2, batch=2, n=1)
+>>> words.tolist(), ok.tolist()
+([[0], [17]], [False, True])
+"""
+
+from __future__ import annotations
+
+import enum
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.errors import TriplexError
+from triplex.quantizer import Quantizer
+
+__all__ = [
+    "FLAG_BITS",
+    "HEADER",
+    "NODE",
+    "OMITTED",
+    "WORD_BITS",
+    "FrameKind",
+    "GainCodec",
+    "WordError",
+    "check_words",
+    "crc32_rows",
+    "decode_frame",
+    "encode_frame",
+    "garble_frame",
+]
+
+WORD_BITS = 12
+"""Bits of every word on the cross-channel data links."""
+
+OMITTED = 0
+"""What a receiver reads for a word that did not arrive: ``0x000``."""
+
+NODE = 3
+"""Sender / receiver index of the voting node in frame headers (channels are 0, 1, 2)."""
+
+FLAG_BITS = 6
+"""Bits used in the node's status word: miscompare of channel 0-2, then isolated 0-2."""
+
+HEADER = struct.Struct("<2sBBBIIH")
+"""Frame header: magic, kind, sender, receiver, sequence number, batch size, words per run."""
+
+_MAGIC = b"TX"
+
+
+class WordError(TriplexError, ValueError):
+    """A word array is not what may cross a channel boundary (not integer, out of range)."""
+
+
+class FrameKind(enum.IntEnum):
+    """What a frame carries (see the module docstring)."""
+
+    SENSOR = 1
+    GAIN = 2
+    VOTED = 3
+    COMMAND = 4
+
+
+def check_words(words: ArrayLike, name: str = "words", bits: int = WORD_BITS) -> IntArray:
+    """``words`` as an ``int64`` array, checked to be integers in ``0..2**bits - 1``.
+
+    >>> check_words([[4096]])
+    Traceback (most recent call last):
+    ...
+    triplex.system.words.WordError: words: expected 12-bit words (integers 0..4095), got max 4096
+    """
+    a = np.asarray(words)
+    if a.dtype.kind not in "iu":
+        if a.dtype.kind != "f" or not np.all(a == np.round(a)):
+            raise WordError(f"{name}: expected integer {bits}-bit words, got dtype {a.dtype}")
+    w = a.astype(np.int64)
+    top = 2**bits - 1
+    if w.size and int(w.min()) < 0:
+        raise WordError(
+            f"{name}: expected {bits}-bit words (integers 0..{top}), got min {int(w.min())}"
+        )
+    if w.size and int(w.max()) > top:
+        raise WordError(
+            f"{name}: expected {bits}-bit words (integers 0..{top}), got max {int(w.max())}"
+        )
+    return w
+
+
+def _crc_table() -> np.ndarray:
+    table = np.arange(256, dtype=np.uint32)
+    for _ in range(8):
+        table = np.where(table & 1, (table >> 1) ^ np.uint32(0xEDB88320), table >> 1)
+    return table.astype(np.uint32)
+
+
+_TABLE = _crc_table()
+
+
+def crc32_rows(data: np.ndarray) -> np.ndarray:
+    """CRC-32 of every row of a ``uint8`` array ``(B, L)`` (equal to :func:`zlib.crc32` of each
+    row's bytes), vectorised over rows: a loop over the ``L`` bytes, not over runs."""
+    rows = np.asarray(data, dtype=np.uint8)
+    crc = np.full(rows.shape[0], 0xFFFFFFFF, dtype=np.uint32)
+    for j in range(rows.shape[1]):
+        crc = _TABLE[(crc ^ rows[:, j]) & np.uint32(0xFF)] ^ (crc >> np.uint32(8))
+    return np.asarray(crc ^ np.uint32(0xFFFFFFFF), dtype=np.uint32)
+
+
+def _records(kind: int, seq: int, sender: int, receiver: int, payload: np.ndarray) -> np.ndarray:
+    """Per-run bytes covered by the CRC: sequence number, kind, sender, receiver, words."""
+    b = payload.shape[0]
+    head = np.frombuffer(struct.pack("<IBBB", seq & 0xFFFFFFFF, kind, sender, receiver), np.uint8)
+    return np.concatenate([np.broadcast_to(head, (b, head.size)), payload], axis=1)
+
+
+def encode_frame(
+    kind: FrameKind | int, seq: int, sender: int, receiver: int, words: ArrayLike
+) -> bytes:
+    """Frame the words ``(B, n)`` (12-bit) for one frame index ``seq`` (see the module
+    docstring)."""
+    w = check_words(words)
+    if w.ndim != 2:
+        raise WordError(f"words: expected shape (B, n), got {w.shape}")
+    b, n = w.shape
+    payload = np.ascontiguousarray(w.astype("<u2")).view(np.uint8).reshape(b, 2 * n)
+    crc = crc32_rows(_records(int(kind), seq, sender, receiver, payload)).astype("<u4")
+    head = HEADER.pack(_MAGIC, int(kind), sender, receiver, seq & 0xFFFFFFFF, b, n)
+    return head + payload.tobytes() + crc.tobytes()
+
+
+def garble_frame(data: bytes, runs: BoolArray, n: int) -> bytes:
+    """The frame with one bit flipped in the first word of every run where ``runs`` is true
+    (what a ``garble`` channel fault does to the bytes it sends)."""
+    buf = np.frombuffer(data, dtype=np.uint8).copy()
+    idx = HEADER.size + np.flatnonzero(np.asarray(runs)) * 2 * n
+    buf[idx] ^= 0x01
+    return buf.tobytes()
+
+
+def decode_frame(
+    data: bytes | None,
+    kind: FrameKind | int,
+    seq: int,
+    sender: int,
+    receiver: int,
+    batch: int,
+    n: int,
+) -> tuple[IntArray, BoolArray]:
+    """Words ``(B, n)`` and ``ok`` ``(B,)`` from a frame; an omitted run reads :data:`OMITTED`.
+
+    ``data`` None (nothing arrived by the deadline), a header that is not the expected one, or a
+    wrong length omit every run; a CRC mismatch omits that run.
+    """
+    none = (np.full((batch, n), OMITTED, dtype=np.int64), np.zeros(batch, dtype=np.bool_))
+    size = HEADER.size + batch * (2 * n + 4)
+    if data is None or len(data) != size:
+        return none
+    if HEADER.unpack_from(data) != (
+        _MAGIC,
+        int(kind),
+        sender,
+        receiver,
+        seq & 0xFFFFFFFF,
+        batch,
+        n,
+    ):
+        return none
+    body = np.frombuffer(data, dtype=np.uint8, count=batch * 2 * n, offset=HEADER.size)
+    payload = body.reshape(batch, 2 * n)
+    crc = np.frombuffer(data, dtype="<u4", count=batch, offset=HEADER.size + batch * 2 * n)
+    ok = crc32_rows(_records(int(kind), seq, sender, receiver, payload)) == crc
+    words = payload.copy().view("<u2").astype(np.int64)
+    return np.where(ok[:, None], words, OMITTED), np.asarray(ok, dtype=np.bool_)
+
+
+@dataclass(frozen=True)
+class GainCodec:
+    """The 12-bit words a processor sends for its HDC gains, relative to the design gains.
+
+    ``reference`` (n, 2) are the design ``[K_op, C_op]`` per harmonic; a word codes
+    ``x = (g / g_ref - 1) / span`` over ``[-1, 1)`` in offset binary.
+
+    >>> c = GainCodec(np.array([[-1.0e5, -800.0]]), span=0.5, bits=12)
+    >>> w = c.encode(np.array([[[-1.0e5, -800.0]]]))
+    >>> w.tolist(), c.decode(w).tolist()
+    ([[[2048, 2048]]], [[[-100000.0, -800.0]]])
+    """
+
+    reference: FloatArray
+    span: float = 0.5
+    bits: int = 12
+
+    @property
+    def quantizer(self) -> Quantizer:
+        """The offset-binary quantizer of the normalised gain."""
+        return Quantizer(bits=self.bits, full_scale=1.0)
+
+    @property
+    def scale(self) -> FloatArray:
+        """Gain per unit of ``x``: ``span * |g_ref|`` (1 where the design gain is 0)."""
+        mag = np.abs(self.reference)
+        return np.asarray(self.span * np.where(mag > 0, mag, 1.0), dtype=np.float64)
+
+    def encode(self, gains: FloatArray) -> IntArray:
+        """Gains ``(..., n, 2)`` to words of the same shape (saturating)."""
+        return self.quantizer.encode((gains - self.reference) / self.scale)
+
+    def decode(self, words: Any) -> FloatArray:
+        """Words (integers, or the voter's float output in word units) back to gains."""
+        q = self.quantizer
+        w = np.asarray(words, dtype=np.float64)
+        return np.asarray(self.reference + self.scale * (w - q.mid_word) * q.lsb)
