@@ -7,12 +7,12 @@ The paper's law is
 + (K_u / s) Delta + G3 Delta ]``
 
 with ``G_a = G11 = G21 = 1/(tau s + 1)`` the servoactuator (part of the plant, see
-:mod:`triplex.loop.plant`), one band-pass filter
-``BPF_n = 2 zeta w_n s / (s^2 + 2 zeta w_n s + w_n^2)`` per harmonic followed by the HDC of
-eq. 3, the CDC of eq. 4 on ``Delta`` itself and ``G3 = c3 s / (s / w_r + 1)``. The CDC sits on ``Delta``, not behind the BPF as the paper's
-bracket reads: a band-pass filter has no DC gain, so ``G_BPF K_u / s`` has none either and the
-manoeuvre deflection would not return to zero (``ControllerConfig.cdc_through_bpf=True``
-reproduces the paper's bracket as a counter-case).
+:mod:`triplex.loop.plant`), one band-pass filter ``BPF_n = 2 zeta w_n s / (s^2 + 2 zeta w_n s +
+w_n^2)`` per harmonic followed by the HDC of eq. 3, the CDC of eq. 4 on ``Delta`` itself and ``G3 =
+c3 s / (s / w_r + 1)``. The CDC sits on ``Delta``, not behind the BPF as the paper's bracket reads:
+a band-pass filter has no DC gain, so ``G_BPF K_u / s`` has none either and the manoeuvre deflection
+would not return to zero (``ControllerConfig.cdc_through_bpf=True`` reproduces the paper's bracket
+as a counter-case).
 
 Discretisation: every block by the bilinear (Tustin) map; each BPF is prewarped at its own
 centre ``w_n``, so the discrete filter peaks at exactly ``w_n`` with unit gain and zero phase.
