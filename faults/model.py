@@ -203,9 +203,8 @@ class Fault:
         until_a = None
         if until is not None:
             until_a = _check_value("until", until, ParamSpec("s", lo=0.0), where, allow_inf=True)
-            if np.any(
-                np.broadcast_to(until_a, np.broadcast_shapes(until_a.shape, at_a.shape)) <= at_a
-            ):
+            # A run whose fault never happens (at = inf) needs no end.
+            if np.any((until_a <= at_a) & np.isfinite(at_a)):
                 raise FaultError(f"{where}: until expected > at")
             if kind in PROCESS_KINDS and plane == "channel":
                 raise FaultError(f"{where}: until is not allowed: a {kind}ed process stays down")

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from triplex.errors import FaultError, TriplexError
+from triplex.system.engines import ENGINES
 
 __all__ = ["main"]
 
@@ -27,6 +28,13 @@ def _parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="inject a fault in each plane and show what was caught")
     demo.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
     demo.add_argument("--seed", type=int, default=2026, help="seed of the run")
+    demo.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="batched",
+        help="batched: the three channels in this process (default); processes: one OS "
+        "process per channel, exchanging framed 12-bit words",
+    )
     paper = sub.add_parser("paper", help="regenerate the paper's figures 5-12 and paper.json")
     paper.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
     return p
@@ -39,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "demo":
             from triplex.apps.demo import run_demo
 
-            print(run_demo(out_dir=args.out, seed=args.seed))
+            print(run_demo(out_dir=args.out, seed=args.seed, engine=args.engine))
         elif args.command == "paper":
             from triplex.apps.paper import write_paper
 

@@ -120,11 +120,17 @@ def _plot(result: SimulationResult, path: Path) -> None:
         plt.close(fig)
 
 
-def run_demo(out_dir: Path = Path("triplex-out"), seed: int = 2026) -> str:
-    """Run the demo, write ``out_dir/demo.png``, and return the table to print."""
+def run_demo(out_dir: Path = Path("triplex-out"), seed: int = 2026, engine: str = "batched") -> str:
+    """Run the demo (with ``engine``, see :func:`triplex.simulate`), write ``out_dir/demo.png``,
+    and return the table to print."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    result = simulate(reference_system(), DEMO_FAULTS, duration=3.0, seeds=[seed], traces=True)
+    result = simulate(
+        reference_system(), DEMO_FAULTS, duration=3.0, seeds=[seed], traces=True, engine=engine
+    )
     png = out_dir / "demo.png"
     _plot(result, png)
-    return demo_table(result) + f"\nwrote {png}"
+    table = demo_table(result)
+    for p in result.processes:
+        table += f"\nchannel {p.channel}: process {p.pid}, exit code {p.exit_code} ({p.reason})"
+    return table + f"\nwrote {png}"

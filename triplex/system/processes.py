@@ -226,9 +226,17 @@ class ProcessChannels:
         self._sensor: list[bytes | None] = [None, None, None]
 
     def _expect_ready(self, ch: _Child, timeout: float) -> None:
-        if not ch.conn.poll(timeout):
-            raise EngineError(f"channel {ch.c + 1}: its process did not start in {timeout} s")
-        msg = ch.conn.recv_bytes()
+        try:
+            if not ch.conn.poll(timeout):
+                raise EngineError(f"channel {ch.c + 1}: its process did not start in {timeout} s")
+            msg = ch.conn.recv_bytes()
+        except (EOFError, OSError) as e:
+            ch.proc.join(timeout=5.0)
+            raise EngineError(
+                f"channel {ch.c + 1}: its process exited before it was ready (exit code "
+                f"{ch.proc.exitcode}; with the 'spawn' start method the main module must be "
+                "importable, e.g. a script file, not code piped to python)"
+            ) from e
         phase, _ = _MSG.unpack_from(msg)
         if phase == _ERROR:
             raise EngineError(f"channel {ch.c + 1} failed to start:\n{msg[_MSG.size :].decode()}")

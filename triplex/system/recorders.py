@@ -7,11 +7,14 @@ metrics of :func:`triplex.simulate`, :class:`TraceRecorder` the time traces.
 
 **Plane 1 with three monitors.** Each channel runs its own sensor monitor, so plane 1's
 decisions are the channels' majority: a sensor is flagged (isolated) when at least two channels
-that are up flag (have isolated) it; ``sensor.status`` is the worst status a channel that is up
-reports, ``sensor.failed_at`` when the first one reported ``FAILED``. ``sensor.c.isolated_by``
-counts the channels that isolated sensor ``c`` by the end, and ``sensor.disagreement_at`` is the
-first frame at which the channels that are up disagree on which sensors are isolated (an
-asymmetric fault can do that: three channels cannot agree by comparison alone).
+that are up flag (have isolated) it; ``sensor.status`` is the status of the majority (the median
+of three channels that are up, the worse of two, the one of one) and ``sensor.failed_at`` when
+it first was ``FAILED``. What a minority saw is kept too: ``sensor.worst_status`` (the worst
+status a channel that is up reports at the end), ``channel.c.sensor_status`` (channel ``c``'s own
+monitor, -1 if down), ``sensor.c.isolated_by`` (how many channels that are up have isolated
+sensor ``c`` at the end) and ``sensor.disagreement_at`` (the first frame at which the channels
+that are up disagree on which sensors are isolated; an asymmetric fault can do that, and three
+channels cannot agree by comparison alone).
 """
 
 from __future__ import annotations
@@ -155,6 +158,8 @@ class MetricsRecorder:
         self.omitted = np.zeros((batch, 3), dtype=np.int64)
         self.disagree_at = np.full(batch, -1, dtype=np.int64)
         self.isolated_by = np.zeros((batch, 3), dtype=np.int64)
+        self.worst_sensor_status = np.zeros(batch, dtype=np.int64)
+        self.channel_sensor_status = np.zeros((batch, 3), dtype=np.int64)
         self._ready = True
 
     def _flags(self, plane: str, k: int, flag: BoolArray, isolated: BoolArray) -> None:
@@ -186,9 +191,13 @@ class MetricsRecorder:
         flag = (ch.sensor_flag & up3).sum(axis=1) >= 2
         isolated = (ch.sensor_isolated & up3).sum(axis=1) >= 2
         self._flags("sensor", k, flag, isolated)
-        status = np.where(up, ch.sensor_status, 0)
-        self.status["sensor"] = status.max(axis=1)
-        self._failed("sensor", k, (status == SensorStatus.FAILED).any(axis=1))
+        status = np.sort(np.where(up, ch.sensor_status, -1), axis=1)
+        n_up = up.sum(axis=1)
+        major = np.where(n_up == 3, status[:, 1], status[:, 2])  # median of 3, worse of 2
+        self.status["sensor"] = np.maximum(major, 0)
+        self._failed("sensor", k, major == SensorStatus.FAILED)
+        self.worst_sensor_status = np.maximum(status[:, 2], 0)
+        self.channel_sensor_status = np.where(up, ch.sensor_status, -1)
         self.isolated_by = (ch.sensor_isolated & up3).sum(axis=1)
         iso_up = np.where(up3, ch.sensor_isolated, False)
         ref = np.take_along_axis(iso_up, np.argmax(up, axis=1)[:, None, None], axis=1)
@@ -241,9 +250,13 @@ class MetricsRecorder:
 
         out["system.failsafe_at"] = when(self.system_failsafe_at)
         out["sensor.disagreement_at"] = when(self.disagree_at)
+        out["sensor.worst_status"] = self.worst_sensor_status.astype(np.float64)
         for c in range(3):
             out[f"sensor.{c + 1}.isolated_by"] = self.isolated_by[:, c].astype(np.float64)
             out[f"channel.{c + 1}.failsafe_at"] = when(self.failsafe_at[:, c])
+            out[f"channel.{c + 1}.sensor_status"] = np.asarray(
+                self.channel_sensor_status[:, c], dtype=np.float64
+            )
             out[f"channel.{c + 1}.down_at"] = when(self.down_at[:, c])
             out[f"channel.{c + 1}.omitted_frames"] = self.omitted[:, c].astype(np.float64)
         return out

@@ -7,6 +7,7 @@ and returns what the recorders (:mod:`triplex.system.recorders`) measured.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,7 +36,9 @@ class SimulationResult:
     ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
     ``seeds`` and ``faults`` are what was simulated, ``labels`` the faults' metric names;
     ``engine`` the engine that ran it and ``processes`` (process engine) what became of each
-    channel's OS process (:class:`~triplex.system.engines.ChannelProcess`: pid, exit code).
+    channel's OS process (:class:`~triplex.system.engines.ChannelProcess`: pid, exit code);
+    ``timing`` the wall time (s) of ``setup`` (building the parts, spawning the processes),
+    ``frames`` (the frame loop) and ``metrics``.
     """
 
     metrics: dict[str, FloatArray]
@@ -46,6 +49,7 @@ class SimulationResult:
     traces: dict[str, FloatArray] = field(default_factory=dict)
     engine: str = "batched"
     processes: tuple[ChannelProcess, ...] = ()
+    timing: dict[str, float] = field(default_factory=dict)
 
     def run(self, i: int) -> dict[str, float]:
         """The metrics of run ``i`` as plain floats."""
@@ -142,10 +146,17 @@ def simulate(
     ``disturbance`` a list of :class:`~triplex.loop.closed_loop.Harmonic` and at most one
     :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
 
+    ``engine`` is ``"batched"`` (the three channels stacked in this process, the default) or
+    ``"processes"`` (three OS processes, one channel each, exchanging framed bytes; ``deadline``
+    (s) is how long a reply may take before the channel is dropped): the same bits either way
+    (:mod:`triplex.system.engines`). Faults of plane ``channel`` (``kill``, ``hang``, ``garble``)
+    act on a whole channel; in the batched engine they are emulated at the ports.
+
     Metrics (arrays over runs), per plane ``p`` and channel ``c`` (1-3):
 
     - ``p.c.detected_at`` (s, NaN if never): first sample at which the plane's monitor flagged
-      channel ``c`` (sensor: exactly the two pairs containing it alarmed; controller: a
+      channel ``c`` (sensor: exactly the two pairs containing it alarmed, in the monitors of a
+      majority of the channels, :mod:`triplex.system.recorders`; controller: a
       miscompare of one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
     - ``p.c.isolated`` (0/1) and ``p.c.isolated_at`` (s, NaN): latched isolation / shutdown;
     - ``p.c.false_alarms``: times the plane flagged channel ``c`` while no fault of that plane
@@ -164,10 +175,17 @@ def simulate(
       the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at`` (NaN if never
       detected or detected before ``at``); isolation figures are NaN for a fault that never
       happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
-    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (every channel commands
-      zero force) because plane 1 could no longer vouch for ``Delta``: a second sensor fault it
-      detected but could not locate, or pair alarms that single out no sensor for
-      ``failsafe_after`` (two sensors failing at once);
+    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (two channels command
+      zero force, so the servo lanes' mid value is zero) because their monitors could no longer
+      vouch for ``Delta``: a second sensor fault detected but not located, or pair alarms that
+      single out no sensor for ``failsafe_after`` (two sensors failing at once);
+    - per channel ``c``: ``channel.c.failsafe_at`` (s, NaN) when it went fail-passive,
+      ``channel.c.down_at`` (s, NaN) when it stopped sending (``kill``, ``hang``),
+      ``channel.c.omitted_frames`` the frames in which a word of it was omitted (down or
+      garbled), ``channel.c.sensor_status`` its own monitor's final status (-1 if down);
+    - plane 1's minority views: ``sensor.c.isolated_by`` (channels that isolated sensor ``c``),
+      ``sensor.worst_status``, ``sensor.disagreement_at`` (s, NaN: when the channels' monitors
+      first disagreed on which sensors are isolated);
     - ``peak_force_n``: peak ``|F_t|`` after the first fault's onset (NaN without faults);
       ``peak_displacement_m``: peak ``|Delta|`` over the run.
 
@@ -189,6 +207,7 @@ def simulate(
     if n_steps < 2:
         raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
 
+    t0 = time.perf_counter()
     physics = Physics(system, seeds_t, dist, injector, n_steps)
     node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
     metrics = MetricsRecorder(system, injector.faults, physics.t, dist)
@@ -203,15 +222,19 @@ def simulate(
         bank = ProcessChannels(system, batch, fault_list, deadline=deadline)
     else:
         bank = BatchedChannels(system, batch, injector)
+    t1 = time.perf_counter()
     try:
         run_frames(physics, bank, node, n_steps, recorders)
     finally:
+        t2 = time.perf_counter()
         processes = bank.close()
     tr: dict[str, FloatArray] = {}
     if trace is not None:
         tr = trace.traces(physics.t, dist.force(physics.t, system.loop.plant.m_r))
+    values = metrics.metrics(duration)
+    timing = {"setup": t1 - t0, "frames": t2 - t1, "metrics": time.perf_counter() - t2}
     return SimulationResult(
-        metrics=metrics.metrics(duration),
+        metrics=values,
         seeds=seeds_t,
         faults=fault_list,
         labels=tuple(fault_labels(fault_list)),
@@ -219,4 +242,5 @@ def simulate(
         traces=tr,
         engine=engine,
         processes=processes,
+        timing=timing,
     )

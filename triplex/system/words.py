@@ -136,21 +136,28 @@ def _crc_table() -> np.ndarray:
 _TABLE = _crc_table()
 
 
-def crc32_rows(data: np.ndarray) -> np.ndarray:
-    """CRC-32 of every row of a ``uint8`` array ``(B, L)`` (equal to :func:`zlib.crc32` of each
-    row's bytes), vectorised over rows: a loop over the ``L`` bytes, not over runs."""
+def _crc_update(crc: int, data: bytes) -> int:
+    """The CRC-32 register (pre-inversion) after ``data``, one scalar stream."""
+    for byte in data:
+        crc = int(_TABLE[(crc ^ byte) & 0xFF]) ^ (crc >> 8)
+    return crc
+
+
+def crc32_rows(data: np.ndarray, prefix: bytes = b"") -> np.ndarray:
+    """CRC-32 of ``prefix`` followed by every row of a ``uint8`` array ``(B, L)`` (equal to
+    :func:`zlib.crc32` of ``prefix + row``), vectorised over rows: a loop over the ``L`` bytes,
+    not over runs. The common ``prefix`` is run once, as a scalar."""
     rows = np.asarray(data, dtype=np.uint8)
-    crc = np.full(rows.shape[0], 0xFFFFFFFF, dtype=np.uint32)
+    start = _crc_update(0xFFFFFFFF, prefix)
+    crc = np.full(rows.shape[0], start, dtype=np.uint32)
     for j in range(rows.shape[1]):
         crc = _TABLE[(crc ^ rows[:, j]) & np.uint32(0xFF)] ^ (crc >> np.uint32(8))
     return np.asarray(crc ^ np.uint32(0xFFFFFFFF), dtype=np.uint32)
 
 
-def _records(kind: int, seq: int, sender: int, receiver: int, payload: np.ndarray) -> np.ndarray:
-    """Per-run bytes covered by the CRC: sequence number, kind, sender, receiver, words."""
-    b = payload.shape[0]
-    head = np.frombuffer(struct.pack("<IBBB", seq & 0xFFFFFFFF, kind, sender, receiver), np.uint8)
-    return np.concatenate([np.broadcast_to(head, (b, head.size)), payload], axis=1)
+def _prefix(kind: int, seq: int, sender: int, receiver: int) -> bytes:
+    """The bytes every run's record starts with: sequence number, kind, sender, receiver."""
+    return struct.pack("<IBBB", seq & 0xFFFFFFFF, kind, sender, receiver)
 
 
 def encode_frame(
@@ -163,7 +170,7 @@ def encode_frame(
         raise WordError(f"words: expected shape (B, n), got {w.shape}")
     b, n = w.shape
     payload = np.ascontiguousarray(w.astype("<u2")).view(np.uint8).reshape(b, 2 * n)
-    crc = crc32_rows(_records(int(kind), seq, sender, receiver, payload)).astype("<u4")
+    crc = crc32_rows(payload, _prefix(int(kind), seq, sender, receiver)).astype("<u4")
     head = HEADER.pack(_MAGIC, int(kind), sender, receiver, seq & 0xFFFFFFFF, b, n)
     return head + payload.tobytes() + crc.tobytes()
 
@@ -208,7 +215,7 @@ def decode_frame(
     body = np.frombuffer(data, dtype=np.uint8, count=batch * 2 * n, offset=HEADER.size)
     payload = body.reshape(batch, 2 * n)
     crc = np.frombuffer(data, dtype="<u4", count=batch, offset=HEADER.size + batch * 2 * n)
-    ok = crc32_rows(_records(int(kind), seq, sender, receiver, payload)) == crc
+    ok = crc32_rows(payload, _prefix(int(kind), seq, sender, receiver)) == crc
     words = payload.copy().view("<u2").astype(np.int64)
     return np.where(ok[:, None], words, OMITTED), np.asarray(ok, dtype=np.bool_)
 

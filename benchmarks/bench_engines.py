@@ -1,0 +1,120 @@
+"""Benchmark: the process engine against the batched engine, and what a killed channel costs.
+
+1. **Engine overhead.** For B = 1, 100 and 1000 runs, the same fault-free system with each
+   engine, in this process, median over repeats (with min-max): wall time per frame, run-steps/s
+   (one run advanced one 0.5 ms frame) and the ratio processes / batched, from the frame loop's
+   wall time as ``SimulationResult.timing`` gives it; the process engine's start-up (spawning
+   three interpreters and building their channels) is its set-up time, shown apart.
+2. **A killed channel.** Channel 2 is killed at 1.0 s in 2.5 s runs (batched engine: the
+   equality tests show the process engine gives the same bits): frames it lost, time from the
+   kill to its isolation in each plane, isolation (dB) before and after.
+
+Run: ``python benchmarks/bench_engines.py [--quick] [--json PATH]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+import triplex
+from faults import Fault
+
+
+def _time(engine: str, batch: int, duration: float, repeat: int) -> tuple[list[float], float]:
+    """Frame-loop wall times (s) over ``repeat`` runs, and the median set-up time."""
+    system = triplex.reference_system()
+    frames, setup = [], []
+    for _ in range(repeat):
+        r = triplex.simulate(system, [], duration=duration, seeds=range(batch), engine=engine)
+        frames.append(r.timing["frames"])
+        setup.append(r.timing["setup"])
+    return frames, statistics.median(setup)
+
+
+def overhead(batches: tuple[int, ...], duration: float, repeat: int) -> list[dict[str, float]]:
+    """Per batch size: seconds per frame for each engine and their ratio (the frame loop as
+    :func:`triplex.simulate` times it; the process engine's start-up is its ``setup``)."""
+    dt = triplex.reference_system().loop.controller.dt
+    frames = round(duration / dt)
+    rows = []
+    for b in batches:
+        bat, _ = _time("batched", b, duration, repeat)
+        pro, startup = _time("processes", b, duration, repeat)
+        rows.append(
+            {
+                "batch": b,
+                "frames": frames,
+                "batched_ms_per_frame": 1e3 * statistics.median(bat) / frames,
+                "batched_min_max": [1e3 * min(bat) / frames, 1e3 * max(bat) / frames],
+                "processes_ms_per_frame": 1e3 * statistics.median(pro) / frames,
+                "processes_min_max": [1e3 * min(pro) / frames, 1e3 * max(pro) / frames],
+                "batched_run_steps_per_s": b * frames / statistics.median(bat),
+                "processes_run_steps_per_s": b * frames / statistics.median(pro),
+                "ratio": statistics.median(pro) / statistics.median(bat),
+                "process_startup_s": startup,
+            }
+        )
+    return rows
+
+
+def killed_channel(seeds: int, duration: float = 2.5, at: float = 1.0) -> dict[str, float]:
+    """What killing channel 2 at ``at`` costs, medians over ``seeds`` runs."""
+    r = triplex.simulate(
+        triplex.reference_system(),
+        [Fault("channel", 2, "kill", at=at)],
+        duration=duration,
+        seeds=range(seeds),
+    )
+    m = r.metrics
+    out = {
+        "frames_lost": float(np.median(m["channel.2.omitted_frames"])),
+        "isolation_db_before": float(np.median(m["channel.2.kill.isolation_db_before"])),
+        "isolation_db_after": float(np.median(m["channel.2.kill.isolation_db_after"])),
+        "isolation_db_end": float(np.median(m["isolation_db"])),
+        "peak_force_n": float(np.median(m["channel.2.kill.peak_force_n"])),
+        "all_isolated": float(
+            np.mean([m[f"{p}.2.isolated"].min() for p in ("sensor", "controller", "actuator")])
+        ),
+    }
+    for p in ("sensor", "controller", "actuator"):
+        out[f"{p}_isolated_after_ms"] = 1e3 * float(np.median(m[f"{p}.2.isolated_at"] - at))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (CI: it still works)")
+    ap.add_argument("--json", type=Path, default=Path("triplex-out/bench_engines.json"))
+    a = ap.parse_args()
+    if a.quick:
+        batches, duration, repeat, seeds = (1, 4), 0.01, 1, 2
+    else:
+        batches, duration, repeat, seeds = (1, 100, 1000), 0.25, 3, 20
+    rows = overhead(batches, duration, repeat)
+    print(f"{'B':>6} {'batched ms/frame':>22} {'processes ms/frame':>24} {'ratio':>7} start-up")
+    for r in rows:
+        bmin, bmax = r["batched_min_max"]
+        pmin, pmax = r["processes_min_max"]
+        print(
+            f"{r['batch']:>6} {r['batched_ms_per_frame']:>8.3f} ({bmin:.3f}-{bmax:.3f}) "
+            f"{r['processes_ms_per_frame']:>10.3f} ({pmin:.3f}-{pmax:.3f}) {r['ratio']:>7.2f} "
+            f"{r['process_startup_s']:.2f} s"
+        )
+    kill = killed_channel(seeds)
+    print("channel 2 killed at 1.0 s (medians over runs):")
+    for k, v in kill.items():
+        print(f"  {k:<28} {v:10.3f}")
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    tmp = a.json.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"overhead": rows, "killed_channel": kill}, indent=2))
+    tmp.replace(a.json)
+    print(f"wrote {a.json}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,235 @@
+"""The engines: three OS processes give the bits of the batched engine; process faults.
+
+The process engine runs each channel in a spawned interpreter that exchanges only framed
+12-bit words; the batched engine stacks the three channels in this process and emulates the
+channel faults at the ports. Every fault kind of every plane, on every channel, must give the
+same metrics and traces in both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from faults import REFERENCE_SIZES, Fault, FaultError
+from triplex.actuators.servovalve import ServoStatus
+from triplex.errors import ConfigError, ThresholdError
+from triplex.processors.voting import VoterStatus
+from triplex.sensors.monitor import SensorStatus
+from triplex.system import SimulationResult, reference_system, simulate
+from triplex.system.processes import EngineError
+
+# Identification from 20 ms on, so that short runs exercise the processors' gain words too.
+SYSTEM = dataclasses.replace(reference_system(), identify_after=0.02)
+DT = SYSTEM.loop.controller.dt
+ONSET = 0.1
+DURATION = 0.3
+
+
+def _same(a: SimulationResult, b: SimulationResult) -> None:
+    assert a.metrics.keys() == b.metrics.keys()
+    for k, v in a.metrics.items():
+        assert np.array_equal(v, b.metrics[k], equal_nan=True), k
+    assert a.traces.keys() == b.traces.keys()
+    for k, v in a.traces.items():
+        assert np.array_equal(v, b.traces[k]), k
+
+
+def _one_per_run(specs: list[tuple[str, int, str, float, dict[str, float]]]) -> list[Fault]:
+    """One fault per run (the others never happen in that run), plus one fault-free run."""
+    n = len(specs) + 1
+    out = []
+    for i, (plane, ch, kind, at, params) in enumerate(specs):
+        t = np.full(n, np.inf)
+        t[i] = at
+        out.append(Fault(plane, ch, kind, at=t, **params))
+    return out
+
+
+def _both(faults: list[Fault], n: int, **kw: float) -> tuple[SimulationResult, SimulationResult]:
+    args = {"duration": DURATION, "seeds": range(100, 100 + n), "traces": True, **kw}
+    batched = simulate(SYSTEM, faults, **args)  # type: ignore[arg-type]
+    procs = simulate(SYSTEM, faults, engine="processes", **args)  # type: ignore[arg-type]
+    return batched, procs
+
+
+def test_every_fault_kind_gives_the_same_bits_in_both_engines() -> None:
+    specs = []
+    for (plane, kind), params in REFERENCE_SIZES.items():
+        at = 0.05 if (plane, kind) == ("controller", "stuck") else ONSET
+        for ch in (1, 2, 3):
+            specs.append((plane, ch, kind, at, dict(params)))
+    for ch in (1, 2, 3):
+        specs.append(("channel", ch, "garble", ONSET, {}))
+    faults = _one_per_run(specs)
+    for i, f in enumerate(faults):  # garble transient: 5 frames
+        if f.kind == "garble":
+            until = np.full(len(specs) + 1, np.inf)
+            until[i] = ONSET + 5 * DT
+            faults[i] = Fault("channel", f.channel, "garble", at=f.at, until=until)
+    batched, procs = _both(faults, len(specs) + 1)
+    _same(batched, procs)
+    assert batched.engine == "batched" and procs.engine == "processes"
+    assert [p.reason for p in procs.processes] == ["ok", "ok", "ok"]
+    assert [p.exit_code for p in procs.processes] == [0, 0, 0]
+    # The faults did act: most kinds are detected within the 0.2 s after their onset.
+    det = [
+        np.isfinite(batched.metrics[f"{p}.{c}.detected_at"][i])
+        for i, (p, c, *_) in enumerate(specs)
+        if p != "channel"
+    ]
+    assert sum(det) >= 36, sum(det)
+    assert batched.metrics["channel.1.omitted_frames"][len(specs) - 3] == 5
+
+
+def test_asymmetric_sensor_words_give_the_same_bits_in_both_engines() -> None:
+    # Each channel runs its own monitor on the words it received (no shared monitor here).
+    specs = [
+        ("sensor", 1, "asymmetric", ONSET, {"to3": 20}),
+        ("sensor", 2, "asymmetric", ONSET, {"to1": 20, "to3": -20}),
+        ("sensor", 3, "asymmetric", ONSET, {"to1": 2, "to2": -3, "to3": 40}),
+    ]
+    batched, procs = _both(_one_per_run(specs), len(specs) + 1)
+    _same(batched, procs)
+    assert batched.metrics["sensor.1.isolated_by"][0] == 1  # only channel 3 isolated it
+
+
+@pytest.fixture(scope="module")
+def killed() -> tuple[SimulationResult, SimulationResult]:
+    return _both([Fault("channel", 2, "kill", at=ONSET)], 2)
+
+
+def test_a_killed_channel_gives_the_same_bits_in_both_engines(
+    killed: tuple[SimulationResult, SimulationResult],
+) -> None:
+    _same(*killed)
+
+
+def test_a_killed_channel_process_exits_with_minus_nine(
+    killed: tuple[SimulationResult, SimulationResult],
+) -> None:
+    procs = killed[1].processes
+    assert [p.channel for p in procs] == [1, 2, 3]
+    assert [p.exit_code for p in procs] == [0, -9, 0]
+    assert [p.reason for p in procs] == ["ok", "killed", "ok"]
+    assert procs[1].down_at == pytest.approx(ONSET, abs=DT / 2)
+    assert procs[0].down_at is None and procs[2].down_at is None
+    assert len({p.pid for p in procs}) == 3 and all(p.pid > 0 for p in procs)
+
+
+def test_a_hung_channel_is_dropped_after_one_deadline_and_costs_nothing_else(
+    killed: tuple[SimulationResult, SimulationResult],
+) -> None:
+    deadline = 2.0
+    faults = [Fault("channel", 2, "hang", at=ONSET)]
+    batched, procs = _both(faults, 2, deadline=deadline)
+    # The hung channel is dropped at the frame it stopped answering: from then on it is a
+    # channel that sends nothing, as the batched engine emulates it (and as a killed one).
+    _same(batched, procs)
+    for k, v in killed[0].metrics.items():
+        assert np.array_equal(v, batched.metrics[k.replace("kill", "hang")], equal_nan=True), k
+    p = procs.processes[1]
+    assert p.reason == "hung" and p.exit_code == -9  # killed when the run ended
+    assert p.down_at == pytest.approx(ONSET, abs=DT / 2)
+    # It cost one deadline, not one per frame (400 frames were left after it hung).
+    assert procs.timing["frames"] >= deadline
+    assert procs.timing["frames"] - killed[1].timing["frames"] < 2 * deadline
+
+
+@pytest.fixture(scope="module")
+def kill_each() -> SimulationResult:
+    at = np.full((3, 3), np.inf)
+    np.fill_diagonal(at, 1.0)
+    faults = [Fault("channel", c + 1, "kill", at=at[c]) for c in range(3)]
+    return simulate(reference_system(), faults, duration=2.0, seeds=range(3))
+
+
+@pytest.mark.parametrize("c", [1, 2, 3])
+def test_a_killed_channel_is_isolated_in_every_plane_and_the_others_carry_on(
+    kill_each: SimulationResult, c: int
+) -> None:
+    system = reference_system()
+    m = kill_each.run(c - 1)
+    at = 1.0
+    # Its sensor word reads 0x000 at once; its gain words after the voter's persistence; its
+    # servo lane, with no command, after the lane monitor's confirmation time: to the sample.
+    assert m[f"sensor.{c}.isolated_at"] == at
+    assert m[f"controller.{c}.isolated_at"] == pytest.approx(
+        at + (system.voter_persistence - 1) * DT, abs=1e-12
+    )
+    assert m[f"actuator.{c}.isolated_at"] == pytest.approx(
+        at + (system.servo.confirmation_steps - 1) * DT, abs=1e-12
+    )
+    assert m[f"channel.{c}.down_at"] == at
+    assert m[f"channel.{c}.omitted_frames"] == round((2.0 - at) / DT)
+    others = [o for o in (1, 2, 3) if o != c]
+    assert all(
+        m[f"{p}.{o}.isolated"] == 0 for p in ("sensor", "controller", "actuator") for o in others
+    )
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.ONE_ISOLATED
+    assert VoterStatus(int(m["controller.status"])) is VoterStatus.DEGRADED
+    assert ServoStatus(int(m["actuator.status"])) is ServoStatus.ONE_LANE_DOWN
+    assert np.isnan(m["system.failsafe_at"])
+    # The other two keep active isolation (75.3-75.7 dB measured, 82.4-83.6 dB before).
+    assert m[f"channel.{c}.kill.isolation_db_after"] > 70.0
+    assert m[f"channel.{c}.kill.peak_force_n"] < 100.0
+
+
+@pytest.mark.parametrize(("frames", "voter_isolates"), [(3, False), (4, True)])
+def test_a_garbled_burst_is_isolated_by_the_voter_from_its_persistence_on(
+    frames: int, voter_isolates: bool
+) -> None:
+    # persistence = 4 frames: a burst of 3 garbled frames does not isolate the processor, a
+    # burst of 4 does; the sensor word reads 0x000 at once (isolated, latched); the servo lane
+    # needs 20 frames without a command, so a short burst leaves it in service.
+    assert reference_system().voter_persistence == 4
+    at = 0.5
+    r = simulate(
+        reference_system(),
+        [Fault("channel", 1, "garble", at=at, until=at + (frames - 0.5) * DT)],
+        duration=0.7,
+        seeds=[3],
+    )
+    m = r.run(0)
+    assert m["channel.1.omitted_frames"] == frames
+    assert m["sensor.1.isolated_at"] == at
+    assert m["controller.1.isolated"] == float(voter_isolates)
+    assert m["actuator.1.isolated"] == 0.0
+    assert np.isnan(m["channel.1.down_at"])
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "match"),
+    [
+        (lambda: simulate(SYSTEM, [], duration=0.01, engine="threads"), ConfigError, "engine"),
+        (lambda: simulate(SYSTEM, [], duration=0.01, deadline=0.0), ThresholdError, "deadline"),
+        (
+            lambda: simulate(
+                SYSTEM,
+                [Fault("channel", 1, "kill", at=[0.1, 0.2])],
+                duration=0.01,
+                seeds=[1, 2],
+                engine="processes",
+            ),
+            EngineError,
+            "same in every run",
+        ),
+        (lambda: Fault("channel", 1, "kill", at=0.1, until=0.2), FaultError, "stays down"),
+        (lambda: Fault("channel", 4, "garble", at=0.1), FaultError, "channel expected 1, 2 or 3"),
+        (lambda: Fault("sensor", 1, "asymmetric", at=0.1, to2=0.5), FaultError, "integer"),
+    ],
+)
+def test_bad_engine_arguments(call: object, error: type[Exception], match: str) -> None:
+    with pytest.raises(error, match=match):
+        call()  # type: ignore[operator]
+
+
+def test_per_run_kill_times_work_in_the_batched_engine() -> None:
+    r = simulate(
+        SYSTEM, [Fault("channel", 3, "kill", at=[0.05, np.inf])], duration=0.1, seeds=[1, 2]
+    )
+    assert r.metrics["channel.3.down_at"][0] == 0.05
+    assert np.isnan(r.metrics["channel.3.down_at"][1])
+    assert r.metrics["channel.3.omitted_frames"].tolist() == [100.0, 0.0]
