@@ -127,3 +127,25 @@ def test_update_checks_measurement_shape() -> None:
         kf.update(np.zeros((3, 1)))
     with pytest.raises(ConfigError, match="u: the filter was built without"):
         kf.predict(np.zeros(1))
+
+
+def test_reset_with_a_mask_restarts_only_those_runs() -> None:
+    rng = np.random.default_rng(3)
+    z = rng.standard_normal((20, 2, 1))
+    kf = KalmanFilter([[1.0]], [[1.0]], [[0.01]], [[1.0]], batch=2)
+    for k in range(10):
+        kf.predict()
+        kf.update(z[k])
+    kept = kf.x[1].copy()
+    kf.reset([True, False])
+    assert kf.x[0].tolist() == [0.0] and kf.P[0].tolist() == [[1.0]]
+    assert kf.x[1].tolist() == kept.tolist()
+    fresh = KalmanFilter([[1.0]], [[1.0]], [[0.01]], [[1.0]], batch=1)
+    for k in range(10, 20):
+        kf.predict()
+        kf.update(z[k])
+        fresh.predict()
+        fresh.update(z[k][:1])
+        assert kf.x[0].tolist() == fresh.x[0].tolist()
+    with pytest.raises(DimensionError, match="mask"):
+        kf.reset([True, False, True])

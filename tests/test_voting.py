@@ -271,3 +271,17 @@ class VoterMachine(RuleBasedStateMachine):
 
 
 TestVoterMachine = VoterMachine.TestCase
+
+
+def test_reset_with_a_mask_clears_only_those_runs() -> None:
+    v = MajorityVoter(threshold=8, persistence=2)
+    for _ in range(2):
+        r = v.vote([[2048, 2050, 2600], [2048, 2050, 2600]])
+    assert r.isolated[:, 2].tolist() == [True, True]
+    v.reset([True, False])
+    r = v.vote([[2048, 2050, 2052], [2048, 2050, 2052]])
+    assert r.isolated.tolist() == [[False, False, False], [False, False, True]]
+    assert [VoterStatus(int(s)).name for s in r.status] == ["NOMINAL", "DEGRADED"]
+    assert r.isolated_at[1, 2] == 1 and r.isolated_at[0, 2] == -1
+    with pytest.raises(DimensionError, match="mask"):
+        v.reset([True])

@@ -84,6 +84,8 @@ from .sensors.monitor import SensorMonitor, SensorMonitorConfig, SensorMonitorRe
 from .system import (
     ChannelProcess,
     GainCodec,
+    Simulation,
+    SimulationError,
     SimulationResult,
     SystemConfig,
     reference_system,
@@ -128,6 +130,8 @@ __all__ = [
     "ServoStatus",
     "ServovalveConfig",
     "ServovalveOutput",
+    "Simulation",
+    "SimulationError",
     "SimulationResult",
     "SystemConfig",
     "ThresholdCalibration",

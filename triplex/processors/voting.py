@@ -101,10 +101,23 @@ class MajorityVoter:
         self.frame = 0
 
     # -- state -------------------------------------------------------------------------------
-    def reset(self) -> None:
-        """Forget all state: the next :meth:`vote` starts a fresh node (isolations cleared)."""
-        self._batch = None
-        self.frame = 0
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Forget all state (``mask=None``: the next :meth:`vote` starts a fresh node, any batch
+        size), or only the runs where the boolean ``mask`` (B,) is true: their isolations,
+        counts and held value are cleared (the frame count goes on)."""
+        if mask is None or self._batch is None:
+            self._batch = None
+            self.frame = 0
+            return
+        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        if m.shape[0] != self._batch:
+            raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
+        self.isolated[m] = False
+        self.isolated_at[m] = -1
+        self.counts[m] = 0
+        self.undecided[m] = 0
+        self.failed[m] = False
+        self.hold[m] = float(2 ** (self.bits - 1))
 
     def _init_state(self, batch: int) -> None:
         self._batch = batch

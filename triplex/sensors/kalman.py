@@ -153,8 +153,19 @@ class KalmanFilter:
         self._eye = np.eye(n)
         self.reset()
 
-    def reset(self) -> None:
-        """Return to the initial state (``x0``, ``P0``); innovations are cleared to zero."""
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Return to the initial state (``x0``, ``P0``; innovations cleared to zero), for every
+        run or only those where the boolean ``mask`` (B,) is true."""
+        if mask is not None:
+            rows = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            if rows.shape[0] != self.batch:
+                raise DimensionError(f"mask: expected shape ({self.batch},), got {rows.shape}")
+            for name, start in (("x", self._x0), ("P", self._P0)):
+                for attr in (name, f"{name}_prior", f"{name}_post"):
+                    getattr(self, attr)[rows] = start[rows]
+            for attr in ("y", "S", "SI", "K", "log_likelihood"):
+                getattr(self, attr)[rows] = 0.0
+            return
         b, n, m = self.batch, self.dim_x, self.dim_z
         self.x: FloatArray = self._x0.copy()
         self.P: FloatArray = self._P0.copy()

@@ -17,13 +17,15 @@ The paper's figure 14 as parts that exchange only 12-bit words:
 from triplex.system.config import SystemConfig, reference_system, servo_response
 from triplex.system.engines import ENGINES, ChannelProcess
 from triplex.system.recorders import fault_labels
-from triplex.system.simulate import SimulationResult, simulate
+from triplex.system.simulate import Simulation, SimulationError, SimulationResult, simulate
 from triplex.system.words import GainCodec
 
 __all__ = [
     "ENGINES",
     "ChannelProcess",
     "GainCodec",
+    "Simulation",
+    "SimulationError",
     "SimulationResult",
     "SystemConfig",
     "fault_labels",

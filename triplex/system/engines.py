@@ -1,7 +1,8 @@
 """Engines: who runs the three channels, and the one frame loop they share.
 
 An engine is a :class:`ChannelBank` (the three channels, however they run) driven by
-:func:`run_frames`, the same loop for every engine: per controller frame ``k``
+:func:`step_frame`, the same frame for every engine (:class:`triplex.system.Simulation` calls it
+once per frame): per controller frame ``k``
 
 1. the physics shows its signals; every channel senses and sends its sensor words (to each
    receiver);
@@ -41,7 +42,7 @@ from triplex.system.physics import Physics, PhysicsReport
 from triplex.system.recorders import Frame, Recorder
 from triplex.system.words import OMITTED
 
-__all__ = ["ENGINES", "BatchedChannels", "ChannelBank", "ChannelProcess", "run_frames"]
+__all__ = ["ENGINES", "BatchedChannels", "ChannelBank", "ChannelProcess", "step_frame"]
 
 ENGINES = ("batched", "processes")
 """The engines :func:`triplex.simulate` can run."""
@@ -125,31 +126,31 @@ class BatchedChannels:
         return ()
 
 
-def run_frames(
+def step_frame(
+    k: int,
     physics: Physics,
     bank: ChannelBank,
     node: VotingNode,
-    n_steps: int,
-    recorders: Sequence[Recorder],
-) -> None:
-    """Run ``n_steps`` frames of the system (see the module docstring)."""
-    for k in range(n_steps):
-        ph = physics.sense(k)
-        bank.sense(k, ph)
-        gain_words, reports = bank.process(k, ph)
-        node_out = node.step(gain_words)
-        command_words = bank.command(k, node_out.frame)
-        omitted = bank.omitted()
-        servo = physics.actuate(k, command_words, omitted)
-        frame = Frame(
-            k=k,
-            physics=ph,
-            channels=reports,
-            node=node_out,
-            servo=servo,
-            commands=physics.decode_commands(command_words),
-            up=bank.up(),
-            omitted=omitted,
-        )
-        for r in recorders:
-            r.record(frame)
+    recorders: Sequence[Recorder] = (),
+) -> Frame:
+    """Run frame ``k`` of the system (see the module docstring) and feed the recorders."""
+    ph = physics.sense(k)
+    bank.sense(k, ph)
+    gain_words, reports = bank.process(k, ph)
+    node_out = node.step(gain_words)
+    command_words = bank.command(k, node_out.frame)
+    omitted = bank.omitted()
+    servo = physics.actuate(k, command_words, omitted)
+    frame = Frame(
+        k=k,
+        physics=ph,
+        channels=reports,
+        node=node_out,
+        servo=servo,
+        commands=physics.decode_commands(command_words),
+        up=bank.up(),
+        omitted=omitted,
+    )
+    for r in recorders:
+        r.record(frame)
+    return frame

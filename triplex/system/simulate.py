@@ -1,8 +1,16 @@
 """``triplex.simulate``: the batched engine (or the process engine) plus the recorders.
 
-:func:`simulate` checks its arguments, builds the parts of :mod:`triplex.system` (the channels,
-the voting node, the physics), runs them with the chosen engine (:mod:`triplex.system.engines`)
-and returns what the recorders (:mod:`triplex.system.recorders`) measured.
+A :class:`Simulation` checks its arguments, builds the parts of :mod:`triplex.system` (the
+channels, the voting node, the physics) for a batch of runs and advances them one frame per
+:meth:`~Simulation.step` with the chosen engine (:mod:`triplex.system.engines`), feeding the
+recorders (:mod:`triplex.system.recorders`, and any of the caller's own). :func:`simulate` runs
+one to its end and returns what the recorders measured.
+
+>>> from triplex.system.config import reference_system
+>>> with Simulation(reference_system(), duration=0.01, seeds=[1, 2]) as sim:
+...     frame = sim.step()
+...     sim.k, frame.up.shape, sim.done
+(1, (2, 3), False)
 """
 
 from __future__ import annotations
@@ -16,16 +24,21 @@ import numpy as np
 
 from faults import Fault, FaultError, FaultInjector
 from triplex._arrays import FloatArray, check_positive
-from triplex.errors import ConfigError, ScenarioError
+from triplex.errors import ConfigError, ScenarioError, TriplexError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.loop.config import OMEGA_B
 from triplex.system.config import SystemConfig
-from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, ChannelProcess, run_frames
+from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, ChannelProcess, step_frame
 from triplex.system.node import VotingNode
 from triplex.system.physics import Physics
-from triplex.system.recorders import MetricsRecorder, Recorder, TraceRecorder, fault_labels
+from triplex.system.recorders import Frame, MetricsRecorder, Recorder, TraceRecorder, fault_labels
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["Simulation", "SimulationError", "SimulationResult", "simulate"]
+
+
+class SimulationError(TriplexError, RuntimeError):
+    """A :class:`Simulation` was asked for what it cannot do now (a step past its last frame,
+    a result before its last frame, anything after :meth:`Simulation.close`)."""
 
 
 @dataclass(frozen=True)
@@ -129,6 +142,144 @@ def _disturbance(disturbance: Any) -> Disturbance:
     return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
 
 
+class Simulation:
+    """A batch of the triplex system, advanced frame by frame; :func:`simulate` documents the
+    arguments and the metrics.
+
+    ``recorders`` are the caller's own (anything with ``record(frame)``), fed every frame after
+    the built-in ones. Use as a context manager (or call :meth:`close`): the process engine's
+    channel processes end there.
+    """
+
+    def __init__(
+        self,
+        system: SystemConfig,
+        faults: Sequence[Fault] = (),
+        duration: float = 3.0,
+        seeds: Sequence[int] = (0,),
+        disturbance: Any = None,
+        traces: bool = False,
+        *,
+        engine: str = "batched",
+        deadline: float = 2.0,
+        recorders: Sequence[Recorder] = (),
+    ) -> None:
+        if not isinstance(system, SystemConfig):
+            raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
+        if engine not in ENGINES:
+            raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+        self.duration = check_positive(duration, "duration")
+        self.deadline = check_positive(deadline, "deadline")
+        self.seeds = _check_seeds(seeds)
+        self.faults = _check_faults(faults, system)
+        for i, r in enumerate(recorders):
+            if not callable(getattr(r, "record", None)):
+                raise ConfigError(f"recorders[{i}]: expected an object with record(frame)")
+        self.system = system
+        self.engine = engine
+        batch = len(self.seeds)
+        self.batch = batch
+        injector = FaultInjector(self.faults, batch)
+        self.disturbance = _disturbance(disturbance)
+        self.dt = system.loop.controller.dt
+        self.n_steps = round(self.duration / self.dt)
+        if self.n_steps < 2:
+            raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
+
+        t0 = time.perf_counter()
+        self.physics = Physics(system, self.seeds, self.disturbance, injector, self.n_steps)
+        self.node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
+        self._metrics = MetricsRecorder(system, injector.faults, self.physics.t, self.disturbance)
+        self._trace = TraceRecorder(batch, self.n_steps) if traces else None
+        builtin: list[Recorder] = [self._metrics]
+        if self._trace is not None:
+            builtin.append(self._trace)
+        self._recorders = (*builtin, *recorders)
+        self._bank: ChannelBank
+        if engine == "processes":
+            from triplex.system.processes import ProcessChannels
+
+            self._bank = ProcessChannels(system, batch, self.faults, deadline=self.deadline)
+        else:
+            self._bank = BatchedChannels(system, batch, injector)
+        self.k = 0
+        self._processes: tuple[ChannelProcess, ...] | None = None
+        self.timing = {"setup": time.perf_counter() - t0, "frames": 0.0, "metrics": 0.0}
+
+    @property
+    def done(self) -> bool:
+        """Every frame has been run."""
+        return self.k >= self.n_steps
+
+    @property
+    def t(self) -> float:
+        """Time (s) of the next frame."""
+        return self.k * self.dt
+
+    def _check_open(self) -> None:
+        if self._processes is not None:
+            raise SimulationError("the simulation is closed")
+
+    def step(self) -> Frame:
+        """Run the next frame and return its reports (:class:`~triplex.system.recorders.Frame`)."""
+        self._check_open()
+        if self.done:
+            raise SimulationError(f"all {self.n_steps} frames have been run")
+        t0 = time.perf_counter()
+        try:
+            frame = step_frame(self.k, self.physics, self._bank, self.node, self._recorders)
+        except BaseException:
+            self.close()
+            raise
+        self.k += 1
+        self.timing["frames"] += time.perf_counter() - t0
+        return frame
+
+    def run(self) -> None:
+        """Run the remaining frames."""
+        while not self.done:
+            self.step()
+
+    def close(self) -> tuple[ChannelProcess, ...]:
+        """Stop the channels (the process engine's processes end); what became of them."""
+        if self._processes is None:
+            self._processes = self._bank.close()
+        return self._processes
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def result(self) -> SimulationResult:
+        """The metrics (and traces) once every frame has been run."""
+        if not self.done:
+            raise SimulationError(
+                f"result: {self.n_steps - self.k} of {self.n_steps} frames are still to run "
+                "(call run())"
+            )
+        processes = self.close()
+        t0 = time.perf_counter()
+        values = self._metrics.metrics(self.duration)
+        self.timing["metrics"] = time.perf_counter() - t0
+        tr: dict[str, FloatArray] = {}
+        if self._trace is not None:
+            t = self.physics.t
+            tr = self._trace.traces(t, self.disturbance.force(t, self.system.loop.plant.m_r))
+        return SimulationResult(
+            metrics=values,
+            seeds=self.seeds,
+            faults=self.faults,
+            labels=tuple(fault_labels(self.faults)),
+            duration=self.duration,
+            traces=tr,
+            engine=self.engine,
+            processes=processes,
+            timing=dict(self.timing),
+        )
+
+
 def simulate(
     system: SystemConfig,
     faults: Sequence[Fault] = (),
@@ -191,56 +342,8 @@ def simulate(
 
     A batch of runs gives, run for run, exactly the numbers of the same seeds run alone.
     """
-    if not isinstance(system, SystemConfig):
-        raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
-    if engine not in ENGINES:
-        raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
-    duration = check_positive(duration, "duration")
-    deadline = check_positive(deadline, "deadline")
-    seeds_t = _check_seeds(seeds)
-    fault_list = _check_faults(faults, system)
-    batch = len(seeds_t)
-    injector = FaultInjector(fault_list, batch)
-    dist = _disturbance(disturbance)
-    dt = system.loop.controller.dt
-    n_steps = round(duration / dt)
-    if n_steps < 2:
-        raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
-
-    t0 = time.perf_counter()
-    physics = Physics(system, seeds_t, dist, injector, n_steps)
-    node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
-    metrics = MetricsRecorder(system, injector.faults, physics.t, dist)
-    recorders: list[Recorder] = [metrics]
-    trace = TraceRecorder(batch, n_steps) if traces else None
-    if trace is not None:
-        recorders.append(trace)
-    bank: ChannelBank
-    if engine == "processes":
-        from triplex.system.processes import ProcessChannels
-
-        bank = ProcessChannels(system, batch, fault_list, deadline=deadline)
-    else:
-        bank = BatchedChannels(system, batch, injector)
-    t1 = time.perf_counter()
-    try:
-        run_frames(physics, bank, node, n_steps, recorders)
-    finally:
-        t2 = time.perf_counter()
-        processes = bank.close()
-    tr: dict[str, FloatArray] = {}
-    if trace is not None:
-        tr = trace.traces(physics.t, dist.force(physics.t, system.loop.plant.m_r))
-    values = metrics.metrics(duration)
-    timing = {"setup": t1 - t0, "frames": t2 - t1, "metrics": time.perf_counter() - t2}
-    return SimulationResult(
-        metrics=values,
-        seeds=seeds_t,
-        faults=fault_list,
-        labels=tuple(fault_labels(fault_list)),
-        duration=duration,
-        traces=tr,
-        engine=engine,
-        processes=processes,
-        timing=timing,
-    )
+    with Simulation(
+        system, faults, duration, seeds, disturbance, traces, engine=engine, deadline=deadline
+    ) as sim:
+        sim.run()
+        return sim.result()
