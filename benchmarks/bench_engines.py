@@ -5,9 +5,9 @@
    (one run advanced one 0.5 ms frame) and the ratio processes / batched, from the frame loop's
    wall time as ``SimulationResult.timing`` gives it; the process engine's start-up (spawning
    three interpreters and building their channels) is its set-up time, shown apart.
-2. **A killed channel.** Channel 2 is killed at 1.0 s in 2.5 s runs (batched engine: the
-   equality tests show the process engine gives the same bits): frames it lost, time from the
-   kill to its isolation in each plane, isolation (dB) before and after.
+2. **A killed channel.** Channel 2's process is killed at 1.0 s in 2.5 s runs (process engine,
+   checked bit for bit against the batched engine): frames it lost, time from the kill to its
+   isolation in each plane, isolation (dB) before and after.
 
 Run: ``python benchmarks/bench_engines.py [--quick] [--json PATH]``
 """
@@ -63,15 +63,21 @@ def overhead(batches: tuple[int, ...], duration: float, repeat: int) -> list[dic
 
 
 def killed_channel(seeds: int, duration: float = 2.5, at: float = 1.0) -> dict[str, float]:
-    """What killing channel 2 at ``at`` costs, medians over ``seeds`` runs."""
-    r = triplex.simulate(
-        triplex.reference_system(),
-        [Fault("channel", 2, "kill", at=at)],
-        duration=duration,
-        seeds=range(seeds),
-    )
+    """What killing channel 2 at ``at`` costs, medians over ``seeds`` runs, measured with the
+    process engine (a real SIGKILL) and checked bit for bit against the batched engine."""
+    args = {
+        "faults": [Fault("channel", 2, "kill", at=at)],
+        "duration": duration,
+        "seeds": range(seeds),
+    }
+    r = triplex.simulate(triplex.reference_system(), engine="processes", **args)  # type: ignore[arg-type]
+    b = triplex.simulate(triplex.reference_system(), **args)  # type: ignore[arg-type]
     m = r.metrics
     out = {
+        "same_bits_as_batched": float(
+            all(np.array_equal(v, b.metrics[k], equal_nan=True) for k, v in m.items())
+        ),
+        "exit_code": float(r.processes[1].exit_code or 0),
         "frames_lost": float(np.median(m["channel.2.omitted_frames"])),
         "isolation_db_before": float(np.median(m["channel.2.kill.isolation_db_before"])),
         "isolation_db_after": float(np.median(m["channel.2.kill.isolation_db_after"])),
@@ -92,7 +98,7 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=Path("triplex-out/bench_engines.json"))
     a = ap.parse_args()
     if a.quick:
-        batches, duration, repeat, seeds = (1, 4), 0.01, 1, 2
+        batches, duration, repeat, seeds = (1, 4), 0.01, 1, 1
     else:
         batches, duration, repeat, seeds = (1, 100, 1000), 0.25, 3, 20
     rows = overhead(batches, duration, repeat)
@@ -105,8 +111,8 @@ def main() -> None:
             f"{r['processes_ms_per_frame']:>10.3f} ({pmin:.3f}-{pmax:.3f}) {r['ratio']:>7.2f} "
             f"{r['process_startup_s']:.2f} s"
         )
-    kill = killed_channel(seeds)
-    print("channel 2 killed at 1.0 s (medians over runs):")
+    kill = killed_channel(seeds, duration=1.4 if a.quick else 2.5)
+    print(f"channel 2 killed at 1.0 s (medians over {seeds} runs):")
     for k, v in kill.items():
         print(f"  {k:<28} {v:10.3f}")
     a.json.parent.mkdir(parents=True, exist_ok=True)

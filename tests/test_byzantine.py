@@ -28,8 +28,10 @@ SCENARIOS: list[list[tuple[int, str, float, dict[str, float]]]] = [
     [(1, "asymmetric", AT, {"to2": 20}), (2, "zero", 1.5, {})],  # C: then a genuine fault
     [(1, "asymmetric", AT, {"to3": 2})],  # D: 2 LSB (about 1 sigma) to one receiver
     [(1, "bias", AT, {"size": 20 * 2.44140625e-6})],  # E: the same 20 LSB, symmetric
+    # F: C, then channel 3 is killed; G: the same kill alone.
+    [(1, "asymmetric", AT, {"to2": 20}), (2, "zero", 1.5, {}), (3, "kill", 1.8, {})],
+    [(3, "kill", 1.8, {})],
 ]
-PLANES = ("sensor", "controller", "actuator")
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +42,9 @@ def byz() -> SimulationResult:
         for ch, kind, t, params in sc:
             at = np.full(n, np.inf)
             at[i] = t
-            faults.append(Fault("sensor", ch, kind, at=at, **params))
-    return simulate(reference_system(), faults, duration=2.2, seeds=range(n))
+            plane = "channel" if kind == "kill" else "sensor"
+            faults.append(Fault(plane, ch, kind, at=at, **params))
+    return simulate(reference_system(), faults, duration=2.6, seeds=range(n))
 
 
 def _status(m: dict[str, float], key: str) -> SensorStatus:
@@ -98,9 +101,21 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     assert np.isnan(m["system.failsafe_at"])
     # The lanes' mid value masks the zero command: isolation stays active...
     assert m["isolation_db"] > 85.0
-    # ...but no plane flags channel 2's lost control authority: a further fault in the
-    # command path of channel 1 or 3 would no longer be masked. Only the recorder sees it.
+    # ...but no plane flags channel 2's lost control authority. Only the recorder sees it.
     _nothing_flagged_downstream(m)
+
+
+def test_after_the_unseen_loss_one_more_channel_fault_takes_the_system_fail_passive(
+    byz: SimulationResult,
+) -> None:
+    # The same kill of channel 3: alone, the other two carry on (70.6 dB measured); after the
+    # Byzantine fault and the second sensor fault, channel 1 is left alone with sensor 2
+    # isolated and sensor 3 reading 0x000: it fails passive too, and now the system says so.
+    after, alone = byz.run(5), byz.run(6)
+    assert np.isnan(alone["system.failsafe_at"]) and alone["isolation_db"] > 65.0
+    assert after["system.failsafe_at"] == 1.8
+    assert after["channel.1.failsafe_at"] == 1.8 and after["channel.2.failsafe_at"] == 1.5
+    assert 10.0 < after["isolation_db"] < 20.0  # passive isolation
 
 
 def test_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(

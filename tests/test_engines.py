@@ -9,6 +9,10 @@ same metrics and traces in both.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import multiprocessing as mp
+import os
+import time
 
 import numpy as np
 import pytest
@@ -19,7 +23,9 @@ from triplex.errors import ConfigError, ThresholdError
 from triplex.processors.voting import VoterStatus
 from triplex.sensors.monitor import SensorStatus
 from triplex.system import SimulationResult, reference_system, simulate
-from triplex.system.processes import EngineError
+from triplex.system import simulation as simulate_module
+from triplex.system.channel import Channel
+from triplex.system.processes import EngineError, EngineWarning, ProcessChannels
 
 # Identification from 20 ms on, so that short runs exercise the processors' gain words too.
 SYSTEM = dataclasses.replace(reference_system(), identify_after=0.02)
@@ -119,23 +125,98 @@ def test_a_killed_channel_process_exits_with_minus_nine(
     assert len({p.pid for p in procs}) == 3 and all(p.pid > 0 for p in procs)
 
 
-def test_a_hung_channel_is_dropped_after_one_deadline_and_costs_nothing_else(
-    killed: tuple[SimulationResult, SimulationResult],
-) -> None:
-    deadline = 2.0
-    faults = [Fault("channel", 2, "hang", at=ONSET)]
+def test_a_hung_channel_costs_a_deadline_per_frame_until_dropped() -> None:
+    deadline = 0.5
+    # Channel 3 hangs; channel 1 has two kill faults (the earlier one counts, in both engines).
+    faults = [
+        Fault("channel", 3, "hang", at=0.15),
+        Fault("channel", 1, "kill", at=0.12),
+        Fault("channel", 1, "kill", at=ONSET),
+    ]
     batched, procs = _both(faults, 2, deadline=deadline)
-    # The hung channel is dropped at the frame it stopped answering: from then on it is a
-    # channel that sends nothing, as the batched engine emulates it (and as a killed one).
+    # The hung channel's frames are omissions from the frame it stopped answering: a channel
+    # that sends nothing, as the batched engine emulates it (and as a killed one).
     _same(batched, procs)
-    for k, v in killed[0].metrics.items():
-        assert np.array_equal(v, batched.metrics[k.replace("kill", "hang")], equal_nan=True), k
-    p = procs.processes[1]
-    assert p.reason == "hung" and p.exit_code == -9  # killed when the run ended
-    assert p.down_at == pytest.approx(ONSET, abs=DT / 2)
-    # It cost one deadline, not one per frame (400 frames were left after it hung).
-    assert procs.timing["frames"] >= deadline
-    assert procs.timing["frames"] - killed[1].timing["frames"] < 2 * deadline
+    one, two, three = procs.processes
+    assert (one.reason, one.exit_code) == ("killed", -9)
+    assert one.down_at == pytest.approx(ONSET, abs=DT / 2)
+    assert batched.metrics["channel.1.down_at"][0] == pytest.approx(ONSET, abs=DT / 2)
+    assert (two.reason, two.exit_code, two.missed_frames) == ("ok", 0, 0)
+    assert (three.reason, three.exit_code) == ("hung", -9)
+    assert three.down_at == pytest.approx(0.15, abs=DT / 2)
+    assert three.missed_frames == 3  # dropped after 3 frames in a row
+    # It cost one deadline in each of those 3 frames, then nothing (per frame for the 300
+    # frames left it would have been 150 s).
+    assert 3 * deadline <= procs.timing["frames"] < 3 * deadline + 30.0
+
+
+def _forked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run the process engine's children with ``fork`` so that they inherit a monkeypatch of
+    :class:`Channel` (the children are then this test's code, which ``spawn`` cannot show)."""
+    monkeypatch.setattr(
+        simulate_module, "ProcessChannels", functools.partial(ProcessChannels, start_method="fork")
+    )
+
+
+def test_an_error_in_a_channel_process_is_one_clear_error_and_leaves_no_process(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    real = Channel.process
+
+    def boom(self: Channel, k: int, *a: object) -> object:
+        if self.ids == (1,) and k == 3:
+            raise ValueError("boom in frame 3")
+        return real(self, k, *a)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Channel, "process", boom)
+    _forked(monkeypatch)
+    with pytest.raises(EngineError) as e:
+        simulate(SYSTEM, [], duration=0.01, engine="processes")
+    assert str(e.value) == "channel 2 raised: ValueError: boom in frame 3"  # one line
+    assert "Traceback" in "".join(e.value.__notes__)  # the child's, kept as a note
+    assert mp.active_children() == []
+
+
+def test_a_channel_process_that_exits_is_dropped_and_the_others_carry_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    real = Channel.command
+
+    def leave(self: Channel, k: int, voted: object) -> object:
+        if self.ids == (0,) and k == 5:
+            os._exit(3)
+        return real(self, k, voted)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Channel, "command", leave)
+    _forked(monkeypatch)
+    r = simulate(SYSTEM, [], duration=0.05, engine="processes")
+    one, two, three = r.processes
+    assert (one.reason, one.exit_code) == ("exited", 3)
+    assert one.down_at == pytest.approx(5 * DT, abs=DT / 2)
+    assert (two.reason, three.reason) == ("ok", "ok")
+    assert r.metrics["channel.1.omitted_frames"][0] == 100 - 5
+    assert r.metrics["sensor.1.isolated_at"][0] == pytest.approx(6 * DT, abs=DT / 2)
+    assert mp.active_children() == []
+
+
+def test_a_slow_healthy_channel_misses_one_frame_is_not_dropped_and_is_warned_of(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    real = Channel.process
+
+    def slow(self: Channel, k: int, *a: object) -> object:
+        if self.ids == (1,) and k == 4:
+            time.sleep(0.45)  # the deadline is 0.3 s: late, but answers within the next one
+        return real(self, k, *a)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Channel, "process", slow)
+    _forked(monkeypatch)
+    with pytest.warns(EngineWarning, match=r"channel 2 .* missed its 0.3 s deadline in 1 frames"):
+        r = simulate(SYSTEM, [], duration=0.02, engine="processes", deadline=0.3)
+    two = r.processes[1]
+    assert (two.reason, two.exit_code, two.missed_frames, two.down_at) == ("ok", 0, 1, None)
+    # Its gain and command words of frame 4 were omissions for every receiver.
+    assert r.metrics["channel.2.omitted_frames"][0] == 1
 
 
 @pytest.fixture(scope="module")

@@ -52,25 +52,31 @@ def test_faults_imports_nothing_from_triplex() -> None:
         assert not any(d == "triplex" or d.startswith("triplex.") for d in deps), name
 
 
+def test_no_module_imports_its_own_package() -> None:
+    # A package's __init__ imports its modules; a module that imports the package back (e.g.
+    # ``from triplex import Quantizer`` inside triplex/) closes a cycle through the __init__.
+    mods = {**_modules("triplex"), **_modules("faults")}
+    for m, deps in mods.items():
+        for d in deps:
+            assert not (m.startswith(d + ".") and d in mods), f"{m} imports its package {d}"
+
+
 def test_no_module_import_cycle() -> None:
     mods = {**_modules("triplex"), **_modules("faults")}
     graph = {m: {d for d in deps if d in mods and d != m} for m, deps in mods.items()}
-    done: set[str] = set()
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
 
     def visit(m: str, path: tuple[str, ...]) -> None:
-        if m in path:
-            cycle = (*path[path.index(m) :], m)
-            # A package __init__ re-exporting its own submodules is not a cycle of imports.
-            if not all(c.startswith(cycle[0] + ".") or c == cycle[0] for c in cycle):
-                pytest.fail("import cycle: " + " -> ".join(cycle))
+        if state.get(m) == 1:
+            pytest.fail("import cycle: " + " -> ".join((*path[path.index(m) :], m)))
+        if state.get(m) == 2:
             return
-        if m in done:
-            return
-        for d in graph[m]:
+        state[m] = 1
+        for d in sorted(graph[m]):
             visit(d, (*path, m))
-        done.add(m)
+        state[m] = 2
 
-    for m in graph:
+    for m in sorted(graph):
         visit(m, ())
 
 
@@ -89,16 +95,11 @@ def test_no_module_import_cycle() -> None:
     ],
 )
 def test_each_package_imports_first_in_a_fresh_interpreter(first: str) -> None:
-    code = (
-        f"import {first}, sys\n"
-        "import triplex, faults\n"
-        "print('matplotlib' in sys.modules, 'triplex' in sys.modules)\n"
-    )
+    code = f"import {first}, sys\nimport triplex, faults\nprint('matplotlib' in sys.modules)\n"
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     )
-    matplotlib_loaded, _ = out.stdout.split()
-    assert matplotlib_loaded == "False", "the library imported matplotlib"
+    assert out.stdout.strip() == "False", "the library imported matplotlib"
 
 
 def test_importing_faults_alone_does_not_load_triplex() -> None:

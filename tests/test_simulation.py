@@ -24,26 +24,30 @@ class _Count:
 
 
 def test_stepping_gives_the_numbers_of_simulate_and_feeds_own_recorders() -> None:
-    mine = _Count()
+    counter = _Count()
     with Simulation(
-        reference_system(), FAULTS, duration=0.05, seeds=[4, 5], traces=True, recorders=[mine]
+        reference_system(), FAULTS, duration=0.05, seeds=[4, 5], traces=True, recorders=[counter]
     ) as sim:
         first = sim.step()
         assert (sim.k, sim.t, first.k) == (1, sim.dt, 0)
         sim.run()
         assert sim.done
         stepped = sim.result()
-    whole = simulate(reference_system(), FAULTS, duration=0.05, seeds=[4, 5], traces=True)
-    for k, v in whole.metrics.items():
-        assert np.array_equal(v, stepped.metrics[k], equal_nan=True), k
-    for k, v in whole.traces.items():
-        assert np.array_equal(v, stepped.traces[k]), k
-    assert mine.frames == list(range(100))
+    # Each run of the stepped batch is the run of its seed alone.
+    for i, seed in enumerate((4, 5)):
+        alone = simulate(reference_system(), FAULTS, duration=0.05, seeds=[seed], traces=True)
+        for k, v in alone.metrics.items():
+            assert np.array_equal(v[0], stepped.metrics[k][i], equal_nan=True), k
+        for k, v in alone.traces.items():
+            shared = k in ("t", "f_d")  # the same for every run
+            mine = stepped.traces[k] if shared else stepped.traces[k][i]
+            assert np.array_equal(v if shared else v[0], mine), k
+    assert counter.frames == list(range(100))
     # Every channel's own monitor isolates sensor 2 in the frame the metrics give, and it
     # latches.
-    k_iso = round(whole.metrics["sensor.2.isolated_at"][0] / sim.dt)
+    k_iso = round(stepped.metrics["sensor.2.isolated_at"][0] / sim.dt)
     assert 40 <= k_iso <= 45
-    assert mine.isolated_seen.index(True) == k_iso and all(mine.isolated_seen[k_iso:])
+    assert counter.isolated_seen.index(True) == k_iso and all(counter.isolated_seen[k_iso:])
 
 
 def test_a_simulation_refuses_what_it_cannot_do() -> None:

@@ -48,3 +48,23 @@ def test_thousand_fault_free_manoeuvre_runs_isolate_nothing() -> None:
         for c in (1, 2, 3):
             assert m[f"{p}.{c}.isolated"].sum() == 0
             assert m[f"{p}.{c}.false_alarms"].sum() == 0
+
+
+@pytest.mark.slow
+def test_the_process_engine_gives_the_fault_tables_bits_over_whole_runs() -> None:
+    # The default run checks the engines' equality on 0.3 s runs; here every kind of the
+    # reference table at its reference onset, 2.5 s runs (past ring-down and re-identification).
+    cases = [(p, k, c) for (p, k) in REFERENCE_SIZES for c in (1, 2, 3)]
+    n = len(cases) + 1
+    faults = []
+    for i, (plane, kind, c) in enumerate(cases):
+        at = np.full(n, np.inf)
+        at[i] = reference_onset(plane, kind)
+        faults.append(reference_fault(plane, c, kind, at=at))
+    args = {"duration": 2.5, "seeds": range(n), "traces": True}
+    a = simulate(reference_system(), faults, **args)  # type: ignore[arg-type]
+    b = simulate(reference_system(), faults, engine="processes", **args)  # type: ignore[arg-type]
+    for k, v in a.metrics.items():
+        assert np.array_equal(v, b.metrics[k], equal_nan=True), k
+    for k, v in a.traces.items():
+        assert np.array_equal(v, b.traces[k]), k

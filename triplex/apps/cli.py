@@ -59,6 +59,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as e:
         print(f"triplex: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("triplex: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

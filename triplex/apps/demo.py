@@ -33,7 +33,7 @@ def _fmt(v: float, spec: str) -> str:
 
 
 def demo_table(result: SimulationResult, run: int = 0) -> str:
-    """The demo's table for one run of a :class:`~triplex.system.simulate.SimulationResult`."""
+    """The demo's table for one run of a :class:`~triplex.system.simulation.SimulationResult`."""
     m = result.run(run)
     head = f"{'fault':<26}{'injected':>9}{'detected':>10}{'isolated':>10}{'before':>9}{'after':>9}"
     lines = [head, f"{'':<26}{'(s)':>9}{'(s)':>10}{'(s)':>10}{'(dB)':>9}{'(dB)':>9}"]

@@ -37,7 +37,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from triplex._arrays import FloatArray, as_array, check_int, check_positive
@@ -51,7 +50,7 @@ from triplex.loop.control import (
     solve_hdc_gains,
 )
 from triplex.loop.metrics import fit_harmonics, isolation_db, whole_periods
-from triplex.loop.plant import RELATIVE_STATES, TwoMassPlant, continuous_matrices
+from triplex.loop.plant import RELATIVE_STATES, TwoMassPlant, continuous_matrices, zoh_matrices
 from triplex.midvalue import mid_value_select
 from triplex.quantizer import Quantizer
 
@@ -537,11 +536,8 @@ def closed_loop_matrix(config: LoopConfig, gains: ArrayLike) -> FloatArray:
     ar = a[np.ix_(r, r)]
     br = b[r, 0:1]
     n = len(r)
-    big = np.zeros((n + 1, n + 1))
-    big[:n, :n] = ar * config.controller.dt
-    big[:n, n:] = br * config.controller.dt
-    e = scipy.linalg.expm(big)
-    phi, gam = e[:n, :n], e[:n, n]
+    phi, gam_m = zoh_matrices(ar, br, config.controller.dt)
+    gam = gam_m[:, 0]
     ck = ctrl.cb + np.einsum("nk,nks->s", g, ctrl.cy)
     dk = ctrl.db + float(np.einsum("nk,nk->", g, ctrl.dy))
     nc = ctrl.n_states

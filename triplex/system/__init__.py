@@ -10,19 +10,22 @@ The paper's figure 14 as parts that exchange only 12-bit words:
 - :mod:`~triplex.system.engines`: the frame loop and the batched engine;
   :mod:`~triplex.system.processes`: the process engine (three OS processes);
 - :mod:`~triplex.system.recorders`: metrics and traces from each frame's reports;
-- :mod:`~triplex.system.config`, :mod:`~triplex.system.simulate`: the configuration and
+- :mod:`~triplex.system.config`, :mod:`~triplex.system.simulation`: the configuration and
   :func:`simulate`.
 """
 
 from triplex.system.config import SystemConfig, reference_system, servo_response
-from triplex.system.engines import ENGINES, ChannelProcess
+from triplex.system.engines import ENGINES
+from triplex.system.processes import ChannelProcess, EngineError, EngineWarning
 from triplex.system.recorders import fault_labels
-from triplex.system.simulate import Simulation, SimulationError, SimulationResult, simulate
+from triplex.system.simulation import Simulation, SimulationError, SimulationResult, simulate
 from triplex.system.words import GainCodec
 
 __all__ = [
     "ENGINES",
     "ChannelProcess",
+    "EngineError",
+    "EngineWarning",
     "GainCodec",
     "Simulation",
     "SimulationError",

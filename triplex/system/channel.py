@@ -59,7 +59,7 @@ from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
 from triplex.system.config import SystemConfig, servo_response
-from triplex.system.words import GainCodec
+from triplex.system.words import GainCodec, flagged_in_service
 
 __all__ = ["Channel", "ChannelReport"]
 
@@ -114,12 +114,6 @@ class ChannelReport(NamedTuple):
             else:
                 out[f] = part.astype(np.bool_)
         return cls(**out)
-
-    @classmethod
-    def silent(cls, batch: int, n: int) -> ChannelReport:
-        """The report of channels that are down (nothing flagged, nothing isolated)."""
-        z3 = np.zeros((batch, n, 3), dtype=np.bool_)
-        return cls(z3, z3, z3, np.zeros((batch, n), dtype=np.int64), np.zeros((batch, n), bool))
 
 
 class Channel:
@@ -209,7 +203,9 @@ class Channel:
         tk = k * self.dt
         if self.share_monitor:
             if not np.array_equal(received, np.broadcast_to(received[:, :1], received.shape)):
-                raise ConfigError("share_monitor: the receivers' sensor words differ")
+                raise RuntimeError(
+                    "internal error: share_monitor with receivers whose sensor words differ"
+                )
             mon = self._monitor.update(self._adc.decode(received[:, 0]))
             rep = n
         else:
@@ -248,9 +244,8 @@ class Channel:
         voted gain words, then the node's status word."""
         b, n = self.batch, self.n
         gains = self.codec.decode(voted[:, : self.n_words].reshape(b, self.n_branches, 2))
-        status = voted[:, self.n_words]
-        flagged = (status & 0b111) & ~((status >> 3) & 0b111)  # miscompare, not isolated
+        flagged = flagged_in_service(voted[:, self.n_words]).any(axis=1)
         self._xc, command = self._ctrl.step(self._xc, self._selected, np.repeat(gains, n, axis=0))
         command = np.where(self._failsafe, 0.0, command)
-        self._event = self._pair_in_use_alarm | np.repeat(flagged != 0, n)
+        self._event = self._pair_in_use_alarm | np.repeat(flagged, n)
         return self._dac.encode(command.reshape(b, n))

@@ -20,6 +20,7 @@ from triplex.errors import ConfigError
 from triplex.loop.config import LoopConfig, reference_config
 from triplex.loop.identification import IdentificationConfig
 from triplex.sensors.monitor import SensorMonitorConfig
+from triplex.system.words import WORD_BITS
 
 __all__ = ["SystemConfig", "reference_system", "servo_response"]
 
@@ -34,7 +35,8 @@ class SystemConfig:
     be the controller period; the plant is integrated on its ``substeps``, so
     ``loop.plant_substeps`` must equal them: 4 in the reference system, 8 kHz);
     ``voter_threshold`` (LSB) and ``voter_persistence`` (frames) plane 2's voting node on the gain
-    words; ``gain_bits`` and ``gain_span`` the gain words (see the module docstring);
+    words; ``gain_bits`` (at most 12: every word on the links is 12-bit, as are the ADC and DAC
+    words) and ``gain_span`` the gain words (:class:`~triplex.system.words.GainCodec`);
     ``identify`` runs the on-line identification in each processor (else the processors send the
     design gains) from ``identify_after`` seconds on (the start-up transient from rest would
     otherwise leak into the demodulated phasors and send the first updates the wrong way);
@@ -89,7 +91,14 @@ class SystemConfig:
             )
         check_positive(self.voter_threshold, "voter_threshold")
         check_int(self.voter_persistence, "voter_persistence", 1)
-        check_int(self.gain_bits, "gain_bits", 2, 16)
+        check_int(self.gain_bits, "gain_bits", 2, WORD_BITS)
+        cv = self.loop.converters
+        for name in ("adc_bits", "dac_bits"):
+            if getattr(cv, name) > WORD_BITS:
+                raise ConfigError(
+                    f"loop.converters.{name}: expected at most {WORD_BITS} bits (the words the "
+                    f"channels exchange are {WORD_BITS}-bit), got {getattr(cv, name)}"
+                )
         span = check_positive(self.gain_span, "gain_span")
         if span > 10.0:
             raise ConfigError(

@@ -16,9 +16,10 @@ once per frame): per controller frame ``k``
 A word that did not arrive reads ``0x000`` (:data:`~triplex.system.words.OMITTED`). Two banks:
 
 - :class:`BatchedChannels` (``engine="batched"``, the default): the three channels stacked on an
-  axis of one :class:`~triplex.system.channel.Channel`, in this process. The channel faults are
-  emulated at the ports: a ``kill`` or ``hang`` channel sends nothing from ``at`` on, a
-  ``garble`` channel's frames are omissions while it is active.
+  axis of one :class:`~triplex.system.channel.Channel`, in this process; the words cross as
+  arrays, range-checked (:func:`~triplex.system.words.check_words`) as the framing checks them.
+  The channel faults are emulated at the ports: a ``kill`` or ``hang`` channel sends nothing from
+  ``at`` on, a ``garble`` channel's frames are omissions while it is active.
 - :class:`~triplex.system.processes.ProcessChannels` (``engine="processes"``): three OS processes,
   one channel each, exchanging framed bytes (:mod:`triplex.system.processes`).
 
@@ -28,8 +29,7 @@ Both give the same bits for the same system, faults and seeds.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -40,29 +40,15 @@ from triplex.system.config import SystemConfig
 from triplex.system.node import VotingNode
 from triplex.system.physics import Physics, PhysicsReport
 from triplex.system.recorders import Frame, Recorder
-from triplex.system.words import OMITTED
+from triplex.system.words import OMITTED, check_words
 
-__all__ = ["ENGINES", "BatchedChannels", "ChannelBank", "ChannelProcess", "step_frame"]
+if TYPE_CHECKING:
+    from triplex.system.processes import ChannelProcess
+
+__all__ = ["ENGINES", "BatchedChannels", "ChannelBank", "step_frame"]
 
 ENGINES = ("batched", "processes")
 """The engines :func:`triplex.simulate` can run."""
-
-
-@dataclass(frozen=True)
-class ChannelProcess:
-    """What became of one channel's OS process (``engine="processes"``).
-
-    ``channel`` 1-3; ``pid``; ``exit_code`` (0 after a clean stop, ``-9`` for a process killed
-    with SIGKILL, by a ``kill`` fault or, for a hung one, at the end of the run); ``down_at``
-    (s) when it was dropped, or None; ``reason``: ``"ok"``, ``"killed"``, ``"hung"`` (missed
-    its deadline) or ``"exited"`` (its pipe closed).
-    """
-
-    channel: int
-    pid: int
-    exit_code: int | None
-    down_at: float | None
-    reason: str
 
 
 class ChannelBank(Protocol):
@@ -98,22 +84,27 @@ class BatchedChannels:
         self._up = np.ones((batch, 3), dtype=np.bool_)
         self._omit = np.zeros((batch, 3), dtype=np.bool_)
         self._received = np.zeros((batch, 3, 3), dtype=np.int64)
+        self._gain_bits = system.gain_bits
 
     def sense(self, k: int, ph: PhysicsReport) -> None:
         t = k * self._dt
         down = self._injector.silent(t)
         self._up = ~down
         self._omit = down | self._injector.garbled(t)
-        words = self.channel.sense(k, ph.delta, ph.noise, ph.fault_noise, ph.servo_flag)
+        words = check_words(
+            self.channel.sense(k, ph.delta, ph.noise, ph.fault_noise, ph.servo_flag), "sensor words"
+        )
         words = np.where(self._omit[:, :, None], OMITTED, words)  # (B, sender, receiver)
         self._received = words.transpose(0, 2, 1)
 
     def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
         words, report = self.channel.process(k, self._received, ph.f_meas)
+        words = check_words(words, "gain words", self._gain_bits)
         return np.where(self._omit[:, None, :], OMITTED, words), report
 
     def command(self, k: int, frame: IntArray) -> IntArray:
-        words = self.channel.command(k, frame)
+        frame = check_words(frame, "voted frame")
+        words = check_words(self.channel.command(k, frame), "command words")
         return np.where(self._omit, OMITTED, words)
 
     def up(self) -> BoolArray:

@@ -20,6 +20,7 @@ from triplex._arrays import BoolArray, IntArray
 from triplex.processors.parity import isolate
 from triplex.processors.voting import MajorityVoter
 from triplex.system.config import SystemConfig
+from triplex.system.words import status_word
 
 __all__ = ["NodeReport", "VotingNode"]
 
@@ -54,11 +55,9 @@ class VotingNode:
         voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
         lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1))
         viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
-        bits = (lk.astype(np.int64) << np.arange(3)).sum(axis=1)
-        bits += (viso.astype(np.int64) << np.arange(3, 6)).sum(axis=1)
         status = vote.status.reshape(b, n).max(axis=1)
         return NodeReport(
-            frame=np.concatenate([voted, bits[:, None]], axis=1),
+            frame=np.concatenate([voted, status_word(lk, viso)[:, None]], axis=1),
             flagged=lk,
             isolated=viso,
             status=status,

@@ -19,40 +19,54 @@ bytes (and the same omissions). The analog signals are what the channel's sensor
 sensor see (they are physics, not data links); the report is the recorders' observation of the
 channel (telemetry), never seen by another channel.
 
+Every message, both ways, is a header (phase, frame index) and length-prefixed parts; a reply
+echoes its request's header, so a late reply is known and discarded.
+
 **Deadlines.** A reply that has not arrived ``deadline`` seconds after the request is an
-omission for that frame, seen by every receiver, and the channel is dropped (``hung``): it is
-not waited for again, so a dead or hung channel costs at most one deadline, then nothing. A
-closed pipe (the process died) drops it at once (``exited``; ``killed`` when a ``kill`` fault
-sent the SIGKILL). The other two carry on; the ordinary monitors isolate the dropped channel in
-every plane (its sensor and gain words read ``0x000``; its servo lane, with no command word, is
-de-energised and shut down by the lane monitor).
+omission for that frame, seen by every receiver. The channel is then late: it is sent nothing
+more until its late reply has come in (waited for at most one deadline, at the start of the next
+frame) and been discarded; a channel that misses ``drop_after`` frames in a row (3) is dropped
+(``hung``) and its process killed. A dead or hung channel therefore costs at most one deadline
+per frame, then nothing. A closed pipe (the process died) drops
+it at once (``exited``; ``killed`` when a ``kill`` fault sent the SIGKILL). The other two carry
+on; the ordinary monitors isolate the dropped channel in every plane (its sensor and gain words
+read ``0x000``; its servo lane, with no command word, is shut down by the lane monitor). A
+channel without a channel fault that missed a deadline is reported with an
+:class:`EngineWarning`: its omissions came from the machine, not from the fault list, and the
+run is no longer the batched engine's.
 
 **Process faults** act on the whole process, so their ``at`` must be the same in every run of
-the batch: ``kill`` (the parent sends SIGKILL before the first frame at or after ``at``),
-``hang`` (the channel stops answering at that frame). ``garble`` flips a bit in the frames the
-channel sends, per run, while it is active: they fail their CRC.
+the batch: ``kill`` (the parent kills the process, SIGKILL on POSIX, before the first frame at
+or after ``at``; the earliest of several), ``hang`` (the channel stops answering at that frame;
+it still exits when its parent does). ``garble`` flips a bit in the frames the channel sends,
+per run, while it is active: they fail their CRC.
+
+With the ``spawn`` start method the main module of the program must be importable and guard
+its entry point with ``if __name__ == "__main__":`` (as for every ``multiprocessing`` program).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
+import queue
 import signal
 import struct
+import threading
 import time
 import traceback
+import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
 import numpy as np
 
-from faults import Fault, FaultInjector
+from faults import PROCESS_KINDS, Fault, FaultInjector
 from triplex._arrays import BoolArray, IntArray
 from triplex.errors import TriplexError
 from triplex.system.channel import Channel, ChannelReport
 from triplex.system.config import SystemConfig
-from triplex.system.engines import ChannelProcess
 from triplex.system.physics import PhysicsReport
 from triplex.system.words import (
     NODE,
@@ -63,9 +77,16 @@ from triplex.system.words import (
     garble_frame,
 )
 
-__all__ = ["EngineError", "ProcessChannels", "check_process_faults"]
+__all__ = [
+    "ChannelProcess",
+    "EngineError",
+    "EngineWarning",
+    "ProcessChannels",
+    "check_process_faults",
+]
 
-_MSG = struct.Struct("<BI")  # phase, frame index
+_HEAD = struct.Struct("<BI")  # phase, frame index
+_LEN = struct.Struct("<I")
 _SENSE, _PROCESS, _COMMAND, _STOP, _READY, _ERROR = range(1, 7)
 _REPORT_WIDTH = sum(w for _, w in ChannelReport.fields())
 
@@ -74,10 +95,34 @@ class EngineError(TriplexError, RuntimeError):
     """The process engine could not run (a channel process failed to start or raised)."""
 
 
+class EngineWarning(UserWarning):
+    """A channel without a channel fault missed a deadline: the machine, not the fault list,
+    made its omissions."""
+
+
+@dataclass(frozen=True)
+class ChannelProcess:
+    """What became of one channel's OS process (``engine="processes"``).
+
+    ``channel`` 1-3; ``pid``; ``exit_code`` (0 after a clean stop, ``-9`` for a process killed
+    with SIGKILL: by a ``kill`` fault, or when it was dropped as hung); ``down_at`` (s) when it
+    was dropped, or None; ``reason``: ``"ok"``, ``"killed"``, ``"hung"`` (missed ``drop_after``
+    frames in a row) or ``"exited"`` (its pipe closed); ``missed_frames``: frames in which a
+    reply of it missed its deadline.
+    """
+
+    channel: int
+    pid: int
+    exit_code: int | None
+    down_at: float | None
+    reason: str
+    missed_frames: int
+
+
 def check_process_faults(faults: Sequence[Fault], batch: int) -> None:
     """Process faults (``kill``, ``hang``) need one onset for the whole batch."""
     for f in faults:
-        if f.plane == "channel" and f.kind in ("kill", "hang"):
+        if f.plane == "channel" and f.kind in PROCESS_KINDS:
             at = np.broadcast_to(f.at, (batch,))
             if not np.all(at == at[0]):
                 raise EngineError(
@@ -86,100 +131,153 @@ def check_process_faults(faults: Sequence[Fault], batch: int) -> None:
                 )
 
 
+def _onset(faults: Sequence[Fault], kind: str, channel: int, batch: int) -> float:
+    """The earliest onset (s) of the process faults ``kind`` of ``channel`` (1-3), or inf."""
+    return min(
+        (
+            float(np.broadcast_to(f.at, (batch,))[0])
+            for f in faults
+            if f.plane == "channel" and f.kind == kind and f.channel == channel
+        ),
+        default=np.inf,
+    )
+
+
+def _message(phase: int, k: int, parts: Sequence[bytes] = ()) -> bytes:
+    """A message: header and length-prefixed parts."""
+    return _HEAD.pack(phase, k) + b"".join(_LEN.pack(len(p)) + p for p in parts)
+
+
+def _parts(msg: bytes) -> tuple[int, int, list[bytes]]:
+    """``(phase, frame index, parts)`` of a message."""
+    phase, k = _HEAD.unpack_from(msg)
+    parts, i = [], _HEAD.size
+    while i < len(msg):
+        (n,) = _LEN.unpack_from(msg, i)
+        parts.append(msg[i + _LEN.size : i + _LEN.size + n])
+        i += _LEN.size + n
+    return phase, k, parts
+
+
 def _fault_args(faults: Sequence[Fault]) -> list[tuple[Any, ...]]:
     """Faults as plain constructor arguments (a Fault is immutable and has no pickle state)."""
-    return [
-        (f.plane, f.channel, f.kind, f.at, f.until, {k: v for k, v in f.params.items()})
-        for f in faults
-    ]
+    return [(f.plane, f.channel, f.kind, f.at, f.until, dict(f.params)) for f in faults]
 
 
-def _hang() -> None:  # pragma: no cover - runs in a child that is killed
+def _hang(conn: Connection) -> None:  # pragma: no cover - runs in a child that is killed
+    """Stop answering; exit when the parent is gone (its end of the pipe closes)."""
     while True:
-        time.sleep(3600.0)
+        try:
+            conn.recv_bytes()
+        except (EOFError, OSError):
+            raise SystemExit(0) from None
 
 
 def _channel_main(conn: Connection, c: int, system: SystemConfig, fault_args: list[Any],
                   batch: int) -> None:  # fmt: skip
     """Entry point of channel ``c``'s process (0-based)."""
+    # Ctrl-C goes to the whole process group: the parent handles it and stops the channels.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         faults = [Fault(p, ch, kind, at=at, until=until, **params)
                   for p, ch, kind, at, until, params in fault_args]  # fmt: skip
         injector = FaultInjector(faults, batch)
         ch = Channel(system, batch, injector, ids=(c,))
-        hang_at = min(
-            (float(np.min(f.at)) for f in faults
-             if f.plane == "channel" and f.kind == "hang" and f.channel == c + 1),
-            default=np.inf,
-        )  # fmt: skip
+        hang_at = _onset(faults, "hang", c + 1, batch)
         dt = system.loop.controller.dt
         n_words = ch.n_words
-        conn.send_bytes(_MSG.pack(_READY, 0))
+        conn.send_bytes(_message(_READY, 0))
         while True:
-            msg = conn.recv_bytes()
-            phase, k = _MSG.unpack_from(msg)
-            body = msg[_MSG.size :]
+            phase, k, parts = _parts(conn.recv_bytes())
+            if phase == _STOP:
+                return
             t = k * dt
             garbled = injector.garbled(t, channels=(c,))[:, 0]
 
             def out(data: bytes, n: int, garbled: BoolArray = garbled) -> bytes:
                 return garble_frame(data, garbled, n) if garbled.any() else data
 
-            if phase == _STOP:
-                return
             if phase == _SENSE:
                 if t >= hang_at:
-                    _hang()
-                sig = np.frombuffer(body, dtype=np.float64).reshape(batch, 4)
+                    _hang(conn)
+                sig = np.frombuffer(parts[0], dtype=np.float64).reshape(batch, 4)
                 words = ch.sense(
                     k, sig[:, 0], sig[:, 1:2], sig[:, 2:3], sig[:, 3].astype(np.bool_)
                 )  # (B, 1, 3)
-                frames = [
+                reply = [
                     out(encode_frame(FrameKind.SENSOR, k, c, j, words[:, 0, j : j + 1]), 1)
                     for j in range(3)
                 ]
-                conn.send_bytes(b"".join(frames))
             elif phase == _PROCESS:
-                f_meas = np.frombuffer(body, dtype=np.float64, count=batch)
-                rest = body[8 * batch :]
+                f_meas = np.frombuffer(parts[0], dtype=np.float64)
                 received = np.empty((batch, 1, 3), dtype=np.int64)
                 for s in range(3):
-                    (size,) = struct.unpack_from("<I", rest)
-                    frame = rest[4 : 4 + size] if size else None
-                    rest = rest[4 + size :]
-                    w, _ = decode_frame(frame, FrameKind.SENSOR, k, s, c, batch, 1)
+                    w, _ = decode_frame(parts[1 + s] or None, FrameKind.SENSOR, k, s, c, batch, 1)
                     received[:, 0, s] = w[:, 0]
                 gains, report = ch.process(k, received, f_meas)
-                gain_frame = out(encode_frame(FrameKind.GAIN, k, c, NODE, gains[:, :, 0]), n_words)
-                conn.send_bytes(struct.pack("<I", len(gain_frame)) + gain_frame
-                                + report.pack().tobytes())  # fmt: skip
-            elif phase == _COMMAND:
-                voted, _ = decode_frame(body, FrameKind.VOTED, k, NODE, c, batch, n_words + 1)
-                cmd = ch.command(k, voted)
-                conn.send_bytes(out(encode_frame(FrameKind.COMMAND, k, c, NODE, cmd), 1))
+                gain_frame = encode_frame(FrameKind.GAIN, k, c, NODE, gains[:, :, 0])
+                reply = [out(gain_frame, n_words), report.pack().tobytes()]
+            else:  # _COMMAND
+                voted, _ = decode_frame(parts[0], FrameKind.VOTED, k, NODE, c, batch, n_words + 1)
+                reply = [out(encode_frame(FrameKind.COMMAND, k, c, NODE, ch.command(k, voted)), 1)]
+            conn.send_bytes(_message(phase, k, reply))
     except (EOFError, BrokenPipeError):  # the parent is gone
         return
-    except BaseException:
+    except SystemExit:
+        raise
+    except BaseException as e:
         try:
-            conn.send_bytes(_MSG.pack(_ERROR, 0) + traceback.format_exc().encode())
+            info = [type(e).__name__, str(e), traceback.format_exc()]
+            conn.send_bytes(_message(_ERROR, 0, [s.encode() for s in info]))
         finally:
-            os._exit(1)
+            raise SystemExit(1) from None
 
 
 class _Child:
+    """The parent's end of one channel process: its pipe, a sender thread, its state."""
+
     def __init__(self, c: int, proc: Any, conn: Connection) -> None:
         self.c = c
         self.proc = proc
         self.conn = conn
-        self.up = True
+        # Requests go out through a thread of their own: a child that stopped reading cannot
+        # block the parent on a full pipe; it just misses its deadline.
+        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._send_loop, daemon=True)
+        self._sender.start()
+        self.up = True  # not dropped
+        self.late: tuple[int, int] | None = None  # (phase, k) of a request not yet answered
+        self.answered = True  # every request of this frame answered in time
+        self.misses = 0  # frames in a row with a miss
+        self.missed = 0  # frames with a miss
         self.down_at: float | None = None
         self.reason = "ok"
+
+    def send(self, msg: bytes) -> None:
+        self._outbox.put(msg)
+
+    def _send_loop(self) -> None:
+        while (msg := self._outbox.get()) is not None:
+            try:
+                self.conn.send_bytes(msg)
+            except OSError:  # the process is gone: its pipe's EOF drops it
+                return
+
+    def stop_sending(self) -> None:
+        self._outbox.put(None)
+
+
+def _raise_child_error(ch: _Child, parts: list[bytes], when: str) -> None:
+    name, msg, tb = (p.decode() for p in [*parts, b"", b"", b""][:3])
+    err = EngineError(f"channel {ch.c + 1} {when}: {name}: {msg}")
+    err.add_note(f"in the channel's process:\n{tb}")
+    raise err
 
 
 class ProcessChannels:
     """Three channel processes for one batch (``engine="processes"``); see the module
-    docstring. ``deadline`` (s) per reply; ``startup`` (s) for a process to import and build
-    its channel."""
+    docstring. ``deadline`` (s) per reply; ``drop_after`` frames in a row with a missed
+    deadline drop a channel; ``startup`` (s) for a process to import and build its channel."""
 
     def __init__(
         self,
@@ -188,42 +286,43 @@ class ProcessChannels:
         faults: Sequence[Fault],
         *,
         deadline: float = 2.0,
+        drop_after: int = 3,
         startup: float = 120.0,
         start_method: str = "spawn",
     ) -> None:
         check_process_faults(faults, batch)
         self.batch = batch
         self.deadline = float(deadline)
+        self.drop_after = int(drop_after)
         self._dt = system.loop.controller.dt
         self._n_words = 2 * len(system.loop.controller.harmonics)
-        self._kills = {
-            f.channel - 1: float(np.broadcast_to(f.at, (batch,))[0])
-            for f in faults
-            if f.plane == "channel" and f.kind == "kill"
-        }
+        self._kills = [_onset(faults, "kill", c + 1, batch) for c in range(3)]
+        self._faulty = [any(f.plane == "channel" and f.channel == c + 1 for f in faults)
+                        for c in range(3)]  # fmt: skip
+        self._up = np.ones((batch, 3), dtype=np.bool_)
+        self._omit = np.zeros((batch, 3), dtype=np.bool_)
+        self._frames: list[list[bytes | None]] = [[None] * 3 for _ in range(3)]
+        self._k = 0
+        self._children: list[_Child] = []
         ctx: Any = mp.get_context(start_method)
         args = _fault_args(faults)
-        self._children: list[_Child] = []
-        for c in range(3):
-            parent, child = ctx.Pipe(duplex=True)
-            proc = ctx.Process(
-                target=_channel_main,
-                args=(child, c, system, args, batch),
-                name=f"triplex-channel-{c + 1}",
-                daemon=True,
-            )
-            proc.start()
-            child.close()
-            self._children.append(_Child(c, proc, parent))
         try:
+            for c in range(3):
+                parent, child = ctx.Pipe(duplex=True)
+                proc = ctx.Process(
+                    target=_channel_main,
+                    args=(child, c, system, args, batch),
+                    name=f"triplex-channel-{c + 1}",
+                    daemon=True,
+                )
+                self._children.append(_Child(c, proc, parent))
+                proc.start()
+                child.close()
             for ch in self._children:
                 self._expect_ready(ch, startup)
         except BaseException:
             self._terminate()
             raise
-        self._up = np.ones((batch, 3), dtype=np.bool_)
-        self._omit = np.zeros((batch, 3), dtype=np.bool_)
-        self._sensor: list[bytes | None] = [None, None, None]
 
     def _expect_ready(self, ch: _Child, timeout: float) -> None:
         try:
@@ -234,121 +333,135 @@ class ProcessChannels:
             ch.proc.join(timeout=5.0)
             raise EngineError(
                 f"channel {ch.c + 1}: its process exited before it was ready (exit code "
-                f"{ch.proc.exitcode}; with the 'spawn' start method the main module must be "
-                "importable, e.g. a script file, not code piped to python)"
+                f"{ch.proc.exitcode}); with the 'spawn' start method the main module must be "
+                "importable and guard its entry point with if __name__ == '__main__':"
             ) from e
-        phase, _ = _MSG.unpack_from(msg)
+        phase, _, parts = _parts(msg)
         if phase == _ERROR:
-            raise EngineError(f"channel {ch.c + 1} failed to start:\n{msg[_MSG.size :].decode()}")
-
-    @property
-    def pids(self) -> tuple[int | None, ...]:
-        """The channel processes' pids."""
-        return tuple(ch.proc.pid for ch in self._children)
+            _raise_child_error(ch, parts, "failed to start")
 
     def _drop(self, ch: _Child, k: int, reason: str) -> None:
         if ch.up:
             ch.up = False
             ch.down_at = k * self._dt
             ch.reason = reason
+            if ch.proc.is_alive():
+                ch.proc.kill()
+            ch.proc.join(timeout=10.0)
 
-    def _ask(self, k: int, phase: int, bodies: Sequence[bytes | None]) -> list[bytes | None]:
-        """Send each up channel its request, then collect the replies within the deadline."""
+    def _receive(self, ch: _Child, timeout: float) -> tuple[int, int, list[bytes]] | None:
+        """The child's next message within ``timeout``, None if none came; drops a channel
+        whose pipe closed, raises a channel's error."""
+        try:
+            if not ch.conn.poll(timeout):
+                return None
+            msg = ch.conn.recv_bytes()
+        except (EOFError, OSError):
+            self._drop(ch, self._k, "exited")
+            return None
+        phase, k, parts = _parts(msg)
+        if phase == _ERROR:
+            self._terminate()
+            _raise_child_error(ch, parts, "raised")
+        return phase, k, parts
+
+    def _ask(self, k: int, phase: int, bodies: Sequence[list[bytes]]) -> list[list[bytes] | None]:
+        """Send each channel that is up and not late its request; collect the replies within
+        the deadline. A channel whose reply does not come in time is late: at the first phase
+        of the next frame its late reply is waited for (one deadline at most) and discarded;
+        until it has come, the channel is sent nothing. A channel thus costs at most one
+        deadline per frame."""
+        self._k = k
+        pending = []
         for ch, body in zip(self._children, bodies, strict=True):
-            if ch.up and body is not None:
-                try:
-                    ch.conn.send_bytes(_MSG.pack(phase, k) + body)
-                except OSError:
-                    self._drop(ch, k, "exited")
-        replies: list[bytes | None] = [None, None, None]
-        end = time.monotonic() + self.deadline
-        for ch in self._children:
             if not ch.up:
                 continue
-            try:
-                if not ch.conn.poll(max(0.0, end - time.monotonic())):
-                    self._drop(ch, k, "hung")
-                    continue
-                msg = ch.conn.recv_bytes()
-            except (EOFError, OSError):
-                self._drop(ch, k, "killed" if ch.reason == "killed" else "exited")
+            wait = self.deadline if phase == _SENSE else 0.0
+            end = time.monotonic() + wait
+            while ch.late is not None:  # discard its late reply once it has come in
+                got = self._receive(ch, max(0.0, end - time.monotonic()))
+                if got is None:
+                    break
+                if got[:2] == ch.late:
+                    ch.late = None
+            if ch.late is not None or not ch.up:
+                ch.answered = False
                 continue
-            if len(msg) >= _MSG.size and _MSG.unpack_from(msg)[0] == _ERROR:
-                self._terminate()
-                raise EngineError(f"channel {ch.c + 1} raised:\n{msg[_MSG.size :].decode()}")
-            replies[ch.c] = msg
+            ch.send(_message(phase, k, body))
+            pending.append(ch)
+        replies: list[list[bytes] | None] = [None, None, None]
+        end = time.monotonic() + self.deadline
+        for ch in pending:
+            got = self._receive(ch, max(0.0, end - time.monotonic()))
+            if got is None:
+                if ch.up:
+                    ch.late = (phase, k)
+                ch.answered = False
+            else:
+                replies[ch.c] = got[2]
         return replies
 
     def sense(self, k: int, ph: PhysicsReport) -> None:
         t = k * self._dt
-        for c, at in self._kills.items():
-            ch = self._children[c]
-            if ch.up and t >= at:
-                os.kill(ch.proc.pid, signal.SIGKILL)
-                ch.proc.join()
+        for ch in self._children:
+            ch.answered = True
+            if ch.up and t >= self._kills[ch.c]:
                 self._drop(ch, k, "killed")
         b = self.batch
-        bodies: list[bytes | None] = []
+        bodies = []
         for c in range(3):
             sig = np.stack(
                 [ph.delta, ph.noise[:, c], ph.fault_noise[:, c], ph.servo_flag.astype(np.float64)],
                 axis=1,
             )
-            bodies.append(np.ascontiguousarray(sig).tobytes())
+            bodies.append([np.ascontiguousarray(sig).tobytes()])
         replies = self._ask(k, _SENSE, bodies)
-        size = len(replies[0]) if replies[0] else 0
-        self._sensor = [None, None, None]
         self._omit = np.zeros((b, 3), dtype=np.bool_)
-        frames: list[list[bytes | None]] = []
-        for c in range(3):
-            r = replies[c]
+        self._frames = [[None] * 3 for _ in range(3)]
+        for c, r in enumerate(replies):
             if r is None:
-                frames.append([None, None, None])
                 self._omit[:, c] = True
                 continue
-            size = len(r) // 3
-            parts: list[bytes | None] = [r[j * size : (j + 1) * size] for j in range(3)]
-            frames.append(parts)
-            _, ok = decode_frame(parts[c], FrameKind.SENSOR, k, c, c, b, 1)
+            self._frames[c] = list(r)
+            _, ok = decode_frame(r[c], FrameKind.SENSOR, k, c, c, b, 1)
             self._omit[:, c] |= ~ok
-        self._frames = frames
 
     def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
         b, n = self.batch, self._n_words
-        bodies: list[bytes | None] = []
-        for j in range(3):
-            parts = [np.ascontiguousarray(ph.f_meas, dtype=np.float64).tobytes()]
-            for s in range(3):
-                f = self._frames[s][j]
-                parts.append(struct.pack("<I", len(f) if f else 0) + (f or b""))
-            bodies.append(b"".join(parts))
+        f_meas = np.ascontiguousarray(ph.f_meas, dtype=np.float64).tobytes()
+        bodies = [[f_meas] + [self._frames[s][j] or b"" for s in range(3)] for j in range(3)]
         replies = self._ask(k, _PROCESS, bodies)
         words = np.full((b, n, 3), OMITTED, dtype=np.int64)
         packed = np.zeros((b, 3, _REPORT_WIDTH), dtype=np.int8)
-        for c in range(3):
-            r = replies[c]
+        for c, r in enumerate(replies):
             if r is None:
                 self._omit[:, c] = True
                 continue
-            (size,) = struct.unpack_from("<I", r)
-            w, ok = decode_frame(r[4 : 4 + size], FrameKind.GAIN, k, c, NODE, b, n)
+            w, ok = decode_frame(r[0], FrameKind.GAIN, k, c, NODE, b, n)
             words[:, :, c] = w
             self._omit[:, c] |= ~ok
-            packed[:, c, :] = np.frombuffer(r[4 + size :], dtype=np.int8).reshape(b, -1)
-        self._up = np.broadcast_to(np.array([ch.up for ch in self._children]), (b, 3)).copy()
-        report = ChannelReport.unpack(packed)
-        return words, report
+            packed[:, c, :] = np.frombuffer(r[1], dtype=np.int8).reshape(b, _REPORT_WIDTH)
+        return words, ChannelReport.unpack(packed)
 
     def command(self, k: int, frame: IntArray) -> IntArray:
         b = self.batch
-        bodies = [encode_frame(FrameKind.VOTED, k, NODE, c, frame) for c in range(3)]
+        bodies = [[encode_frame(FrameKind.VOTED, k, NODE, c, frame)] for c in range(3)]
         replies = self._ask(k, _COMMAND, bodies)
         words = np.full((b, 3), OMITTED, dtype=np.int64)
-        for c in range(3):
-            w, ok = decode_frame(replies[c], FrameKind.COMMAND, k, c, NODE, b, 1)
+        for c, r in enumerate(replies):
+            w, ok = decode_frame(r[0] if r else None, FrameKind.COMMAND, k, c, NODE, b, 1)
             words[:, c] = w[:, 0]
             self._omit[:, c] |= ~ok
-        self._up = np.broadcast_to(np.array([ch.up for ch in self._children]), (b, 3)).copy()
+        for ch in self._children:
+            if ch.up and not ch.answered:
+                ch.misses += 1
+                ch.missed += 1
+                if ch.misses >= self.drop_after:
+                    self._drop(ch, k - ch.misses + 1, "hung")
+            elif ch.up:
+                ch.misses = 0
+        answered = np.array([ch.up and ch.answered for ch in self._children])
+        self._up = np.broadcast_to(answered, (b, 3)).copy()
         return words
 
     def up(self) -> BoolArray:
@@ -359,6 +472,7 @@ class ProcessChannels:
 
     def _terminate(self) -> None:
         for ch in self._children:
+            ch.stop_sending()
             if ch.proc.is_alive():
                 ch.proc.kill()
             ch.proc.join(timeout=10.0)
@@ -366,14 +480,22 @@ class ProcessChannels:
 
     def close(self) -> tuple[ChannelProcess, ...]:
         for ch in self._children:
-            if ch.up:
-                try:
-                    ch.conn.send_bytes(_MSG.pack(_STOP, 0))
-                except OSError:
-                    pass
+            if ch.up and ch.late is None:
+                ch.send(_message(_STOP, 0))
         for ch in self._children:
-            ch.proc.join(timeout=self.deadline if ch.up else 0.1)
+            if ch.proc.is_alive():
+                ch.proc.join(timeout=self.deadline if ch.up and ch.late is None else 0.0)
         self._terminate()
+        for ch in self._children:
+            if ch.missed and not self._faulty[ch.c]:
+                warnings.warn(
+                    EngineWarning(
+                        f"channel {ch.c + 1} (no channel fault) missed its {self.deadline} s "
+                        f"deadline in {ch.missed} frames: those frames were omissions; the "
+                        "results are not the batched engine's (raise deadline=)"
+                    ),
+                    stacklevel=3,
+                )
         return tuple(
             ChannelProcess(
                 channel=ch.c + 1,
@@ -381,6 +503,7 @@ class ProcessChannels:
                 exit_code=ch.proc.exitcode,
                 down_at=ch.down_at,
                 reason=ch.reason,
+                missed_frames=ch.missed,
             )
             for ch in self._children
         )

@@ -5,16 +5,17 @@ The engines feed a :class:`Recorder` every frame (the physics' signals, each cha
 which channels are up); nothing is measured inside a step. :class:`MetricsRecorder` gives the
 metrics of :func:`triplex.simulate`, :class:`TraceRecorder` the time traces.
 
-**Plane 1 with three monitors.** Each channel runs its own sensor monitor, so plane 1's
-decisions are the channels' majority: a sensor is flagged (isolated) when at least two channels
-that are up flag (have isolated) it; ``sensor.status`` is the status of the majority (the median
-of three channels that are up, the worse of two, the one of one) and ``sensor.failed_at`` when
-it first was ``FAILED``. What a minority saw is kept too: ``sensor.worst_status`` (the worst
-status a channel that is up reports at the end), ``channel.c.sensor_status`` (channel ``c``'s own
-monitor, -1 if down), ``sensor.c.isolated_by`` (how many channels that are up have isolated
-sensor ``c`` at the end) and ``sensor.disagreement_at`` (the first frame at which the channels
-that are up disagree on which sensors are isolated; an asymmetric fault can do that, and three
-channels cannot agree by comparison alone).
+**Plane 1 with three monitors.** Each channel runs its own sensor monitor, so plane 1's decisions
+are the channels' majority: a sensor is flagged (isolated) when at least two channels that are up
+flag (have isolated) it; ``sensor.status`` is the status of the majority (the median of three
+channels that are up, the worse of two, the one of one, ``FAILED`` with none) and
+``sensor.failed_at`` when it first was ``FAILED``. This is how the recorder reports the plane; in
+the system each channel acts on its own monitor. What a minority saw is kept too:
+``sensor.worst_status`` (the worst status a channel that is up reports at the end),
+``channel.c.sensor_status`` (channel ``c``'s own monitor, -1 if down), ``sensor.c.isolated_by`` (how
+many channels that are up have isolated sensor ``c`` at the end) and ``sensor.disagreement_at`` (the
+first frame at which the channels that are up disagree on which sensors are isolated; an asymmetric
+fault can do that, and three channels cannot agree by comparison alone).
 """
 
 from __future__ import annotations
@@ -126,12 +127,10 @@ class MetricsRecorder:
         t: FloatArray,
         disturbance: Disturbance,
     ) -> None:
-        batch = faults[0].at.shape[0] if faults else None
         self.system = system
         self.faults = faults
         self.t = t
         self.disturbance = disturbance
-        self._batch = batch
         self._n = t.shape[0]
         self._ready = False
 
@@ -194,7 +193,8 @@ class MetricsRecorder:
         status = np.sort(np.where(up, ch.sensor_status, -1), axis=1)
         n_up = up.sum(axis=1)
         major = np.where(n_up == 3, status[:, 1], status[:, 2])  # median of 3, worse of 2
-        self.status["sensor"] = np.maximum(major, 0)
+        major = np.where(n_up == 0, SensorStatus.FAILED, major)  # nobody left to vouch
+        self.status["sensor"] = major
         self._failed("sensor", k, major == SensorStatus.FAILED)
         self.worst_sensor_status = np.maximum(status[:, 2], 0)
         self.channel_sensor_status = np.where(up, ch.sensor_status, -1)
@@ -228,26 +228,8 @@ class MetricsRecorder:
 
     def metrics(self, duration: float) -> dict[str, FloatArray]:
         """The metrics once every frame is recorded."""
-        out = _metrics(
-            self.system,
-            self.faults,
-            self.t,
-            self.ft_raw,
-            self.ft_filt,
-            self.delta,
-            self.first_flag,
-            self.iso_at,
-            self.false_alarms,
-            self.failed_at,
-            self.status,
-            self.disturbance,
-            duration,
-        )
-        dt = self.system.loop.controller.dt
-
-        def when(idx: IntArray) -> FloatArray:
-            return np.asarray(np.where(idx >= 0, idx * dt, np.nan), dtype=np.float64)
-
+        out = self._plane_metrics(duration)
+        when = self._when
         out["system.failsafe_at"] = when(self.system_failsafe_at)
         out["sensor.disagreement_at"] = when(self.disagree_at)
         out["sensor.worst_status"] = self.worst_sensor_status.astype(np.float64)
@@ -261,88 +243,81 @@ class MetricsRecorder:
             out[f"channel.{c + 1}.omitted_frames"] = self.omitted[:, c].astype(np.float64)
         return out
 
-
-def _metrics(
-    system: SystemConfig,
-    faults: tuple[CompiledFault, ...],
-    t: FloatArray,
-    ft_raw: FloatArray,
-    ft_filt: FloatArray,
-    delta: FloatArray,
-    first_flag: dict[str, IntArray],
-    iso_at: dict[str, IntArray],
-    false_alarms: dict[str, IntArray],
-    failed_at: dict[str, IntArray],
-    status: dict[str, IntArray],
-    dist: Disturbance,
-    duration: float,
-) -> dict[str, FloatArray]:
-    cfg = system.loop
-    dt = cfg.controller.dt
-    wb = cfg.controller.omega_b
-    batch = ft_raw.shape[0]
-
-    def when(idx: np.ndarray) -> FloatArray:
+    def _when(self, idx: IntArray) -> FloatArray:
+        """Frame indices to times (s), NaN for -1 (never)."""
+        dt = self.system.loop.controller.dt
         return np.asarray(np.where(idx >= 0, idx * dt, np.nan), dtype=np.float64)
 
-    out: dict[str, FloatArray] = {}
-    for p in PLANES:
-        for c in range(3):
-            out[f"{p}.{c + 1}.detected_at"] = when(first_flag[p][:, c])
-            out[f"{p}.{c + 1}.isolated"] = (iso_at[p][:, c] >= 0).astype(np.float64)
-            out[f"{p}.{c + 1}.isolated_at"] = when(iso_at[p][:, c])
-            out[f"{p}.{c + 1}.false_alarms"] = false_alarms[p][:, c].astype(np.float64)
-        out[f"{p}.status"] = status[p].astype(np.float64)
-        out[f"{p}.failed_at"] = when(failed_at[p])
+    def _plane_metrics(self, duration: float) -> dict[str, FloatArray]:
+        """Per plane and channel, isolation figures, and per fault (see :func:`simulate`)."""
+        system, faults, t, dist = self.system, self.faults, self.t, self.disturbance
+        ft_raw, ft_filt, delta = self.ft_raw, self.ft_filt, self.delta
+        first_flag, iso_at, false_alarms = self.first_flag, self.iso_at, self.false_alarms
+        failed_at, status = self.failed_at, self.status
+        cfg = system.loop
+        dt = cfg.controller.dt
+        wb = cfg.controller.omega_b
+        batch = ft_raw.shape[0]
 
-    # Isolation at omega_b, F_t after the measurement filter (its gain divided out).
-    gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
-    fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
-    fd_amp *= float(dist.level(np.array([duration]))[0])
+        when = self._when
+        out: dict[str, FloatArray] = {}
+        for p in PLANES:
+            for c in range(3):
+                out[f"{p}.{c + 1}.detected_at"] = when(first_flag[p][:, c])
+                out[f"{p}.{c + 1}.isolated"] = (iso_at[p][:, c] >= 0).astype(np.float64)
+                out[f"{p}.{c + 1}.isolated_at"] = when(iso_at[p][:, c])
+                out[f"{p}.{c + 1}.false_alarms"] = false_alarms[p][:, c].astype(np.float64)
+            out[f"{p}.status"] = status[p].astype(np.float64)
+            out[f"{p}.failed_at"] = when(failed_at[p])
 
-    def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
-        """Isolation over per-run windows; NaN where a window is undefined (a fault that never
-        happens in that run) or shorter than two periods."""
-        ok = np.isfinite(t0) & np.isfinite(t1) & (t1 > t0)
-        a0 = np.where(ok, t0, 0.0)
-        a1 = np.where(ok, _whole_periods(a0, np.where(ok, t1, 0.0), wb), 0.0)
-        amp = _windowed_fit(ft_filt, t, wb, a0, a1) / gain
-        if fd_amp <= 0:
-            return np.full(batch, np.nan)
-        with np.errstate(divide="ignore"):
-            db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
-        return np.asarray(np.where(ok, db, np.nan))
+        # Isolation at omega_b, F_t after the measurement filter (its gain divided out).
+        gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
+        fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
+        fd_amp *= float(dist.level(np.array([duration]))[0])
 
-    end = np.full(batch, t[-1] + dt)
-    out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
+        def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
+            """Isolation over per-run windows; NaN where a window is undefined (a fault that never
+            happens in that run) or shorter than two periods."""
+            ok = np.isfinite(t0) & np.isfinite(t1) & (t1 > t0)
+            a0 = np.where(ok, t0, 0.0)
+            a1 = np.where(ok, _whole_periods(a0, np.where(ok, t1, 0.0), wb), 0.0)
+            amp = _windowed_fit(ft_filt, t, wb, a0, a1) / gain
+            if fd_amp <= 0:
+                return np.full(batch, np.nan)
+            with np.errstate(divide="ignore"):
+                db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
+            return np.asarray(np.where(ok, db, np.nan))
 
-    onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in faults]
-    first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
-    absf = np.abs(ft_raw)
-    after_first = t[None, :] >= first[:, None]
-    peak = np.where(after_first, absf, -np.inf).max(axis=1)
-    out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
-    out["peak_displacement_m"] = np.abs(delta).max(axis=1)
+        end = np.full(batch, t[-1] + dt)
+        out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
 
-    for i, (f, label) in enumerate(zip(faults, fault_labels(faults), strict=True)):
-        later = [o for j, o in enumerate(onsets) if j != i]
-        nxt = np.full(batch, np.inf)
-        for o in later:
-            nxt = np.where((o > f.at) & (o < nxt), o, nxt)
-        stop = np.minimum(nxt, end)
-        before = iso(f.at - 0.25, np.minimum(f.at, end))
-        out[f"{label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
-        out[f"{label}.isolation_db_after"] = iso(f.at + 0.3, stop)
-        window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
-        pk = np.where(window, absf, -np.inf).max(axis=1)
-        out[f"{label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
-        if f.plane in PLANES:
-            det = out[f"{f.plane}.{f.channel + 1}.detected_at"]
-        else:  # a channel fault: the first plane that flagged the channel
-            det = np.fmin.reduce([out[f"{p}.{f.channel + 1}.detected_at"] for p in PLANES])
-        # NaN if never detected, or detected before this fault began (by an earlier one)
-        out[f"{label}.detection_delay"] = np.where(det >= f.at, det - f.at, np.nan)
-    return out
+        onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in faults]
+        first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
+        absf = np.abs(ft_raw)
+        after_first = t[None, :] >= first[:, None]
+        peak = np.where(after_first, absf, -np.inf).max(axis=1)
+        out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
+        out["peak_displacement_m"] = np.abs(delta).max(axis=1)
+
+        for i, (f, label) in enumerate(zip(faults, fault_labels(faults), strict=True)):
+            later = [o for j, o in enumerate(onsets) if j != i]
+            nxt = np.full(batch, np.inf)
+            for o in later:
+                nxt = np.where((o > f.at) & (o < nxt), o, nxt)
+            stop = np.minimum(nxt, end)
+            before = iso(f.at - 0.25, np.minimum(f.at, end))
+            out[f"{label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
+            out[f"{label}.isolation_db_after"] = iso(f.at + 0.3, stop)
+            window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
+            pk = np.where(window, absf, -np.inf).max(axis=1)
+            out[f"{label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
+            if f.plane in PLANES:
+                det = out[f"{f.plane}.{f.channel + 1}.detected_at"]
+            else:  # a channel fault: the first plane that flagged the channel
+                det = np.fmin.reduce([out[f"{p}.{f.channel + 1}.detected_at"] for p in PLANES])
+            # NaN if never detected, or detected before this fault began (by an earlier one)
+            out[f"{label}.detection_delay"] = np.where(det >= f.at, det - f.at, np.nan)
+        return out
 
 
 def _windowed_fit(
@@ -350,13 +325,17 @@ def _windowed_fit(
 ) -> FloatArray:
     """Least-squares amplitude of ``omega`` in ``y`` (B, T) over per-run windows ``[t0, t1)``.
 
-    Fits an offset, a cosine and a sine; NaN where the window holds fewer than two periods.
+    Fits an offset, a cosine and a sine; NaN where the samples in the window span fewer than two
+    periods (a window that starts before ``t[0]`` counts only the samples it holds). The per-run
+    windows make this the batched form of :func:`triplex.loop.metrics.fit_harmonics`.
     """
     mask = (t[None, :] >= t0[:, None]) & (t[None, :] < t1[:, None])
     basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=0)  # (3, T)
     gram = np.einsum("it,jt,bt->bij", basis, basis, mask.astype(np.float64))
     rhs = np.einsum("it,bt->bi", basis, np.where(mask, y, 0.0))
-    enough = (t1 - t0) >= 2.0 * (2.0 * math.pi / omega)
+    two = 2.0 * (2.0 * math.pi / omega)
+    held = mask.sum(axis=1) * (t[1] - t[0]) if t.size > 1 else np.zeros(t0.shape)
+    enough = ((t1 - t0) >= two) & (held >= 0.5 * two)
     gram = np.where(enough[:, None, None], gram, np.eye(3))
     coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
     amp = np.hypot(coef[:, 1], coef[:, 2])

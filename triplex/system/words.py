@@ -67,7 +67,9 @@ __all__ = [
     "crc32_rows",
     "decode_frame",
     "encode_frame",
+    "flagged_in_service",
     "garble_frame",
+    "status_word",
 ]
 
 WORD_BITS = 12
@@ -81,6 +83,8 @@ NODE = 3
 
 FLAG_BITS = 6
 """Bits used in the node's status word: miscompare of channel 0-2, then isolated 0-2."""
+
+_ISOLATED_SHIFT = 3
 
 HEADER = struct.Struct("<2sBBBIIH")
 """Frame header: magic, kind, sender, receiver, sequence number, batch size, words per run."""
@@ -111,7 +115,7 @@ def check_words(words: ArrayLike, name: str = "words", bits: int = WORD_BITS) ->
     """
     a = np.asarray(words)
     if a.dtype.kind not in "iu":
-        if a.dtype.kind != "f" or not np.all(a == np.round(a)):
+        if a.dtype.kind != "f" or not np.all(np.isfinite(a)) or not np.all(a == np.round(a)):
             raise WordError(f"{name}: expected integer {bits}-bit words, got dtype {a.dtype}")
     w = a.astype(np.int64)
     top = 2**bits - 1
@@ -124,6 +128,25 @@ def check_words(words: ArrayLike, name: str = "words", bits: int = WORD_BITS) ->
             f"{name}: expected {bits}-bit words (integers 0..{top}), got max {int(w.max())}"
         )
     return w
+
+
+def status_word(flagged: BoolArray, isolated: BoolArray) -> IntArray:
+    """The node's status word ``(B,)`` from its miscompare and isolation flags ``(B, 3)``.
+
+    >>> status_word(np.array([[True, False, False]]), np.array([[False, False, True]])).tolist()
+    [33]
+    """
+    bit = np.left_shift(1, np.arange(3))
+    word = (np.asarray(flagged, dtype=np.int64) * bit).sum(axis=-1)
+    word += (np.asarray(isolated, dtype=np.int64) * (bit << _ISOLATED_SHIFT)).sum(axis=-1)
+    return np.asarray(word, dtype=np.int64)
+
+
+def flagged_in_service(word: IntArray) -> BoolArray:
+    """Channels ``(B, 3)`` the node's status word shows flagged and not isolated."""
+    bit = np.left_shift(1, np.arange(3))
+    w = np.asarray(word, dtype=np.int64)[..., None]
+    return np.asarray(((w & bit) != 0) & ((w & (bit << _ISOLATED_SHIFT)) == 0), dtype=np.bool_)
 
 
 def _crc_table() -> np.ndarray:
@@ -226,6 +249,12 @@ class GainCodec:
 
     ``reference`` (n, 2) are the design ``[K_op, C_op]`` per harmonic; a word codes
     ``x = (g / g_ref - 1) / span`` over ``[-1, 1)`` in offset binary.
+
+    Why relative: a 12-bit word over the full range of a gain would limit the notch (a step of
+    ``1/4096`` of the range leaves a residual transmitted force of order ``LSB * |Delta|``). With
+    ``span = 0.5`` (the default) a word covers +/-50 % of the design gain and one LSB is 0.024 %
+    of it. The identifier cannot be voted outside that window: the words saturate, which also
+    bounds what a runaway processor can command.
 
     >>> c = GainCodec(np.array([[-1.0e5, -800.0]]), span=0.5, bits=12)
     >>> w = c.encode(np.array([[[-1.0e5, -800.0]]]))

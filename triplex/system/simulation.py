@@ -28,9 +28,10 @@ from triplex.errors import ConfigError, ScenarioError, TriplexError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.loop.config import OMEGA_B
 from triplex.system.config import SystemConfig
-from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, ChannelProcess, step_frame
+from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, step_frame
 from triplex.system.node import VotingNode
 from triplex.system.physics import Physics
+from triplex.system.processes import ChannelProcess, ProcessChannels
 from triplex.system.recorders import Frame, MetricsRecorder, Recorder, TraceRecorder, fault_labels
 
 __all__ = ["Simulation", "SimulationError", "SimulationResult", "simulate"]
@@ -49,7 +50,7 @@ class SimulationResult:
     ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
     ``seeds`` and ``faults`` are what was simulated, ``labels`` the faults' metric names;
     ``engine`` the engine that ran it and ``processes`` (process engine) what became of each
-    channel's OS process (:class:`~triplex.system.engines.ChannelProcess`: pid, exit code);
+    channel's OS process (:class:`~triplex.system.processes.ChannelProcess`: pid, exit code);
     ``timing`` the wall time (s) of ``setup`` (building the parts, spawning the processes),
     ``frames`` (the frame loop) and ``metrics``.
     """
@@ -197,8 +198,6 @@ class Simulation:
         self._recorders = (*builtin, *recorders)
         self._bank: ChannelBank
         if engine == "processes":
-            from triplex.system.processes import ProcessChannels
-
             self._bank = ProcessChannels(system, batch, self.faults, deadline=self.deadline)
         else:
             self._bank = BatchedChannels(system, batch, injector)
