@@ -22,7 +22,8 @@ channel (telemetry), never seen by another channel.
 Every message, both ways, is a header (phase, frame index) and length-prefixed parts; a reply
 echoes its request's header, so a late reply is known and discarded.
 
-**Deadlines.** A reply that has not arrived ``deadline`` seconds after the request is an
+**Deadlines.** A reply that has not arrived ``deadline`` seconds (:func:`default_deadline`: 2 s
+plus 0.2 ms per run) after the request is an
 omission for that frame, seen by every receiver. The channel is then late: it is sent nothing
 more until its late reply has come in (waited for at most one deadline, at the start of the next
 frame) and been discarded; a channel that misses ``drop_after`` frames in a row (3) is dropped
@@ -83,6 +84,7 @@ __all__ = [
     "EngineWarning",
     "ProcessChannels",
     "check_process_faults",
+    "default_deadline",
 ]
 
 _HEAD = struct.Struct("<BI")  # phase, frame index
@@ -117,6 +119,18 @@ class ChannelProcess:
     down_at: float | None
     reason: str
     missed_frames: int
+
+
+def default_deadline(batch: int) -> float:
+    """The default deadline (s) of a reply for a batch of ``batch`` runs: 2 s plus 0.2 ms per
+    run. A whole frame of the process engine took 0.081 ms per run at B = 1000 on 2 cores
+    (``benchmarks/bench_engines.py``), so a reply has 2.5x that plus 2 s; a deadline that is
+    too short for the machine shows as an :class:`EngineWarning`.
+
+    >>> default_deadline(1), default_deadline(10_000)
+    (2.0002, 4.0)
+    """
+    return 2.0 + 2e-4 * batch
 
 
 def check_process_faults(faults: Sequence[Fault], batch: int) -> None:
@@ -285,14 +299,14 @@ class ProcessChannels:
         batch: int,
         faults: Sequence[Fault],
         *,
-        deadline: float = 2.0,
+        deadline: float | None = None,
         drop_after: int = 3,
         startup: float = 120.0,
         start_method: str = "spawn",
     ) -> None:
         check_process_faults(faults, batch)
         self.batch = batch
-        self.deadline = float(deadline)
+        self.deadline = default_deadline(batch) if deadline is None else float(deadline)
         self.drop_after = int(drop_after)
         self._dt = system.loop.controller.dt
         self._n_words = 2 * len(system.loop.controller.harmonics)

@@ -31,7 +31,7 @@ from triplex.system.config import SystemConfig
 from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, step_frame
 from triplex.system.node import VotingNode
 from triplex.system.physics import Physics
-from triplex.system.processes import ChannelProcess, ProcessChannels
+from triplex.system.processes import ChannelProcess, ProcessChannels, default_deadline
 from triplex.system.recorders import Frame, MetricsRecorder, Recorder, TraceRecorder, fault_labels
 
 __all__ = ["Simulation", "SimulationError", "SimulationResult", "simulate"]
@@ -162,7 +162,7 @@ class Simulation:
         traces: bool = False,
         *,
         engine: str = "batched",
-        deadline: float = 2.0,
+        deadline: float | None = None,
         recorders: Sequence[Recorder] = (),
     ) -> None:
         if not isinstance(system, SystemConfig):
@@ -170,8 +170,12 @@ class Simulation:
         if engine not in ENGINES:
             raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
         self.duration = check_positive(duration, "duration")
-        self.deadline = check_positive(deadline, "deadline")
         self.seeds = _check_seeds(seeds)
+        self.deadline = (
+            default_deadline(len(self.seeds))
+            if deadline is None
+            else check_positive(deadline, "deadline")
+        )
         self.faults = _check_faults(faults, system)
         for i, r in enumerate(recorders):
             if not callable(getattr(r, "record", None)):
@@ -288,7 +292,7 @@ def simulate(
     traces: bool = False,
     *,
     engine: str = "batched",
-    deadline: float = 2.0,
+    deadline: float | None = None,
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
@@ -298,7 +302,8 @@ def simulate(
 
     ``engine`` is ``"batched"`` (the three channels stacked in this process, the default) or
     ``"processes"`` (three OS processes, one channel each, exchanging framed bytes; ``deadline``
-    (s) is how long a reply may take before the channel is dropped): the same bits either way
+    (s) is how long a reply may take before it is an omission, by default
+    :func:`~triplex.system.processes.default_deadline`): the same bits either way
     (:mod:`triplex.system.engines`). Faults of plane ``channel`` (``kill``, ``hang``, ``garble``)
     act on a whole channel; in the batched engine they are emulated at the ports.
 
