@@ -467,6 +467,28 @@ class TriplexServovalve:
             k=0,
         )
 
+    def reset(self, state: ServovalveState, mask: ArrayLike) -> ServovalveState:
+        """``state`` with the runs where ``mask`` (B,) is true back at rest with all three
+        lanes active (:meth:`initial_state`); the step count goes on."""
+        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        if m.shape[0] != state.y.shape[0]:
+            raise DimensionError(f"mask: expected shape ({state.y.shape[0]},), got {m.shape}")
+        fresh = self.initial_state(state.y.shape[0])
+
+        def pick(new: np.ndarray, old: np.ndarray) -> np.ndarray:
+            return np.where(m.reshape(-1, *([1] * (old.ndim - 1))), new, old)
+
+        return ServovalveState(
+            y=pick(fresh.y, state.y),
+            q=pick(fresh.q, state.q),
+            q_model=pick(fresh.q_model, state.q_model),
+            drift=pick(fresh.drift, state.drift),
+            active=pick(fresh.active, state.active),
+            miscompare_count=pick(fresh.miscompare_count, state.miscompare_count),
+            shut_down_at=pick(fresh.shut_down_at, state.shut_down_at),
+            k=state.k,
+        )
+
     # -- continuous dynamics -------------------------------------------------------------------
 
     def _currents(self, y: FloatArray, u: _StepInputs) -> FloatArray:

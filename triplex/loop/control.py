@@ -176,6 +176,13 @@ class DiscreteController:
         check_int(batch, "batch", 1)
         return np.zeros((batch, self.n_states))
 
+    def reset(self, state: FloatArray, mask: ArrayLike) -> FloatArray:
+        """``state`` with the runs where ``mask`` (B,) is true back at :meth:`initial_state`."""
+        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        if m.shape[0] != state.shape[0]:
+            raise DimensionError(f"mask: expected shape ({state.shape[0]},), got {m.shape}")
+        return np.asarray(np.where(m[:, None], 0.0, state), dtype=np.float64)
+
     def step(
         self, state: FloatArray, delta: FloatArray, gains: FloatArray
     ) -> tuple[FloatArray, FloatArray]:

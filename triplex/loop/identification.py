@@ -203,6 +203,7 @@ class HarmonicDemodulator:
         self._buf: FloatArray = np.zeros((self.window, 0, 0))
         self._sums: FloatArray = np.zeros((0, 0, self._p))
         self._gram: FloatArray = np.zeros((self._p, self._p))
+        self._start: NDArray[np.int64] = np.zeros(0, dtype=np.int64)  # per run, since reset
         self._k = 0
 
     @property
@@ -215,13 +216,28 @@ class HarmonicDemodulator:
         """``(batch, channels)`` of the current state."""
         return (self._buf.shape[1], self._buf.shape[2])
 
-    def reset(self, batch: int, channels: int = 1) -> None:
-        """Forget all samples and size the state for ``batch`` runs of ``channels`` signals."""
+    def reset(
+        self, batch: int | None = None, channels: int = 1, *, mask: ArrayLike | None = None
+    ) -> None:
+        """Forget all samples and size the state for ``batch`` runs of ``channels`` signals;
+        or, with ``mask`` (B,) bool, forget only the samples of those runs: their estimate is
+        NaN until they have ``window`` samples again, while the other runs go on."""
+        if mask is not None:
+            m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            if m.shape[0] != self.shape[0]:
+                raise DimensionError(f"mask: expected shape ({self.shape[0]},), got {m.shape}")
+            self._buf[:, m] = 0.0
+            self._sums[m] = 0.0
+            self._start[m] = self._k
+            return
+        if batch is None:
+            raise ConfigError("batch: expected the number of runs (or mask= to restart some)")
         b = check_int(batch, "batch", 1)
         c = check_int(channels, "channels", 1)
         self._buf = np.zeros((self.window, b, c))
         self._sums = np.zeros((b, c, self._p))
         self._gram = np.zeros((self._p, self._p))
+        self._start = np.zeros(b, dtype=np.int64)
         self._k = 0
 
     def update(self, x: ArrayLike) -> PhasorEstimate:
@@ -271,6 +287,10 @@ class HarmonicDemodulator:
         ab = coef[:, :, off:].reshape(b, c, nh, 2)
         ph = np.asarray(ab[..., 0] - 1j * ab[..., 1], dtype=np.complex128)
         offsets = coef[:, :, 0].copy() if self.fit_offset else np.zeros((b, c))
+        fresh = self._k - self._start < self.window  # runs reset less than a window ago
+        if fresh.any():
+            ph[fresh] = np.nan
+            offsets[fresh] = np.nan
         return PhasorEstimate(phasors=ph, offsets=offsets, ready=True)
 
 
@@ -589,10 +609,33 @@ class OnlineIdentifier:
         return np.asarray(self._g.imag / self._omega, dtype=np.float64)
 
     def reset(
-        self, batch: int, *, k_op: ArrayLike | None = None, c_op: ArrayLike | None = None
+        self,
+        batch: int | None = None,
+        *,
+        k_op: ArrayLike | None = None,
+        c_op: ArrayLike | None = None,
+        mask: ArrayLike | None = None,
     ) -> None:
         """Start afresh for ``batch`` runs, from the configured initial gains or ``k_op``,
-        ``c_op`` of shape ``(B, n)`` (or ``(n,)``, the same for every run)."""
+        ``c_op`` of shape ``(B, n)`` (or ``(n,)``, the same for every run). With ``mask`` (B,)
+        bool, restart only those runs (their gains from ``k_op``, ``c_op`` or the initial ones;
+        they adapt again once their demodulation window has refilled); the others go on."""
+        if mask is not None:
+            m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            if m.shape[0] != self._batch:
+                raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
+            fresh = np.broadcast_to(self.config.initial_gains, self._g.shape).copy()
+            if k_op is not None:
+                fresh.real = self._per_run(k_op, "k_op", self._batch)
+            if c_op is not None:
+                fresh.imag = self._per_run(c_op, "c_op", self._batch) * self._omega
+            self._g = np.where(m[:, None], self._saturate(fresh), self._g)
+            self._ratio[m] = np.nan
+            self._hold[m] = 0
+            self._demod.reset(mask=m)
+            return
+        if batch is None:
+            raise ConfigError("batch: expected the number of runs (or mask= to restart some)")
         b = check_int(batch, "batch", 1)
         n = self.config.n_harmonics
         g = np.broadcast_to(self.config.initial_gains, (b, n)).copy()

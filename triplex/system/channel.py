@@ -51,7 +51,7 @@ import numpy as np
 
 from faults import FaultInjector
 from triplex._arrays import BoolArray, FloatArray, IntArray
-from triplex.errors import ConfigError
+from triplex.errors import ConfigError, DimensionError
 from triplex.loop.closed_loop import identification_config
 from triplex.loop.control import DiscreteController, solve_hdc_gains
 from triplex.loop.identification import OnlineIdentifier
@@ -164,8 +164,10 @@ class Channel:
                 k_op=np.tile(design.k_op, (rows, 1)),
                 c_op=np.tile(design.c_op, (rows, 1)),
             )
+        self._design = design
         self._xc = self._ctrl.initial_state(rows)
         self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
+        self._t0 = np.zeros(rows)  # when each row (re)started
         self._hold_until = np.zeros(rows)
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
         self._failsafe = np.zeros(rows, dtype=np.bool_)
@@ -173,6 +175,28 @@ class Channel:
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
         self._selected = np.zeros(rows)
         self._pair_in_use_alarm = np.zeros(rows, dtype=np.bool_)
+
+    def reset(self, mask: BoolArray, k: int) -> None:
+        """Restart the runs in ``mask`` (B,) from frame ``k`` on, as at the start: every
+        sensor re-admitted, the design gains, the controller at rest, the identification
+        starting again ``identify_after`` after ``k``; the other runs go on."""
+        m = np.asarray(mask, dtype=np.bool_)
+        if m.shape != (self.batch,):
+            raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
+        rows = np.repeat(m, self.n)
+        self._monitor.reset(m if self.share_monitor else rows)
+        if self._ident is not None:
+            d = self._design
+            self._ident.reset(mask=rows, k_op=d.k_op, c_op=d.c_op)
+        self._xc = self._ctrl.reset(self._xc, rows)
+        self._own[rows] = self._design.gains
+        self._t0[rows] = k * self.dt
+        self._hold_until[rows] = 0.0
+        self._event[rows] = False
+        self._failsafe[rows] = False
+        self._invalid_for[rows] = 0
+        self._selected[rows] = 0.0
+        self._pair_in_use_alarm[rows] = False
 
     # -- phase 1 ----------------------------------------------------------------------------
     def sense(self, k: int, delta: FloatArray, noise: FloatArray, fault_noise: FloatArray,
@@ -221,6 +245,7 @@ class Channel:
         self._pair_in_use_alarm = np.asarray((pa & pair_in_use).any(axis=1))
         if self._ident is not None and tk >= self.system.identify_after:
             adapt = (tk >= self._hold_until) & ~self._failsafe
+            adapt &= tk - self._t0 >= self.system.identify_after  # rows restarted by reset()
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
         words = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)

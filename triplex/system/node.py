@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from triplex._arrays import BoolArray, IntArray
+from triplex.errors import DimensionError
 from triplex.processors.parity import isolate
 from triplex.processors.voting import MajorityVoter
 from triplex.system.config import SystemConfig
@@ -47,6 +48,13 @@ class VotingNode:
         self._voter = MajorityVoter(
             system.voter_threshold, system.voter_persistence, bits=system.gain_bits
         )
+
+    def reset(self, mask: BoolArray) -> None:
+        """Forget the isolations and counts of the runs in ``mask`` (B,); the others go on."""
+        m = np.asarray(mask, dtype=np.bool_)
+        if m.shape != (self.batch,):
+            raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
+        self._voter.reset(np.repeat(m, self.n_words))
 
     def step(self, words: IntArray) -> NodeReport:
         """Vote the gain words ``(B, n_words, 3)`` of one frame."""

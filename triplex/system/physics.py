@@ -36,6 +36,7 @@ from triplex.actuators.servovalve import (
     ServovalveState,
     TriplexServovalve,
 )
+from triplex.errors import DimensionError
 from triplex.loop.closed_loop import Disturbance
 from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
@@ -66,7 +67,8 @@ class _Streams:
     """Per-run standard normal streams, drawn in time blocks (one generator per run)."""
 
     def __init__(self, seeds: Sequence[int], width: int, block: int = 512) -> None:
-        kids = [np.random.SeedSequence(int(s)).spawn(2) for s in seeds]
+        self.seeds = tuple(int(s) for s in seeds)
+        kids = [np.random.SeedSequence(s).spawn(2) for s in self.seeds]
         self._gens = [np.random.default_rng(k[0]) for k in kids]
         self._fault_gens = [np.random.default_rng(k[1]) for k in kids]
         self.width = width
@@ -86,6 +88,19 @@ class _Streams:
             self._buf = np.stack([g.standard_normal((n, self.width)) for g in self._gens], 1)
             self._fbuf = np.stack([g.standard_normal((n, self.width)) for g in self._fault_gens], 1)
         return self._buf[i], self._fbuf[i]
+
+    def restart(self, mask: BoolArray, k: int) -> None:
+        """Restart the streams of the runs in ``mask`` so that step ``k`` gets their first
+        draws (a loop over the restarted runs: set-up, as building the generators is)."""
+        i = k - self._k0
+        for b in np.flatnonzero(mask):
+            kids = np.random.SeedSequence(self.seeds[b]).spawn(2)
+            self._gens[b] = np.random.default_rng(kids[0])
+            self._fault_gens[b] = np.random.default_rng(kids[1])
+            n = self._buf.shape[0] - i
+            if 0 <= i and n > 0:
+                self._buf[i:, b] = self._gens[b].standard_normal((n, self.width))
+                self._fbuf[i:, b] = self._fault_gens[b].standard_normal((n, self.width))
 
 
 def plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -131,9 +146,22 @@ class Physics:
         self.x: FloatArray = np.zeros((self.batch, N_STATES))
         self.servo_state: ServovalveState = self._servo.initial_state(self.batch)
         self._flag = np.zeros(self.batch, dtype=np.bool_)
+        self._next = 0  # the next frame
+
+    def reset(self, mask: BoolArray) -> None:
+        """Restart the runs in ``mask`` (B,) at the next frame: plant at rest, servovalve at rest
+        with three lanes, their noise streams from their first draw; the others go on."""
+        m = np.asarray(mask, dtype=np.bool_)
+        if m.shape != (self.batch,):
+            raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
+        self.x[m] = 0.0
+        self.servo_state = self._servo.reset(self.servo_state, m)
+        self._flag = self._flag & ~m
+        self._streams.restart(m, self._next)
 
     def sense(self, k: int) -> PhysicsReport:
         """The signals of frame ``k`` (call once per frame, ``k`` increasing)."""
+        self._next = k + 1
         y = row_matmul(self.x, self._c)  # delta, delta', f_t, f_t filtered, u, x_r, x_f
         noise, fnoise = self._streams.draw(k)
         return PhysicsReport(
