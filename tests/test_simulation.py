@@ -62,3 +62,13 @@ def test_a_simulation_refuses_what_it_cannot_do() -> None:
         sim.step()
     with pytest.raises(ConfigError, match=r"recorders\[0\]: expected an object with record"):
         Simulation(reference_system(), duration=0.01, recorders=[object()])  # type: ignore[list-item]
+
+
+def test_a_fault_in_the_first_frames_gives_no_before_window_and_no_error() -> None:
+    # The 0.25 s before an onset at 10 ms holds 20 samples (less than two periods): NaN, not a
+    # singular fit.
+    r = simulate(reference_system(), [Fault("sensor", 2, "bias", at=0.01, size=5e-5)], 0.5)
+    m = r.run(0)
+    assert np.isnan(m["sensor.2.bias.isolation_db_before"])
+    assert np.isfinite(m["sensor.2.bias.isolation_db_after"])
+    assert m["sensor.2.isolated_at"] == pytest.approx(0.01, abs=5e-3)

@@ -411,6 +411,12 @@ class ProcessChannels:
                 if ch.up:
                     ch.late = (phase, k)
                 ch.answered = False
+            elif got[:2] != (phase, k):  # one request at a time: nothing else can come
+                self._terminate()
+                raise EngineError(
+                    f"channel {ch.c + 1}: reply to phase {got[0]} of frame {got[1]} where "
+                    f"phase {phase} of frame {k} was asked"
+                )
             else:
                 replies[ch.c] = got[2]
         return replies

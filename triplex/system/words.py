@@ -12,6 +12,9 @@ frame           words per run                 from -> to
 ``COMMAND``     1 (the channel's DAC word)    each channel -> every servo lane
 ==============  ============================  ======================================
 
+In the batched engine the words cross as arrays within the call for frame ``k`` (the frame
+index is that call's ``k``); in the process engine as framed bytes that carry it.
+
 The last word of a ``VOTED`` frame is the node's status word (:data:`FLAG_BITS`: bit ``c`` set
 when the node saw a miscompare of channel ``c``'s words, bit ``3 + c`` when it has isolated
 ``c``). The analog signals a channel reads from the physics (its sensor's output, the measured
