@@ -5,7 +5,10 @@
    (one run advanced one 0.5 ms frame) and the ratio processes / batched, from the frame loop's
    wall time as ``SimulationResult.timing`` gives it; the process engine's start-up (spawning
    three interpreters and building their channels) is its set-up time, shown apart.
-2. **A killed channel.** Channel 2's process is killed at 1.0 s in 2.5 s runs (process engine,
+2. **One monitor for three.** The batched engine evaluates one sensor monitor for its three
+   stacked channels (their words are identical without an asymmetric fault) against three,
+   at B = 1000, with the same command words in every frame.
+3. **A killed channel.** Channel 2's process is killed at 1.0 s in 2.5 s runs (process engine,
    checked bit for bit against the batched engine): frames it lost, time from the kill to its
    isolation in each plane, isolation (dB) before and after.
 
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import time
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +64,42 @@ def overhead(batches: tuple[int, ...], duration: float, repeat: int) -> list[dic
             }
         )
     return rows
+
+
+def monitor_sharing(batch: int, duration: float, repeat: int) -> dict[str, float]:
+    """The batched engine with one monitor evaluated for the three channels (the default,
+    their words being identical) against three monitors: seconds per frame, and whether every
+    frame's command words are the same."""
+    from faults import FaultInjector
+    from triplex.loop.closed_loop import Disturbance
+    from triplex.system.engines import BatchedChannels, step_frame
+    from triplex.system.node import VotingNode
+    from triplex.system.physics import Physics
+
+    system = triplex.reference_system()
+    dt = system.loop.controller.dt
+    n = round(duration / dt)
+    times: dict[bool, list[float]] = {True: [], False: []}
+    words: dict[bool, list[np.ndarray]] = {True: [], False: []}
+    for _ in range(repeat):
+        for share in (True, False):
+            inj = FaultInjector([], batch)
+            phys = Physics(system, range(batch), Disturbance.sine(1000.0, 135.72), inj, n)
+            bank = BatchedChannels(system, batch, inj, share_monitor=share)
+            node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
+            t0 = time.perf_counter()
+            out = [step_frame(k, phys, bank, node).commands for k in range(n)]
+            times[share].append(time.perf_counter() - t0)
+            words[share] = out
+    same = all(np.array_equal(a, b) for a, b in zip(words[True], words[False], strict=True))
+    shared, own = statistics.median(times[True]), statistics.median(times[False])
+    return {
+        "batch": batch,
+        "shared_ms_per_frame": 1e3 * shared / n,
+        "own_monitors_ms_per_frame": 1e3 * own / n,
+        "ratio": own / shared,
+        "same_commands": float(same),
+    }
 
 
 def killed_channel(seeds: int, duration: float = 2.5, at: float = 1.0) -> dict[str, float]:
@@ -111,13 +151,20 @@ def main() -> None:
             f"{r['processes_ms_per_frame']:>10.3f} ({pmin:.3f}-{pmax:.3f}) {r['ratio']:>7.2f} "
             f"{r['process_startup_s']:.2f} s"
         )
+    share = monitor_sharing(4 if a.quick else 1000, 0.01 if a.quick else 0.1, repeat)
+    print(
+        f"batched, B = {share['batch']}: one monitor for three {share['shared_ms_per_frame']:.2f} "
+        f"ms per frame, three monitors {share['own_monitors_ms_per_frame']:.2f} "
+        f"({share['ratio']:.2f}x), same command words: {bool(share['same_commands'])}"
+    )
     kill = killed_channel(seeds, duration=1.4 if a.quick else 2.5)
     print(f"channel 2 killed at 1.0 s (medians over {seeds} runs):")
     for k, v in kill.items():
         print(f"  {k:<28} {v:10.3f}")
     a.json.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.json.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"overhead": rows, "killed_channel": kill}, indent=2))
+    result = {"overhead": rows, "monitor_sharing": share, "killed_channel": kill}
+    tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(a.json)
     print(f"wrote {a.json}")
 

@@ -77,8 +77,14 @@ class ChannelBank(Protocol):
 class BatchedChannels:
     """The three channels stacked in one process (``engine="batched"``)."""
 
-    def __init__(self, system: SystemConfig, batch: int, injector: FaultInjector) -> None:
-        self.channel = Channel(system, batch, injector, ids=(0, 1, 2))
+    def __init__(
+        self,
+        system: SystemConfig,
+        batch: int,
+        injector: FaultInjector,
+        share_monitor: bool | None = None,
+    ) -> None:
+        self.channel = Channel(system, batch, injector, ids=(0, 1, 2), share_monitor=share_monitor)
         self._injector = injector
         self._dt = system.loop.controller.dt
         self._up = np.ones((batch, 3), dtype=np.bool_)

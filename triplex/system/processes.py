@@ -91,6 +91,7 @@ _HEAD = struct.Struct("<BI")  # phase, frame index
 _LEN = struct.Struct("<I")
 _SENSE, _PROCESS, _COMMAND, _STOP, _READY, _ERROR = range(1, 7)
 _REPORT_WIDTH = sum(w for _, w in ChannelReport.fields())
+_DIRECT_BYTES = 8192  # the smallest socket buffer of the supported OSes
 
 
 class EngineError(TriplexError, RuntimeError):
@@ -254,9 +255,13 @@ class _Child:
         self.c = c
         self.proc = proc
         self.conn = conn
-        # Requests go out through a thread of their own: a child that stopped reading cannot
-        # block the parent on a full pipe; it just misses its deadline.
+        # A request larger than a pipe's buffer goes out through a thread of its own, so that a
+        # child that stopped reading cannot block the parent on a full pipe (it just misses its
+        # deadline). A smaller one is written at once: the pipe is empty when a request is
+        # sent (the child read the previous one before it replied), so it cannot block.
         self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._queued = 0  # requests handed to the thread and not yet written
+        self._lock = threading.Lock()
         self._sender = threading.Thread(target=self._send_loop, daemon=True)
         self._sender.start()
         self.up = True  # not dropped
@@ -268,7 +273,17 @@ class _Child:
         self.reason = "ok"
 
     def send(self, msg: bytes) -> None:
-        self._outbox.put(msg)
+        with self._lock:
+            direct = len(msg) <= _DIRECT_BYTES and self._queued == 0
+            if not direct:
+                self._queued += 1
+        if not direct:
+            self._outbox.put(msg)
+            return
+        try:
+            self.conn.send_bytes(msg)
+        except OSError:  # the process is gone: its pipe's EOF drops it
+            pass
 
     def _send_loop(self) -> None:
         while (msg := self._outbox.get()) is not None:
@@ -276,6 +291,9 @@ class _Child:
                 self.conn.send_bytes(msg)
             except OSError:  # the process is gone: its pipe's EOF drops it
                 return
+            finally:
+                with self._lock:
+                    self._queued -= 1
 
     def stop_sending(self) -> None:
         self._outbox.put(None)
