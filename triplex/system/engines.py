@@ -61,8 +61,9 @@ class ChannelBank(Protocol):
         """Phase 2: the gain words ``(B, n_words, 3)`` as the node receives them, and the
         channels' reports ``(B, 3, ...)``."""
 
-    def command(self, k: int, frame: IntArray) -> IntArray:
-        """Phase 3: the command words ``(B, 3)`` as the servo lanes receive them."""
+    def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
+        """Phase 3: the command words ``(B, 3)`` as the servo lanes receive them, and which of
+        them did not arrive."""
 
     def up(self) -> BoolArray:
         """Channels ``(B, 3)`` that were up in the frame just run."""
@@ -108,10 +109,10 @@ class BatchedChannels:
         words = check_words(words, "gain words", self._gain_bits)
         return np.where(self._omit[:, None, :], OMITTED, words), report
 
-    def command(self, k: int, frame: IntArray) -> IntArray:
+    def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         frame = check_words(frame, "voted frame")
         words = check_words(self.channel.command(k, frame), "command words")
-        return np.where(self._omit, OMITTED, words)
+        return np.where(self._omit, OMITTED, words), self._omit
 
     def up(self) -> BoolArray:
         return self._up
@@ -135,9 +136,9 @@ def step_frame(
     bank.sense(k, ph)
     gain_words, reports = bank.process(k, ph)
     node_out = node.step(gain_words)
-    command_words = bank.command(k, node_out.frame)
+    command_words, missing = bank.command(k, node_out.frame)
     omitted = bank.omitted()
-    servo = physics.actuate(k, command_words, omitted)
+    servo = physics.actuate(k, command_words, missing)
     frame = Frame(
         k=k,
         physics=ph,

@@ -481,14 +481,16 @@ class ProcessChannels:
             packed[:, c, :] = np.frombuffer(r[1], dtype=np.int8).reshape(b, _REPORT_WIDTH)
         return words, ChannelReport.unpack(packed)
 
-    def command(self, k: int, frame: IntArray) -> IntArray:
+    def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         b = self.batch
         bodies = [[encode_frame(FrameKind.VOTED, k, NODE, c, frame)] for c in range(3)]
         replies = self._ask(k, _COMMAND, bodies)
         words = np.full((b, 3), OMITTED, dtype=np.int64)
+        missing = np.zeros((b, 3), dtype=np.bool_)
         for c, r in enumerate(replies):
             w, ok = decode_frame(r[0] if r else None, FrameKind.COMMAND, k, c, NODE, b, 1)
             words[:, c] = w[:, 0]
+            missing[:, c] = ~ok
             self._omit[:, c] |= ~ok
         for ch in self._children:
             if ch.up and not ch.answered:
@@ -500,7 +502,7 @@ class ProcessChannels:
                 ch.misses = 0
         answered = np.array([ch.up and ch.answered for ch in self._children])
         self._up = np.broadcast_to(answered, (b, 3)).copy()
-        return words
+        return words, missing
 
     def up(self) -> BoolArray:
         return self._up
