@@ -150,6 +150,17 @@ def test_a_hung_channel_costs_a_deadline_per_frame_until_dropped() -> None:
     assert 3 * deadline <= procs.timing["frames"] < 3 * deadline + 30.0
 
 
+def test_a_channel_that_hangs_in_the_last_frame_is_reported_hung() -> None:
+    r = simulate(
+        SYSTEM, [Fault("channel", 3, "hang", at=0.0095)], duration=0.01, engine="processes",
+        deadline=0.3,
+    )  # fmt: skip
+    three = r.processes[2]
+    assert (three.reason, three.missed_frames, three.exit_code) == ("hung", 1, -9)
+    assert three.down_at == pytest.approx(0.0095, abs=DT / 2)
+    assert r.metrics["channel.3.down_at"][0] == pytest.approx(0.0095, abs=DT / 2)
+
+
 def _forked(monkeypatch: pytest.MonkeyPatch) -> None:
     """Run the process engine's children with ``fork`` so that they inherit a monkeypatch of
     :class:`Channel` (the children are then this test's code, which ``spawn`` cannot show)."""
@@ -245,6 +256,12 @@ def test_a_killed_channel_is_isolated_in_every_plane_and_the_others_carry_on(
     )
     assert m[f"channel.{c}.down_at"] == at
     assert m[f"channel.{c}.omitted_frames"] == round((2.0 - at) / DT)
+    # The planes' response to the channel fault is not a false alarm, in any plane.
+    assert all(
+        m[f"{p}.{o}.false_alarms"] == 0
+        for p in ("sensor", "controller", "actuator")
+        for o in (1, 2, 3)
+    )
     others = [o for o in (1, 2, 3) if o != c]
     assert all(
         m[f"{p}.{o}.isolated"] == 0 for p in ("sensor", "controller", "actuator") for o in others
@@ -279,6 +296,7 @@ def test_a_garbled_burst_is_isolated_by_the_voter_from_its_persistence_on(
     assert m["controller.1.isolated"] == float(voter_isolates)
     assert m["actuator.1.isolated"] == 0.0
     assert np.isnan(m["channel.1.down_at"])
+    assert m["sensor.1.false_alarms"] == 0 and m["controller.1.false_alarms"] == 0
 
 
 @pytest.mark.parametrize(

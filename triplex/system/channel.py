@@ -167,7 +167,7 @@ class Channel:
         self._design = design
         self._xc = self._ctrl.initial_state(rows)
         self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
-        self._t0 = np.zeros(rows)  # when each row (re)started
+        self._k0 = np.zeros(rows, dtype=np.int64)  # the frame each row (re)started at
         self._hold_until = np.zeros(rows)
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
         self._failsafe = np.zeros(rows, dtype=np.bool_)
@@ -190,7 +190,7 @@ class Channel:
             self._ident.reset(mask=rows, k_op=d.k_op, c_op=d.c_op)
         self._xc = self._ctrl.reset(self._xc, rows)
         self._own[rows] = self._design.gains
-        self._t0[rows] = k * self.dt
+        self._k0[rows] = k
         self._hold_until[rows] = 0.0
         self._event[rows] = False
         self._failsafe[rows] = False
@@ -245,7 +245,8 @@ class Channel:
         self._pair_in_use_alarm = np.asarray((pa & pair_in_use).any(axis=1))
         if self._ident is not None and tk >= self.system.identify_after:
             adapt = (tk >= self._hold_until) & ~self._failsafe
-            adapt &= tk - self._t0 >= self.system.identify_after  # rows restarted by reset()
+            # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
+            adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
         words = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)

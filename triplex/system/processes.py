@@ -22,19 +22,19 @@ channel (telemetry), never seen by another channel.
 Every message, both ways, is a header (phase, frame index) and length-prefixed parts; a reply
 echoes its request's header, so a late reply is known and discarded.
 
-**Deadlines.** A reply that has not arrived ``deadline`` seconds (:func:`default_deadline`: 2 s
-plus 0.2 ms per run) after the request is an
-omission for that frame, seen by every receiver. The channel is then late: it is sent nothing
-more until its late reply has come in (waited for at most one deadline, at the start of the next
-frame) and been discarded; a channel that misses ``drop_after`` frames in a row (3) is dropped
-(``hung``) and its process killed. A dead or hung channel therefore costs at most one deadline
-per frame, then nothing. A closed pipe (the process died) drops
-it at once (``exited``; ``killed`` when a ``kill`` fault sent the SIGKILL). The other two carry
-on; the ordinary monitors isolate the dropped channel in every plane (its sensor and gain words
-read ``0x000``; its servo lane, with no command word, is shut down by the lane monitor). A
-channel without a channel fault that missed a deadline is reported with an
-:class:`EngineWarning`: its omissions came from the machine, not from the fault list, and the
-run is no longer the batched engine's.
+**Deadlines.** A reply that has not arrived ``deadline`` seconds (:func:`default_deadline`: 2 s plus
+0.2 ms per run) after the request is an omission for that frame, seen by every receiver. The channel
+is then late: it is sent nothing more until its late reply has come in (waited for at most one
+deadline, at the start of the next frame) and been discarded; a channel that misses ``drop_after``
+frames in a row (3) is dropped (``hung``) and its process killed. A dead or hung channel therefore
+costs at most one deadline per frame (each late channel its own), then nothing. The parent reads
+every pipe in a thread of its own (and writes large requests in another), so a child stopped in the
+middle of a message cannot block it. A closed pipe (the process died) drops it at once (``exited``;
+``killed`` when a ``kill`` fault sent the SIGKILL). The other two carry on; the ordinary monitors
+isolate the dropped channel in every plane (its sensor and gain words read ``0x000``; its servo
+lane, with no command word, is shut down by the lane monitor). A channel without a channel fault
+that missed a deadline is reported, when the run ends, with an :class:`EngineWarning`: its omissions
+came from the machine, not from the fault list, and the run is no longer the batched engine's.
 
 **Process faults** act on the whole process, so their ``at`` must be the same in every run of
 the batch: ``kill`` (the parent kills the process, SIGKILL on POSIX, before the first frame at
@@ -272,6 +272,32 @@ class _Child:
         self.down_at: float | None = None
         self.reason = "ok"
 
+    def start_reading(self) -> None:
+        """Read the child's messages in a thread of its own: a message that stops halfway
+        (a child stopped mid-write) cannot block the parent past its deadline."""
+        self._inbox: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+        self._reader = threading.Thread(target=self._read_loop, daemon=True)
+        self._reader.start()
+
+    def _read_loop(self) -> None:
+        while True:
+            try:
+                msg = self.conn.recv_bytes()
+            except Exception:  # EOF, or the pipe closed under it: the child is gone
+                self._inbox.put(b"")
+                return
+            self._inbox.put(msg)
+
+    def receive(self, timeout: float) -> bytes | None:
+        """The next whole message within ``timeout`` s; ``b""`` once the child is gone (its pipe
+        closed); None if nothing came in time."""
+        try:
+            if timeout <= 0.0:
+                return self._inbox.get(block=False)
+            return self._inbox.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
     def send(self, msg: bytes) -> None:
         with self._lock:
             direct = len(msg) <= _DIRECT_BYTES and self._queued == 0
@@ -289,7 +315,7 @@ class _Child:
         while (msg := self._outbox.get()) is not None:
             try:
                 self.conn.send_bytes(msg)
-            except OSError:  # the process is gone: its pipe's EOF drops it
+            except Exception:  # the process or the pipe is gone: its EOF drops it
                 return
             finally:
                 with self._lock:
@@ -297,6 +323,13 @@ class _Child:
 
     def stop_sending(self) -> None:
         self._outbox.put(None)
+
+    def join_threads(self) -> None:
+        """Wait for the sender and reader to end (the child is dead: its pipe has closed)."""
+        self._sender.join(timeout=10.0)
+        reader = getattr(self, "_reader", None)
+        if reader is not None:
+            reader.join(timeout=10.0)
 
 
 def _raise_child_error(ch: _Child, parts: list[bytes], when: str) -> None:
@@ -335,6 +368,7 @@ class ProcessChannels:
         self._omit = np.zeros((batch, 3), dtype=np.bool_)
         self._frames: list[list[bytes | None]] = [[None] * 3 for _ in range(3)]
         self._k = 0
+        self._last = 0  # the last frame run
         self._children: list[_Child] = []
         ctx: Any = mp.get_context(start_method)
         args = _fault_args(faults)
@@ -352,6 +386,7 @@ class ProcessChannels:
                 child.close()
             for ch in self._children:
                 self._expect_ready(ch, startup)
+                ch.start_reading()
         except BaseException:
             self._terminate()
             raise
@@ -384,11 +419,10 @@ class ProcessChannels:
     def _receive(self, ch: _Child, timeout: float) -> tuple[int, int, list[bytes]] | None:
         """The child's next message within ``timeout``, None if none came; drops a channel
         whose pipe closed, raises a channel's error."""
-        try:
-            if not ch.conn.poll(timeout):
-                return None
-            msg = ch.conn.recv_bytes()
-        except (EOFError, OSError):
+        msg = ch.receive(timeout)
+        if msg is None:
+            return None
+        if not msg:
             self._drop(ch, self._k, "exited")
             return None
         phase, k, parts = _parts(msg)
@@ -401,7 +435,7 @@ class ProcessChannels:
         """Send each channel that is up and not late its request; collect the replies within
         the deadline. A channel whose reply does not come in time is late: at the first phase
         of the next frame its late reply is waited for (one deadline at most) and discarded;
-        until it has come, the channel is sent nothing. A channel thus costs at most one
+        until it has come, the channel is sent nothing. A late channel thus costs at most one
         deadline per frame."""
         self._k = k
         pending = []
@@ -500,6 +534,7 @@ class ProcessChannels:
                     self._drop(ch, k - ch.misses + 1, "hung")
             elif ch.up:
                 ch.misses = 0
+        self._last = k
         answered = np.array([ch.up and ch.answered for ch in self._children])
         self._up = np.broadcast_to(answered, (b, 3)).copy()
         return words, missing
@@ -516,9 +551,13 @@ class ProcessChannels:
             if ch.proc.is_alive():
                 ch.proc.kill()
             ch.proc.join(timeout=10.0)
+            ch.join_threads()
             ch.conn.close()
 
     def close(self) -> tuple[ChannelProcess, ...]:
+        for ch in self._children:  # still missing at the end: hung, from its first miss
+            if ch.up and ch.misses:
+                self._drop(ch, self._last - ch.misses + 1, "hung")
         for ch in self._children:
             if ch.up and ch.late is None:
                 ch.send(_message(_STOP, 0))

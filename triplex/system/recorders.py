@@ -144,10 +144,9 @@ class MetricsRecorder:
         self.status = {p: np.zeros(batch, dtype=np.int64) for p in PLANES}
         self.onset = {p: np.full((batch, 3), np.inf) for p in PLANES}
         for f in self.faults:
-            if f.plane in self.onset:
-                self.onset[f.plane][:, f.channel] = np.minimum(
-                    self.onset[f.plane][:, f.channel], f.at
-                )
+            # A channel fault (kill, hang, garble) is a fault of that channel in every plane.
+            for p in PLANES if f.plane == "channel" else (f.plane,):
+                self.onset[p][:, f.channel] = np.minimum(self.onset[p][:, f.channel], f.at)
         self.ft_raw = np.empty((batch, n))
         self.ft_filt = np.empty((batch, n))
         self.delta = np.empty((batch, n))
@@ -196,7 +195,7 @@ class MetricsRecorder:
         major = np.where(n_up == 0, SensorStatus.FAILED, major)  # nobody left to vouch
         self.status["sensor"] = major
         self._failed("sensor", k, major == SensorStatus.FAILED)
-        self.worst_sensor_status = np.maximum(status[:, 2], 0)
+        self.worst_sensor_status = np.where(n_up == 0, SensorStatus.FAILED, status[:, 2])
         self.channel_sensor_status = np.where(up, ch.sensor_status, -1)
         self.isolated_by = (ch.sensor_isolated & up3).sum(axis=1)
         iso_up = np.where(up3, ch.sensor_isolated, False)
