@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from triplex._kernels import row_matmul as _row_matmul
 from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
 
 FloatArray = NDArray[np.float64]
@@ -92,10 +93,10 @@ def row_matmul(x: FloatArray, m: FloatArray) -> FloatArray:
 
     BLAS picks different kernels (and summation orders) for different batch sizes, so
     ``x @ m.T`` of one run can differ in the last bits from the same run inside a batch. This
-    product sums each row in the same order whatever ``B`` is: a run gives bit-identical numbers
-    alone or in a batch. For the small matrices of a step function it costs little.
+    product (a compiled kernel, :mod:`triplex._kernels`) sums each row in the same order
+    whatever ``B`` is: a run gives bit-identical numbers alone or in a batch.
     """
-    return np.asarray((x[:, None, :] * m[None, :, :]).sum(axis=-1), dtype=np.float64)
+    return np.asarray(_row_matmul(x, m), dtype=np.float64)
 
 
 def row_dot(x: FloatArray, v: FloatArray) -> FloatArray:

@@ -65,6 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex.actuators._servovalve_kernels import rk4_substeps
 from triplex.errors import ConfigError, DimensionError, ScenarioError
 from triplex.midvalue import mid_value_select
 
@@ -580,20 +581,12 @@ class TriplexServovalve:
         drift = state.drift + f.drift_rate * cfg.dt
         u = self._inputs(c, f, drift, state.active)
 
-        h = cfg.dt / cfg.substeps
-        y, q, qm = state.y, state.q, state.q_model
-        y_sub = np.empty((batch, cfg.substeps))
-        for j in range(cfg.substeps):
-            y_start = y
-            k1 = self._rates(y, q, qm, u)
-            k2 = self._rates(y + 0.5 * h * k1[0], q + 0.5 * h * k1[1], qm + 0.5 * h * k1[2], u)
-            k3 = self._rates(y + 0.5 * h * k2[0], q + 0.5 * h * k2[1], qm + 0.5 * h * k2[2], u)
-            k4 = self._rates(y + h * k3[0], q + h * k3[1], qm + h * k3[2], u)
-            y = y + (h / 6.0) * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-            q = q + (h / 6.0) * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-            qm = qm + (h / 6.0) * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-            # Mean force over the substep (Simpson: RK4's k's give the slopes at both ends).
-            y_sub[:, j] = 0.5 * (y_start + y) + (h / 12.0) * (k1[0] - k4[0])
+        y, q, qm, y_sub = rk4_substeps(
+            *(np.ascontiguousarray(a, dtype=np.float64) for a in (state.y, state.q, state.q_model)),
+            *(np.ascontiguousarray(a) for a in (u.c_lane, u.c_mid, u.gain, u.model_gain,
+              u.offset, u.forced, u.forced_value, u.effective, u.bypass)),
+            cfg.i_max, cfg.tau_v, cfg.tau, cfg.k_q, cfg.dt / cfg.substeps, cfg.substeps,
+        )  # fmt: skip
         current = self._currents(y, u)
         if cfg.tau_v == 0.0:
             q, qm = current, self._model_current(y, u)

@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
 from triplex.errors import ConfigError, DimensionError, ThresholdError
+from triplex.sensors._glrt_kernels import mean_glr_step, variance_glr_step
 
 __all__ = [
     "GLRDetector",
@@ -244,6 +245,13 @@ class GLRDetector(_Streaming):
         # Pseudo-inverse: at young ages fewer than p directions are identifiable and the GLR
         # maximises the likelihood over the others (l is then chi-square with rank(C(a)) dof).
         self._cinv = np.linalg.pinv(self._info, rcond=_RCOND, hermitian=True)
+        # The kernel's tables, reversed over age and candidate-major (see _glrt_kernels).
+        self._gvr = np.ascontiguousarray(self._gv[::-1].transpose(2, 1, 0))  # (m, p, W)
+        self._cir = np.ascontiguousarray(self._cinv[::-1].transpose(1, 2, 0))  # (p, p, W)
+        self._identr = np.ascontiguousarray(self._identifiable[::-1])
+        iu = np.triu_indices(self.dof)
+        twice = np.where(iu[0] == iu[1], 1.0, 2.0)[:, None]
+        self._ctr = np.ascontiguousarray(self._cir[iu] * twice)  # (p (p + 1) / 2, W)
         self._init_state()
 
     @property
@@ -283,38 +291,27 @@ class GLRDetector(_Streaming):
 
     def _allocate(self, b: int) -> None:
         super()._allocate(b)
-        self._d = np.zeros((b, self.window, self.dof))
+        self._d = np.zeros((b, self.dof, self.window))  # component-major ring (_glrt_kernels)
+        self._out = (np.empty(b), np.empty(b, dtype=np.int64), np.empty((b, self.dof)))
 
     def update(self, e: ArrayLike) -> GLRResult:
         """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result."""
-        ea = self._inputs(e)
-        b, w, k = ea.shape[0], self.window, self._k
-        d = self._d
-        d[:, k % w, :] = 0.0  # slot of the new candidate theta = k (drops theta = k - W)
-        ages = (k - np.arange(w)) % w  # age of the candidate held in each slot
-        gv = self._gv[ages]
-        if self.dim == 1:
-            d += gv[None, :, :, 0] * ea[:, None, :]
-        else:
-            d += np.einsum("wpm,bm->bwp", gv, ea)
-        ci = self._cinv[ages]
-        if self.dof == 1:
-            nu = d * ci[None, :, :, 0]
-            stat = d[..., 0] * nu[..., 0]
-        else:
-            # Batched GEMM over the window (C^-1 is symmetric): about 2x faster than einsum.
-            nu = np.matmul(d.transpose(1, 0, 2), ci).transpose(1, 0, 2)
-            stat = (d * nu).sum(axis=-1)
-        valid = self._identifiable[ages][None, :] & (ages[None, :] <= (k - self._start)[:, None])
-        stat = np.where(valid, stat, -np.inf)
-        best = np.argmax(stat, axis=1)
-        rows = np.arange(b)
-        l_hat = stat[rows, best]
-        any_valid = np.isfinite(l_hat)
-        l_hat = np.where(any_valid, l_hat, 0.0)
-        theta = np.where(any_valid, k - ages[best], -1).astype(np.int64)
-        nu_hat = np.where(any_valid[:, None], nu[rows, best], 0.0)
-        return self._latch(l_hat, theta, nu_hat)
+        ea = np.ascontiguousarray(self._inputs(e))
+        stat, theta, nu = (np.empty_like(a) for a in self._out)
+        mean_glr_step(
+            self._d,
+            ea,
+            self._gvr,
+            self._cir,
+            self._ctr,
+            self._identr,
+            self._start,
+            self._k,
+            stat,
+            theta,
+            nu,
+        )
+        return self._latch(stat, theta, nu)
 
 
 class VarianceGLRDetector(_Streaming):
@@ -356,23 +353,11 @@ class VarianceGLRDetector(_Streaming):
 
     def update(self, e: ArrayLike) -> GLRResult:
         """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result."""
-        ea = self._inputs(e)
-        b, w, k = ea.shape[0], self.window, self._k
-        q = np.einsum("bi,ij,bj->b", ea, self._vinv, ea)
-        self._s[:, k % w] = 0.0
-        self._s += q[:, None]
-        ages = (k - np.arange(w)) % w
-        n = (self.dim * (ages + 1)).astype(np.float64)
-        lam = self._s / n[None, :]
-        with np.errstate(divide="ignore"):
-            stat = np.where(lam > 1.0, n * (lam - 1.0 - np.log(np.maximum(lam, 1.0))), 0.0)
-        valid = ages[None, :] <= (k - self._start)[:, None]
-        stat = np.where(valid, stat, -np.inf)
-        best = np.argmax(stat, axis=1)
-        rows = np.arange(b)
-        l_hat = stat[rows, best]
-        theta = (k - ages[best]).astype(np.int64)
-        return self._latch(l_hat, theta, lam[rows, best][:, None])
+        ea = np.ascontiguousarray(self._inputs(e))
+        b = ea.shape[0]
+        stat, theta, lam = np.empty(b), np.empty(b, dtype=np.int64), np.empty(b)
+        variance_glr_step(self._s, ea, self._vinv, self._start, self._k, stat, theta, lam)
+        return self._latch(stat, theta, lam[:, None])
 
 
 def glr_threshold(false_alarm: float, dof: int = 1) -> float:

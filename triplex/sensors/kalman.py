@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from triplex._arrays import FloatArray, as_array, check_int
 from triplex.errors import ConfigError, DimensionError
+from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
 
 __all__ = ["KalmanFilter", "KalmanPrediction", "KalmanUpdate", "SteadyState", "steady_state_filter"]
 
@@ -160,11 +161,16 @@ class KalmanFilter:
             rows = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
             if rows.shape[0] != self.batch:
                 raise DimensionError(f"mask: expected shape ({self.batch},), got {rows.shape}")
+            # new arrays, not writes into old ones: a step's results stay as they were
             for name, start in (("x", self._x0), ("P", self._P0)):
                 for attr in (name, f"{name}_prior", f"{name}_post"):
-                    getattr(self, attr)[rows] = start[rows]
+                    a = getattr(self, attr).copy()
+                    a[rows] = start[rows]
+                    setattr(self, attr, a)
             for attr in ("y", "S", "SI", "K", "log_likelihood"):
-                getattr(self, attr)[rows] = 0.0
+                a = getattr(self, attr).copy()
+                a[rows] = 0.0
+                setattr(self, attr, a)
             return
         b, n, m = self.batch, self.dim_x, self.dim_z
         self.x: FloatArray = self._x0.copy()
@@ -181,51 +187,49 @@ class KalmanFilter:
 
     def predict(self, u: ArrayLike | None = None) -> KalmanPrediction:
         """Propagate: ``x = F x + Bu u``, ``P = F P F' + Q``. ``u`` is (p,) or (B, p)."""
-        x = (self.F @ self.x[..., None])[..., 0]
         if u is not None:
             if self.Bu is None:
                 raise ConfigError("u: the filter was built without a control matrix Bu")
             ua = as_array(u, "u", last=self.Bu.shape[-1])
-            x = x + (self.Bu @ np.broadcast_to(ua, (self.batch, ua.shape[-1]))[..., None])[..., 0]
-        self.x = np.asarray(x, dtype=np.float64)
-        self.P = self.F @ self.P @ _t(self.F) + self.Q
-        self.x_prior = self.x.copy()
-        self.P_prior = self.P.copy()
-        return KalmanPrediction(self.x.copy(), self.P.copy())
+            bu = _lead(self.Bu)
+            uu = np.ascontiguousarray(ua.reshape(-1, ua.shape[-1]))
+        else:
+            bu = np.zeros((1, self.dim_x, 0))
+            uu = np.zeros((1, 0))
+        self.x, self.P = kalman_predict(
+            _c(self.x), _c(self.P), _lead(self.F), _lead(self.Q), bu, uu
+        )
+        self.x_prior = self.x
+        self.P_prior = self.P
+        return KalmanPrediction(self.x, self.P)
 
     def update(self, z: ArrayLike) -> KalmanUpdate:
-        """Correct with measurements ``z`` of shape (B, m) (or (B,) when m == 1)."""
+        """Correct with measurements ``z`` of shape (B, m) (or (B,) when m == 1).
+
+        The arrays of the result are the filter's new ``x``, ``P``, ``y``, ... themselves (no
+        copies): every step replaces them with new arrays and never writes into old ones."""
         za = as_array(z, "z")
         if za.ndim == 1 and self.dim_z == 1:
             za = za[:, None]
         if za.shape != (self.batch, self.dim_z):
             raise DimensionError(f"z: expected shape ({self.batch}, {self.dim_z}), got {za.shape}")
-        y = za - (self.H @ self.x[..., None])[..., 0]
-        pht = self.P @ _t(self.H)
-        s = self.H @ pht + self.R
-        si = np.linalg.inv(s)
-        k = pht @ si
-        self.x = self.x + (k @ y[..., None])[..., 0]
-        i_kh = self._eye - k @ self.H
-        self.P = i_kh @ self.P @ _t(i_kh) + k @ self.R @ _t(k)
-        self.x_post = self.x.copy()
-        self.P_post = self.P.copy()
-        self.y = y
-        self.S = np.broadcast_to(s, (self.batch, self.dim_z, self.dim_z)).copy()
-        self.SI = np.broadcast_to(si, self.S.shape).copy()
-        self.K = np.broadcast_to(k, (self.batch, self.dim_x, self.dim_z)).copy()
-        _, logdet = np.linalg.slogdet(self.S)
-        maha = np.einsum("bi,bij,bj->b", y, self.SI, y)
-        self.log_likelihood = -0.5 * (maha + logdet + self.dim_z * np.log(2.0 * np.pi))
-        return KalmanUpdate(
-            self.x.copy(),
-            self.P.copy(),
-            self.y.copy(),
-            self.S.copy(),
-            self.SI.copy(),
-            self.K.copy(),
-            self.log_likelihood.copy(),
-        )
+        try:
+            out = kalman_update(_c(self.x), _c(self.P), _c(za), _lead(self.H), _lead(self.R))
+        except ValueError as e:
+            raise ConfigError(f"R, P: {e}") from None
+        self.x, self.P, self.y, self.S, self.SI, self.K, self.log_likelihood = out
+        self.x_post = self.x
+        self.P_post = self.P
+        return KalmanUpdate(*out)
+
+
+def _c(a: FloatArray) -> FloatArray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _lead(a: FloatArray) -> FloatArray:
+    """A model matrix with its leading axis: 1 (shared by every run) or B (per run)."""
+    return _c(a if a.ndim == 3 else a[None])
 
 
 def steady_state_filter(F: ArrayLike, H: ArrayLike, Q: ArrayLike, R: ArrayLike) -> SteadyState:

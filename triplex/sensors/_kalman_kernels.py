@@ -1,0 +1,185 @@
+"""Compiled kernels of :class:`~triplex.sensors.kalman.KalmanFilter` (numba): one ``predict``
+and one ``update`` for a batch of filters, row by row (the same bits alone or in a batch; no
+``fastmath``).
+
+Model matrices arrive with a leading axis of 1 (shared by every run) or ``B`` (per run). The
+update is filterpy's: ``y = z - H x``, ``S = H P H' + R``, ``K = P H' S^-1``, ``x += K y`` and the
+Joseph form ``P = (I - K H) P (I - K H)' + K R K'``. ``S^-1`` and ``log det S`` come from a
+Cholesky factor of ``S`` (symmetric positive definite), where numpy's ``inv`` and ``slogdet`` use
+LU: the two agree to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["kalman_predict", "kalman_update"]
+
+
+@numba.njit(cache=True, nogil=True)
+def kalman_predict(
+    x: np.ndarray, p: np.ndarray, f: np.ndarray, q: np.ndarray, bu: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``x = F x + Bu u`` (``Bu`` (1 or B, n, k), ``u`` (1 or B, k); ``k = 0`` for none) and
+    ``P = F P F' + Q``: new arrays (B, n) and (B, n, n)."""
+    b, n = x.shape
+    kk = u.shape[1]
+    x_out = np.empty((b, n))
+    p_out = np.empty((b, n, n))
+    fp = np.empty((n, n))
+    for r in range(b):
+        fr = f[r if f.shape[0] > 1 else 0]
+        qr = q[r if q.shape[0] > 1 else 0]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += fr[i, j] * x[r, j]
+            if kk > 0:
+                br = bu[r if bu.shape[0] > 1 else 0]
+                ur = u[r if u.shape[0] > 1 else 0]
+                for j in range(kk):
+                    acc += br[i, j] * ur[j]
+            x_out[r, i] = acc
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for m in range(n):
+                    acc += fr[i, m] * p[r, m, j]
+                fp[i, j] = acc
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for m in range(n):
+                    acc += fp[i, m] * fr[j, m]
+                p_out[r, i, j] = acc + qr[i, j]
+    return x_out, p_out
+
+
+@numba.njit(cache=True, nogil=True)
+def kalman_update(
+    x: np.ndarray, p: np.ndarray, z: np.ndarray, h: np.ndarray, rr: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """filterpy's update for every row: new ``x, P, y, S, SI, K, log_likelihood``.
+
+    Raises ``ValueError`` when an ``S`` is not positive definite."""
+    b, n = x.shape
+    m = z.shape[1]
+    x_out = np.empty((b, n))
+    p_out = np.empty((b, n, n))
+    y_out = np.empty((b, m))
+    s_out = np.empty((b, m, m))
+    si_out = np.empty((b, m, m))
+    k_out = np.empty((b, n, m))
+    ll_out = np.empty(b)
+    pht = np.empty((n, m))
+    lo = np.empty((m, m))
+    linv = np.empty((m, m))
+    ikh = np.empty((n, n))
+    t1 = np.empty((n, n))
+    kr = np.empty((n, m))
+    log2pi = math.log(2.0 * math.pi)
+    for r in range(b):
+        hr = h[r if h.shape[0] > 1 else 0]
+        rm = rr[r if rr.shape[0] > 1 else 0]
+        pr = p[r]
+        for i in range(m):
+            acc = 0.0
+            for j in range(n):
+                acc += hr[i, j] * x[r, j]
+            y_out[r, i] = z[r, i] - acc
+        for i in range(n):
+            for j in range(m):
+                acc = 0.0
+                for a in range(n):
+                    acc += pr[i, a] * hr[j, a]
+                pht[i, j] = acc
+        for i in range(m):
+            for j in range(m):
+                acc = 0.0
+                for a in range(n):
+                    acc += hr[i, a] * pht[a, j]
+                s_out[r, i, j] = acc + rm[i, j]
+        # Cholesky S = L L', then S^-1 = L^-T L^-1 and log det S = 2 sum log L_ii (for m = 1
+        # simply 1 / S and log S, exact where the factor's square root is not)
+        logdet = 0.0
+        if m == 1:
+            if not s_out[r, 0, 0] > 0.0:
+                raise ValueError("S: innovation covariance not positive definite")
+            si_out[r, 0, 0] = 1.0 / s_out[r, 0, 0]
+            logdet = math.log(s_out[r, 0, 0])
+        for i in range(m if m > 1 else 0):
+            for j in range(i + 1):
+                acc = s_out[r, i, j]
+                for a in range(j):
+                    acc -= lo[i, a] * lo[j, a]
+                if i == j:
+                    if not acc > 0.0:
+                        raise ValueError("S: innovation covariance not positive definite")
+                    lo[i, i] = math.sqrt(acc)
+                    logdet += 2.0 * math.log(lo[i, i])
+                else:
+                    lo[i, j] = acc / lo[j, j]
+            for j in range(i + 1, m):
+                lo[i, j] = 0.0
+        for j in range(m if m > 1 else 0):
+            for i in range(m):
+                if i < j:
+                    linv[i, j] = 0.0
+                    continue
+                acc = 1.0 if i == j else 0.0
+                for a in range(j, i):
+                    acc -= lo[i, a] * linv[a, j]
+                linv[i, j] = acc / lo[i, i]
+        for i in range(m if m > 1 else 0):
+            for j in range(m):
+                acc = 0.0
+                for a in range(max(i, j), m):
+                    acc += linv[a, i] * linv[a, j]
+                si_out[r, i, j] = acc
+        for i in range(n):
+            for j in range(m):
+                acc = 0.0
+                for a in range(m):
+                    acc += pht[i, a] * si_out[r, a, j]
+                k_out[r, i, j] = acc
+        for i in range(n):
+            acc = 0.0
+            for j in range(m):
+                acc += k_out[r, i, j] * y_out[r, j]
+            x_out[r, i] = x[r, i] + acc
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for a in range(m):
+                    acc += k_out[r, i, a] * hr[a, j]
+                ikh[i, j] = (1.0 if i == j else 0.0) - acc
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for a in range(n):
+                    acc += ikh[i, a] * pr[a, j]
+                t1[i, j] = acc
+        for i in range(n):
+            for j in range(m):
+                acc = 0.0
+                for a in range(m):
+                    acc += k_out[r, i, a] * rm[a, j]
+                kr[i, j] = acc
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for a in range(n):
+                    acc += t1[i, a] * ikh[j, a]
+                acc2 = 0.0
+                for a in range(m):
+                    acc2 += kr[i, a] * k_out[r, j, a]
+                p_out[r, i, j] = acc + acc2
+        maha = 0.0
+        for i in range(m):
+            for j in range(m):
+                maha += y_out[r, i] * si_out[r, i, j] * y_out[r, j]
+        ll_out[r] = -0.5 * (maha + logdet + m * log2pi)
+    return x_out, p_out, y_out, s_out, si_out, k_out, ll_out
