@@ -59,6 +59,7 @@ from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
 from triplex.system.config import SystemConfig, servo_response
+from triplex.system.warmup import warm_up
 from triplex.system.words import GainCodec, flagged_in_service
 
 __all__ = ["Channel", "ChannelReport"]
@@ -127,6 +128,7 @@ class Channel:
         ids: Sequence[int] = (0, 1, 2),
         share_monitor: bool | None = None,
     ) -> None:
+        warm_up()  # compiled kernels loaded now, not in the first frame
         self.system = system
         self.ids = tuple(int(c) for c in ids)
         self.batch = batch

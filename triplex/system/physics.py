@@ -42,6 +42,7 @@ from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
 from triplex.quantizer import Quantizer
 from triplex.system.config import SystemConfig
+from triplex.system.warmup import warm_up
 
 __all__ = ["Physics", "PhysicsReport", "plant_substep"]
 
@@ -128,6 +129,7 @@ class Physics:
         injector: FaultInjector,
         n_steps: int,
     ) -> None:
+        warm_up()  # compiled kernels loaded now, not in the first frame
         cfg = system.loop
         self.system = system
         self.batch = len(seeds)

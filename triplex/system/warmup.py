@@ -1,0 +1,59 @@
+"""Load every compiled kernel the system uses, once per process, before the first frame.
+
+The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
+:mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
+compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
+beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. Either costs
+time that must not fall in a frame: a channel process that loaded its kernels in its first
+frame would miss its deadline. :func:`warm_up` calls each kernel once on tiny inputs of the
+types the system passes (the same specialisations), when a channel or the physics is built.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+__all__ = ["warm_up"]
+
+_done: float | None = None
+
+
+def warm_up() -> float:
+    """Load (or compile) the kernels in this process; the seconds it took the first time
+    (0.0 on later calls)."""
+    global _done
+    if _done is not None:
+        return 0.0
+    from triplex._kernels import row_matmul
+    from triplex.actuators._servovalve_kernels import rk4_substeps
+    from triplex.sensors import _glrt_kernels as g
+    from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
+
+    t0 = time.perf_counter()
+    row_matmul(np.zeros((1, 2)), np.zeros((3, 2)))
+    for rows in (1, g.PARALLEL_ROWS + 1):  # the serial and the parallel driver
+        w, p = 4, 5
+        start = np.zeros(rows, dtype=np.int64)
+        for pp in (1, p):
+            g.mean_glr_step(
+                np.zeros((rows, pp, w)), np.zeros((rows, 1)), np.zeros((1, pp, w)),
+                np.zeros((pp, pp, w)), np.zeros((pp * (pp + 1) // 2, w)), np.ones(w, np.bool_),
+                start, 0, np.empty(rows), np.empty(rows, np.int64), np.empty((rows, pp)),
+            )  # fmt: skip
+        g.variance_glr_step(
+            np.zeros((rows, w)), np.zeros((rows, 1)), np.ones((1, 1)), start, 0,
+            np.empty(rows), np.empty(rows, np.int64), np.empty(rows),
+        )  # fmt: skip
+    x, p1 = np.zeros((1, 1)), np.ones((1, 1, 1))
+    kalman_predict(x, p1, p1, p1, np.zeros((1, 1, 0)), np.zeros((1, 0)))
+    kalman_update(x, p1, x, p1, p1)
+    b3 = np.zeros((1, 3))
+    f3 = np.zeros((1, 3), np.bool_)
+    rk4_substeps(
+        np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, f3, b3, b3,
+        np.zeros(1, np.bool_), 1.0, 1.0, 1.0, 1.0, 1.0, 1,
+    )  # fmt: skip
+    _done = time.perf_counter() - t0
+    return _done
