@@ -15,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks._harness import fmt, stats, table, timed
 from triplex import GLRDetector
 from triplex.loop.config import OMEGA_B
 from triplex.sensors.glrt import harmonic_signature
+
+from ._harness import fmt, stats, table, timed
 
 DT = 5e-4
 

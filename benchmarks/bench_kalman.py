@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 from filterpy.kalman import KalmanFilter as FilterpyKF
 
-from benchmarks._harness import fmt, stats, table, timed
 from triplex import KalmanFilter
+
+from ._harness import fmt, stats, table, timed
 
 MODELS: dict[str, dict[str, Any]] = {
     "pair bias (n=1, m=1)": {

@@ -143,7 +143,7 @@ def _run_faults(faults: Sequence[Fault], i: int) -> list[Fault]:
     """The faults of run ``i`` alone (per-run arrays sliced)."""
     out = []
     for f in faults:
-        pick = (lambda a: a if np.ndim(a) == 0 else np.asarray(a).reshape(-1)[i])  # noqa: E731
+        pick = lambda a: a if np.ndim(a) == 0 else np.asarray(a).reshape(-1)[i]  # noqa: E731
         out.append(Fault(f.plane, f.channel, f.kind, at=pick(f.at),
                          until=None if f.until is None else pick(f.until),
                          **{k: pick(v) for k, v in f.params.items()}))  # fmt: skip

@@ -37,12 +37,33 @@ def _parser() -> argparse.ArgumentParser:
     )
     paper = sub.add_parser("paper", help="regenerate the paper's figures 5-12 and paper.json")
     paper.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
+    bench = sub.add_parser(
+        "bench", add_help=False, help="run the benchmark suite (python -m benchmarks --help)"
+    )
+    bench.add_argument("args", nargs=argparse.REMAINDER)  # (handled before parsing)
     return p
+
+
+def _bench(argv: Sequence[str]) -> int:
+    """``triplex bench ARGS``: the benchmark suite installed with triplex."""
+    import importlib
+
+    for name in ("triplex_benchmarks.__main__", "benchmarks.__main__"):
+        try:
+            suite = importlib.import_module(name)
+        except ModuleNotFoundError:
+            continue
+        return int(suite.main(list(argv)))
+    print("triplex: error: the benchmark suite is not installed", file=sys.stderr)
+    return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``triplex`` console script."""
-    args = _parser().parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    if raw[:1] == ["bench"]:  # every later argument is the suite's own
+        return _bench(raw[1:])
+    args = _parser().parse_args(raw)
     try:
         if args.command == "demo":
             from triplex.apps.demo import run_demo
