@@ -76,13 +76,17 @@ def run(quick: bool = False, repeat: int = 5) -> dict[str, Any]:
                 k_det, start = det._k, det._start.copy()
                 alarm0 = det._alarm.copy()
 
-                def ours(det: GLRDetector = det, e: np.ndarray = e, w: int = w) -> None:
+                def ours(det: GLRDetector = det, e: np.ndarray = e, w: int = w,
+                         s_det: np.ndarray = s_det,
+                         k_det: int = k_det, start: np.ndarray = start,
+                         alarm0: np.ndarray = alarm0) -> None:  # fmt: skip
                     det._d[...] = s_det
                     det._k, det._start[...], det._alarm[...] = k_det, start, alarm0
                     for t in range(steps):
                         det.update(e[w + t])
 
-                def theirs(ref: Recompute = ref, e: np.ndarray = e, w: int = w) -> None:
+                def theirs(ref: Recompute = ref, e: np.ndarray = e, w: int = w,
+                           s_ref: list[np.ndarray] = s_ref) -> None:  # fmt: skip
                     ref.e = list(s_ref)
                     for t in range(steps):
                         ref.update(e[w + t])

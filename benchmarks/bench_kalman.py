@@ -61,7 +61,8 @@ def run(quick: bool = False, repeat: int = 5) -> dict[str, Any]:
             nf = min(b, 200)
             fp = _filterpy(model, nf)
 
-            def theirs(fp: list[FilterpyKF] = fp, z: np.ndarray = z, nf: int = nf) -> None:
+            def theirs(fp: list[FilterpyKF] = fp, z: np.ndarray = z, model: dict[str, Any] = model
+                       ) -> None:  # fmt: skip
                 for i, f in enumerate(fp):
                     f.x = np.zeros((f.dim_x, 1))
                     f.P = np.array(model["P0"])

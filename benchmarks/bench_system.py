@@ -104,7 +104,8 @@ def run(quick: bool = False, repeat: int = 3, duration: float | None = None) -> 
             base = statistics.median(x["base_rss_mib"] for x in reps)
             med = statistics.median(rate)
             rows.append([
-                "faults" if faulted else "fault-free", b, f"{med:,.0f} [{min(rate):,.0f}-{max(rate):,.0f}]",
+                "faults" if faulted else "fault-free", b,
+                f"{med:,.0f} [{min(rate):,.0f}-{max(rate):,.0f}]",
                 f"{ref['run_steps_per_s']:,.0f}", f"{med / ref['run_steps_per_s']:,.0f}x",
                 f"{peak:,.0f}", f"{1024 * (peak - base) / b:,.1f}",
                 f"{statistics.median(x['setup_s'] for x in reps):.2f}", ref["same_decisions"],

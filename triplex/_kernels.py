@@ -31,4 +31,4 @@ def row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
     """``x @ m.T`` for ``x`` (B, n) and ``m`` (p, n), each row summed in order ``j = 0..n-1``."""
     return _row_matmul(
         np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(m, dtype=np.float64)
-    )  # type: ignore[no-any-return]
+    )

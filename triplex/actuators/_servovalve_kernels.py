@@ -10,6 +10,8 @@ command and no offset.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 
@@ -57,7 +59,7 @@ def _rates(
 
 
 @numba.njit(cache=True, nogil=True)
-def rk4_substeps(
+def _rk4_substeps(
     y: np.ndarray,
     q: np.ndarray,
     qm: np.ndarray,
@@ -190,3 +192,9 @@ def rk4_substeps(
         for j in range(3):
             q_out[r, j] = qq[j]
     return y_out, q_out, qm_out, y_sub
+
+
+def rk4_substeps(*args: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """See :func:`_rk4_substeps` (arrays C-contiguous, float64 or bool as there)."""
+    kernel: Any = _rk4_substeps
+    return kernel(*args)  # type: ignore[no-any-return]

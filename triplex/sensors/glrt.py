@@ -292,12 +292,12 @@ class GLRDetector(_Streaming):
     def _allocate(self, b: int) -> None:
         super()._allocate(b)
         self._d = np.zeros((b, self.dof, self.window))  # component-major ring (_glrt_kernels)
-        self._out = (np.empty(b), np.empty(b, dtype=np.int64), np.empty((b, self.dof)))
 
     def update(self, e: ArrayLike) -> GLRResult:
         """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result."""
         ea = np.ascontiguousarray(self._inputs(e))
-        stat, theta, nu = (np.empty_like(a) for a in self._out)
+        b = ea.shape[0]
+        stat, theta, nu = np.empty(b), np.empty(b, dtype=np.int64), np.empty((b, self.dof))
         mean_glr_step(
             self._d,
             ea,
