@@ -13,18 +13,34 @@ import numpy as np
 __all__ = ["row_matmul"]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row(x: np.ndarray, m: np.ndarray, out: np.ndarray, r: int) -> None:
+    for i in range(m.shape[0]):
+        acc = 0.0
+        for j in range(m.shape[1]):
+            acc += x[r, j] * m[i, j]
+        out[r, i] = acc
+
+
 @numba.njit(cache=True, nogil=True)
 def _row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
-    b, n = x.shape
-    p = m.shape[0]
-    out = np.empty((b, p))
-    for r in range(b):
-        for i in range(p):
-            acc = 0.0
-            for j in range(n):
-                acc += x[r, j] * m[i, j]
-            out[r, i] = acc
+    out = np.empty((x.shape[0], m.shape[0]))
+    for r in range(x.shape[0]):
+        _row(x, m, out, r)
     return out
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _row_matmul_par(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    out = np.empty((x.shape[0], m.shape[0]))
+    for r in numba.prange(x.shape[0]):
+        _row(x, m, out, r)
+    return out
+
+
+PARALLEL_WORK = 1 << 16
+"""Multiply-adds above which a kernel runs on every core (below, the thread launch costs more
+than it saves); either way each row is computed by the same code."""
 
 
 def row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:

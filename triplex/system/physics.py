@@ -65,7 +65,13 @@ class PhysicsReport(NamedTuple):
 
 
 class _Streams:
-    """Per-run standard normal streams, drawn in time blocks (one generator per run)."""
+    """Per-run standard normal streams, drawn in time blocks (one generator per run).
+
+    Each run's block is drawn straight into its row of a buffer kept from block to block
+    (``out=``: no stacking, no new pages), ``(B, block, width)``; the block shrinks for large
+    batches so that a buffer stays near 32 MiB. The values do not depend on the block size: a
+    generator fills element after element.
+    """
 
     def __init__(self, seeds: Sequence[int], width: int, block: int = 512) -> None:
         self.seeds = tuple(int(s) for s in seeds)
@@ -73,22 +79,27 @@ class _Streams:
         self._gens = [np.random.default_rng(k[0]) for k in kids]
         self._fault_gens = [np.random.default_rng(k[1]) for k in kids]
         self.width = width
-        self.block = block
+        b = max(1, len(self.seeds))
+        self.block = max(16, min(block, (1 << 22) // (b * width)))
         self._k0 = 0
-        self._buf = np.zeros((0, len(seeds), width))
-        self._fbuf = np.zeros((0, len(seeds), width))
+        self._n = 0  # valid steps in the buffers
+        self._buf = np.zeros((len(seeds), self.block, width))
+        self._fbuf = np.zeros((len(seeds), self.block, width))
 
     def draw(self, k: int) -> tuple[FloatArray, FloatArray]:
         """Sensor-noise and fault-noise draws ``(B, width)`` for step ``k`` (k increasing)."""
         i = k - self._k0
-        if i >= self._buf.shape[0]:
+        if i >= self._n:
             self._k0 = k
             i = 0
             n = self.block
+            shape = (n, self.width)
             # One call per run and block: setup cost, not a loop over runs per time step.
-            self._buf = np.stack([g.standard_normal((n, self.width)) for g in self._gens], 1)
-            self._fbuf = np.stack([g.standard_normal((n, self.width)) for g in self._fault_gens], 1)
-        return self._buf[i], self._fbuf[i]
+            for b, (g, fg) in enumerate(zip(self._gens, self._fault_gens, strict=True)):
+                g.standard_normal(shape, out=self._buf[b])
+                fg.standard_normal(shape, out=self._fbuf[b])
+            self._n = n
+        return np.ascontiguousarray(self._buf[:, i]), np.ascontiguousarray(self._fbuf[:, i])
 
     def restart(self, mask: BoolArray, k: int) -> None:
         """Restart the streams of the runs in ``mask`` so that step ``k`` gets their first
@@ -98,10 +109,10 @@ class _Streams:
             kids = np.random.SeedSequence(self.seeds[b]).spawn(2)
             self._gens[b] = np.random.default_rng(kids[0])
             self._fault_gens[b] = np.random.default_rng(kids[1])
-            n = self._buf.shape[0] - i
+            n = self._n - i
             if 0 <= i and n > 0:
-                self._buf[i:, b] = self._gens[b].standard_normal((n, self.width))
-                self._fbuf[i:, b] = self._fault_gens[b].standard_normal((n, self.width))
+                self._buf[b, i : self._n] = self._gens[b].standard_normal((n, self.width))
+                self._fbuf[b, i : self._n] = self._fault_gens[b].standard_normal((n, self.width))
 
 
 def plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:

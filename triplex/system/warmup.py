@@ -32,7 +32,10 @@ def warm_up() -> float:
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
 
     t0 = time.perf_counter()
+    from triplex._kernels import _row_matmul_par
+
     row_matmul(np.zeros((1, 2)), np.zeros((3, 2)))
+    _row_matmul_par(np.zeros((1, 2)), np.zeros((3, 2)))
     for rows in (1, g.PARALLEL_ROWS + 1):  # the serial and the parallel driver
         w, p = 4, 5
         start = np.zeros(rows, dtype=np.int64)
