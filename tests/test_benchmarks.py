@@ -1,0 +1,57 @@
+"""The benchmark suite runs (tiny sizes, once) and its comparisons hold: the same numbers as
+filterpy, the same statistics as a recomputation, the same decisions as the reference system.
+No speed is asserted here: speed is what ``python -m benchmarks`` measures."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from triplex.apps.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _suite(tmp_path: Path, only: str) -> dict[str, object]:
+    out = tmp_path / "bench.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "benchmarks", "--quick", "--only", only, "--json", str(out)],
+        cwd=ROOT, capture_output=True, text=True, check=False, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    data = json.loads(out.read_text())
+    assert isinstance(data, dict)
+    return data
+
+
+def test_the_suite_runs_and_its_baselines_agree(tmp_path: Path) -> None:
+    data = _suite(tmp_path, "kalman,glr,system,campaign")
+    kal, glr, system = data["kalman"], data["glr"], data["system"]
+    assert isinstance(kal, list) and isinstance(glr, list) and isinstance(system, list)
+    assert {(r["model"], r["batch"]) for r in kal} == {
+        (m, b) for m in ("pair bias (n=1, m=1)", "constant velocity (n=2, m=1)") for b in (1, 10)
+    }
+    assert all(r["max_abs_diff"] < 1e-9 and r["speedup"] > 0 for r in kal)
+    assert len(glr) == 8 and all(r["same_alarms"] and r["max_rel_diff"] < 1e-6 for r in glr)
+    assert len(system) == 4
+    assert all(r["reference"]["same_decisions"] and r["run_steps_per_s"] > 0 for r in system)
+    assert data["campaign"] is None  # no `triplex run` yet: said, not faked
+
+
+@pytest.mark.slow
+def test_the_compile_benchmark_runs(tmp_path: Path) -> None:
+    data = _suite(tmp_path, "compile")
+    comp = data["compile"]
+    assert isinstance(comp, dict)
+    assert comp["compile (empty cache)"]["kernels_s"][0] > comp["load (cached)"]["kernels_s"][0]
+
+
+def test_triplex_bench_passes_its_arguments_to_the_suite(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["bench", "--only", "nope"]) == 2
+    assert "unknown benchmark 'nope'" in capsys.readouterr().err
