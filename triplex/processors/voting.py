@@ -35,8 +35,7 @@ from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
 from triplex.errors import ConfigError, DimensionError
-from triplex.midvalue import mid_value_select
-from triplex.processors.parity import isolate
+from triplex.processors._voting_kernels import vote_step
 
 __all__ = ["MajorityVoter", "VoteResult", "VoterStatus"]
 
@@ -148,50 +147,15 @@ class MajorityVoter:
         w = self._check_words(words)
         if self._batch is None:
             self._init_state(w.shape[0])
-        y = w.astype(np.float64)
-        p = y - np.roll(y, -1, axis=-1)  # eq. 12-14
-        flags = np.abs(p) > self.threshold  # eq. 15 with |P|
-        n_in = 3 - self.isolated.sum(axis=1)
-        three = (n_in == 3) & ~self.failed
-        two = (n_in == 2) & ~self.failed
-
-        # Three in service: count miscompares per channel (eq. 16-18, corrected).
-        lk = isolate(flags) & three[:, None]
-        self.counts = np.where(lk, self.counts + 1, 0)
-        newly = self.counts >= self.persistence
-        if np.any(newly):
-            self.isolated_at = np.where(newly, self.frame, self.isolated_at)
-            self.isolated = self.isolated | newly
-            self.counts = np.where(newly, 0, self.counts)
-        no_majority = three & flags.all(axis=1)
-
-        # Two in service (as of the start of this frame): do they agree?
-        # Pair (i, j) flag index: pair k compares channel k and k+1; the remaining pair is the
-        # one that excludes the isolated channel c, i.e. pair (c + 1) mod 3.
-        iso_idx = np.argmax(self.isolated & ~newly, axis=1)
-        remaining_pair = (iso_idx + 1) % 3
-        pair_disagree = np.take_along_axis(flags, remaining_pair[:, None], axis=1)[:, 0]
-        two_disagree = two & pair_disagree
-
-        undecided = no_majority | two_disagree
-        self.undecided = np.where(undecided, self.undecided + 1, 0)
-        self.failed = self.failed | (self.undecided >= self.persistence)
-
-        # Output.
-        mid = mid_value_select(y)
-        in_service = ~self.isolated
-        n_now = in_service.sum(axis=1)
-        mean_good = np.where(n_now > 0, (y * in_service).sum(axis=1) / np.maximum(n_now, 1), 0.0)
-        out = np.where(n_now == 3, mid, mean_good)
-        vouched = ~undecided & ~self.failed & (n_now >= 2)
-        out = np.where(vouched, out, self.hold)
-        self.hold = out
-
-        status = np.full(w.shape[0], VoterStatus.NOMINAL, dtype=np.int64)
-        status = np.where(three & lk.any(axis=1) & (n_now == 3), VoterStatus.CONFIRMING, status)
-        status = np.where(n_now == 2, VoterStatus.DEGRADED, status)
-        status = np.where(undecided, VoterStatus.HOLDING, status)
-        status = np.where(self.failed, VoterStatus.FAILED, status)
+        b = w.shape[0]
+        out, status = np.empty(b), np.empty(b, dtype=np.int64)
+        vouched, flags = np.empty(b, dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
+        # eq. 12-18, row by row in a compiled kernel (triplex.processors._voting_kernels)
+        vote_step(
+            np.ascontiguousarray(w), float(self.threshold), self.persistence, self.frame,
+            self.isolated, self.isolated_at, self.counts, self.undecided, self.failed, self.hold,
+            out, status, vouched, flags,
+        )  # fmt: skip
         self.frame += 1
         return VoteResult(
             output=out.astype(np.float64),

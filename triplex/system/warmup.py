@@ -1,6 +1,7 @@
 """Load every compiled kernel the system uses, once per process, before the first frame.
 
 The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
+:mod:`triplex.processors._voting_kernels`,
 :mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
 compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
 beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. Either costs
@@ -28,6 +29,7 @@ def warm_up() -> float:
         return 0.0
     from triplex._kernels import row_matmul
     from triplex.actuators._servovalve_kernels import rk4_substeps
+    from triplex.processors._voting_kernels import vote_step
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
 
@@ -57,6 +59,11 @@ def warm_up() -> float:
     rk4_substeps(
         np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, f3, b3, b3,
         np.zeros(1, np.bool_), 1.0, 1.0, 1.0, 1.0, 1.0, 1,
+    )  # fmt: skip
+    i3, b3i = np.zeros((1, 3), np.int64), np.zeros((1, 3), np.bool_)
+    vote_step(
+        i3, 1.0, 1, 0, b3i, i3.copy(), i3.copy(), np.zeros(1, np.int64), np.zeros(1, np.bool_),
+        np.zeros(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_), b3i.copy(),
     )  # fmt: skip
     _done = time.perf_counter() - t0
     return _done
