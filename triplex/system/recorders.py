@@ -147,9 +147,21 @@ class MetricsRecorder:
             # A channel fault (kill, hang, garble) is a fault of that channel in every plane.
             for p in PLANES if f.plane == "channel" else (f.plane,):
                 self.onset[p][:, f.channel] = np.minimum(self.onset[p][:, f.channel], f.at)
-        self.ft_raw = np.empty((batch, n))
+        # Only the filtered force is kept over the run (the isolation fits need its windows);
+        # the peaks are kept as running maxima: O(B) memory for them, whatever the duration.
         self.ft_filt = np.empty((batch, n))
-        self.delta = np.empty((batch, n))
+        onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in self.faults]
+        self._first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
+        self._peak_after_first = np.full(batch, -np.inf)
+        self._peak_delta = np.zeros(batch)
+        self._fault_peak = [np.full(batch, -np.inf) for _ in self.faults]
+        # each fault's 0.3 s peak window, and the span of frames in which any run is in it
+        self._windows = []
+        for f in self.faults:
+            at = np.asarray(f.at, dtype=np.float64)
+            fin = at[np.isfinite(at)]
+            span = (float(fin.min()), float(fin.max()) + 0.3) if fin.size else (np.inf, -np.inf)
+            self._windows.append((at, span))
         self.failsafe_at = np.full((batch, 3), -1, dtype=np.int64)
         self.system_failsafe_at = np.full(batch, -1, dtype=np.int64)
         self.down_at = np.full((batch, 3), -1, dtype=np.int64)
@@ -178,9 +190,19 @@ class MetricsRecorder:
         if not self._ready:
             self._allocate(frame.up.shape[0])
         ph = frame.physics
-        self.ft_raw[:, k] = ph.f_t
         self.ft_filt[:, k] = ph.f_meas
-        self.delta[:, k] = ph.delta
+        absf = np.abs(ph.f_t)
+        tk = self.t[k]
+        self._peak_after_first = np.where(
+            tk >= self._first, np.maximum(self._peak_after_first, absf), self._peak_after_first
+        )
+        self._peak_delta = np.maximum(self._peak_delta, np.abs(ph.delta))
+        for i, (at, (lo, hi)) in enumerate(self._windows):
+            if lo <= tk < hi:
+                inside = (tk >= at) & (tk < at + 0.3)
+                self._fault_peak[i] = np.where(
+                    inside, np.maximum(self._fault_peak[i], absf), self._fault_peak[i]
+                )
 
         # Plane 1: the majority of the channels that are up (see the module docstring).
         ch = frame.channels
@@ -250,13 +272,13 @@ class MetricsRecorder:
     def _plane_metrics(self, duration: float) -> dict[str, FloatArray]:
         """Per plane and channel, isolation figures, and per fault (see :func:`simulate`)."""
         system, faults, t, dist = self.system, self.faults, self.t, self.disturbance
-        ft_raw, ft_filt, delta = self.ft_raw, self.ft_filt, self.delta
+        ft_filt = self.ft_filt
         first_flag, iso_at, false_alarms = self.first_flag, self.iso_at, self.false_alarms
         failed_at, status = self.failed_at, self.status
         cfg = system.loop
         dt = cfg.controller.dt
         wb = cfg.controller.omega_b
-        batch = ft_raw.shape[0]
+        batch = ft_filt.shape[0]
 
         when = self._when
         out: dict[str, FloatArray] = {}
@@ -291,12 +313,10 @@ class MetricsRecorder:
         out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
 
         onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in faults]
-        first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
-        absf = np.abs(ft_raw)
-        after_first = t[None, :] >= first[:, None]
-        peak = np.where(after_first, absf, -np.inf).max(axis=1)
-        out["peak_force_n"] = np.where(np.isfinite(first), peak, np.nan)
-        out["peak_displacement_m"] = np.abs(delta).max(axis=1)
+        first = self._first
+        peak = self._peak_after_first
+        out["peak_force_n"] = np.where(np.isfinite(first) & np.isfinite(peak), peak, np.nan)
+        out["peak_displacement_m"] = self._peak_delta.copy()
 
         for i, (f, label) in enumerate(zip(faults, fault_labels(faults), strict=True)):
             later = [o for j, o in enumerate(onsets) if j != i]
@@ -307,8 +327,7 @@ class MetricsRecorder:
             before = iso(f.at - 0.25, np.minimum(f.at, end))
             out[f"{label}.isolation_db_before"] = np.where(f.at >= 0.3, before, np.nan)
             out[f"{label}.isolation_db_after"] = iso(f.at + 0.3, stop)
-            window = (t[None, :] >= f.at[:, None]) & (t[None, :] < f.at[:, None] + 0.3)
-            pk = np.where(window, absf, -np.inf).max(axis=1)
+            pk = self._fault_peak[i]
             out[f"{label}.peak_force_n"] = np.where(np.isfinite(pk), pk, np.nan)
             if f.plane in PLANES:
                 det = out[f"{f.plane}.{f.channel + 1}.detected_at"]
