@@ -45,6 +45,7 @@ than it saves); either way each row is computed by the same code."""
 
 def row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
     """``x @ m.T`` for ``x`` (B, n) and ``m`` (p, n), each row summed in order ``j = 0..n-1``."""
-    return _row_matmul(
-        np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(m, dtype=np.float64)
-    )
+    xa = np.ascontiguousarray(x, dtype=np.float64)
+    ma = np.ascontiguousarray(m, dtype=np.float64)
+    big = xa.shape[0] * ma.size > PARALLEL_WORK
+    return (_row_matmul_par if big else _row_matmul)(xa, ma)
