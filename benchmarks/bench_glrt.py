@@ -116,7 +116,10 @@ def _naive_step(hist: np.ndarray, gv: np.ndarray, cinv: np.ndarray) -> np.ndarra
 
 
 def speed_table() -> None:
-    print("\nO(W) recursive update (compiled kernel) vs O(W^2) recomputation (numpy), same run, 2 cores")
+    print(
+        "\nO(W) recursive update (compiled kernel) vs O(W^2) recomputation (numpy), same run, "
+        "2 cores"
+    )
     print(f"{'runs':>6} {'W':>4} {'p':>2} {'O(W) us/step':>13} {'O(W^2) us/step':>15} {'ratio':>6}")
     rng = np.random.default_rng(5)
     for runs, w, sig in ((1000, 50, None), (1000, 50, "harm"), (100, 200, None)):
