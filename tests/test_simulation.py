@@ -72,3 +72,29 @@ def test_a_fault_in_the_first_frames_gives_no_before_window_and_no_error() -> No
     assert np.isnan(m["sensor.2.bias.isolation_db_before"])
     assert np.isfinite(m["sensor.2.bias.isolation_db_after"])
     assert m["sensor.2.isolated_at"] == pytest.approx(0.01, abs=5e-3)
+
+
+def test_traces_are_kept_only_for_the_runs_that_ask_for_them() -> None:
+    system = reference_system()
+    seeds = [4, 5, 6, 7]
+    every = simulate(system, [], duration=0.02, seeds=seeds, traces=True)
+    some = simulate(system, [], duration=0.02, seeds=seeds, traces=[3, 1])
+    assert every.trace_runs == (0, 1, 2, 3) and some.trace_runs == (3, 1)
+    for k, v in some.traces.items():
+        want = every.traces[k] if k == "t" or k == "f_d" else every.traces[k][[3, 1]]
+        assert v.shape == want.shape and np.array_equal(v, want), k
+    assert simulate(system, [], duration=0.02, seeds=seeds).traces == {}
+
+
+@pytest.mark.parametrize(
+    ("traces", "match"),
+    [
+        ([0, 4], r"traces\[1\]: expected a run index in 0..3, got 4"),
+        ([1, 1], "each run index at most once"),
+        ([0.5], r"traces\[0\]: expected a run index \(an integer\)"),
+        ("all", "traces: expected True, False or a list of run indices 0..3"),
+    ],
+)
+def test_bad_trace_runs_are_refused(traces: object, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        simulate(reference_system(), [], duration=0.02, seeds=[1, 2, 3, 4], traces=traces)  # type: ignore[arg-type]

@@ -125,6 +125,13 @@ def _mean_rows(
     m = e.shape[1]
     slot0 = k % w
     q = np.empty(w)
+    # Identifiable ages are min_age..W-1: C(a) is a sum of positive semi-definite terms, so
+    # once non-zero it stays non-zero.
+    min_age = w
+    for a in range(w):
+        if identr[w - 1 - a]:
+            min_age = a
+            break
     for row in range(lo, hi):
         dr = d[row]
         for j in range(p):
@@ -154,12 +161,17 @@ def _mean_rows(
                     _quad(q[:a1], ctr[t, a0:], dr[j, :a1], dr[l_, :a1])
                     _quad(q[a1:], ctr[t, : w - a1], dr[j, a1:], dr[l_, a1:])
                     t += 1
-        max_age = k - start[row]
+        # The candidates are the ages min_age..min(k - start, W - 1): one interval of slots in
+        # each ring segment; the first maximum in slot order (numpy's argmax over slots).
+        hi_age = min(k - start[row], w - 1)
         best = -np.inf
         best_s = -1
-        for s in range(w):
-            age = slot0 - s if s <= slot0 else slot0 - s + w
-            if age <= max_age and identr[w - 1 - age] and q[s] > best:
+        for s in range(max(0, slot0 - hi_age), slot0 - min_age + 1):
+            if q[s] > best:
+                best = q[s]
+                best_s = s
+        for s in range(max(slot0 + 1, slot0 + w - hi_age), min(w, slot0 + w - min_age + 1)):
+            if q[s] > best:
                 best = q[s]
                 best_s = s
         if best_s < 0:

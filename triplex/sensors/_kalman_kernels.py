@@ -29,32 +29,36 @@ def kalman_predict(
     kk = u.shape[1]
     x_out = np.empty((b, n))
     p_out = np.empty((b, n, n))
+    # Indices, not per-row views: a view costs a reference count each (no views in the loop).
+    fs, qs, bs, us = f.shape[0] > 1, q.shape[0] > 1, bu.shape[0] > 1, u.shape[0] > 1
+    if n == 1 and kk == 0:  # a scalar filter (the sensor monitor's pair filters)
+        for r in range(b):
+            fr = f[r if fs else 0, 0, 0]
+            x_out[r, 0] = fr * x[r, 0]
+            p_out[r, 0, 0] = fr * p[r, 0, 0] * fr + q[r if qs else 0, 0, 0]
+        return x_out, p_out
     fp = np.empty((n, n))
     for r in range(b):
-        fr = f[r if f.shape[0] > 1 else 0]
-        qr = q[r if q.shape[0] > 1 else 0]
+        fi, qi = (r if fs else 0), (r if qs else 0)
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                acc += fr[i, j] * x[r, j]
-            if kk > 0:
-                br = bu[r if bu.shape[0] > 1 else 0]
-                ur = u[r if u.shape[0] > 1 else 0]
-                for j in range(kk):
-                    acc += br[i, j] * ur[j]
+                acc += f[fi, i, j] * x[r, j]
+            for j in range(kk):
+                acc += bu[r if bs else 0, i, j] * u[r if us else 0, j]
             x_out[r, i] = acc
         for i in range(n):
             for j in range(n):
                 acc = 0.0
                 for m in range(n):
-                    acc += fr[i, m] * p[r, m, j]
+                    acc += f[fi, i, m] * p[r, m, j]
                 fp[i, j] = acc
         for i in range(n):
             for j in range(n):
                 acc = 0.0
                 for m in range(n):
-                    acc += fp[i, m] * fr[j, m]
-                p_out[r, i, j] = acc + qr[i, j]
+                    acc += fp[i, m] * f[fi, j, m]
+                p_out[r, i, j] = acc + q[qi, i, j]
     return x_out, p_out
 
 
@@ -81,27 +85,46 @@ def kalman_update(
     t1 = np.empty((n, n))
     kr = np.empty((n, m))
     log2pi = math.log(2.0 * math.pi)
+    hs, rs = h.shape[0] > 1, rr.shape[0] > 1
+    if n == 1 and m == 1:  # a scalar filter: the same equations, written out
+        # (no branch and no call in this loop, so that it vectorises; logs and checks after)
+        for r in range(b):
+            hh, rv, pp = h[r if hs else 0, 0, 0], rr[r if rs else 0, 0, 0], p[r, 0, 0]
+            y = z[r, 0] - hh * x[r, 0]
+            pht = pp * hh
+            sv = hh * pht + rv
+            si = 1.0 / sv
+            kg = pht * si
+            x_out[r, 0] = x[r, 0] + kg * y
+            ikh = 1.0 - kg * hh
+            p_out[r, 0, 0] = ikh * pp * ikh + kg * rv * kg
+            y_out[r, 0], s_out[r, 0, 0], si_out[r, 0, 0], k_out[r, 0, 0] = y, sv, si, kg
+        for r in range(b):
+            sv = s_out[r, 0, 0]
+            if not sv > 0.0:
+                raise ValueError("S: innovation covariance not positive definite")
+            y = y_out[r, 0]
+            ll_out[r] = -0.5 * (y * si_out[r, 0, 0] * y + math.log(sv) + log2pi)
+        return x_out, p_out, y_out, s_out, si_out, k_out, ll_out
     for r in range(b):
-        hr = h[r if h.shape[0] > 1 else 0]
-        rm = rr[r if rr.shape[0] > 1 else 0]
-        pr = p[r]
+        hi, ri = (r if hs else 0), (r if rs else 0)
         for i in range(m):
             acc = 0.0
             for j in range(n):
-                acc += hr[i, j] * x[r, j]
+                acc += h[hi, i, j] * x[r, j]
             y_out[r, i] = z[r, i] - acc
         for i in range(n):
             for j in range(m):
                 acc = 0.0
                 for a in range(n):
-                    acc += pr[i, a] * hr[j, a]
+                    acc += p[r, i, a] * h[hi, j, a]
                 pht[i, j] = acc
         for i in range(m):
             for j in range(m):
                 acc = 0.0
                 for a in range(n):
-                    acc += hr[i, a] * pht[a, j]
-                s_out[r, i, j] = acc + rm[i, j]
+                    acc += h[hi, i, a] * pht[a, j]
+                s_out[r, i, j] = acc + rr[ri, i, j]
         # Cholesky S = L L', then S^-1 = L^-T L^-1 and log det S = 2 sum log L_ii (for m = 1
         # simply 1 / S and log S, exact where the factor's square root is not)
         logdet = 0.0
@@ -154,19 +177,19 @@ def kalman_update(
             for j in range(n):
                 acc = 0.0
                 for a in range(m):
-                    acc += k_out[r, i, a] * hr[a, j]
+                    acc += k_out[r, i, a] * h[hi, a, j]
                 ikh[i, j] = (1.0 if i == j else 0.0) - acc
         for i in range(n):
             for j in range(n):
                 acc = 0.0
                 for a in range(n):
-                    acc += ikh[i, a] * pr[a, j]
+                    acc += ikh[i, a] * p[r, a, j]
                 t1[i, j] = acc
         for i in range(n):
             for j in range(m):
                 acc = 0.0
                 for a in range(m):
-                    acc += k_out[r, i, a] * rm[a, j]
+                    acc += k_out[r, i, a] * rr[ri, a, j]
                 kr[i, j] = acc
         for i in range(n):
             for j in range(n):

@@ -86,23 +86,29 @@ def fault_labels(faults: Sequence[Any]) -> list[str]:
 
 
 class TraceRecorder:
-    """Time traces ``(B, T)``: ``f_t``, ``f_t_filtered``, ``delta``, ``u`` and ``commands``
-    ``(B, T, 3)`` (the lane commands in N, as the lanes decode the command words)."""
+    """Time traces ``(R, T)``: ``f_t``, ``f_t_filtered``, ``delta``, ``u`` and ``commands``
+    ``(R, T, 3)`` (the lane commands in N, as the lanes decode the command words), for the runs
+    ``runs`` of the batch (all ``batch`` runs by default): a 10,000-run batch keeps the traces
+    of the few runs that ask for them, not 10,000 of them."""
 
-    def __init__(self, batch: int, n_steps: int) -> None:
-        self.f_t = np.empty((batch, n_steps))
-        self.f_t_filtered = np.empty((batch, n_steps))
-        self.delta = np.empty((batch, n_steps))
-        self.u = np.empty((batch, n_steps))
-        self.commands = np.empty((batch, n_steps, 3))
+    def __init__(self, batch: int, n_steps: int, runs: Sequence[int] | None = None) -> None:
+        self.runs = np.arange(batch) if runs is None else np.asarray(runs, dtype=np.int64)
+        r = self.runs.shape[0]
+        self._all = runs is None
+        self.f_t = np.empty((r, n_steps))
+        self.f_t_filtered = np.empty((r, n_steps))
+        self.delta = np.empty((r, n_steps))
+        self.u = np.empty((r, n_steps))
+        self.commands = np.empty((r, n_steps, 3))
 
     def record(self, frame: Frame) -> None:
         k = frame.k
-        self.f_t[:, k] = frame.physics.f_t
-        self.f_t_filtered[:, k] = frame.physics.f_meas
-        self.delta[:, k] = frame.physics.delta
-        self.u[:, k] = frame.servo.y
-        self.commands[:, k] = frame.commands
+        sel = slice(None) if self._all else self.runs
+        self.f_t[:, k] = frame.physics.f_t[sel]
+        self.f_t_filtered[:, k] = frame.physics.f_meas[sel]
+        self.delta[:, k] = frame.physics.delta[sel]
+        self.u[:, k] = frame.servo.y[sel]
+        self.commands[:, k] = frame.commands[sel]
 
     def traces(self, t: FloatArray, f_d: FloatArray) -> dict[str, FloatArray]:
         """The traces with the time axis ``t`` and the disturbance force ``f_d``."""

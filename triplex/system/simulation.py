@@ -47,7 +47,9 @@ class SimulationResult:
     """What :func:`simulate` returns.
 
     ``metrics`` maps each metric name to an array over runs ``(B,)`` (see :func:`simulate`);
-    ``traces`` holds time traces ``(B, T)`` when asked for (``t`` is ``(T,)``), else is empty;
+    ``traces`` holds time traces ``(R, T)`` when asked for (``t`` is ``(T,)``), else is empty;
+    ``trace_runs`` the ``R`` runs (indices into ``seeds``) they belong to: every run for
+    ``traces=True``, or those listed;
     ``seeds`` and ``faults`` are what was simulated, ``labels`` the faults' metric names;
     ``engine`` the engine that ran it and ``processes`` (process engine) what became of each
     channel's OS process (:class:`~triplex.system.processes.ChannelProcess`: pid, exit code);
@@ -61,6 +63,7 @@ class SimulationResult:
     labels: tuple[str, ...]
     duration: float
     traces: dict[str, FloatArray] = field(default_factory=dict)
+    trace_runs: tuple[int, ...] = ()
     engine: str = "batched"
     processes: tuple[ChannelProcess, ...] = ()
     timing: dict[str, float] = field(default_factory=dict)
@@ -68,6 +71,27 @@ class SimulationResult:
     def run(self, i: int) -> dict[str, float]:
         """The metrics of run ``i`` as plain floats."""
         return {k: float(v[i]) for k, v in self.metrics.items()}
+
+
+def _trace_runs(traces: Any, batch: int) -> list[int] | bool | None:
+    """``traces``: True (every run: ``None``), False (none), or run indices (0-based, each
+    once) whose traces alone are kept."""
+    if isinstance(traces, bool | np.bool_):
+        return None if traces else False
+    if isinstance(traces, str | bytes) or not isinstance(traces, Sequence | range | np.ndarray):
+        raise ConfigError(
+            f"traces: expected True, False or a list of run indices 0..{batch - 1}, got {traces!r}"
+        )
+    out = []
+    for i, r in enumerate(traces):
+        if isinstance(r, bool | np.bool_) or not isinstance(r, int | np.integer):
+            raise ConfigError(f"traces[{i}]: expected a run index (an integer), got {r!r}")
+        if not 0 <= int(r) < batch:
+            raise ConfigError(f"traces[{i}]: expected a run index in 0..{batch - 1}, got {r}")
+        out.append(int(r))
+    if len(set(out)) != len(out):
+        raise ConfigError("traces: each run index at most once")
+    return True, out
 
 
 def _check_seeds(seeds: Any) -> tuple[int, ...]:
@@ -159,7 +183,7 @@ class Simulation:
         duration: float = 3.0,
         seeds: Sequence[int] = (0,),
         disturbance: Any = None,
-        traces: bool = False,
+        traces: bool | Sequence[int] = False,
         *,
         engine: str = "batched",
         deadline: float | None = None,
@@ -195,7 +219,8 @@ class Simulation:
         self.physics = Physics(system, self.seeds, self.disturbance, injector, self.n_steps)
         self.node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
         self._metrics = MetricsRecorder(system, injector.faults, self.physics.t, self.disturbance)
-        self._trace = TraceRecorder(batch, self.n_steps) if traces else None
+        keep, runs = _trace_runs(traces, batch)
+        self._trace = TraceRecorder(batch, self.n_steps, runs) if keep else None
         builtin: list[Recorder] = [self._metrics]
         if self._trace is not None:
             builtin.append(self._trace)
@@ -277,6 +302,7 @@ class Simulation:
             labels=tuple(fault_labels(self.faults)),
             duration=self.duration,
             traces=tr,
+            trace_runs=() if self._trace is None else tuple(int(r) for r in self._trace.runs),
             engine=self.engine,
             processes=processes,
             timing=dict(self.timing),
@@ -289,7 +315,7 @@ def simulate(
     duration: float = 3.0,
     seeds: Sequence[int] = (0,),
     disturbance: Any = None,
-    traces: bool = False,
+    traces: bool | Sequence[int] = False,
     *,
     engine: str = "batched",
     deadline: float | None = None,
@@ -299,6 +325,9 @@ def simulate(
     ``faults`` is a list of :class:`faults.Fault` (times and sizes may be arrays over runs);
     ``disturbance`` a list of :class:`~triplex.loop.closed_loop.Harmonic` and at most one
     :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
+    ``traces`` is ``False`` (none), ``True`` (every run) or the indices of the runs whose time
+    traces to keep (``SimulationResult.trace_runs``): the memory of a large batch then grows
+    with the runs asked for, not with the batch.
 
     ``engine`` is ``"batched"`` (the three channels stacked in this process, the default) or
     ``"processes"`` (three OS processes, one channel each, exchanging framed bytes; ``deadline``
