@@ -73,11 +73,11 @@ class SimulationResult:
         return {k: float(v[i]) for k, v in self.metrics.items()}
 
 
-def _trace_runs(traces: Any, batch: int) -> list[int] | bool | None:
-    """``traces``: True (every run: ``None``), False (none), or run indices (0-based, each
-    once) whose traces alone are kept."""
+def _trace_runs(traces: Any, batch: int) -> tuple[bool, list[int] | None]:
+    """``traces``: True (every run: ``(True, None)``), False (none: ``(False, None)``), or run
+    indices (0-based, each once) whose traces alone are kept."""
     if isinstance(traces, bool | np.bool_):
-        return None if traces else False
+        return bool(traces), None
     if isinstance(traces, str | bytes) or not isinstance(traces, Sequence | range | np.ndarray):
         raise ConfigError(
             f"traces: expected True, False or a list of run indices 0..{batch - 1}, got {traces!r}"
