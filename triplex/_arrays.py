@@ -48,7 +48,7 @@ def as_array(
         )
     if last is not None and (a.ndim == 0 or a.shape[-1] != last):
         raise DimensionError(f"{name}: expected last axis of size {last}, got shape {a.shape}")
-    if finite and np.issubdtype(a.dtype, np.floating) and not np.all(np.isfinite(a)):
+    if finite and a.dtype.kind == "f" and not np.isfinite(a).all():
         raise NonFiniteError(f"{name}: expected finite values, got NaN or infinity")
     return a
 

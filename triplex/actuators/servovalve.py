@@ -287,6 +287,24 @@ class LaneFaults:
             raise ConfigError("hardover: expected values in -1, 0, +1")
 
     @classmethod
+    def _checked(
+        cls, hardover: IntArray, drift_rate: FloatArray, loss_of_command: BoolArray,
+        open_coil: BoolArray, loss_of_supply: BoolArray, batch: int,
+    ) -> LaneFaults:  # fmt: skip
+        """Lane faults from arrays already ``(batch, 3)`` of the right dtypes (the fault
+        injector's, every step): no conversion, no copy."""
+        self = object.__new__(cls)
+        for name, value in (
+            ("hardover", hardover), ("drift_rate", drift_rate),
+            ("loss_of_command", loss_of_command), ("open_coil", open_coil),
+            ("loss_of_supply", loss_of_supply), ("batch", batch),
+        ):  # fmt: skip
+            if name != "batch" and np.shape(value) != (batch, 3):
+                raise DimensionError(f"{name}: expected shape ({batch}, 3), got {np.shape(value)}")
+            object.__setattr__(self, name, value)
+        return self
+
+    @classmethod
     def none(cls, batch: int, **overrides: ArrayLike) -> LaneFaults:
         """No fault in any lane of ``batch`` runs, except the given keyword fields."""
         check_int(batch, "batch", 1)

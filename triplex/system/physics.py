@@ -194,13 +194,13 @@ class Physics:
         """Drive the servovalve with the command words ``(B, 3)`` (``missing`` ``(B, 3)``: words
         that did not arrive, already read as ``0x000``) and advance the plant one frame."""
         lane = self._injector.actuator(float(self.t[k]))
-        faults = LaneFaults(
-            hardover=lane.hardover,
-            drift_rate=lane.drift_rate,
-            loss_of_command=lane.loss_of_command | missing,
-            open_coil=lane.open_coil,
-            loss_of_supply=lane.loss_of_supply,
-            batch=self.batch,
+        faults = LaneFaults._checked(
+            np.asarray(lane.hardover, dtype=np.int64),
+            np.asarray(lane.drift_rate, dtype=np.float64),
+            np.asarray(lane.loss_of_command | missing, dtype=np.bool_),
+            np.asarray(lane.open_coil, dtype=np.bool_),
+            np.asarray(lane.loss_of_supply, dtype=np.bool_),
+            self.batch,
         )
         self.servo_state, out = self._servo.step(
             self.servo_state, self.decode_commands(command_words), faults
