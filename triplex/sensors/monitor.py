@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
 from triplex.errors import ConfigError, DimensionError, ThresholdError
-from triplex.midvalue import mid_value_select
+from triplex.sensors._monitor_kernels import decide
 from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
@@ -60,8 +60,6 @@ PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (1, 2), (2, 0))
 
 # Pair-alarm pattern (bit p set when pair p alarms) -> the one sensor in exactly those two pairs.
 _ISOLATE = np.array([-1, -1, -1, 1, -1, 0, 2, -1], dtype=np.int64)
-# After sensor s is isolated, the only pair without it.
-_REMAINING_PAIR = np.array([1, 2, 0], dtype=np.int64)
 
 
 class SensorStatus(enum.IntEnum):
@@ -327,60 +325,31 @@ class SensorMonitor:
         self._kf.predict()
         e = self._kf.update(diff.reshape(-1, 1)).y
         rm = self._glr.update(e)
-        exceed = rm.statistic >= self.threshold
-        onset = rm.jump_time.copy()
-        if self.config.variance_test:
-            rv = self._var.update(e)
-            vex = rv.statistic >= self.variance_threshold
-            onset = np.where(exceed | ~vex, onset, rv.jump_time)
-            exceed = exceed | vex
-        exceed = exceed.reshape(b, 3)
-        onset = onset.reshape(b, 3)
-        self._count = np.where(exceed, self._count + 1, 0)
-        alarm = self._count >= self.config.persistence
-
-        rows = np.arange(b)
-        n_iso = self._isolated.sum(axis=1)
-        code = alarm.any(axis=1)
-        # plane-1 isolation (eq. 11): exactly the two pairs containing sensor s alarm
-        cand = isolation_logic(alarm)
-        new = (n_iso == 0) & ~self._failed & (cand >= 0)
-        s_new = cand[new]
-        r_new = rows[new]
-        self._isolated[r_new, s_new] = True
-        self._isolated_at[r_new, s_new] = k
-        pa, pb = (s_new + 2) % 3, s_new  # the two pairs containing sensor s: (s-1, s) and (s, s+1)
-        self._onset[r_new, s_new] = np.minimum(onset[r_new, pa], onset[r_new, pb])
-        # after one isolation only the remaining pair is meaningful; its alarm cannot be located
-        one = (n_iso == 1) & ~self._failed
-        iso_idx = np.argmax(self._isolated, axis=1)
-        second = one & alarm[rows, _REMAINING_PAIR[iso_idx]]
-        self._failed_at[second] = k
-        self._failed |= second
-
-        n_iso = self._isolated.sum(axis=1)
-        status = np.full(b, int(SensorStatus.ALL_GOOD), dtype=np.int64)
-        status[(n_iso == 0) & code] = int(SensorStatus.DISAGREEMENT_UNRESOLVED)
-        status[n_iso == 1] = int(SensorStatus.ONE_ISOLATED)
-        status[self._failed] = int(SensorStatus.FAILED)
-
-        values = ya.copy()
-        iso = self._isolated
-        others = (ya.sum(axis=1, keepdims=True) - ya) / 2.0  # mean of the other two, per sensor
-        values = np.where(iso, others, values)
+        variance = self.config.variance_test
+        rv = self._var.update(e) if variance else rm
+        # Pair alarms, eq. 11's isolation, status and values: a compiled kernel, row by row.
+        values, ratio = np.empty((b, 3)), np.empty((b, 3))
+        alarm = np.empty((b, 3), dtype=np.bool_)
+        selected, status = np.empty(b), np.empty(b, dtype=np.int64)
+        valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
+        decide(
+            np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
+            variance, float(self.threshold), float(self.variance_threshold),
+            self.config.persistence, k, self._count, self._isolated, self._isolated_at,
+            self._onset, self._failed, self._failed_at, values, selected, valid, alarm, ratio,
+            status, can_isolate, can_detect,
+        )  # fmt: skip
         self._k += 1
-        stat_ratio = rm.statistic.reshape(b, 3) / self.threshold
         return SensorMonitorResult(
             values=values,
-            selected=mid_value_select(values),
-            valid=(status == int(SensorStatus.ALL_GOOD))
-            | (status == int(SensorStatus.ONE_ISOLATED)),
-            isolated=iso.copy(),
+            selected=selected,
+            valid=valid,
+            isolated=self._isolated.copy(),
             isolated_at=self._isolated_at.copy(),
             fault_onset=self._onset.copy(),
             pair_alarm=alarm,
-            pair_statistic=stat_ratio,
+            pair_statistic=ratio,
             status=status,
-            can_isolate=n_iso == 0,
-            can_detect=(n_iso <= 1) & ~self._failed,
+            can_isolate=can_isolate,
+            can_detect=can_detect,
         )

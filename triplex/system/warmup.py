@@ -1,7 +1,7 @@
 """Load every compiled kernel the system uses, once per process, before the first frame.
 
 The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
-:mod:`triplex.processors._voting_kernels`,
+:mod:`triplex.processors._voting_kernels`, :mod:`triplex.sensors._monitor_kernels`,
 :mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
 compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
 beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. Either costs
@@ -32,6 +32,7 @@ def warm_up() -> float:
     from triplex.processors._voting_kernels import vote_step
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
+    from triplex.sensors._monitor_kernels import decide
 
     t0 = time.perf_counter()
     from triplex._kernels import _row_matmul_par
@@ -64,6 +65,14 @@ def warm_up() -> float:
     vote_step(
         i3, 1.0, 1, 0, b3i, i3.copy(), i3.copy(), np.zeros(1, np.int64), np.zeros(1, np.bool_),
         np.zeros(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_), b3i.copy(),
+    )  # fmt: skip
+    y3, i1, f1 = np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(1)
+    bb = np.zeros(1, np.bool_)
+    decide(
+        y3, np.zeros(3), np.zeros(3, np.int64), np.zeros(3), np.zeros(3, np.int64), True, 1.0,
+        1.0, 1, 0, np.zeros((1, 3), np.int64), b3i.copy(), i3.copy(), i3.copy(), bb.copy(),
+        i1.copy(), y3.copy(), f1.copy(), bb.copy(), b3i.copy(), y3.copy(), i1.copy(), bb.copy(),
+        bb.copy(),
     )  # fmt: skip
     _done = time.perf_counter() - t0
     return _done
