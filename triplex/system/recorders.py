@@ -28,11 +28,10 @@ import numpy as np
 
 from faults import PLANES, CompiledFault
 from triplex._arrays import BoolArray, FloatArray, IntArray
-from triplex.actuators.servovalve import ServoStatus, ServovalveOutput
+from triplex.actuators.servovalve import ServovalveOutput
 from triplex.loop.closed_loop import Disturbance
 from triplex.loop.closed_loop import measurement_filter_response as _filter_response
-from triplex.processors.voting import VoterStatus
-from triplex.sensors.monitor import SensorStatus
+from triplex.system._recorder_kernels import record_frame
 from triplex.system.channel import ChannelReport
 from triplex.system.config import SystemConfig
 from triplex.system.node import NodeReport
@@ -142,13 +141,23 @@ class MetricsRecorder:
 
     def _allocate(self, batch: int) -> None:
         n = self._n
-        self.first_flag = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
-        self.iso_at = {p: np.full((batch, 3), -1, dtype=np.int64) for p in PLANES}
-        self.false_alarms = {p: np.zeros((batch, 3), dtype=np.int64) for p in PLANES}
-        self.prev_flag = {p: np.zeros((batch, 3), dtype=np.bool_) for p in PLANES}
-        self.failed_at = {p: np.full(batch, -1, dtype=np.int64) for p in PLANES}
-        self.status = {p: np.zeros(batch, dtype=np.int64) for p in PLANES}
-        self.onset = {p: np.full((batch, 3), np.inf) for p in PLANES}
+        # One array per quantity, the planes on the first axis in PLANES order (sensor,
+        # controller, actuator: the kernel's); the dicts are views of them.
+        self._first_flag = np.full((3, batch, 3), -1, dtype=np.int64)
+        self._iso_at = np.full((3, batch, 3), -1, dtype=np.int64)
+        self._false_alarms = np.zeros((3, batch, 3), dtype=np.int64)
+        self._prev_flag = np.zeros((3, batch, 3), dtype=np.bool_)
+        self._failed_at = np.full((3, batch), -1, dtype=np.int64)
+        self._status = np.zeros((3, batch), dtype=np.int64)
+        self._onset = np.full((3, batch, 3), np.inf)
+        view = dict(zip(PLANES, range(3), strict=True))
+        self.first_flag = {p: self._first_flag[i] for p, i in view.items()}
+        self.iso_at = {p: self._iso_at[i] for p, i in view.items()}
+        self.false_alarms = {p: self._false_alarms[i] for p, i in view.items()}
+        self.prev_flag = {p: self._prev_flag[i] for p, i in view.items()}
+        self.failed_at = {p: self._failed_at[i] for p, i in view.items()}
+        self.status = {p: self._status[i] for p, i in view.items()}
+        self.onset = {p: self._onset[i] for p, i in view.items()}
         for f in self.faults:
             # A channel fault (kill, hang, garble) is a fault of that channel in every plane.
             for p in PLANES if f.plane == "channel" else (f.plane,):
@@ -178,80 +187,35 @@ class MetricsRecorder:
         self.channel_sensor_status = np.zeros((batch, 3), dtype=np.int64)
         self._ready = True
 
-    def _flags(self, plane: str, k: int, flag: BoolArray, isolated: BoolArray) -> None:
-        first = self.first_flag[plane]
-        self.first_flag[plane] = np.where(flag & (first < 0), k, first)
-        rising = flag & ~self.prev_flag[plane]
-        self.false_alarms[plane] += rising & (self.t[k] < self.onset[plane])
-        self.prev_flag[plane] = flag
-        iso = self.iso_at[plane]
-        self.iso_at[plane] = np.where((iso < 0) & isolated, k, iso)
-
-    def _failed(self, plane: str, k: int, failed: BoolArray) -> None:
-        f = self.failed_at[plane]
-        self.failed_at[plane] = np.where((f < 0) & failed, k, f)
-
     def record(self, frame: Frame) -> None:
         k = frame.k
         if not self._ready:
             self._allocate(frame.up.shape[0])
         ph = frame.physics
         self.ft_filt[:, k] = ph.f_meas
+        tk = float(self.t[k])
         absf = np.abs(ph.f_t)
-        tk = self.t[k]
-        self._peak_after_first = np.where(
-            tk >= self._first, np.maximum(self._peak_after_first, absf), self._peak_after_first
-        )
-        self._peak_delta = np.maximum(self._peak_delta, np.abs(ph.delta))
         for i, (at, (lo, hi)) in enumerate(self._windows):
             if lo <= tk < hi:
                 inside = (tk >= at) & (tk < at + 0.3)
                 self._fault_peak[i] = np.where(
                     inside, np.maximum(self._fault_peak[i], absf), self._fault_peak[i]
                 )
-
-        # Plane 1: the majority of the channels that are up (see the module docstring).
-        ch = frame.channels
-        up = frame.up
-        up3 = up[:, :, None]
-        flag = (ch.sensor_flag & up3).sum(axis=1) >= 2
-        isolated = (ch.sensor_isolated & up3).sum(axis=1) >= 2
-        self._flags("sensor", k, flag, isolated)
-        status = np.sort(np.where(up, ch.sensor_status, -1), axis=1)
-        n_up = up.sum(axis=1)
-        major = np.where(n_up == 3, status[:, 1], status[:, 2])  # median of 3, worse of 2
-        major = np.where(n_up == 0, SensorStatus.FAILED, major)  # nobody left to vouch
-        self.status["sensor"] = major
-        self._failed("sensor", k, major == SensorStatus.FAILED)
-        self.worst_sensor_status = np.where(n_up == 0, SensorStatus.FAILED, status[:, 2])
-        self.channel_sensor_status = np.where(up, ch.sensor_status, -1)
-        self.isolated_by = (ch.sensor_isolated & up3).sum(axis=1)
-        iso_up = np.where(up3, ch.sensor_isolated, False)
-        ref = np.take_along_axis(iso_up, np.argmax(up, axis=1)[:, None, None], axis=1)
-        differ = (up3 & (iso_up != ref)).any(axis=(1, 2))
-        self.disagree_at = np.where((self.disagree_at < 0) & differ, k, self.disagree_at)
-
-        # Plane 2: the voting node.
-        nd = frame.node
-        self._flags("controller", k, nd.flagged, nd.isolated)
-        self.status["controller"] = nd.status
-        self._failed("controller", k, nd.status == VoterStatus.FAILED)
-
-        # Plane 3: the lane monitor.
-        sv = frame.servo
-        self._flags("actuator", k, sv.miscompare, ~sv.active)
-        self.status["actuator"] = sv.status
-        self._failed("actuator", k, sv.status == ServoStatus.FAILED)
-
-        # The channels.
-        fs = ch.failsafe & up
-        self.failsafe_at = np.where((self.failsafe_at < 0) & fs, k, self.failsafe_at)
-        two = fs.sum(axis=1) >= 2
-        self.system_failsafe_at = np.where(
-            (self.system_failsafe_at < 0) & two, k, self.system_failsafe_at
-        )
-        self.down_at = np.where((self.down_at < 0) & ~up, k, self.down_at)
-        self.omitted += frame.omitted
+        ch, nd, sv = frame.channels, frame.node, frame.servo
+        c = np.ascontiguousarray
+        # Every plane's flags, isolations and statuses, and the peaks: a compiled kernel
+        # (triplex.system._recorder_kernels), row by row.
+        record_frame(
+            k, tk, c(frame.up), c(ch.sensor_flag), c(ch.sensor_isolated),
+            c(ch.sensor_status, dtype=np.int64), c(nd.flagged), c(nd.isolated),
+            c(nd.status, dtype=np.int64), c(sv.miscompare), c(sv.active),
+            c(sv.status, dtype=np.int64), c(ch.failsafe), c(frame.omitted),
+            c(ph.f_t, dtype=np.float64), c(ph.delta, dtype=np.float64), self._first,
+            self._first_flag, self._prev_flag, self._false_alarms, self._onset, self._iso_at,
+            self._failed_at, self._status, self.worst_sensor_status, self.channel_sensor_status,
+            self.isolated_by, self.disagree_at, self.failsafe_at, self.system_failsafe_at,
+            self.down_at, self.omitted, self._peak_after_first, self._peak_delta,
+        )  # fmt: skip
 
     def metrics(self, duration: float) -> dict[str, FloatArray]:
         """The metrics once every frame is recorded."""

@@ -2,6 +2,7 @@
 
 The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
 :mod:`triplex.processors._voting_kernels`, :mod:`triplex.sensors._monitor_kernels`,
+:mod:`triplex.system._recorder_kernels`,
 :mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
 compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
 beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. Either costs
@@ -33,6 +34,7 @@ def warm_up() -> float:
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
     from triplex.sensors._monitor_kernels import decide
+    from triplex.system._recorder_kernels import record_frame
 
     t0 = time.perf_counter()
     from triplex._kernels import _row_matmul_par
@@ -73,6 +75,14 @@ def warm_up() -> float:
         1.0, 1, 0, np.zeros((1, 3), np.int64), b3i.copy(), i3.copy(), i3.copy(), bb.copy(),
         i1.copy(), y3.copy(), f1.copy(), bb.copy(), b3i.copy(), y3.copy(), i1.copy(), bb.copy(),
         bb.copy(),
+    )  # fmt: skip
+    b33 = np.zeros((1, 3, 3), np.bool_)
+    record_frame(
+        0, 0.0, b3i, b33, b33, i3, b3i, b3i, i1, b3i, b3i, i1, b3i, b3i, f1, f1, f1,
+        np.zeros((3, 1, 3), np.int64), np.zeros((3, 1, 3), np.bool_), np.zeros((3, 1, 3), np.int64),
+        np.zeros((3, 1, 3)), np.zeros((3, 1, 3), np.int64), np.zeros((3, 1), np.int64),
+        np.zeros((3, 1), np.int64), i1.copy(), i3.copy(), i3.copy(), i1.copy(), i3.copy(),
+        i1.copy(), i3.copy(), i3.copy(), f1.copy(), f1.copy(),
     )  # fmt: skip
     _done = time.perf_counter() - t0
     return _done

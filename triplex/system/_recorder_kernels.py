@@ -1,0 +1,150 @@
+"""Compiled kernel of :meth:`~triplex.system.recorders.MetricsRecorder.record` (numba): one
+frame's flags, isolations, statuses and peaks for every run, row by row (the same bits alone or
+in a batch). The logic is the recorder's (its module docstring: plane 1 by the majority of the
+channels that are up); every state array is updated in place.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["record_frame"]
+
+_SENSOR_FAILED, _VOTER_FAILED, _SERVO_FAILED = 3, 4, 3  # the planes' FAILED status codes
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _flags(
+    i: int, r: int, k: int, tk: float, flag: np.ndarray, isolated: np.ndarray,
+    first: np.ndarray, prev: np.ndarray, false_alarms: np.ndarray, onset: np.ndarray,
+    iso_at: np.ndarray,
+) -> None:  # fmt: skip
+    """Plane ``i``, run ``r``: first flag, rising flags before the plane's fault onset (false
+    alarms), latched isolation."""
+    for c in range(3):
+        f = flag[c]
+        if f and first[i, r, c] < 0:
+            first[i, r, c] = k
+        if f and not prev[i, r, c] and tk < onset[i, r, c]:
+            false_alarms[i, r, c] += 1
+        prev[i, r, c] = f
+        if isolated[c] and iso_at[i, r, c] < 0:
+            iso_at[i, r, c] = k
+
+
+@numba.njit(cache=True, nogil=True)
+def record_frame(
+    k: int,
+    tk: float,
+    up: np.ndarray,  # (B, 3) bool
+    sensor_flag: np.ndarray,  # (B, 3, 3) bool [channel, sensor]
+    sensor_isolated: np.ndarray,  # (B, 3, 3) bool
+    sensor_status: np.ndarray,  # (B, 3) int64
+    node_flagged: np.ndarray,  # (B, 3) bool
+    node_isolated: np.ndarray,  # (B, 3) bool
+    node_status: np.ndarray,  # (B,) int64
+    miscompare: np.ndarray,  # (B, 3) bool
+    active: np.ndarray,  # (B, 3) bool
+    servo_status: np.ndarray,  # (B,) int64
+    failsafe: np.ndarray,  # (B, 3) bool
+    omitted: np.ndarray,  # (B, 3) bool
+    f_t: np.ndarray,  # (B,)
+    delta: np.ndarray,  # (B,)
+    first_fault: np.ndarray,  # (B,) s
+    # state, in place (planes sensor, controller, actuator on the first axis)
+    first: np.ndarray,  # (3, B, 3)
+    prev: np.ndarray,  # (3, B, 3) bool
+    false_alarms: np.ndarray,  # (3, B, 3)
+    onset: np.ndarray,  # (3, B, 3) s
+    iso_at: np.ndarray,  # (3, B, 3)
+    failed_at: np.ndarray,  # (3, B)
+    status: np.ndarray,  # (3, B)
+    worst_sensor_status: np.ndarray,  # (B,)
+    channel_sensor_status: np.ndarray,  # (B, 3)
+    isolated_by: np.ndarray,  # (B, 3)
+    disagree_at: np.ndarray,  # (B,)
+    failsafe_at: np.ndarray,  # (B, 3)
+    system_failsafe_at: np.ndarray,  # (B,)
+    down_at: np.ndarray,  # (B, 3)
+    omitted_frames: np.ndarray,  # (B, 3)
+    peak_after_first: np.ndarray,  # (B,)
+    peak_delta: np.ndarray,  # (B,)
+) -> None:
+    flag = np.empty(3, dtype=np.bool_)
+    iso = np.empty(3, dtype=np.bool_)
+    st = np.empty(3, dtype=np.int64)
+    for r in range(up.shape[0]):
+        # Plane 1: the majority of the channels that are up.
+        n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
+        for s in range(3):
+            nf = 0
+            ni = 0
+            for c in range(3):
+                if up[r, c]:
+                    nf += int(sensor_flag[r, c, s])
+                    ni += int(sensor_isolated[r, c, s])
+            flag[s] = nf >= 2
+            iso[s] = ni >= 2
+            isolated_by[r, s] = ni
+        _flags(0, r, k, tk, flag, iso, first, prev, false_alarms, onset, iso_at)
+        for c in range(3):
+            st[c] = sensor_status[r, c] if up[r, c] else -1
+            channel_sensor_status[r, c] = st[c]
+        # sorted statuses: median of 3, the worse of 2, FAILED with nobody up
+        a, b, c3 = st[0], st[1], st[2]
+        lo, hi = min(a, b), max(a, b)
+        mid = max(lo, min(hi, c3))
+        top = max(hi, c3)
+        major = mid if n_up == 3 else top
+        if n_up == 0:
+            major = _SENSOR_FAILED
+        status[0, r] = major
+        if major == _SENSOR_FAILED and failed_at[0, r] < 0:
+            failed_at[0, r] = k
+        worst_sensor_status[r] = _SENSOR_FAILED if n_up == 0 else top
+        # do the channels that are up disagree on which sensors are isolated?
+        ref = 0
+        for c in range(3):
+            if up[r, c]:
+                ref = c
+                break
+        differ = False
+        for c in range(3):
+            if up[r, c]:
+                for s in range(3):
+                    ref_iso = up[r, ref] and sensor_isolated[r, ref, s]
+                    if sensor_isolated[r, c, s] != ref_iso:
+                        differ = True
+        if differ and disagree_at[r] < 0:
+            disagree_at[r] = k
+        # Plane 2: the voting node.
+        _flags(1, r, k, tk, node_flagged[r], node_isolated[r], first, prev, false_alarms,
+               onset, iso_at)  # fmt: skip
+        status[1, r] = node_status[r]
+        if node_status[r] == _VOTER_FAILED and failed_at[1, r] < 0:
+            failed_at[1, r] = k
+        # Plane 3: the lane monitor.
+        for c in range(3):
+            iso[c] = not active[r, c]
+        _flags(2, r, k, tk, miscompare[r], iso, first, prev, false_alarms, onset, iso_at)
+        status[2, r] = servo_status[r]
+        if servo_status[r] == _SERVO_FAILED and failed_at[2, r] < 0:
+            failed_at[2, r] = k
+        # The channels.
+        n_fs = 0
+        for c in range(3):
+            fs = failsafe[r, c] and up[r, c]
+            n_fs += int(fs)
+            if fs and failsafe_at[r, c] < 0:
+                failsafe_at[r, c] = k
+            if not up[r, c] and down_at[r, c] < 0:
+                down_at[r, c] = k
+            omitted_frames[r, c] += int(omitted[r, c])
+        if n_fs >= 2 and system_failsafe_at[r] < 0:
+            system_failsafe_at[r] = k
+        # Peaks.
+        af = abs(f_t[r])
+        if tk >= first_fault[r]:
+            peak_after_first[r] = max(peak_after_first[r], af)
+        peak_delta[r] = max(peak_delta[r], abs(delta[r]))
