@@ -218,28 +218,33 @@ def _variance_rows(
         sr[slot0] = 0.0
         for s in range(w):
             sr[s] += qv
-        max_age = k - start[row]
+        # candidates: ages 0..min(k - start, W - 1), one slot interval per ring segment, in
+        # slot order (ties to the first slot, as numpy's argmax)
+        hi_age = min(k - start[row], w - 1)
         best = -np.inf
         best_s = -1
         best_lam = 0.0
-        for s in range(w):
-            age = slot0 - s if s <= slot0 else slot0 - s + w
-            if age > max_age:
-                continue
-            n = float(m * (age + 1))
-            x = sr[s]
-            lm = x / n
-            if lm > 1.0:
-                # exact pruning: n (lam - 1 - ln lam) <= (x - n)^2 / x (with a margin for rounding)
-                if (x - n) * (x - n) / x * (1.0 + 1e-9) <= best:
-                    continue
-                v = n * (lm - 1.0 - np.log(lm))
+        for seg in range(2):
+            if seg == 0:
+                s0, s1, top = max(0, slot0 - hi_age), slot0 + 1, slot0
             else:
-                v = 0.0
-            if v > best:
-                best = v
-                best_s = s
-                best_lam = lm
+                s0, s1, top = max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w
+            for s in range(s0, s1):
+                n = float(m * (top - s + 1))  # samples of the candidate (age top - s)
+                x = sr[s]
+                if x > n:
+                    # exact pruning without a division: n (lam - 1 - ln lam) <= (x - n)^2 / x,
+                    # so (x - n)^2 <= best x means it cannot win (a margin for rounding)
+                    if (x - n) * (x - n) * (1.0 + 1e-9) <= best * x:
+                        continue
+                    lm = x / n
+                    v = n * (lm - 1.0 - np.log(lm))
+                else:
+                    v = 0.0
+                if v > best:
+                    best = v
+                    best_s = s
+                    best_lam = x / n
         age = slot0 - best_s if best_s <= slot0 else slot0 - best_s + w
         stat[row] = best
         theta[row] = k - age

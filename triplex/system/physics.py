@@ -73,8 +73,11 @@ class _Streams:
     generator fills element after element.
     """
 
-    def __init__(self, seeds: Sequence[int], width: int, block: int = 512) -> None:
+    def __init__(
+        self, seeds: Sequence[int], width: int, block: int = 512, fault_draws: bool = True
+    ) -> None:
         self.seeds = tuple(int(s) for s in seeds)
+        self.fault_draws = fault_draws  # False: no fault needs draws, the fault stream is zero
         kids = [np.random.SeedSequence(s).spawn(2) for s in self.seeds]
         self._gens = [np.random.default_rng(k[0]) for k in kids]
         self._fault_gens = [np.random.default_rng(k[1]) for k in kids]
@@ -95,9 +98,11 @@ class _Streams:
             n = self.block
             shape = (n, self.width)
             # One call per run and block: setup cost, not a loop over runs per time step.
-            for b, (g, fg) in enumerate(zip(self._gens, self._fault_gens, strict=True)):
+            for b, g in enumerate(self._gens):
                 g.standard_normal(shape, out=self._buf[b])
-                fg.standard_normal(shape, out=self._fbuf[b])
+            if self.fault_draws:  # its own generators: the other draws do not depend on it
+                for b, fg in enumerate(self._fault_gens):
+                    fg.standard_normal(shape, out=self._fbuf[b])
             self._n = n
         return np.ascontiguousarray(self._buf[:, i]), np.ascontiguousarray(self._fbuf[:, i])
 
@@ -112,7 +117,10 @@ class _Streams:
             n = self._n - i
             if 0 <= i and n > 0:
                 self._buf[b, i : self._n] = self._gens[b].standard_normal((n, self.width))
-                self._fbuf[b, i : self._n] = self._fault_gens[b].standard_normal((n, self.width))
+                if self.fault_draws:
+                    self._fbuf[b, i : self._n] = self._fault_gens[b].standard_normal(
+                        (n, self.width)
+                    )
 
 
 def plant_substep(cfg: LoopConfig, h: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -150,7 +158,10 @@ class Physics:
         self._phi, self._gam, self._c = plant_substep(cfg, h)
         self._servo = TriplexServovalve(system.servo)
         self._dac = Quantizer(cfg.converters.dac_bits, cfg.converters.dac_full_scale)
-        self._streams = _Streams(seeds, 3)
+        # the fault-noise stream is drawn only if a fault needs it (the noise kind)
+        self._streams = _Streams(
+            seeds, 3, fault_draws=any(f.kind == "noise" for f in injector.faults)
+        )
         self._injector = injector
         t = np.arange(n_steps, dtype=np.float64) * self.dt
         self.t = t
