@@ -15,7 +15,7 @@ from typing import Any
 import numba
 import numpy as np
 
-__all__ = ["rk4_substeps"]
+__all__ = ["servo_step"]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -194,7 +194,101 @@ def _rk4_substeps(
     return y_out, q_out, qm_out, y_sub
 
 
-def rk4_substeps(*args: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """See :func:`_rk4_substeps` (arrays C-contiguous, float64 or bool as there)."""
-    kernel: Any = _rk4_substeps
+@numba.njit(cache=True, nogil=True)
+def _servo_step(
+    y: np.ndarray, q: np.ndarray, qm: np.ndarray, drift0: np.ndarray, active: np.ndarray,
+    count0: np.ndarray, shut0: np.ndarray, k: int, commands: np.ndarray, hardover: np.ndarray,
+    drift_rate: np.ndarray, loss_of_command: np.ndarray, open_coil: np.ndarray,
+    loss_of_supply: np.ndarray, lane_gain: np.ndarray, lane_bias: np.ndarray, k_e: float,
+    i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
+    rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
+) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
+    substeps, the coil currents and the lane monitor (its logic, row by row)."""
+    b = y.shape[0]
+    c_lane = np.empty((b, 3))
+    c_mid = np.empty(b)
+    gain = np.empty((b, 3))
+    model_gain = np.empty(b)
+    offset = np.empty((b, 3))
+    forced = np.empty((b, 3), dtype=np.bool_)
+    forced_value = np.empty((b, 3))
+    effective = np.empty((b, 3))
+    bypass = np.empty(b, dtype=np.bool_)
+    drift = np.empty((b, 3))
+    for r in range(b):
+        n_active = int(active[r, 0]) + int(active[r, 1]) + int(active[r, 2])
+        scale = 3.0 / max(n_active, 1) if rescale_gain else 1.0
+        lo = min(commands[r, 0], commands[r, 1])
+        hi = max(commands[r, 0], commands[r, 1])
+        mid = max(lo, min(hi, commands[r, 2]))
+        c_mid[r] = mid
+        model_gain[r] = k_e * scale
+        bypass[r] = n_active == 0
+        for j in range(3):
+            drift[r, j] = drift0[r, j] + drift_rate[r, j] * dt
+            c_lane[r, j] = 0.0 if loss_of_command[r, j] else mid
+            gain[r, j] = k_e * lane_gain[j] * scale
+            offset[r, j] = lane_bias[j] + drift[r, j]
+            forced[r, j] = hardover[r, j] != 0 or open_coil[r, j] or not active[r, j]
+            on = active[r, j] and not open_coil[r, j]
+            forced_value[r, j] = float(hardover[r, j]) * i_max if on else 0.0
+            effective[r, j] = 1.0 if active[r, j] and not loss_of_supply[r, j] else 0.0
+    y1, q1, qm1, y_sub = _rk4_substeps(
+        y, q, qm, c_lane, c_mid, gain, model_gain, offset, forced, forced_value, effective,
+        bypass, i_max, tau_v, tau, k_q, dt / substeps, substeps,
+    )  # fmt: skip
+    current = np.empty((b, 3))
+    flow = np.empty((b, 3))
+    miscompare = np.empty((b, 3), dtype=np.bool_)
+    new_active = np.empty((b, 3), dtype=np.bool_)
+    count = np.empty((b, 3), dtype=np.int64)
+    shut = np.empty((b, 3), dtype=np.int64)
+    status = np.empty(b, dtype=np.int64)
+    q_out = np.empty((b, 3))
+    cur_out = np.empty((b, 3))
+    for r in range(b):
+        yy = y1[r]
+        for j in range(3):
+            if forced[r, j]:
+                current[r, j] = forced_value[r, j]
+            else:
+                current[r, j] = min(max(gain[r, j] * (c_lane[r, j] - yy) + offset[r, j], -i_max),
+                                    i_max)  # fmt: skip
+        if tau_v == 0.0:
+            for j in range(3):
+                q1[r, j] = current[r, j]
+            qm1[r] = min(max(model_gain[r] * (c_mid[r] - yy), -i_max), i_max)
+        # lane monitor, sampled at the end of the step
+        for j in range(3):
+            flow[r, j] = 0.0 if loss_of_supply[r, j] else q1[r, j]
+        n_active = int(active[r, 0]) + int(active[r, 1]) + int(active[r, 2])
+        if n_active == 3:
+            lo = min(flow[r, 0], flow[r, 1])
+            hi = max(flow[r, 0], flow[r, 1])
+            ref = max(lo, min(hi, flow[r, 2]))
+        else:
+            ref = qm1[r]
+        n_new = 0
+        for j in range(3):
+            mc = active[r, j] and abs(flow[r, j] - ref) > monitor_threshold
+            if supply_monitor:
+                mc = mc or (active[r, j] and loss_of_supply[r, j])
+            miscompare[r, j] = mc
+            cnt = count0[r, j] + 1 if mc else 0
+            trip = cnt >= confirmation
+            new_active[r, j] = active[r, j] and not trip
+            shut[r, j] = k if (trip and active[r, j]) else shut0[r, j]
+            count[r, j] = 0 if trip else cnt
+            n_new += int(new_active[r, j])
+            q_out[r, j] = q1[r, j] if new_active[r, j] else 0.0
+            cur_out[r, j] = current[r, j] if active[r, j] else 0.0
+        status[r] = 3 - n_new
+    return (y1, q_out, qm1, drift, new_active, count, shut, status, cur_out, flow, miscompare,
+            y_sub)  # fmt: skip
+
+
+def servo_step(*args: object) -> tuple[np.ndarray, ...]:
+    """See :func:`_servo_step` (arrays C-contiguous, of the dtypes the servovalve keeps)."""
+    kernel: Any = _servo_step
     return kernel(*args)  # type: ignore[no-any-return]

@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from triplex.actuators._servovalve_kernels import rk4_substeps
+from triplex.actuators._servovalve_kernels import servo_step
 from triplex.errors import ConfigError, DimensionError, ScenarioError
 from triplex.midvalue import mid_value_select
 
@@ -596,38 +596,25 @@ class TriplexServovalve:
         f = LaneFaults.none(batch) if faults is None else faults
         if f.batch != batch:
             raise DimensionError(f"faults: expected a batch of {batch}, got {f.batch}")
-        drift = state.drift + f.drift_rate * cfg.dt
-        u = self._inputs(c, f, drift, state.active)
-
-        y, q, qm, y_sub = rk4_substeps(
-            *(np.ascontiguousarray(a, dtype=np.float64) for a in (state.y, state.q, state.q_model)),
-            *(np.ascontiguousarray(a) for a in (u.c_lane, u.c_mid, u.gain, u.model_gain,
-              u.offset, u.forced, u.forced_value, u.effective, u.bypass)),
-            cfg.i_max, cfg.tau_v, cfg.tau, cfg.k_q, cfg.dt / cfg.substeps, cfg.substeps,
+        # The step inputs, RK4 substeps, coil currents and the lane monitor: one compiled
+        # kernel, row by row (triplex.actuators._servovalve_kernels).
+        a = np.ascontiguousarray
+        (y, q, qm, drift, new_active, count, shut, status, current, flow, miscompare,
+         y_sub) = servo_step(
+            a(state.y, dtype=np.float64), a(state.q, dtype=np.float64),
+            a(state.q_model, dtype=np.float64), a(state.drift, dtype=np.float64),
+            a(state.active, dtype=np.bool_), a(state.miscompare_count, dtype=np.int64),
+            a(state.shut_down_at, dtype=np.int64), int(state.k), a(c, dtype=np.float64),
+            a(f.hardover, dtype=np.int64), a(f.drift_rate, dtype=np.float64),
+            a(f.loss_of_command, dtype=np.bool_), a(f.open_coil, dtype=np.bool_),
+            a(f.loss_of_supply, dtype=np.bool_), a(np.broadcast_to(self._gain, 3)),
+            a(np.broadcast_to(self._bias, 3)), cfg.k_e, cfg.i_max, cfg.tau_v, cfg.tau, cfg.k_q,
+            cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
+            cfg.monitor_threshold, cfg.confirmation_steps,
         )  # fmt: skip
-        current = self._currents(y, u)
-        if cfg.tau_v == 0.0:
-            q, qm = current, self._model_current(y, u)
-
-        # Lane monitor, sampled at the end of the step.
-        active = state.active
-        supply = ~f.loss_of_supply
-        flow = np.where(supply, q, 0.0)
-        n_active = np.sum(active, axis=-1)
-        ref = np.where(n_active == 3, mid_value_select(flow), qm)
-        miscompare = active & (np.abs(flow - ref[:, None]) > cfg.monitor_threshold)
-        if cfg.supply_monitor:
-            miscompare |= active & ~supply
-        count = np.where(miscompare, state.miscompare_count + 1, 0)
-        trip = count >= cfg.confirmation_steps
-        new_active = active & ~trip
-        shut = np.where(trip & active, state.k, state.shut_down_at)
-        count = np.where(trip, 0, count)
-        n_new = np.sum(new_active, axis=-1)
-        status = (3 - n_new).astype(np.int64)
         new_state = ServovalveState(
             y=y,
-            q=np.where(new_active, q, 0.0),
+            q=q,
             q_model=qm,
             drift=drift,
             active=new_active,
@@ -640,7 +627,7 @@ class TriplexServovalve:
             active=new_active,
             shut_down_at=shut,
             status=status,
-            current=np.where(active, current, 0.0),
+            current=current,
             flow=flow,
             miscompare=miscompare,
             y_substeps=y_sub,

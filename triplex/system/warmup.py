@@ -29,7 +29,7 @@ def warm_up() -> float:
     if _done is not None:
         return 0.0
     from triplex._kernels import row_matmul
-    from triplex.actuators._servovalve_kernels import rk4_substeps
+    from triplex.actuators._servovalve_kernels import servo_step
     from triplex.processors._voting_kernels import vote_step
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
@@ -57,11 +57,10 @@ def warm_up() -> float:
     x, p1 = np.zeros((1, 1)), np.ones((1, 1, 1))
     kalman_predict(x, p1, p1, p1, np.zeros((1, 1, 0)), np.zeros((1, 0)))
     kalman_update(x, p1, x, p1, p1)
-    b3 = np.zeros((1, 3))
-    f3 = np.zeros((1, 3), np.bool_)
-    rk4_substeps(
-        np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, np.zeros(1), b3, f3, b3, b3,
-        np.zeros(1, np.bool_), 1.0, 1.0, 1.0, 1.0, 1.0, 1,
+    f33, b33s, i33 = np.zeros((1, 3)), np.zeros((1, 3), np.bool_), np.zeros((1, 3), np.int64)
+    servo_step(
+        np.zeros(1), f33, np.zeros(1), f33, b33s, i33, i33, 0, f33, i33, f33, b33s, b33s, b33s,
+        np.ones(3), np.zeros(3), 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1, True, True, 1.0, 1,
     )  # fmt: skip
     i3, b3i = np.zeros((1, 3), np.int64), np.zeros((1, 3), np.bool_)
     vote_step(
