@@ -49,3 +49,43 @@ def row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
     ma = np.ascontiguousarray(m, dtype=np.float64)
     big = xa.shape[0] * ma.size > PARALLEL_WORK
     return (_row_matmul_par if big else _row_matmul)(xa, ma)
+
+
+@numba.njit(cache=True, nogil=True)
+def controller_step(
+    state: np.ndarray,  # (R, ns)
+    delta: np.ndarray,  # (R,)
+    gains: np.ndarray,  # (R, n, 2)
+    cy: np.ndarray,  # (n, 2, ns)
+    dy: np.ndarray,  # (n, 2)
+    cb: np.ndarray,  # (ns,)
+    db: float,
+    a: np.ndarray,  # (ns, ns)
+    b: np.ndarray,  # (ns,)
+) -> tuple[np.ndarray, np.ndarray]:
+    """One sample of :meth:`~triplex.loop.control.DiscreteController.step` for every row:
+    ``y = Cy x + Dy delta``, the command ``cb x + db delta + sum(gains y)`` and the new state
+    ``A x + b delta``, each sum in a fixed order."""
+    rows, ns = state.shape
+    n = cy.shape[0]
+    new = np.empty((rows, ns))
+    command = np.empty(rows)
+    for r in range(rows):
+        d = delta[r]
+        hdc = 0.0
+        for i in range(n):
+            for j in range(2):
+                acc = 0.0
+                for s in range(ns):
+                    acc += state[r, s] * cy[i, j, s]
+                hdc += gains[r, i, j] * (acc + d * dy[i, j])
+        acc = 0.0
+        for s in range(ns):
+            acc += state[r, s] * cb[s]
+        command[r] = acc + db * d + hdc
+        for i in range(ns):
+            acc = 0.0
+            for s in range(ns):
+                acc += state[r, s] * a[i, s]
+            new[r, i] = acc + d * b[i]
+    return new, command

@@ -44,7 +44,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import FloatArray, as_array, check_int, row_dot, row_matmul
+from triplex._arrays import FloatArray, as_array, check_int
+from triplex._kernels import controller_step as _controller_kernel
 from triplex.errors import ConfigError, DimensionError
 from triplex.loop.config import ControllerConfig, LoopConfig, PlantConfig
 from triplex.loop.identification import zoh_response
@@ -187,13 +188,15 @@ class DiscreteController:
         self, state: FloatArray, delta: FloatArray, gains: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """One sample (unchecked fast path of :func:`controller_step`)."""
-        # Row-by-row products (not BLAS): a run gives bit-identical numbers alone or in a batch.
-        n = self.cy.shape[0]
-        y = row_matmul(state, self.cy.reshape(2 * n, -1)).reshape(-1, n, 2)
-        y = y + delta[:, None, None] * self.dy
-        hdc = (gains * y).reshape(state.shape[0], 2 * n).sum(axis=-1)
-        command = row_dot(state, self.cb) + self.db * delta + hdc
-        new = row_matmul(state, self.a) + delta[:, None] * self.b
+        # A compiled kernel, row by row (not BLAS): a run gives bit-identical numbers alone or
+        # in a batch (triplex._kernels.controller_step).
+        a = np.ascontiguousarray
+        new, command = _controller_kernel(
+            a(state, dtype=np.float64), a(delta, dtype=np.float64),
+            a(np.broadcast_to(gains, (state.shape[0], self.cy.shape[0], 2)), dtype=np.float64),
+            a(self.cy.reshape(self.cy.shape[0], 2, -1)), a(self.dy), a(self.cb),
+            float(self.db), a(self.a), a(self.b),
+        )  # fmt: skip
         return new, command
 
     def frequency_response(self, omega: ArrayLike) -> ControllerResponse:

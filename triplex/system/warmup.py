@@ -37,10 +37,14 @@ def warm_up() -> float:
     from triplex.system._recorder_kernels import record_frame
 
     t0 = time.perf_counter()
-    from triplex._kernels import _row_matmul_par
+    from triplex._kernels import _row_matmul_par, controller_step
 
     row_matmul(np.zeros((1, 2)), np.zeros((3, 2)))
     _row_matmul_par(np.zeros((1, 2)), np.zeros((3, 2)))
+    controller_step(
+        np.zeros((1, 6)), np.zeros(1), np.zeros((1, 2, 2)), np.zeros((2, 2, 6)), np.zeros((2, 2)),
+        np.zeros(6), 0.0, np.zeros((6, 6)), np.zeros(6),
+    )  # fmt: skip
     for rows in (1, g.PARALLEL_ROWS + 1):  # the serial and the parallel driver
         w, p = 4, 5
         start = np.zeros(rows, dtype=np.int64)
