@@ -90,7 +90,7 @@ def run(quick: bool = False, repeat: int = 3, duration: float | None = None) -> 
     env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
     rows, out = [], []
     for faulted in (False, True):
-        ref = _reference(0.02 if quick else 0.1, faulted, 2 if quick else 6)
+        ref = _reference(0.02 if quick else 0.1, faulted, 2 if quick else len(REFERENCE_SIZES))
         for b in batches:
             reps = [
                 in_subprocess(

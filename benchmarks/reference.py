@@ -59,8 +59,8 @@ class _Recompute:
     """A GLR test of one pair of one run: the window kept, every candidate recomputed."""
 
     def __init__(self, window: int, gv: np.ndarray | None, cinv: np.ndarray | None,
-                 ident: np.ndarray | None, threshold: float) -> None:  # fmt: skip
-        self.w, self.gv, self.cinv, self.ident = window, gv, cinv, ident
+                 ident: np.ndarray | None, threshold: float, v: float) -> None:  # fmt: skip
+        self.w, self.gv, self.cinv, self.ident, self.v = window, gv, cinv, ident, v
         self.threshold = threshold
         self.e: list[float] = []
         self.k = 0
@@ -71,7 +71,7 @@ class _Recompute:
         n = len(self.e)
         rev = np.array(self.e[::-1])  # e(t), e(t-1), ...
         if self.gv is None:  # variance test: s(a) = sum of the a + 1 newest e^2 / V
-            s = np.cumsum(rev**2)
+            s = np.cumsum(rev**2 / self.v)
             cnt = np.arange(1, n + 1)
             lam = s / cnt
             stat = np.where(lam > 1.0, cnt * (lam - 1.0 - np.log(np.maximum(lam, 1.0))), 0.0)
@@ -113,15 +113,17 @@ class StraightforwardMonitor(SensorMonitor):
     def _allocate(self, b: int) -> None:
         super()._allocate(b)
         c, rows = self.config, 3 * b
-        g = self._signature[:, 0, :]  # (W, p)
-        gv = g / self.innovation_var
-        cinv = np.linalg.pinv(np.cumsum(gv[:, :, None] * g[:, None, :], 0), rcond=1e-9,
-                              hermitian=True)  # fmt: skip
+        # the test's constants (signature over V, the pseudo-inverse of C(a)) as the library
+        # computes them: where C(a) is ill-conditioned (young ages) a pseudo-inverse of its own
+        # would decide differently near the threshold; the sums are the reference's own
+        gv = self._signature[:, 0, :] / self.innovation_var  # (W, p)
+        cinv = self._probe._cinv  # (W, p, p)
         ident = self._probe.rank > 0
         self._kf = _Kalman(c.bias_process_noise, c.pair_noise_var, float(self._p0[0, 0]), rows)  # type: ignore[assignment]
-        self._glr = _Looped([_Recompute(c.window, gv, cinv, ident, self.threshold)  # type: ignore[assignment]
+        v = self.innovation_var
+        self._glr = _Looped([_Recompute(c.window, gv, cinv, ident, self.threshold, v)  # type: ignore[assignment]
                              for _ in range(rows)])  # fmt: skip
-        self._var = _Looped([_Recompute(c.window, None, None, None, self.variance_threshold)  # type: ignore[assignment]
+        self._var = _Looped([_Recompute(c.window, None, None, None, self.variance_threshold, v)  # type: ignore[assignment]
                              for _ in range(rows)])  # fmt: skip
 
 

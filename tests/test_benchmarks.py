@@ -55,3 +55,24 @@ def test_triplex_bench_passes_its_arguments_to_the_suite(
 ) -> None:
     assert main(["bench", "--only", "nope"]) == 2
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
+
+
+def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_kind() -> None:
+    """The straightforward reference (filterpy filters, recomputing GLR tests, one run at a
+    time) and the batched engine agree on every metric, one run per reference fault kind."""
+    import numpy as np
+
+    from benchmarks.bench_system import fault_load
+    from benchmarks.reference import simulate_reference
+    from faults import REFERENCE_SIZES
+    from triplex.system import reference_system, simulate
+
+    runs, duration = len(REFERENCE_SIZES), 0.1
+    faults = fault_load(runs, duration)
+    ref = simulate_reference(reference_system(), faults, duration, list(range(runs)))
+    bat = simulate(reference_system(), faults, duration=duration, seeds=range(runs))
+    for k, v in bat.metrics.items():
+        assert np.array_equal(np.array([r.metrics[k][0] for r in ref]), v, equal_nan=True), k
+    isolated = sum(bat.metrics[f"{p}.{c}.isolated"] for p in ("sensor", "controller", "actuator")
+                   for c in (1, 2, 3))  # fmt: skip
+    assert isolated.sum() >= 12  # the faults were there to be caught (open coils are latent)

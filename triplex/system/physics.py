@@ -87,7 +87,9 @@ class _Streams:
         self._k0 = 0
         self._n = 0  # valid steps in the buffers
         self._buf = np.zeros((len(seeds), self.block, width))
-        self._fbuf = np.zeros((len(seeds), self.block, width))
+        # the fault stream's buffer only if a fault draws from it (zeros otherwise)
+        self._fbuf = np.zeros((len(seeds), self.block if fault_draws else 1, width))
+        self._fzero = np.zeros((len(seeds), width))
 
     def draw(self, k: int) -> tuple[FloatArray, FloatArray]:
         """Sensor-noise and fault-noise draws ``(B, width)`` for step ``k`` (k increasing)."""
@@ -104,7 +106,8 @@ class _Streams:
                 for b, fg in enumerate(self._fault_gens):
                     fg.standard_normal(shape, out=self._fbuf[b])
             self._n = n
-        return np.ascontiguousarray(self._buf[:, i]), np.ascontiguousarray(self._fbuf[:, i])
+        fault = np.ascontiguousarray(self._fbuf[:, i]) if self.fault_draws else self._fzero
+        return np.ascontiguousarray(self._buf[:, i]), fault
 
     def restart(self, mask: BoolArray, k: int) -> None:
         """Restart the streams of the runs in ``mask`` so that step ``k`` gets their first

@@ -308,6 +308,9 @@ class MetricsRecorder:
         return out
 
 
+_FIT_CHUNK = 512  # runs per chunk of the isolation fits
+
+
 def _windowed_fit(
     y: FloatArray, t: FloatArray, omega: float, t0: FloatArray, t1: FloatArray
 ) -> FloatArray:
@@ -317,12 +320,20 @@ def _windowed_fit(
     periods (a window that starts before ``t[0]`` counts only the samples it holds). The per-run
     windows make this the batched form of :func:`triplex.loop.metrics.fit_harmonics`.
     """
-    mask = (t[None, :] >= t0[:, None]) & (t[None, :] < t1[:, None])
     basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=0)  # (3, T)
-    gram = np.einsum("it,jt,bt->bij", basis, basis, mask.astype(np.float64))
-    rhs = np.einsum("it,bt->bi", basis, np.where(mask, y, 0.0))
+    b = y.shape[0]
+    gram = np.empty((b, 3, 3))
+    rhs = np.empty((b, 3))
+    held_n = np.empty(b)
+    # in chunks of runs: the (runs, T) temporaries stay small whatever the batch
+    for lo in range(0, b, _FIT_CHUNK):
+        hi = min(b, lo + _FIT_CHUNK)
+        mask = (t[None, :] >= t0[lo:hi, None]) & (t[None, :] < t1[lo:hi, None])
+        gram[lo:hi] = np.einsum("it,jt,bt->bij", basis, basis, mask.astype(np.float64))
+        rhs[lo:hi] = np.einsum("it,bt->bi", basis, np.where(mask, y[lo:hi], 0.0))
+        held_n[lo:hi] = mask.sum(axis=1)
     two = 2.0 * (2.0 * math.pi / omega)
-    held = mask.sum(axis=1) * (t[1] - t[0]) if t.size > 1 else np.zeros(t0.shape)
+    held = held_n * (t[1] - t[0]) if t.size > 1 else np.zeros(t0.shape)
     enough = ((t1 - t0) >= two) & (held >= 0.5 * two)
     gram = np.where(enough[:, None, None], gram, np.eye(3))
     coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
