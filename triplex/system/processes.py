@@ -61,6 +61,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
+import numba
 import numpy as np
 
 from faults import PROCESS_KINDS, Fault, FaultInjector
@@ -193,6 +194,9 @@ def _channel_main(conn: Connection, c: int, system: SystemConfig, fault_args: li
     """Entry point of channel ``c``'s process (0-based)."""
     # Ctrl-C goes to the whole process group: the parent handles it and stops the channels.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # One thread per channel process: the three channels are the parallelism (measured: with
+    # every kernel on both cores in three processes at once, B = 100 ran 1.7x slower).
+    numba.set_num_threads(1)
     try:
         faults = [Fault(p, ch, kind, at=at, until=until, **params)
                   for p, ch, kind, at, until, params in fault_args]  # fmt: skip
