@@ -20,25 +20,14 @@ __all__ = ["servo_step"]
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _rates(
-    y: float,
-    q: np.ndarray,
-    qm: float,
-    r: int,
-    c_lane: np.ndarray,
-    c_mid: np.ndarray,
-    gain: np.ndarray,
-    model_gain: np.ndarray,
-    offset: np.ndarray,
-    forced: np.ndarray,
-    forced_value: np.ndarray,
-    effective: np.ndarray,
-    bypass: np.ndarray,
-    i_max: float,
-    tau_v: float,
-    tau: float,
-    k_q: float,
-    dq: np.ndarray,
-) -> tuple[float, float]:
+    y: float, q: np.ndarray, qm: float, r: int, u: tuple[np.ndarray, ...],
+    par: tuple[float, ...], dq: np.ndarray,
+) -> tuple[float, float]:  # fmt: skip
+    """Rates of row ``r``: ``dy``, ``dq_model`` returned, ``dq`` (3,) written. ``u`` holds the
+    step inputs (c_lane, c_mid, gain, model_gain, offset, forced, forced_value, effective,
+    bypass), ``par`` (i_max, tau_v, tau, k_q)."""
+    c_lane, c_mid, gain, model_gain, offset, forced, forced_value, effective, bypass = u
+    i_max, tau_v, tau, k_q = par
     im = min(max(model_gain[r] * (c_mid[r] - y), -i_max), i_max)
     acc = 0.0
     for j in range(3):
@@ -81,6 +70,8 @@ def _rk4_substeps(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``substeps`` RK4 steps of length ``h``: the new ``y`` (B,), ``q`` (B, 3), ``q_model``
     (B,) and the mean ``y`` over each substep (B, substeps) (Simpson, from RK4's end slopes)."""
+    u = (c_lane, c_mid, gain, model_gain, offset, forced, forced_value, effective, bypass)
+    par = (i_max, tau_v, tau, k_q)
     b = y.shape[0]
     y_out = np.empty(b)
     q_out = np.empty((b, 3))
@@ -96,92 +87,16 @@ def _rk4_substeps(
             qq[j] = q[r, j]
         for s in range(substeps):
             y0 = yy
-            k1y, k1m = _rates(
-                yy,
-                qq,
-                mm,
-                r,
-                c_lane,
-                c_mid,
-                gain,
-                model_gain,
-                offset,
-                forced,
-                forced_value,
-                effective,
-                bypass,
-                i_max,
-                tau_v,
-                tau,
-                k_q,
-                k1q,
-            )
+            k1y, k1m = _rates(yy, qq, mm, r, u, par, k1q)
             for j in range(3):
                 tmp[j] = qq[j] + 0.5 * h * k1q[j]
-            k2y, k2m = _rates(
-                yy + 0.5 * h * k1y,
-                tmp,
-                mm + 0.5 * h * k1m,
-                r,
-                c_lane,
-                c_mid,
-                gain,
-                model_gain,
-                offset,
-                forced,
-                forced_value,
-                effective,
-                bypass,
-                i_max,
-                tau_v,
-                tau,
-                k_q,
-                k2q,
-            )
+            k2y, k2m = _rates(yy + 0.5 * h * k1y, tmp, mm + 0.5 * h * k1m, r, u, par, k2q)
             for j in range(3):
                 tmp[j] = qq[j] + 0.5 * h * k2q[j]
-            k3y, k3m = _rates(
-                yy + 0.5 * h * k2y,
-                tmp,
-                mm + 0.5 * h * k2m,
-                r,
-                c_lane,
-                c_mid,
-                gain,
-                model_gain,
-                offset,
-                forced,
-                forced_value,
-                effective,
-                bypass,
-                i_max,
-                tau_v,
-                tau,
-                k_q,
-                k3q,
-            )
+            k3y, k3m = _rates(yy + 0.5 * h * k2y, tmp, mm + 0.5 * h * k2m, r, u, par, k3q)
             for j in range(3):
                 tmp[j] = qq[j] + h * k3q[j]
-            k4y, k4m = _rates(
-                yy + h * k3y,
-                tmp,
-                mm + h * k3m,
-                r,
-                c_lane,
-                c_mid,
-                gain,
-                model_gain,
-                offset,
-                forced,
-                forced_value,
-                effective,
-                bypass,
-                i_max,
-                tau_v,
-                tau,
-                k_q,
-                k4q,
-            )
+            k4y, k4m = _rates(yy + h * k3y, tmp, mm + h * k3m, r, u, par, k4q)
             yy = yy + (h / 6.0) * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
             for j in range(3):
                 qq[j] = qq[j] + (h / 6.0) * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + k4q[j])

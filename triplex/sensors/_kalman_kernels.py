@@ -63,49 +63,70 @@ def kalman_predict(
 
 
 @numba.njit(cache=True, nogil=True)
-def kalman_update(
-    x: np.ndarray, p: np.ndarray, z: np.ndarray, h: np.ndarray, rr: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """filterpy's update for every row: new ``x, P, y, S, SI, K, log_likelihood``.
+def _update_scalar(
+    x: np.ndarray,
+    p: np.ndarray,
+    z: np.ndarray,
+    h: np.ndarray,
+    rr: np.ndarray,
+    x_out: np.ndarray,
+    p_out: np.ndarray,
+    y_out: np.ndarray,
+    s_out: np.ndarray,
+    si_out: np.ndarray,
+    k_out: np.ndarray,
+    ll_out: np.ndarray,
+) -> None:
+    """The update of a scalar filter (n = m = 1), written out: no branch and no call in its
+    first loop, so that it vectorises; the logs and the check come after."""
+    b = x.shape[0]
+    log2pi = math.log(2.0 * math.pi)
+    hs, rs = h.shape[0] > 1, rr.shape[0] > 1
+    for r in range(b):
+        hh, rv, pp = h[r if hs else 0, 0, 0], rr[r if rs else 0, 0, 0], p[r, 0, 0]
+        y = z[r, 0] - hh * x[r, 0]
+        pht = pp * hh
+        sv = hh * pht + rv
+        si = 1.0 / sv
+        kg = pht * si
+        x_out[r, 0] = x[r, 0] + kg * y
+        ikh = 1.0 - kg * hh
+        p_out[r, 0, 0] = ikh * pp * ikh + kg * rv * kg
+        y_out[r, 0], s_out[r, 0, 0], si_out[r, 0, 0], k_out[r, 0, 0] = y, sv, si, kg
+    for r in range(b):
+        sv = s_out[r, 0, 0]
+        if not sv > 0.0:
+            raise ValueError("S: innovation covariance not positive definite")
+        y = y_out[r, 0]
+        ll_out[r] = -0.5 * (y * si_out[r, 0, 0] * y + math.log(sv) + log2pi)
 
-    Raises ``ValueError`` when an ``S`` is not positive definite."""
+
+@numba.njit(cache=True, nogil=True)
+def _update_general(
+    x: np.ndarray,
+    p: np.ndarray,
+    z: np.ndarray,
+    h: np.ndarray,
+    rr: np.ndarray,
+    x_out: np.ndarray,
+    p_out: np.ndarray,
+    y_out: np.ndarray,
+    s_out: np.ndarray,
+    si_out: np.ndarray,
+    k_out: np.ndarray,
+    ll_out: np.ndarray,
+) -> None:
+    """The update for any n and m: Cholesky factor of S, Joseph form."""
     b, n = x.shape
     m = z.shape[1]
-    x_out = np.empty((b, n))
-    p_out = np.empty((b, n, n))
-    y_out = np.empty((b, m))
-    s_out = np.empty((b, m, m))
-    si_out = np.empty((b, m, m))
-    k_out = np.empty((b, n, m))
-    ll_out = np.empty(b)
+    log2pi = math.log(2.0 * math.pi)
+    hs, rs = h.shape[0] > 1, rr.shape[0] > 1
     pht = np.empty((n, m))
     lo = np.empty((m, m))
     linv = np.empty((m, m))
     ikh = np.empty((n, n))
     t1 = np.empty((n, n))
     kr = np.empty((n, m))
-    log2pi = math.log(2.0 * math.pi)
-    hs, rs = h.shape[0] > 1, rr.shape[0] > 1
-    if n == 1 and m == 1:  # a scalar filter: the same equations, written out
-        # (no branch and no call in this loop, so that it vectorises; logs and checks after)
-        for r in range(b):
-            hh, rv, pp = h[r if hs else 0, 0, 0], rr[r if rs else 0, 0, 0], p[r, 0, 0]
-            y = z[r, 0] - hh * x[r, 0]
-            pht = pp * hh
-            sv = hh * pht + rv
-            si = 1.0 / sv
-            kg = pht * si
-            x_out[r, 0] = x[r, 0] + kg * y
-            ikh = 1.0 - kg * hh
-            p_out[r, 0, 0] = ikh * pp * ikh + kg * rv * kg
-            y_out[r, 0], s_out[r, 0, 0], si_out[r, 0, 0], k_out[r, 0, 0] = y, sv, si, kg
-        for r in range(b):
-            sv = s_out[r, 0, 0]
-            if not sv > 0.0:
-                raise ValueError("S: innovation covariance not positive definite")
-            y = y_out[r, 0]
-            ll_out[r] = -0.5 * (y * si_out[r, 0, 0] * y + math.log(sv) + log2pi)
-        return x_out, p_out, y_out, s_out, si_out, k_out, ll_out
     for r in range(b):
         hi, ri = (r if hs else 0), (r if rs else 0)
         for i in range(m):
@@ -205,4 +226,21 @@ def kalman_update(
             for j in range(m):
                 maha += y_out[r, i] * si_out[r, i, j] * y_out[r, j]
         ll_out[r] = -0.5 * (maha + logdet + m * log2pi)
-    return x_out, p_out, y_out, s_out, si_out, k_out, ll_out
+
+
+@numba.njit(cache=True, nogil=True)
+def kalman_update(
+    x: np.ndarray, p: np.ndarray, z: np.ndarray, h: np.ndarray, rr: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """filterpy's update for every row: new ``x, P, y, S, SI, K, log_likelihood``.
+
+    Raises ``ValueError`` when an ``S`` is not positive definite."""
+    b, n = x.shape
+    m = z.shape[1]
+    out = (np.empty((b, n)), np.empty((b, n, n)), np.empty((b, m)), np.empty((b, m, m)),
+           np.empty((b, m, m)), np.empty((b, n, m)), np.empty(b))  # fmt: skip
+    if n == 1 and m == 1:
+        _update_scalar(x, p, z, h, rr, *out)
+    else:
+        _update_general(x, p, z, h, rr, *out)
+    return out
