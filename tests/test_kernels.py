@@ -132,3 +132,40 @@ def test_row_matmul_sums_each_row_in_order_serial_or_parallel(rows: int) -> None
         for j in range(7):  # the documented order: j = 0, 1, ..., n - 1
             acc = acc + x[i, j] * m[:, j]
         assert np.array_equal(out[i], acc)
+
+
+def test_a_simulation_compiles_nothing_after_the_warm_up() -> None:
+    """Every kernel specialisation the system calls is loaded by warm_up() when a channel or
+    the physics is built: none is compiled in a frame (a channel process would miss its
+    deadline), in the serial or the parallel drivers, with or without faults."""
+    import numba
+
+    import triplex._kernels
+    import triplex.actuators._servovalve_kernels
+    import triplex.processors._voting_kernels
+    import triplex.sensors._kalman_kernels
+    import triplex.sensors._monitor_kernels
+    import triplex.system._recorder_kernels
+    from faults import REFERENCE_SIZES, Fault
+    from triplex.system import reference_system, simulate
+    from triplex.system.warmup import warm_up
+
+    modules = [triplex._kernels, triplex.actuators._servovalve_kernels, _glrt_kernels,
+               triplex.processors._voting_kernels, triplex.sensors._kalman_kernels,
+               triplex.sensors._monitor_kernels, triplex.system._recorder_kernels]  # fmt: skip
+
+    def signatures() -> dict[str, int]:
+        return {
+            f"{m.__name__}.{n}": len(f.signatures)
+            for m in modules
+            for n, f in vars(m).items()
+            if isinstance(f, numba.core.registry.CPUDispatcher)
+        }
+
+    warm_up()
+    before = signatures()
+    faults = [Fault(p, 1 + i % 3, k, at=0.01, **REFERENCE_SIZES[(p, k)])
+              for i, (p, k) in enumerate(REFERENCE_SIZES)]  # fmt: skip
+    for batch in (1, 200):
+        simulate(reference_system(), faults, duration=0.02, seeds=range(batch))
+    assert signatures() == before

@@ -469,6 +469,9 @@ class TriplexServovalve:
             )
         self._gain = np.asarray(self.config.lane_gain, dtype=np.float64)
         self._bias = np.asarray(self.config.lane_bias, dtype=np.float64)
+        # the kernel's: three lanes, contiguous and writable (one specialisation)
+        self._gain3 = np.array(np.broadcast_to(self._gain, 3), dtype=np.float64)
+        self._bias3 = np.array(np.broadcast_to(self._bias, 3), dtype=np.float64)
 
     def initial_state(self, batch: int, y0: ArrayLike = 0.0) -> ServovalveState:
         """At rest at output ``y0`` (scalar or (B,)), all three lanes active."""
@@ -607,8 +610,8 @@ class TriplexServovalve:
             a(state.shut_down_at, dtype=np.int64), int(state.k), a(c, dtype=np.float64),
             a(f.hardover, dtype=np.int64), a(f.drift_rate, dtype=np.float64),
             a(f.loss_of_command, dtype=np.bool_), a(f.open_coil, dtype=np.bool_),
-            a(f.loss_of_supply, dtype=np.bool_), a(np.broadcast_to(self._gain, 3)),
-            a(np.broadcast_to(self._bias, 3)), cfg.k_e, cfg.i_max, cfg.tau_v, cfg.tau, cfg.k_q,
+            a(f.loss_of_supply, dtype=np.bool_), self._gain3, self._bias3, cfg.k_e, cfg.i_max,
+            cfg.tau_v, cfg.tau, cfg.k_q,
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
             cfg.monitor_threshold, cfg.confirmation_steps,
         )  # fmt: skip

@@ -191,9 +191,11 @@ class DiscreteController:
         # A compiled kernel, row by row (not BLAS): a run gives bit-identical numbers alone or
         # in a batch (triplex._kernels.controller_step).
         a = np.ascontiguousarray
+        # writable: a read-only view (broadcast_to) would be another kernel specialisation
+        g = np.broadcast_to(gains, (state.shape[0], self.cy.shape[0], 2))
+        g = np.require(g, np.float64, ["C", "W"])
         new, command = _controller_kernel(
-            a(state, dtype=np.float64), a(delta, dtype=np.float64),
-            a(np.broadcast_to(gains, (state.shape[0], self.cy.shape[0], 2)), dtype=np.float64),
+            a(state, dtype=np.float64), a(delta, dtype=np.float64), g,
             a(self.cy.reshape(self.cy.shape[0], 2, -1)), a(self.dy), a(self.cb),
             float(self.db), a(self.a), a(self.b),
         )  # fmt: skip
