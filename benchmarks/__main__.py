@@ -31,8 +31,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     names = [n.strip() for n in a.only.split(",") if n.strip()]
     bad = [n for n in names if n not in SUITES]
-    if bad or a.repeat < 1:
-        what = f"unknown benchmark {bad[0]!r}" if bad else "--repeat must be >= 1"
+    bad_duration = a.duration is not None and not (0.0 < a.duration < float("inf"))
+    if bad or a.repeat < 1 or bad_duration:
+        what = (
+            f"unknown benchmark {bad[0]!r}"
+            if bad
+            else "--repeat must be >= 1"
+            if a.repeat < 1
+            else f"--duration must be a number of seconds > 0, got {a.duration}"
+        )
         print(f"python -m benchmarks: error: {what} (expected {', '.join(SUITES)})",
               file=sys.stderr)  # fmt: skip
         return 2

@@ -55,6 +55,10 @@ def test_triplex_bench_passes_its_arguments_to_the_suite(
 ) -> None:
     assert main(["bench", "--only", "nope"]) == 2
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
+    assert main(["bench", "--only", "system", "--duration", "-1"]) == 2
+    assert "--duration must be a number of seconds > 0, got -1.0" in capsys.readouterr().err
+    assert main(["bench", "--repeat", "0"]) == 2
+    assert "--repeat must be >= 1" in capsys.readouterr().err
 
 
 def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_kind() -> None:
