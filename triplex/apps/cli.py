@@ -1,7 +1,10 @@
 """The ``triplex`` command line.
 
-``triplex demo`` runs the built-in default scenario, ``triplex paper --out DIR`` regenerates the
-paper's figures and numbers. Errors in what the user gave are printed as one line naming what was
+``triplex run FILE`` runs a fault-injection campaign (``scenarios/*.yaml``), ``triplex validate
+FILE`` checks one, ``triplex schema`` prints the campaign file's JSON Schema, ``triplex replay
+DIR RUN_ID`` reruns one run of a campaign alone; ``triplex demo`` runs the built-in default
+scenario, ``triplex paper --out DIR`` regenerates the paper's figures and numbers, ``triplex
+bench`` the benchmarks. Errors in what the user gave are printed as one line naming what was
 wrong, with exit status 2; never a traceback.
 """
 
@@ -25,6 +28,27 @@ def _parser() -> argparse.ArgumentParser:
         "Kalman + GLR fault detection) for the active vibration isolation system.",
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    run = sub.add_parser("run", help="run a fault-injection campaign (YAML)")
+    run.add_argument("file", type=Path, help="the campaign file (scenarios/*.yaml)")
+    run.add_argument("--out", type=Path, default=None, help="results folder (triplex-out/NAME)")
+    run.add_argument(
+        "--workers", type=_positive, default=None, help="local processes (default: all cores)"
+    )
+    run.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler, tcp://HOST:PORT"
+    )
+    run.add_argument("--batch-size", type=_positive, default=None, help="runs per batch")
+    run.add_argument("--no-report", action="store_true", help="no report.html and figures")
+    run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    val = sub.add_parser("validate", help="check campaign files without running them")
+    val.add_argument("files", type=Path, nargs="+")
+    sch = sub.add_parser("schema", help="print the campaign file's JSON Schema")
+    sch.add_argument("--out", type=Path, default=None, help="write it to this file")
+    rep = sub.add_parser("replay", help="rerun one run of a campaign alone")
+    rep.add_argument("dir", type=Path, help="the campaign's results folder")
+    rep.add_argument("run_id", type=_nonnegative, help="the run's run_id")
+    rep.add_argument("--traces", action="store_true", help="save its time traces and a plot")
+    rep.add_argument("--out", type=Path, default=None, help="where (default DIR/replay)")
     demo = sub.add_parser("demo", help="inject a fault in each plane and show what was caught")
     demo.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
     demo.add_argument("--seed", type=int, default=2026, help="seed of the run")
@@ -42,6 +66,26 @@ def _parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("args", nargs=argparse.REMAINDER)  # (handled before parsing)
     return p
+
+
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {v}")
+    return v
+
+
+def _nonnegative(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {v}")
+    return v
 
 
 def _bench(argv: Sequence[str]) -> int:
@@ -65,6 +109,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _bench(raw[1:])
     args = _parser().parse_args(raw)
     try:
+        if args.command in ("run", "validate", "schema", "replay"):
+            from triplex.apps import campaigns
+
+            if args.command == "run":
+                return campaigns.run(
+                    args.file,
+                    args.out,
+                    workers=args.workers,
+                    scheduler=args.scheduler,
+                    batch_size=args.batch_size,
+                    report=not args.no_report,
+                    quiet=args.quiet,
+                )
+            if args.command == "validate":
+                return campaigns.validate(args.files)
+            if args.command == "schema":
+                return campaigns.schema(args.out)
+            return campaigns.replay(args.dir, args.run_id, traces=args.traces, out=args.out)
         if args.command == "demo":
             from triplex.apps.demo import run_demo
 
@@ -80,8 +142,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as e:
         print(f"triplex: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("triplex: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"triplex: {e or 'interrupted'}", file=sys.stderr)
         return 130
     return 0
 

@@ -16,7 +16,8 @@ latent at the reference operating point, ``tests/test_system.py``, so a dead cha
 stay in service unseen.) The other lanes' mid-value select reads the missing word as ``0x000``
 and masks it.
 
-Noise: every run has its own generator, a child of ``numpy.random.SeedSequence(seed)``
+Noise: every run has its own generator, a child of ``numpy.random.SeedSequence(seed)`` (or of
+the run's own ``SeedSequence``, e.g. a campaign's ``SeedSequence(entropy, spawn_key=(case, run))``)
 (``spawn(2)[0]`` for the sensors' noise, ``spawn(2)[1]`` for the draws of the ``noise`` fault
 kind), drawn in time blocks of one call per run: the same numbers alone or in any batch.
 """
@@ -44,6 +45,9 @@ from triplex.quantizer import Quantizer
 from triplex.system.config import SystemConfig
 from triplex.system.warmup import warm_up
 
+Seed = int | np.random.SeedSequence
+"""A run's seed: an integer, or its own :class:`numpy.random.SeedSequence`."""
+
 __all__ = ["Physics", "PhysicsReport", "plant_substep"]
 
 
@@ -64,6 +68,22 @@ class PhysicsReport(NamedTuple):
     """The lane monitor miscompared in the previous frame (B,): it freezes the adaptation."""
 
 
+def _children(seed: Seed) -> list[np.random.SeedSequence]:
+    """The two child seed sequences of a run (sensor noise, fault noise).
+
+    ``seed`` is an integer (``SeedSequence(seed)``) or a :class:`numpy.random.SeedSequence`,
+    e.g. ``SeedSequence(entropy, spawn_key=(case, run))`` of a campaign; it is copied first, so
+    spawning never changes the caller's object and a restart gets the same children again.
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        root = np.random.SeedSequence(
+            seed.entropy, spawn_key=seed.spawn_key, pool_size=seed.pool_size
+        )
+    else:
+        root = np.random.SeedSequence(int(seed))
+    return root.spawn(2)
+
+
 class _Streams:
     """Per-run standard normal streams, drawn in time blocks (one generator per run).
 
@@ -74,11 +94,11 @@ class _Streams:
     """
 
     def __init__(
-        self, seeds: Sequence[int], width: int, block: int = 512, fault_draws: bool = True
+        self, seeds: Sequence[Seed], width: int, block: int = 512, fault_draws: bool = True
     ) -> None:
-        self.seeds = tuple(int(s) for s in seeds)
+        self.seeds = tuple(seeds)
         self.fault_draws = fault_draws  # False: no fault needs draws, the fault stream is zero
-        kids = [np.random.SeedSequence(s).spawn(2) for s in self.seeds]
+        kids = [_children(s) for s in self.seeds]
         self._gens = [np.random.default_rng(k[0]) for k in kids]
         self._fault_gens = [np.random.default_rng(k[1]) for k in kids]
         self.width = width
@@ -114,7 +134,7 @@ class _Streams:
         draws (a loop over the restarted runs: set-up, as building the generators is)."""
         i = k - self._k0
         for b in np.flatnonzero(mask):
-            kids = np.random.SeedSequence(self.seeds[b]).spawn(2)
+            kids = _children(self.seeds[b])
             self._gens[b] = np.random.default_rng(kids[0])
             self._fault_gens[b] = np.random.default_rng(kids[1])
             n = self._n - i
@@ -146,7 +166,7 @@ class Physics:
     def __init__(
         self,
         system: SystemConfig,
-        seeds: Sequence[int],
+        seeds: Sequence[Seed],
         disturbance: Disturbance,
         injector: FaultInjector,
         n_steps: int,

@@ -30,11 +30,11 @@ from triplex.loop.config import OMEGA_B
 from triplex.system.config import SystemConfig
 from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, step_frame
 from triplex.system.node import VotingNode
-from triplex.system.physics import Physics
+from triplex.system.physics import Physics, Seed
 from triplex.system.processes import ChannelProcess, ProcessChannels, default_deadline
 from triplex.system.recorders import Frame, MetricsRecorder, Recorder, TraceRecorder, fault_labels
 
-__all__ = ["Simulation", "SimulationError", "SimulationResult", "simulate"]
+__all__ = ["Simulation", "SimulationError", "SimulationResult", "check_faults", "simulate"]
 
 
 class SimulationError(TriplexError, RuntimeError):
@@ -58,7 +58,7 @@ class SimulationResult:
     """
 
     metrics: dict[str, FloatArray]
-    seeds: tuple[int, ...]
+    seeds: tuple[Seed, ...]
     faults: tuple[Fault, ...]
     labels: tuple[str, ...]
     duration: float
@@ -94,24 +94,32 @@ def _trace_runs(traces: Any, batch: int) -> tuple[bool, list[int] | None]:
     return True, out
 
 
-def _check_seeds(seeds: Any) -> tuple[int, ...]:
-    """Seeds: a non-empty sequence of integers >= 0 (one run each)."""
+def _check_seeds(seeds: Any) -> tuple[Seed, ...]:
+    """Seeds: a non-empty sequence of integers >= 0 or ``numpy.random.SeedSequence`` objects
+    (one run each)."""
     if isinstance(seeds, str | bytes) or not isinstance(seeds, Sequence | range | np.ndarray):
         raise ConfigError(
-            f"seeds: expected a sequence of integers >= 0 (one run each), got {seeds!r}"
+            "seeds: expected a sequence of integers >= 0 or numpy.random.SeedSequence (one run "
+            f"each), got {seeds!r}"
         )
-    out = []
+    out: list[Seed] = []
     for i, s in enumerate(seeds):
+        if isinstance(s, np.random.SeedSequence):
+            out.append(s)
+            continue
         if isinstance(s, bool) or not isinstance(s, int | np.integer) or int(s) < 0:
-            raise ConfigError(f"seeds[{i}]: expected an integer >= 0, got {s!r}")
+            raise ConfigError(
+                f"seeds[{i}]: expected an integer >= 0 or a numpy.random.SeedSequence, got {s!r}"
+            )
         out.append(int(s))
     if not out:
         raise ConfigError("seeds: expected at least one seed")
     return tuple(out)
 
 
-def _check_faults(faults: Any, system: SystemConfig) -> tuple[Fault, ...]:
-    """Faults: a sequence of :class:`faults.Fault` that fit this system's words."""
+def check_faults(faults: Any, system: SystemConfig) -> tuple[Fault, ...]:
+    """Faults: a sequence of :class:`faults.Fault` that fit this system's words (a bit flip
+    within ``gain_bits``, an offset within the word's range); raises :class:`FaultError`."""
     if isinstance(faults, Fault) or not isinstance(faults, Sequence):
         raise FaultError(f"faults: expected a list of Fault, got {type(faults).__name__}")
     top = 2**system.gain_bits - 1
@@ -181,7 +189,7 @@ class Simulation:
         system: SystemConfig,
         faults: Sequence[Fault] = (),
         duration: float = 3.0,
-        seeds: Sequence[int] = (0,),
+        seeds: Sequence[Seed] = (0,),
         disturbance: Any = None,
         traces: bool | Sequence[int] = False,
         *,
@@ -200,7 +208,7 @@ class Simulation:
             if deadline is None
             else check_positive(deadline, "deadline")
         )
-        self.faults = _check_faults(faults, system)
+        self.faults = check_faults(faults, system)
         for i, r in enumerate(recorders):
             if not callable(getattr(r, "record", None)):
                 raise ConfigError(f"recorders[{i}]: expected an object with record(frame)")
@@ -313,7 +321,7 @@ def simulate(
     system: SystemConfig,
     faults: Sequence[Fault] = (),
     duration: float = 3.0,
-    seeds: Sequence[int] = (0,),
+    seeds: Sequence[Seed] = (0,),
     disturbance: Any = None,
     traces: bool | Sequence[int] = False,
     *,
@@ -322,7 +330,10 @@ def simulate(
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
-    ``faults`` is a list of :class:`faults.Fault` (times and sizes may be arrays over runs);
+    ``seeds`` gives each run its noise: an integer (``numpy.random.SeedSequence(seed)``) or the
+    run's own :class:`numpy.random.SeedSequence` (a campaign's ``SeedSequence(entropy,
+    spawn_key=(case, run))``); ``faults`` is a list of :class:`faults.Fault` (times and sizes
+    may be arrays over runs);
     ``disturbance`` a list of :class:`~triplex.loop.closed_loop.Harmonic` and at most one
     :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
     ``traces`` is ``False`` (none), ``True`` (every run) or the indices of the runs whose time

@@ -1,0 +1,697 @@
+"""A campaign file, checked and expanded into a :class:`Plan`: its cases, seeds and draws.
+
+:func:`load_plan` reads a campaign YAML (safe loader, :mod:`triplex._yaml`), validates it
+against :mod:`triplex.campaign.schema`, resolves its system (``paper`` or a system YAML, checked
+the same way), expands the sweep's grid into cases (the Cartesian product, in the order the
+grid's keys are given, the last one fastest) and checks every case as if it were a campaign of
+its own: every error is one :class:`~triplex.errors.ScenarioError`
+``"FILE:LINE: field.path: what was expected"``.
+
+Seeds: run ``r`` of case ``c`` draws its noise from ``SeedSequence(entropy, spawn_key=(c, r))``
+(:func:`run_seed`), whatever the batch, the order, the worker or a resumption; its random sweep
+values come from ``SeedSequence(entropy, spawn_key=(c, r, 2))`` (the third child of the run's
+sequence: the system spawns the first two, sensor noise and fault noise), one draw per random
+field in the order the file gives them (:func:`run_inputs`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ValidationError
+
+from faults.model import KINDS, Fault, FaultError
+from triplex._yaml import Lines, line_of, load_yaml
+from triplex.errors import ConfigError, ScenarioError
+from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
+from triplex.system.config import SystemConfig, reference_system
+from triplex.system.simulation import check_faults
+
+from .schema import (
+    FAULT_MODELS,
+    SYSTEM_SECTIONS,
+    Campaign,
+    Expect,
+    HarmonicSpec,
+    ManoeuvreSpec,
+    SystemFile,
+)
+
+__all__ = [
+    "Case",
+    "Plan",
+    "RandomField",
+    "load_plan",
+    "plan_from_text",
+    "run_inputs",
+    "run_seed",
+]
+
+_SWEEP_CHILD = 2  # the run's SeedSequence child index that draws its random sweep values
+
+
+@dataclass(frozen=True)
+class RandomField:
+    """A fault field drawn per run: ``faults.<fault>.<field>`` from ``dist`` with ``args``."""
+
+    path: str
+    fault: int
+    field: str
+    dist: str
+    args: tuple[float, ...]
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One draw from ``rng``."""
+        a = self.args
+        if self.dist == "uniform":
+            return float(rng.uniform(a[0], a[1]))
+        if self.dist == "loguniform":
+            sign = math.copysign(1.0, a[0])
+            lo, hi = math.log(abs(a[0])), math.log(abs(a[1]))
+            return sign * math.exp(float(rng.uniform(min(lo, hi), max(lo, hi))))
+        if self.dist == "integers":
+            return float(rng.integers(int(a[0]), int(a[1]), endpoint=True))
+        return float(a[int(rng.integers(len(a)))])
+
+    def extremes(self) -> tuple[float, float]:
+        """The smallest and largest values it can draw."""
+        return min(self.args), max(self.args)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of the grid: its values and what it simulates (plain data: it pickles)."""
+
+    index: int
+    values: tuple[tuple[str, Any], ...]
+    duration: float
+    disturbance: Disturbance
+    faults: tuple[dict[str, Any], ...]
+
+    @property
+    def label(self) -> str:
+        """``path=value, ...`` (``nominal`` for a campaign without a grid)."""
+        if not self.values:
+            return "nominal" if not self.faults else "all"
+        return ", ".join(f"{k}={_short(v)}" for k, v in self.values)
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, Mapping):
+        extra = [f"{k}={v[k]}" for k in v if k not in ("plane", "channel", "kind", "at")]
+        return f"{v.get('plane')}.{v.get('channel')}.{v.get('kind')}" + (
+            f"({', '.join(extra)})" if extra else ""
+        )
+    return str(v)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A checked campaign: what :mod:`triplex.campaign.runner` runs and ``replay`` reruns."""
+
+    name: str
+    source: str
+    text: str
+    system_text: str | None
+    campaign_hash: str
+    entropy: int
+    seeds: int
+    system: SystemConfig
+    cases: tuple[Case, ...]
+    random: tuple[RandomField, ...]
+    expect: Expect
+    grid_paths: tuple[str, ...]
+
+    @property
+    def runs(self) -> int:
+        """Runs in the campaign (cases x seeds)."""
+        return len(self.cases) * self.seeds
+
+    def run_id(self, case: int, run: int) -> int:
+        """The campaign-wide id of run ``run`` of case ``case``: ``case * seeds + run``."""
+        return case * self.seeds + run
+
+    def locate(self, run_id: int) -> tuple[int, int]:
+        """``(case, run)`` of a run id (:class:`~triplex.errors.ScenarioError` if none)."""
+        if not 0 <= run_id < self.runs:
+            raise ScenarioError(
+                f"run id: expected 0..{self.runs - 1} ({len(self.cases)} cases x {self.seeds} "
+                f"seeds), got {run_id}"
+            )
+        return divmod(run_id, self.seeds)
+
+    def steps(self, case: int) -> int:
+        """Controller steps per run of ``case``."""
+        return round(self.cases[case].duration * self.system.loop.controller.rate_hz)
+
+
+def run_seed(entropy: int, case: int, run: int) -> np.random.SeedSequence:
+    """The noise seed of run ``run`` of case ``case``."""
+    return np.random.SeedSequence(entropy, spawn_key=(case, run))
+
+
+def run_inputs(
+    plan: Plan, case: int, runs: Sequence[int]
+) -> tuple[list[Fault], list[np.random.SeedSequence], dict[str, np.ndarray]]:
+    """The faults (random fields as arrays over ``runs``), seeds and drawn values of ``runs``."""
+    c = plan.cases[case]
+    runs = [int(r) for r in runs]
+    drawn = {rf.path: np.empty(len(runs)) for rf in plan.random}
+    if plan.random:
+        for i, r in enumerate(runs):  # set-up: one generator per run, as the noise streams
+            rng = np.random.default_rng(
+                np.random.SeedSequence(plan.entropy, spawn_key=(case, r, _SWEEP_CHILD))
+            )
+            for rf in plan.random:
+                drawn[rf.path][i] = rf.draw(rng)
+    faults = []
+    for j, spec in enumerate(c.faults):
+        kw = dict(spec)
+        for rf in plan.random:
+            if rf.fault == j:
+                kw[rf.field] = drawn[rf.path]
+        faults.append(_fault(kw))
+    seeds = [run_seed(plan.entropy, case, r) for r in runs]
+    return faults, seeds, drawn
+
+
+def _fault(kw: Mapping[str, Any]) -> Fault:
+    kw = dict(kw)
+    return Fault(kw.pop("plane"), kw.pop("channel"), kw.pop("kind"), kw.pop("at"), **kw)
+
+
+# ---------------------------------------------------------------------------------------------
+# loading and error messages
+
+
+def _fmt_path(path: Sequence[Any]) -> str:
+    return ".".join(str(p) for p in path) or "(top level)"
+
+
+def _data_path(data: Any, loc: Sequence[Any]) -> list[Any]:
+    """The path in the data of a pydantic error location (union tags dropped)."""
+    out: list[Any] = []
+    node = data
+    for p in loc:
+        if isinstance(node, Mapping) and p in node:
+            out.append(p)
+            node = node[p]
+        elif isinstance(node, list) and isinstance(p, int) and 0 <= p < len(node):
+            out.append(p)
+            node = node[p]
+        elif isinstance(node, Mapping | list):
+            continue  # a union tag (the fault's plane and kind, a distribution's name)
+        else:
+            break
+    return out
+
+
+def _model_at(root: type[BaseModel], loc: Sequence[Any]) -> type[BaseModel] | None:
+    """The model that holds the last element of ``loc`` (for the known keys of an extra)."""
+    model: type[BaseModel] | None = root
+    items = list(loc[:-1])
+    i = 0
+    while i < len(items) and model is not None:
+        p = items[i]
+        if isinstance(p, str) and (p, items[i + 1] if i + 1 < len(items) else None) in (
+            FAULT_MODELS
+        ):
+            model = FAULT_MODELS[(p, items[i + 1])]
+            i += 2
+            continue
+        if p == "harmonic":
+            model = HarmonicSpec
+        elif p == "manoeuvre":
+            model = ManoeuvreSpec
+        elif isinstance(p, str) and p in model.model_fields:
+            ann = model.model_fields[p].annotation
+            sub = [a for a in (ann, *typing.get_args(ann)) if _is_model(a)]
+            if sub:
+                model = sub[0]
+        i += 1
+    return model
+
+
+def _is_model(a: Any) -> bool:
+    return isinstance(a, type) and issubclass(a, BaseModel)
+
+
+def _message(err: Mapping[str, Any], root: type[BaseModel], data: Any) -> tuple[list[Any], str]:
+    """``(data path, message)`` of one pydantic error."""
+    loc = err["loc"]
+    typ = err["type"]
+    path = _data_path(data, loc)
+    inp = err.get("input")
+    if typ == "extra_forbidden":
+        model = _model_at(root, loc)
+        known = ", ".join(model.model_fields) if model is not None else "?"
+        return path, f"unknown key {loc[-1]!r}; known keys: {known}"
+    if typ == "missing":
+        return [*path, loc[-1]], "required field is missing"
+    if typ in ("union_tag_invalid", "union_tag_not_found"):
+        node: Any = data
+        for p in path:
+            node = node[p]
+        if (isinstance(node, Mapping) and path and path[0] in ("faults",)) or (
+            len(path) >= 2 and path[-2] == "grid"
+        ):
+            plane = node.get("plane") if isinstance(node, Mapping) else None
+            if plane not in KINDS:
+                return [*path, "plane"], (
+                    f"expected one of {', '.join(KINDS)}, got {plane!r}"
+                    if plane is not None
+                    else "required field is missing (sensor, controller, actuator or channel)"
+                )
+            kind = node.get("kind")
+            if kind is None:
+                return [*path, "kind"], "required field is missing"
+            return [*path, "kind"], (
+                f"unknown kind {kind!r} for plane {plane}; expected one of "
+                f"{', '.join(KINDS[str(plane)])}"
+            )
+        if isinstance(node, Mapping) and "kind" in node:
+            return [*path, "kind"], f"expected harmonic or manoeuvre, got {node['kind']!r}"
+        return path, err["msg"]
+    msg = str(err["msg"])
+    for a, b in (
+        ("Input should be a valid number", "expected a number"),
+        ("Input should be a valid integer", "expected an integer"),
+        ("Input should be a valid boolean", "expected true or false"),
+        ("Input should be a valid string", "expected a string"),
+        ("Input should be a valid list", "expected a list"),
+        ("Input should be a valid dictionary", "expected a mapping"),
+        ("Input should be ", "expected "),
+        ("String should match pattern", "expected a string matching"),
+        ("List should have", "expected"),
+    ):
+        if msg.startswith(a):
+            msg = b + msg[len(a) :]
+            break
+    if typ == "string_pattern_mismatch" and "sensor|controller" in msg:
+        msg = "expected plane.channel, e.g. sensor.2 (planes sensor, controller, actuator)"
+    if inp is not None and not isinstance(inp, Mapping | list) and "got" not in msg:
+        msg += f", got {inp!r}"
+    return path, msg
+
+
+def _raise_validation(
+    e: ValidationError,
+    root: type[BaseModel],
+    data: Any,
+    lines: Lines,
+    source: str,
+    prefix: str = "",
+) -> typing.NoReturn:
+    errs = e.errors()
+    path, msg = _message(errs[0], root, data)
+    more = f" (and {len(errs) - 1} more error(s))" if len(errs) > 1 else ""
+    line = line_of(lines, tuple(path))
+    where = f"{source}:{line}" if line else source
+    raise ScenarioError(f"{where}: {prefix}{_fmt_path(path)}: {msg}{more}") from None
+
+
+def _err(source: str, lines: Lines, path: Sequence[Any], msg: str) -> ScenarioError:
+    line = line_of(lines, tuple(path))
+    where = f"{source}:{line}" if line else source
+    return ScenarioError(f"{where}: {_fmt_path(path)}: {msg}")
+
+
+def _read(path: Path, what: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the {what}: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: the {what} is not UTF-8 text") from None
+
+
+def _mapping(data: Any, source: str, what: str) -> dict[str, Any]:
+    if data is None:
+        raise ScenarioError(f"{source}: the {what} is empty; expected a mapping")
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}:1: expected a mapping of fields, got {type(data).__name__}")
+    return data
+
+
+def load_system(path: str | Path) -> SystemConfig:
+    """A system YAML (the reference system with fields overridden), checked like a campaign."""
+    path = Path(path)
+    return system_from_text(_read(path, "system file"), str(path))
+
+
+def system_from_text(text: str, source: str) -> SystemConfig:
+    """A :class:`SystemConfig` from the text of a system YAML (``source`` names it)."""
+    data, lines = load_yaml(text, source)
+    data = {} if data is None else _mapping(data, source, "system file")
+    try:
+        spec = SystemFile.model_validate(data)
+    except ValidationError as e:
+        _raise_validation(e, SystemFile, data, lines, source)
+    system = reference_system()
+    loop = system.loop
+    try:
+        for name in SYSTEM_SECTIONS:
+            sec = getattr(spec, name)
+            if sec is None:
+                continue
+            over = {k: _tuples(v) for k, v in sec.model_dump().items() if v is not None}
+            try:
+                if name in ("monitor", "servo"):
+                    system = dataclasses.replace(
+                        system, **{name: dataclasses.replace(getattr(system, name), **over)}
+                    )
+                else:
+                    loop = dataclasses.replace(
+                        loop, **{name: dataclasses.replace(getattr(loop, name), **over)}
+                    )
+            except (ConfigError, ValueError) as e:
+                raise _err(source, lines, _blame(name, over, str(e)), str(e)) from None
+        servo: Any = getattr(spec, "servo", None)
+        if servo is not None and servo.substeps is not None:
+            loop = dataclasses.replace(loop, plant_substeps=servo.substeps)
+        top = {
+            k: v
+            for k, v in spec.model_dump().items()
+            if k not in SYSTEM_SECTIONS and k != "system" and v is not None
+        }
+        try:
+            system = dataclasses.replace(system, loop=loop, **top)
+        except (ConfigError, ValueError) as e:
+            field = next((k for k in top if str(e).startswith(k)), None)
+            path: list[Any] = [field] if field else []
+            raise _err(source, lines, path, str(e)) from None
+    except ScenarioError:
+        raise
+    return system
+
+
+def _tuples(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _blame(section: str, over: Mapping[str, Any], msg: str) -> list[Any]:
+    for k in over:
+        if msg.startswith(k) or f"{section}.{k}" in msg or f" {k}:" in msg:
+            return [section, k]
+    return [section]
+
+
+def _with_rate(system: SystemConfig, rate: float, source: str, lines: Lines) -> SystemConfig:
+    """The system run at ``rate`` Hz: controller, sensor monitor and servovalve."""
+    if math.isclose(rate, system.loop.controller.rate_hz, rel_tol=1e-12):
+        return system
+    dt = 1.0 / rate
+    try:
+        ctl = dataclasses.replace(system.loop.controller, rate_hz=rate)
+        return dataclasses.replace(
+            system,
+            loop=dataclasses.replace(system.loop, controller=ctl),
+            monitor=dataclasses.replace(system.monitor, dt=dt),
+            servo=dataclasses.replace(system.servo, dt=dt),
+        )
+    except (ConfigError, ValueError) as e:
+        raise _err(source, lines, ["sample_rate"], str(e)) from None
+
+
+def _disturbance(specs: Sequence[HarmonicSpec | ManoeuvreSpec]) -> Disturbance:
+    harmonics: list[Harmonic] = []
+    manoeuvre: Manoeuvre | None = None
+    for d in specs:
+        if isinstance(d, HarmonicSpec):
+            omega = d.omega if d.omega is not None else 2.0 * math.pi * float(d.frequency or 0)
+            harmonics.append(Harmonic(d.amplitude, omega, d.phase))
+        else:
+            manoeuvre = Manoeuvre(d.g, d.ramp, d.start, d.mass)
+    return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
+
+
+_GRID_FIELDS = ("duration",)
+
+
+def _parse_sweep_path(key: str) -> list[Any]:
+    out: list[Any] = []
+    for part in key.split("."):
+        out.append(int(part) if part.isdigit() else part)
+    return out
+
+
+def _set(data: dict[str, Any], path: Sequence[Any], value: Any) -> None:
+    node: Any = data
+    for p in path[:-1]:
+        node = node.setdefault(p, []) if p == "faults" and node is data else node[p]
+    if isinstance(node, list) and path[-1] == len(node):
+        node.append(value)  # faults.N with N the number of faults: a fault the grid adds
+    else:
+        node[path[-1]] = value
+
+
+def _exists(data: Any, path: Sequence[Any]) -> bool:
+    if len(path) == 2 and path[0] == "faults":  # a whole fault: one of them, or one more
+        return isinstance(path[1], int) and 0 <= path[1] <= len(data.get("faults", []))
+    node = data
+    for p in path[:-1]:
+        if isinstance(node, dict) and p in node:
+            node = node[p]
+        elif isinstance(node, list) and isinstance(p, int) and 0 <= p < len(node):
+            node = node[p]
+        else:
+            return False
+    last = path[-1]
+    if isinstance(node, list):
+        return isinstance(last, int) and 0 <= last < len(node)
+    return isinstance(node, dict)
+
+
+def _check_case(
+    data: dict[str, Any],
+    lines: Lines,
+    source: str,
+    system: SystemConfig,
+    prefix: str,
+) -> tuple[Campaign, list[dict[str, Any]]]:
+    """Validate one case's data as a whole campaign; its faults as keyword mappings."""
+    try:
+        camp = Campaign.model_validate(data)
+    except ValidationError as e:
+        _raise_validation(e, Campaign, data, lines, source, prefix)
+    if sum(isinstance(d, ManoeuvreSpec) for d in camp.disturbance) > 1:
+        raise _err(source, lines, ["disturbance"], f"{prefix}at most one manoeuvre")
+    for i, d in enumerate(camp.disturbance):
+        if isinstance(d, HarmonicSpec) and (d.omega is None) == (d.frequency is None):
+            raise _err(
+                source, lines, ["disturbance", i], f"{prefix}give omega (rad/s) or frequency (Hz)"
+            )
+    kws = []
+    for i, f in enumerate(camp.faults):
+        kw = {k: v for k, v in f.model_dump().items() if not (k == "until" and v is None)}
+        if kw["at"] >= camp.duration:
+            raise _err(
+                source,
+                lines,
+                ["faults", i, "at"],
+                f"{prefix}expected an onset before the end of the run ({camp.duration} s), got "
+                f"{kw['at']}",
+            )
+        try:
+            check_faults([_fault(kw)], system)
+        except FaultError as e:
+            msg = str(e).split("): ", 1)[-1]
+            field = next((k for k in kw if msg.startswith(k)), None)
+            path = ["faults", i, *([field] if field else [])]
+            raise _err(source, lines, path, prefix + msg) from None
+        kws.append(kw)
+    return camp, kws
+
+
+def _entropy(name: str) -> int:
+    return int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "big") >> 1
+
+
+def _canonical(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _canonical(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [_canonical(v) for v in obj]
+    if isinstance(obj, float):
+        return repr(obj)
+    return obj
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read, check and expand a campaign file (:class:`~triplex.errors.ScenarioError`)."""
+    path = Path(path)
+    return plan_from_text(_read(path, "campaign file"), str(path), base_dir=path.parent)
+
+
+def plan_from_text(
+    text: str,
+    source: str,
+    *,
+    base_dir: Path | None = None,
+    system_text: str | None = None,
+) -> Plan:
+    """A :class:`Plan` from a campaign's text; ``system_text`` replaces reading the system
+    file it names (``replay`` uses the copy kept with the results)."""
+    data, lines = load_yaml(text, source)
+    data = _mapping(data, source, "campaign file")
+    try:
+        base = Campaign.model_validate(data)
+    except ValidationError as e:
+        _raise_validation(e, Campaign, data, lines, source)
+
+    if base.system == "paper":
+        system = reference_system()
+        sys_text = None
+    else:
+        if system_text is None:
+            sys_path = Path(base.system)
+            if not sys_path.is_absolute():
+                sys_path = (base_dir or Path(".")) / sys_path
+            if not sys_path.is_file():
+                raise _err(
+                    source,
+                    lines,
+                    ["system"],
+                    f"expected paper or the path of a system YAML, got {base.system!r} "
+                    f"({sys_path} does not exist)",
+                )
+            sys_text = _read(sys_path, "system file")
+            sys_source = str(sys_path)
+        else:
+            sys_text, sys_source = system_text, base.system
+        system = system_from_text(sys_text, sys_source)
+    if base.sample_rate is not None:
+        system = _with_rate(system, base.sample_rate, source, lines)
+
+    # the grid: each path must name a field the campaign has (or may have)
+    grid = base.sweep.grid
+    grid_paths: list[list[Any]] = []
+    for key in grid:
+        p = _parse_sweep_path(key)
+        ok = (len(p) == 1 and p[0] in _GRID_FIELDS) or (
+            len(p) in (2, 3)
+            and p[0] in ("faults", "disturbance")
+            and isinstance(p[1], int)
+            and _exists(data, p[:2])
+            and (len(p) == 2 or isinstance(p[2], str))
+        )
+        if not ok:
+            raise _err(
+                source,
+                lines,
+                ["sweep", "grid", key],
+                "expected a path faults.N, faults.N.FIELD, disturbance.N, disturbance.N.FIELD "
+                "or duration naming an entry of the file",
+            )
+        grid_paths.append(p)
+    cases: list[Case] = []
+    camps: list[Campaign] = []
+    keys = list(grid)
+    for index, combo in enumerate(itertools.product(*(range(len(grid[k])) for k in keys))):
+        case_data = json.loads(json.dumps(data))
+        values = []
+        for key, p, j in zip(keys, grid_paths, combo, strict=True):
+            value = grid[key][j]
+            _set(case_data, p, value)
+            values.append((key, value))
+        case_data["sweep"] = {}
+        case_lines = dict(lines)
+        for key, p, j in zip(keys, grid_paths, combo, strict=True):
+            # an error inside a swept value points at the value in the grid
+            gline = line_of(lines, ("sweep", "grid", key, j))
+            case_lines = {
+                k: (gline if tuple(k[: len(p)]) == tuple(p) else v) for k, v in case_lines.items()
+            }
+            case_lines[tuple(p)] = gline
+        prefix = (
+            f"case {index} ({', '.join(f'{k}={_short(v)}' for k, v in values)}): "
+            if (values)
+            else ""
+        )
+        camp, kws = _check_case(case_data, case_lines, source, system, prefix)
+        camps.append(camp)
+        cases.append(
+            Case(
+                index=index,
+                values=tuple(values),
+                duration=camp.duration,
+                disturbance=_disturbance(camp.disturbance),
+                faults=tuple(kws),
+            )
+        )
+        if round(camp.duration * system.loop.controller.rate_hz) < 2:
+            raise _err(source, lines, ["duration"], "expected at least 2 controller periods")
+
+    # random fields: faults.N.FIELD of a fault every case has, within the field's range
+    randoms: list[RandomField] = []
+    for key, dist in base.sweep.random.items():
+        p = _parse_sweep_path(key)
+        where = ["sweep", "random", key]
+        if not (len(p) == 3 and p[0] == "faults" and isinstance(p[1], int)):
+            raise _err(source, lines, where, "expected a path faults.N.FIELD (a fault's field)")
+        name, args = next(iter(dist.model_dump().items()))
+        rf = RandomField(key, p[1], str(p[2]), name, tuple(float(a) for a in args))
+        if name in ("uniform", "loguniform", "integers") and not args[0] < args[1]:
+            raise _err(source, lines, where, f"{name}: expected [low, high] with low < high")
+        if name == "loguniform" and not (args[0] * args[1] > 0):
+            raise _err(source, lines, where, "loguniform: expected low and high of one sign, != 0")
+        lo, hi = rf.extremes()
+        for c, case in zip(cases, camps, strict=True):
+            if p[1] >= len(c.faults):
+                raise _err(source, lines, where, f"case {c.index}: there is no faults.{p[1]}")
+            kw = dict(c.faults[p[1]])
+            fields = {"at", "until", *KINDS[kw["plane"]][kw["kind"]]}
+            if rf.field not in fields:
+                raise _err(
+                    source,
+                    lines,
+                    where,
+                    f"{kw['plane']}.{kw['kind']} has no field {rf.field!r}; expected one of "
+                    f"{', '.join(sorted(fields))}",
+                )
+            kw[rf.field] = np.array([lo, hi])
+            try:
+                check_faults([_fault(kw)], system)
+            except FaultError as e:
+                msg = str(e).split("): ", 1)[-1]
+                raise _err(
+                    source, lines, where, f"draws in [{lo}, {hi}] would be invalid: {msg}"
+                ) from None
+            if rf.field == "at" and hi >= case.duration:
+                raise _err(
+                    source,
+                    lines,
+                    where,
+                    f"expected onsets before the end of the run ({case.duration} s), the "
+                    f"range reaches {hi}",
+                )
+        randoms.append(rf)
+
+    sys_canon = _canonical(system)
+    payload = {"campaign": base.model_dump(mode="json"), "system": sys_canon}
+    digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    entropy = base.sweep.entropy if base.sweep.entropy is not None else _entropy(base.name)
+    return Plan(
+        name=base.name,
+        source=source,
+        text=text,
+        system_text=sys_text,
+        campaign_hash=digest,
+        entropy=entropy,
+        seeds=base.sweep.seeds,
+        system=system,
+        cases=tuple(cases),
+        random=tuple(randoms),
+        expect=base.expect,
+        grid_paths=tuple(keys),
+    )

@@ -1,0 +1,180 @@
+"""A campaign's results folder: its manifest, its Parquet dataset of runs, read and written.
+
+Layout of ``DIR``:
+
+- ``campaign.json``: the manifest (name, campaign hash, entropy, cases, seeds, triplex version);
+  ``campaign.yaml`` (and ``system.yaml`` for a system file) the texts that were run, so that
+  ``triplex replay DIR RUN_ID`` reruns a run from what is in ``DIR`` alone;
+- ``runs.parquet/``: a dataset of one part file per finished batch, ``part-cCCCCC-rFIRST-END``
+  (runs ``FIRST..END-1`` of case ``CCCCC``), each written under a hidden temporary name and then
+  renamed (:func:`write_part`): a part is whole or absent, so a campaign killed at any instant
+  resumes from the parts that exist, and no run is lost or counted twice;
+- ``summary.json``, ``report.html`` and ``figures/`` once every run is done.
+
+A folder that holds another campaign's results (a different hash) is refused
+(:class:`~triplex.errors.ScenarioError`): results of two campaigns never mix.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from triplex._io import atomic_write
+from triplex.errors import ScenarioError
+
+from .plan import Plan
+
+__all__ = [
+    "RUNS",
+    "batch_table",
+    "done_runs",
+    "open_results",
+    "read_manifest",
+    "read_runs",
+    "write_part",
+]
+
+RUNS = "runs.parquet"
+_PART = re.compile(r"^part-c(\d{5})-r(\d{7})-(\d{7})\.parquet$")
+
+
+def _version() -> str:
+    from triplex import __version__
+
+    return __version__
+
+
+def _manifest(plan: Plan) -> dict[str, Any]:
+    return {
+        "name": plan.name,
+        "campaign_hash": plan.campaign_hash,
+        "entropy": str(plan.entropy),
+        "seeds": plan.seeds,
+        "cases": [{"case": c.index, "label": c.label} for c in plan.cases],
+        "runs": plan.runs,
+        "source": plan.source,
+        "triplex_version": _version(),
+    }
+
+
+def read_manifest(out: Path) -> dict[str, Any]:
+    """The manifest of a results folder (:class:`~triplex.errors.ScenarioError` if none)."""
+    path = Path(out) / "campaign.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{out}: not a campaign results folder (no campaign.json)") from None
+    except (OSError, ValueError) as e:
+        raise ScenarioError(f"{path}: cannot read the manifest: {e}") from None
+    if not isinstance(data, dict) or "campaign_hash" not in data:
+        raise ScenarioError(f"{path}: not a triplex campaign manifest")
+    return data
+
+
+def open_results(out: Path, plan: Plan) -> None:
+    """Create ``out`` for ``plan``, or check that it holds ``plan``'s own results."""
+    out = Path(out)
+    if (out / "campaign.json").exists():
+        have = read_manifest(out)
+        if have["campaign_hash"] != plan.campaign_hash:
+            raise ScenarioError(
+                f"{out}: holds the results of another campaign ({have.get('name')!r}, hash "
+                f"{str(have['campaign_hash'])[:12]}; this one is {plan.name!r}, "
+                f"{plan.campaign_hash[:12]}); use another --out"
+            )
+        return
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"{out}: expected a folder for the results, it is a file")
+    if out.is_dir() and (out / RUNS).exists():
+        raise ScenarioError(f"{out}: holds run files but no campaign.json; use another --out")
+    (out / RUNS).mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "campaign.yaml", plan.text.encode())
+    if plan.system_text is not None:
+        atomic_write(out / "system.yaml", plan.system_text.encode())
+    # the manifest last: a folder with a manifest has every file replay needs
+    atomic_write(out / "campaign.json", (json.dumps(_manifest(plan), indent=2) + "\n").encode())
+
+
+def done_runs(out: Path) -> dict[int, list[tuple[int, int]]]:
+    """The finished run ranges ``[first, end)`` of each case, from the part files' names."""
+    done: dict[int, list[tuple[int, int]]] = {}
+    folder = Path(out) / RUNS
+    if not folder.is_dir():
+        return done
+    for p in folder.iterdir():
+        m = _PART.match(p.name)
+        if m:
+            case, first, end = (int(g) for g in m.groups())
+            done.setdefault(case, []).append((first, end))
+    for v in done.values():
+        v.sort()
+    return done
+
+
+def part_name(case: int, first: int, end: int) -> str:
+    """The part file of runs ``first..end-1`` of ``case``."""
+    return f"part-c{case:05d}-r{first:07d}-{end:07d}.parquet"
+
+
+def batch_table(plan: Plan, case: int, first: int, columns: Mapping[str, np.ndarray]) -> pa.Table:
+    """One row per run of a batch: identity, swept values, metrics, ``passed``, ``reason``."""
+    n = len(columns["passed"])
+    runs = np.arange(first, first + n, dtype=np.int64)
+    c = plan.cases[case]
+    cols: dict[str, Any] = {
+        "run_id": pa.array(case * plan.seeds + runs, pa.int64()),
+        "case": pa.array(np.full(n, case, dtype=np.int32)),
+        "run": pa.array(runs),
+        "entropy": pa.array([str(plan.entropy)] * n, pa.string()),
+        "spawn_key": pa.array([[case, int(r)] for r in runs], pa.list_(pa.int64())),
+        "campaign_hash": pa.array([plan.campaign_hash] * n, pa.string()),
+        "triplex_version": pa.array([_version()] * n, pa.string()),
+    }
+    for key, value in c.values:
+        if isinstance(value, bool | int | float):
+            cols[key] = pa.array(np.full(n, float(value)))
+        else:
+            cols[key] = pa.array([json.dumps(value, sort_keys=True)] * n, pa.string())
+    for key, arr in columns.items():
+        if key in ("passed", "reason"):
+            continue
+        cols[key] = pa.array(np.asarray(arr, dtype=np.float64))
+    cols["passed"] = pa.array(np.asarray(columns["passed"], dtype=bool))
+    cols["reason"] = pa.array([str(r) for r in columns["reason"]], pa.string())
+    meta = {b"triplex.campaign": plan.name.encode(), b"triplex.case": c.label.encode()}
+    return pa.table(cols).replace_schema_metadata(meta)
+
+
+def write_part(out: Path, case: int, first: int, table: pa.Table) -> Path:
+    """Write a batch's table as its part file, atomically (temporary name, then rename)."""
+    path = Path(out) / RUNS / part_name(case, first, first + table.num_rows)
+    buf = io.BytesIO()
+    pq.write_table(table, buf, compression="zstd")
+    atomic_write(path, buf.getvalue())
+    return path
+
+
+def read_runs(out: Path, *, cases: Sequence[int] | None = None) -> pa.Table:
+    """Every finished run of a results folder, one table sorted by ``run_id`` (columns a case
+    does not have, such as another case's fault labels, are null)."""
+    folder = Path(out) / RUNS
+    parts = sorted(p for p in folder.iterdir() if _PART.match(p.name)) if folder.is_dir() else []
+    if cases is not None:
+        keep = {int(c) for c in cases}
+        parts = [p for p in parts if int(_PART.match(p.name).group(1)) in keep]  # type: ignore[union-attr]
+    if not parts:
+        return pa.table({"run_id": pa.array([], pa.int64())})
+    tables = [pq.read_table(p) for p in parts]
+    table = pa.concat_tables(
+        [t.replace_schema_metadata(None) for t in tables], promote_options="default"
+    )
+    return table.sort_by("run_id")

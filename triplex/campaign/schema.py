@@ -1,0 +1,346 @@
+"""The campaign file's schema: pydantic models, one place, unknown keys forbidden.
+
+A campaign (``scenarios/*.yaml``) names a system, a duration, the disturbance, the faults, a
+sweep (Monte Carlo seeds per case, a grid of cases, per-run random draws) and what to expect.
+The fault models are generated from :data:`faults.KINDS` (one per plane and kind, with each
+parameter's unit, range and default from its :class:`faults.ParamSpec`), so the schema never
+retypes the fault catalogue; ``triplex schema`` prints :func:`json_schema` for editors.
+
+Every model is strict (a number is a number, not the string ``"3"``; ``true`` is not ``1``) and
+forbids unknown keys. Cross-field rules (a fault after the end of the run, a sweep path that
+names no field, a random range outside a parameter's legal range) are checked in
+:mod:`triplex.campaign.plan`, which also reports every error with the file and line.
+
+>>> c = Campaign.model_validate({"name": "x", "faults": [
+...     {"plane": "sensor", "channel": 2, "kind": "bias", "at": 0.8, "size": 5e-4}]})
+>>> c.faults[0].kind, c.faults[0].size, c.duration
+('bias', 0.0005, 2.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import typing
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
+
+from faults.model import KINDS, PLANES, ParamSpec
+from triplex.actuators.servovalve import ServovalveConfig
+from triplex.loop.config import (
+    OMEGA_B,
+    ControllerConfig,
+    ConverterConfig,
+    PlantConfig,
+    SensorConfig,
+)
+from triplex.sensors.monitor import SensorMonitorConfig
+
+__all__ = [
+    "SYSTEM_SECTIONS",
+    "Campaign",
+    "Expect",
+    "FaultSpec",
+    "HarmonicSpec",
+    "ManoeuvreSpec",
+    "Sweep",
+    "SystemFile",
+    "json_schema",
+]
+
+
+_create: Any = create_model  # models built from data: their fields are not known statically
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# faults: one model per (plane, kind), from faults.KINDS
+
+
+def _param_field(name: str, spec: ParamSpec) -> tuple[Any, Any]:
+    kind: Any = int if spec.integer else float
+    desc = f"{name} ({spec.unit})" + (", non-zero" if spec.nonzero else "")
+    if spec.integer:
+        kind = int | float  # 10 or 10.0; faults.Fault checks that it is whole
+    field = Field(
+        default=... if spec.default is None else spec.default,
+        ge=spec.lo,
+        le=spec.hi,
+        description=desc,
+    )
+    return kind, field
+
+
+def _fault_model(plane: str, kind: str, specs: typing.Mapping[str, ParamSpec]) -> type[BaseModel]:
+    fields: dict[str, Any] = {
+        "plane": (Literal[plane], Field(description="redundancy plane")),
+        "channel": (Literal[1, 2, 3], Field(description="channel 1, 2 or 3")),
+        "kind": (Literal[kind], Field(description="fault kind")),
+        "at": (float, Field(ge=0.0, description="onset (s)")),
+        "until": (float | None, Field(default=None, description="end (s); none: permanent")),
+    }
+    for name, spec in specs.items():
+        fields[name] = _param_field(name, spec)
+    title = "".join(p.capitalize() for p in (plane, *kind.split("_"))) + "Fault"
+    return typing.cast(
+        "type[BaseModel]",
+        _create(title, __base__=_Model, __doc__=f"A {plane} {kind} fault.", **fields),
+    )
+
+
+FAULT_MODELS: dict[tuple[str, str], type[BaseModel]] = {
+    (plane, kind): _fault_model(plane, kind, specs)
+    for plane, kinds in KINDS.items()
+    for kind, specs in kinds.items()
+}
+"""The generated fault model of each (plane, kind)."""
+
+
+def _plane_union(plane: str) -> Any:
+    members = tuple(FAULT_MODELS[(plane, k)] for k in KINDS[plane])
+    return Annotated[typing.Union[members], Field(discriminator="kind")]  # noqa: UP007
+
+
+def _plane_of(v: Any) -> Any:
+    return v.get("plane") if isinstance(v, dict) else getattr(v, "plane", None)
+
+
+if TYPE_CHECKING:
+    FaultSpec = BaseModel
+else:
+    FaultSpec = Annotated[
+        typing.Union[tuple(Annotated[_plane_union(p), Tag(p)] for p in KINDS)],  # noqa: UP007
+        Discriminator(_plane_of),
+    ]
+    """A fault: ``{plane, channel, kind, at, until?, <kind's parameters>}``."""
+
+
+# ---------------------------------------------------------------------------------------------
+# disturbance
+
+
+class HarmonicSpec(_Model):
+    """``amplitude sin(omega t + phase)``; give ``omega`` (rad/s) or ``frequency`` (Hz)."""
+
+    kind: Literal["harmonic"]
+    amplitude: float = Field(ge=0.0, description="N")
+    omega: float | None = Field(default=None, gt=0.0, description="rad/s")
+    frequency: float | None = Field(default=None, gt=0.0, description="Hz")
+    phase: float = Field(default=0.0, description="rad")
+
+
+class ManoeuvreSpec(_Model):
+    """A manoeuvre load of ``g`` g ramped linearly over ``ramp`` s from ``start`` s."""
+
+    kind: Literal["manoeuvre"]
+    g: float = Field(description="load factor (g)")
+    ramp: float = Field(default=1.0, gt=0.0, description="s")
+    start: float = Field(default=0.0, ge=0.0, description="s")
+    mass: float | None = Field(default=None, gt=0.0, description="kg (default: m_r)")
+
+
+DisturbanceSpec = Annotated[HarmonicSpec | ManoeuvreSpec, Field(discriminator="kind")]
+
+
+def _paper_disturbance() -> list[HarmonicSpec | ManoeuvreSpec]:
+    return [HarmonicSpec(kind="harmonic", amplitude=1000.0, omega=OMEGA_B)]
+
+
+# ---------------------------------------------------------------------------------------------
+# sweep and expect
+
+
+class Uniform(_Model):
+    uniform: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+        description="[low, high): drawn uniformly"
+    )
+
+
+class LogUniform(_Model):
+    loguniform: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+        description="[low, high), both > 0 (or both < 0): uniform in log |value|"
+    )
+
+
+class Integers(_Model):
+    integers: Annotated[list[int], Field(min_length=2, max_length=2)] = Field(
+        description="[low, high]: a whole number, both ends included"
+    )
+
+
+class Choice(_Model):
+    choice: Annotated[list[float], Field(min_length=1)] = Field(
+        description="one of these values, each equally likely"
+    )
+
+
+def _dist_of(v: Any) -> Any:
+    if isinstance(v, dict):
+        return next(iter(v)) if len(v) == 1 else None
+    return next(iter(type(v).model_fields), None) if isinstance(v, BaseModel) else None
+
+
+if TYPE_CHECKING:
+    Distribution = BaseModel
+else:
+    Distribution = Annotated[
+        Annotated[Uniform, Tag("uniform")]
+        | Annotated[LogUniform, Tag("loguniform")]
+        | Annotated[Integers, Tag("integers")]
+        | Annotated[Choice, Tag("choice")],
+        Discriminator(
+            _dist_of,
+            custom_error_type="distribution",
+            custom_error_message="expected one of {uniform: [lo, hi]}, {loguniform: [lo, hi]}, "
+            "{integers: [lo, hi]}, {choice: [values]}",
+        ),
+    ]
+
+
+class Sweep(_Model):
+    """Runs per case, the grid of cases and the per-run random draws."""
+
+    seeds: int = Field(default=1, ge=1, le=10_000_000, description="Monte Carlo runs per case")
+    entropy: int | None = Field(
+        default=None,
+        ge=0,
+        description="root entropy of numpy.random.SeedSequence (default: from the name)",
+    )
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        default_factory=dict,
+        description="path -> values; the cases are their Cartesian product (paths: "
+        "faults.N, faults.N.FIELD, disturbance.N, disturbance.N.FIELD, duration)",
+    )
+    random: dict[str, Distribution] = Field(
+        default_factory=dict,
+        description="faults.N.FIELD -> distribution, drawn per run from its own stream",
+    )
+
+
+_CHANNEL_REF = r"^(sensor|controller|actuator)\.[123]$"
+
+
+class Expect(_Model):
+    """What every run must show; a run that does not fails with the reason."""
+
+    isolated: list[Annotated[str, Field(pattern=_CHANNEL_REF)]] = Field(
+        default_factory=list, description="channels (plane.channel) isolated by the end"
+    )
+    not_isolated: list[Annotated[str, Field(pattern=_CHANNEL_REF)]] = Field(
+        default_factory=list, description="channels (plane.channel) never isolated"
+    )
+    max_detection_delay: float | None = Field(
+        default=None, gt=0.0, description="s: every fault that happens is detected within it"
+    )
+    min_isolation_db: float | None = Field(
+        default=None, description="dB: isolation_db at the end of the run at least this"
+    )
+    max_false_alarms: int | None = Field(
+        default=None, ge=0, description="false alarms per run, all planes, at most this"
+    )
+    no_failsafe: bool = Field(default=False, description="the system never goes fail-passive")
+
+
+class Campaign(_Model):
+    """A fault-injection campaign (``scenarios/*.yaml``)."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100)
+    description: str | None = None
+    system: str = Field(default="paper", description="paper, or a path to a system YAML")
+    duration: float = Field(default=2.0, gt=0.0, le=3600.0, description="s")
+    sample_rate: float | None = Field(
+        default=None, gt=0.0, description="Hz (the controller's; default: the system's)"
+    )
+    disturbance: list[DisturbanceSpec] = Field(default_factory=_paper_disturbance)
+    faults: list[FaultSpec] = Field(default_factory=list)
+    sweep: Sweep = Field(default_factory=Sweep)
+    expect: Expect = Field(default_factory=Expect)
+
+
+# ---------------------------------------------------------------------------------------------
+# system files: overrides of the reference system, field by field
+
+
+def _pyd_type(t: Any) -> Any:
+    """A dataclass field type as a strict pydantic type (tuples read as YAML lists)."""
+    origin = typing.get_origin(t)
+    if origin is tuple:
+        args = typing.get_args(t)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return list[_pyd_type(args[0])]  # type: ignore[misc]
+        return Annotated[
+            list[_pyd_type(args[0])],  # type: ignore[misc]
+            Field(min_length=len(args), max_length=len(args)),
+        ]
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        args = tuple(_pyd_type(a) for a in typing.get_args(t))
+        return typing.Union[args]  # noqa: UP007
+    return t
+
+
+def _section_model(kind: type[Any], title: str, skip: tuple[str, ...] = ()) -> type[BaseModel]:
+    hints = typing.get_type_hints(kind)
+    fields = {
+        f.name: (_pyd_type(hints[f.name]) | None, Field(default=None))
+        for f in dataclasses.fields(kind)
+        if f.name not in skip
+    }
+    doc = f"Overrides of {kind.__name__} (each field optional)."
+    return typing.cast("type[BaseModel]", _create(title, __base__=_Model, __doc__=doc, **fields))
+
+
+SYSTEM_SECTIONS: dict[str, type[Any]] = {
+    "plant": PlantConfig,
+    "controller": ControllerConfig,
+    "converters": ConverterConfig,
+    "sensors": SensorConfig,
+    "monitor": SensorMonitorConfig,
+    "servo": ServovalveConfig,
+}
+"""The system file's sections and the configuration each overrides."""
+
+# dt follows the controller's rate; the servo's substeps set the plant's
+_SKIP = {"monitor": ("dt",), "servo": ("dt",)}
+
+SystemFile: type[BaseModel] = _create(
+    "SystemFile",
+    __base__=_Model,
+    __doc__="A system YAML: the reference system (system: paper) with fields overridden.",
+    system=(Literal["paper"], Field(default="paper")),
+    voter_threshold=(float | None, Field(default=None, description="LSB")),
+    voter_persistence=(int | None, Field(default=None, description="frames")),
+    gain_bits=(int | None, None),
+    gain_span=(float | None, None),
+    identify=(bool | None, None),
+    identify_after=(float | None, Field(default=None, description="s")),
+    identify_hold=(float | None, Field(default=None, description="s")),
+    failsafe_after=(float | None, Field(default=None, description="s")),
+    **{
+        name: (
+            _section_model(kind, name.capitalize() + "Overrides", _SKIP.get(name, ())) | None,
+            None,
+        )
+        for name, kind in SYSTEM_SECTIONS.items()
+    },
+)
+
+
+def json_schema() -> dict[str, Any]:
+    """The campaign file's JSON Schema (``triplex schema``), with the system file's under
+    ``$defs.SystemFile``."""
+    schema = Campaign.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema.setdefault("$defs", {})["SystemFile"] = SystemFile.model_json_schema()
+    return schema
+
+
+def schema_text() -> str:
+    """:func:`json_schema` as indented JSON."""
+    return json.dumps(json_schema(), indent=2, sort_keys=False) + "\n"
+
+
+assert set(KINDS) >= set(PLANES)
