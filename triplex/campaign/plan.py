@@ -313,6 +313,8 @@ def _raise_validation(
     prefix: str = "",
 ) -> typing.NoReturn:
     errs = e.errors()
+    # an unknown key first: a misspelt field also reads as a missing one
+    errs.sort(key=lambda err: err["type"] != "extra_forbidden")
     path, msg = _message(errs[0], root, data)
     more = f" (and {len(errs) - 1} more error(s))" if len(errs) > 1 else ""
     line = line_of(lines, tuple(path))

@@ -403,7 +403,7 @@ def run_campaign(
             ex = _executor(plan, workers, scheduler, in_flight)
         n_workers = ex.workers if ex is not None else 1
         if batch_size is None:
-            per = math.ceil(plan.runs / max(1, 2 * n_workers))
+            per = math.ceil(plan.runs / max(1, n_workers))
             batch_size = max(8, min(DEFAULT_BATCH, per))
         todo = plan_batches(plan, done, batch_size)
         skipped = plan.runs - sum(b.runs for b in todo)

@@ -1,0 +1,214 @@
+"""Campaign files: the schema (from faults.KINDS), the shipped scenarios, and every class of bad
+file getting one line naming the file, the line and the field, exit status 2, nothing written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from faults.model import KINDS
+from triplex.apps.cli import main
+from triplex.campaign.plan import load_plan, run_inputs, run_seed
+from triplex.campaign.schema import FAULT_MODELS, json_schema
+
+ROOT = Path(__file__).resolve().parents[1]
+
+GOOD = """\
+name: t
+duration: 1.0
+faults:
+  - {plane: sensor, channel: 2, kind: bias, at: 0.5, size: 5.0e-5}
+  - {plane: actuator, channel: 3, kind: hardover, at: 0.7, polarity: 1}
+sweep:
+  seeds: 4
+  grid: {faults.0.size: [5.0e-5, 1.0e-4]}
+  random: {faults.1.at: {uniform: [0.6, 0.8]}}
+expect:
+  isolated: [sensor.2]
+"""
+
+
+def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: str) -> str:
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    rc = main(["run", str(f), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err
+    assert err.count("\n") == 1, err  # one line
+    assert err.startswith(f"triplex: error: {f}:"), err
+    assert want in err, err
+    assert not out.exists()  # nothing written
+    # validate gives the same message and status
+    assert main(["validate", str(f)]) == 2
+    assert want in capsys.readouterr().err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "want"),
+    [
+        # unknown key, at the top and inside a fault
+        ("duration: 1.0", "durations: 1.0", ":2: durations: unknown key 'durations'"),
+        (
+            "size: 5.0e-5}",
+            "siz: 5.0e-5}",
+            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, size",
+        ),
+        # wrong type (a string for a number; true for an integer)
+        ("duration: 1.0", 'duration: "1.0"', ":2: duration: expected a number"),
+        ("seeds: 4", "seeds: true", ":7: sweep.seeds: expected an integer, got True"),
+        # channel 4
+        ("channel: 2", "channel: 4", ":4: faults.0.channel: expected 1, 2 or 3, got 4"),
+        # a fault after the end of the run (and exactly at it)
+        (
+            "at: 0.5, size",
+            "at: 1.5, size",
+            ":4: faults.0.at: case 0 (faults.0.size=5e-05): expected an onset before the end of the run (1.0 s), got 1.5",
+        ),
+        (
+            "at: 0.5, size",
+            "at: 1.0, size",
+            "expected an onset before the end of the run (1.0 s), got 1.0",
+        ),
+        # an unknown kind, an unknown plane
+        ("kind: bias", "kind: biass", ":4: faults.0.kind: unknown kind 'biass' for plane sensor"),
+        ("plane: sensor", "plane: sensors", ":4: faults.0.plane: expected one of sensor,"),
+        # a parameter out of its range (faults.KINDS), a required one missing
+        ("polarity: 1}", "polarity: 2}", ":5: faults.1.polarity: expected less than or equal"),
+        (", polarity: 1}", "}", ":5: faults.1.polarity: required field is missing"),
+        # YAML syntax, a YAML tag
+        ("seeds: 4", "seeds: [4", ":8: invalid YAML: expected ',' or ']'"),
+        ("name: t", "name: !!python/object:os.system {}", ":1: name: YAML tag !!python/object"),
+        # sweeps: a path naming nothing, a random range past the end, a bad grid value
+        ("faults.0.size: [", "faults.5.size: [", ":8: sweep.grid.faults.5.size: expected a path"),
+        (
+            "uniform: [0.6, 0.8]",
+            "uniform: [0.6, 1.2]",
+            ":9: sweep.random.faults.1.at: expected onsets before the end of the run (1.0 s), the range reaches 1.2",
+        ),
+        (
+            "[5.0e-5, 1.0e-4]",
+            "[5.0e-5, 0.0]",
+            ":8: faults.0.size: case 1 (faults.0.size=0.0): size expected a non-zero value (m)",
+        ),
+        (
+            "uniform: [0.6, 0.8]",
+            "normal: [0.6, 0.8]",
+            ":9: sweep.random.faults.1.at: expected one of {uniform",
+        ),
+        # expect: a channel that does not exist
+        (
+            "[sensor.2]",
+            "[sensor.4]",
+            ":11: expect.isolated.0: expected plane.channel, e.g. sensor.2",
+        ),
+        # a duplicate key (YAML would keep the last one silently)
+        ("duration: 1.0", "duration: 1.0\nduration: 2.0", ":3: duration: duplicate key"),
+    ],
+)
+def test_a_bad_campaign_is_one_line_naming_file_line_and_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, want: str
+) -> None:
+    assert old in GOOD
+    _check(tmp_path, capsys, GOOD.replace(old, new, 1), want)
+
+
+def test_the_good_campaign_is_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "good.yaml"
+    f.write_text(GOOD)
+    assert main(["validate", str(f)]) == 0
+    assert "2 case(s) x 4 seeds = 8 runs" in capsys.readouterr().out
+
+
+def test_a_missing_or_empty_file_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["validate", str(tmp_path / "none.yaml")]) == 2
+    assert "cannot read the campaign file" in capsys.readouterr().err
+    (tmp_path / "empty.yaml").write_text("# nothing\n")
+    assert main(["validate", str(tmp_path / "empty.yaml")]) == 2
+    assert "is empty" in capsys.readouterr().err
+
+
+def test_the_schema_is_built_from_the_fault_catalogue(capsys: pytest.CaptureFixture[str]) -> None:
+    """Every (plane, kind) of faults.KINDS is a model with exactly its parameters and ranges."""
+    assert set(FAULT_MODELS) == {(p, k) for p, kinds in KINDS.items() for k in kinds}
+    for (plane, kind), model in FAULT_MODELS.items():
+        params = set(model.model_fields) - {"plane", "channel", "kind", "at", "until"}
+        assert params == set(KINDS[plane][kind])
+        for name, spec in KINDS[plane][kind].items():
+            field = model.model_fields[name]
+            bounds = {type(m).__name__: m for m in field.metadata}
+            if spec.lo is not None:
+                assert bounds["Ge"].ge == spec.lo
+            if spec.hi is not None:
+                assert bounds["Le"].le == spec.hi
+            assert field.is_required() == (spec.default is None)
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema == json_schema()
+    titles = {d.get("title") for d in schema["$defs"].values()}
+    assert {"SensorBiasFault", "ActuatorLossOfCommandFault", "ChannelKillFault"} <= titles
+    assert schema["additionalProperties"] is False
+
+
+def test_the_shipped_scenarios_are_valid_and_say_what_they_show(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    files = sorted((ROOT / "scenarios").glob("*.yaml"))
+    assert len(files) >= 8
+    assert main(["validate", *map(str, files)]) == 0
+    for f in files:
+        assert f.read_text().startswith("# "), f"{f.name} opens with no comment"
+    names = {f.stem for f in files}
+    assert {"quickstart", "nominal", "bitflip", "min-detectable"} <= names
+    assert load_plan(ROOT / "scenarios" / "nominal.yaml").runs >= 1000
+
+
+def test_seeds_and_random_draws_depend_only_on_case_and_run(tmp_path: Path) -> None:
+    f = tmp_path / "good.yaml"
+    f.write_text(GOOD)
+    plan = load_plan(f)
+    _, seeds, drawn = run_inputs(plan, 1, [0, 1, 2, 3])
+    _, seeds2, drawn2 = run_inputs(plan, 1, [3, 1])
+    assert seeds[3].spawn_key == (1, 3) and seeds[3].entropy == plan.entropy
+    assert run_seed(plan.entropy, 1, 3).spawn_key == seeds2[0].spawn_key
+    a = drawn["faults.1.at"]
+    assert drawn2["faults.1.at"].tolist() == [a[3], a[1]]
+    assert np.all((a >= 0.6) & (a < 0.8))
+    assert len(set(a.tolist())) == 4
+    _, _, other = run_inputs(plan, 0, [0, 1, 2, 3])
+    assert other["faults.1.at"].tolist() != a.tolist()  # each case its own draws
+
+
+def test_a_system_file_overrides_the_reference_system_checked_the_same_way(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "sys.yaml").write_text(
+        "system: paper\nvoter_threshold: 16.0\nmonitor:\n  persistence: 3\n"
+    )
+    f = tmp_path / "c.yaml"
+    f.write_text(GOOD.replace("duration: 1.0", "system: sys.yaml\nduration: 1.0"))
+    plan = load_plan(f)
+    assert plan.system.voter_threshold == 16.0
+    assert plan.system.monitor.persistence == 3
+    base = load_plan(tmp_path / "c.yaml").campaign_hash
+    (tmp_path / "sys.yaml").write_text("voter_threshold: 17.0\n")
+    assert load_plan(f).campaign_hash != base  # the system is part of the campaign's identity
+    for text, want in [
+        ("monitor:\n  persistance: 3\n", "sys.yaml:2: monitor.persistance: unknown key 'persistance'"),
+        ("voter_threshold: -1.0\n", "sys.yaml:1: voter_threshold: expected a finite number > 0"),
+        ("plant:\n  m_r: big\n", "sys.yaml:2: plant.m_r: expected a number"),
+    ]:
+        (tmp_path / "sys.yaml").write_text(text)
+        assert main(["validate", str(f)]) == 2
+        err = capsys.readouterr().err
+        assert want in err, err
+    f.write_text(GOOD.replace("duration: 1.0", "system: nothere.yaml\nduration: 1.0"))
+    assert main(["validate", str(f)]) == 2
+    assert ":2: system: expected paper or the path of a system YAML" in capsys.readouterr().err
