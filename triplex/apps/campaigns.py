@@ -137,8 +137,13 @@ def load_results_plan(folder: Path) -> Plan:
     return plan
 
 
+def _num(v: Any) -> float:
+    return math.nan if v is None else float(v)
+
+
 def _same(a: float, b: float) -> bool:
-    return (math.isnan(a) and math.isnan(b)) or a == b
+    """Equal to the bit (NaN equal to NaN)."""
+    return bool(np.float64(a).view(np.int64) == np.float64(b).view(np.int64))
 
 
 def replay(folder: Path, run_id: int, *, traces: bool, out: Path | None) -> int:
@@ -170,7 +175,7 @@ def replay(folder: Path, run_id: int, *, traces: bool, out: Path | None) -> int:
             k
             for k in cols
             if k not in ("passed", "reason")
-            and not _same(float(np.asarray(cols[k])[0]), float(stored.get(k) or math.nan))
+            and not _same(float(np.asarray(cols[k])[0]), _num(stored.get(k)))
         ]
         if stored.get("passed") != bool(cols["passed"][0]):
             diffs.append("passed")

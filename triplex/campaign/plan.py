@@ -323,6 +323,10 @@ def _raise_validation(
 
 
 def _err(source: str, lines: Lines, path: Sequence[Any], msg: str) -> ScenarioError:
+    for head in (_fmt_path(path), str(path[-1]) if path else ""):
+        if head and msg.startswith(f"{head}: "):
+            msg = msg[len(head) + 2 :]  # a configuration's message names its field already
+            break
     line = line_of(lines, tuple(path))
     where = f"{source}:{line}" if line else source
     return ScenarioError(f"{where}: {_fmt_path(path)}: {msg}")

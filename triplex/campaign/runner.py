@@ -285,7 +285,7 @@ class _Dask(_Executor):
         except ImportError as e:  # pragma: no cover - a declared dependency
             raise ScenarioError(f"--scheduler needs dask.distributed: {e}") from None
         try:
-            self._client = Client(address, timeout="20s", set_as_default=False)
+            self._client = Client(address, timeout="10s", set_as_default=False)
         except (OSError, TimeoutError) as e:
             raise ScenarioError(
                 f"--scheduler {address}: cannot reach the Dask scheduler: {e}"
@@ -301,7 +301,7 @@ class _Dask(_Executor):
         from distributed import as_completed
 
         it = iter(batches)
-        ac = as_completed()
+        ac = as_completed(loop=self._client.loop)
         self._futures = ac
 
         def submit() -> bool:
