@@ -4,7 +4,8 @@
 2. :mod:`benchmarks.bench_glr_step`: the GLR step against a straightforward recomputation;
 3. :mod:`benchmarks.bench_system`: the whole system against a straightforward reference
    (:mod:`benchmarks.reference`), with peak memory;
-4. campaign end to end: not yet (there is no ``triplex run`` yet).
+4. :mod:`benchmarks.bench_campaign`: a campaign end to end (``run_campaign``) against the
+   bare simulations of its batches, and on two workers.
 
 Plus :mod:`benchmarks.bench_compile`: the kernels' first-call compile time, and their load time
 from the on-disk cache in a new process. The older scripts (``bench_engines.py``,

@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     from triplex._io import atomic_write
 
-    from . import bench_compile, bench_glr_step, bench_kalman, bench_system
+    from . import bench_campaign, bench_compile, bench_glr_step, bench_kalman, bench_system
 
     repeat = 1 if a.quick else a.repeat
     result: dict[str, Any] = {
@@ -63,8 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif n == "system":
             result.update(bench_system.run(a.quick, min(repeat, 3), a.duration))
         else:
-            print("\n4. Campaign end to end: not available yet (no `triplex run`; issue 9)")
-            result["campaign"] = None
+            result.update(bench_campaign.run(a.quick, min(repeat, 3)))
     result["wall_s"] = time.perf_counter() - t0
     a.json.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(a.json, json.dumps(result, indent=2).encode())

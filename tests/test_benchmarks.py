@@ -39,7 +39,9 @@ def test_the_suite_runs_and_its_baselines_agree(tmp_path: Path) -> None:
     assert len(glr) == 8 and all(r["same_alarms"] and r["max_rel_diff"] < 1e-6 for r in glr)
     assert len(system) == 4
     assert all(r["reference"]["same_decisions"] and r["run_steps_per_s"] > 0 for r in system)
-    assert data["campaign"] is None  # no `triplex run` yet: said, not faked
+    camp = data["campaign"]
+    assert camp["runs"] == 16 and camp["run_steps"] == 16 * 400
+    assert camp["bare_s"]["median"] > 0 and camp["one_worker_s"]["median"] > 0
 
 
 @pytest.mark.slow

@@ -14,11 +14,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from test_campaign_run import CAMPAIGN, assert_same_runs
 
 from triplex.apps.cli import main
 from triplex.campaign.results import read_runs
-
-from test_campaign_run import CAMPAIGN, assert_same_runs
 
 
 def _dask() -> list[str]:

@@ -97,12 +97,12 @@ def test_a_campaign_writes_runs_summary_and_report(reference: Path) -> None:
         assert col in table.column_names, col
     assert table.column("spawn_key").to_pylist()[7] == [1, 1]
     assert set(table.column("faults.0.size").to_pylist()) == {5e-5, 1e-4}
-    # one part file per batch: 6 runs per case in batches of 5 -> 2 parts per case
+    # one part file per batch; the two cases differ only in a fault size, so their 12 runs
+    # share batches of 5: 5, 5 (runs 5 of case 0 and 0-3 of case 1), 2
     assert sorted(p.name for p in (reference / RUNS).iterdir()) == [
-        "part-c00000-r0000000-0000005.parquet",
-        "part-c00000-r0000005-0000006.parquet",
-        "part-c00001-r0000000-0000005.parquet",
-        "part-c00001-r0000005-0000006.parquet",
+        "part-000000000-000005.parquet",
+        "part-000000005-000005.parquet",
+        "part-000000010-000002.parquet",
     ]
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["passed"] is True and summary["runs"] == 12
@@ -135,7 +135,7 @@ def test_a_run_is_what_the_public_api_gives_for_its_seed(reference: Path, tmp_pa
     for k, v in res.metrics.items():
         stored = row.column(k).to_numpy()[0]
         assert np.array_equal(np.float64(v[0]).view(np.int64), stored.view(np.int64)), k
-    f, seeds, drawn = run_inputs(plan, 1, [4])
+    _, _, drawn = run_inputs(plan, [plan.run_id(1, 4)])
     assert drawn["faults.1.at"][0] == at
 
 
@@ -190,7 +190,7 @@ def test_a_replay_that_differs_says_so(reference: Path, tmp_path: Path) -> None:
 
     copy = tmp_path / "copy"
     shutil.copytree(reference, copy)
-    part = copy / RUNS / "part-c00000-r0000000-0000005.parquet"
+    part = copy / RUNS / "part-000000000-000005.parquet"
     t = pq.read_table(part)
     i = t.column_names.index("isolation_db")
     changed = t.column(i).to_numpy().copy()
@@ -241,7 +241,7 @@ def test_a_killed_campaign_resumes_with_no_run_lost_or_counted_twice(
     os.killpg(proc.pid, getattr(signal, how))
     _, err = proc.communicate(timeout=60)
     parts = sorted((out / RUNS).glob("part-*.parquet"))
-    done = sum(e - s for ranges in done_runs(out).values() for s, e in ranges)
+    done = len(done_runs(out))
     assert have <= len(parts) < 24
     assert done == 2 * len(parts)
     if how == "SIGINT":  # Ctrl-C: a clean stop that says what is kept
@@ -272,8 +272,11 @@ def test_clopper_pearson_is_the_exact_binomial_interval() -> None:
 
 
 def _metrics(**kw: list[float]) -> dict[str, np.ndarray]:
-    base = {f"{p}.{c}.false_alarms": [0.0, 0.0, 0.0] for p in triplex.system.recorders.PLANES
-            for c in (1, 2, 3)}
+    base = {
+        f"{p}.{c}.false_alarms": [0.0, 0.0, 0.0]
+        for p in triplex.system.recorders.PLANES
+        for c in (1, 2, 3)
+    }
     base.update(kw)
     return {k: np.asarray(v, dtype=np.float64) for k, v in base.items()}
 

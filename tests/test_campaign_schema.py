@@ -57,7 +57,8 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
         (
             "size: 5.0e-5}",
             "siz: 5.0e-5}",
-            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, size",
+            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, "
+            "size",
         ),
         # wrong type (a string for a number; true for an integer)
         ("duration: 1.0", 'duration: "1.0"', ":2: duration: expected a number"),
@@ -68,7 +69,8 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
         (
             "at: 0.5, size",
             "at: 1.5, size",
-            ":4: faults.0.at: case 0 (faults.0.size=5e-05): expected an onset before the end of the run (1.0 s), got 1.5",
+            ":4: faults.0.at: case 0 (faults.0.size=5e-05): expected an onset before the end of "
+            "the run (1.0 s), got 1.5",
         ),
         (
             "at: 0.5, size",
@@ -89,7 +91,8 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
         (
             "uniform: [0.6, 0.8]",
             "uniform: [0.6, 1.2]",
-            ":9: sweep.random.faults.1.at: expected onsets before the end of the run (1.0 s), the range reaches 1.2",
+            ":9: sweep.random.faults.1.at: expected onsets before the end of the run (1.0 s), "
+            "the range reaches 1.2",
         ),
         (
             "[5.0e-5, 1.0e-4]",
@@ -174,16 +177,21 @@ def test_seeds_and_random_draws_depend_only_on_case_and_run(tmp_path: Path) -> N
     f = tmp_path / "good.yaml"
     f.write_text(GOOD)
     plan = load_plan(f)
-    _, seeds, drawn = run_inputs(plan, 1, [0, 1, 2, 3])
-    _, seeds2, drawn2 = run_inputs(plan, 1, [3, 1])
+    _, seeds, drawn = run_inputs(plan, [plan.run_id(1, r) for r in (0, 1, 2, 3)])
+    _, seeds2, drawn2 = run_inputs(plan, [plan.run_id(1, 3), plan.run_id(1, 1)])
     assert seeds[3].spawn_key == (1, 3) and seeds[3].entropy == plan.entropy
     assert run_seed(plan.entropy, 1, 3).spawn_key == seeds2[0].spawn_key
     a = drawn["faults.1.at"]
     assert drawn2["faults.1.at"].tolist() == [a[3], a[1]]
     assert np.all((a >= 0.6) & (a < 0.8))
     assert len(set(a.tolist())) == 4
-    _, _, other = run_inputs(plan, 0, [0, 1, 2, 3])
+    faults, _, other = run_inputs(plan, [plan.run_id(0, r) for r in (0, 1, 2, 3)])
     assert other["faults.1.at"].tolist() != a.tolist()  # each case its own draws
+    assert float(faults[0].params["size"]) == 5e-5
+    # runs of two cases in one batch: each fault value per run, as its case has it
+    mixed, _, _ = run_inputs(plan, [plan.run_id(0, 2), plan.run_id(1, 2)])
+    assert mixed[0].params["size"].tolist() == [5e-5, 1e-4]
+    assert plan.groups == ((0, 1),)
 
 
 def test_a_system_file_overrides_the_reference_system_checked_the_same_way(
@@ -201,7 +209,10 @@ def test_a_system_file_overrides_the_reference_system_checked_the_same_way(
     (tmp_path / "sys.yaml").write_text("voter_threshold: 17.0\n")
     assert load_plan(f).campaign_hash != base  # the system is part of the campaign's identity
     for text, want in [
-        ("monitor:\n  persistance: 3\n", "sys.yaml:2: monitor.persistance: unknown key 'persistance'"),
+        (
+            "monitor:\n  persistance: 3\n",
+            "sys.yaml:2: monitor.persistance: unknown key 'persistance'",
+        ),
         ("voter_threshold: -1.0\n", "sys.yaml:1: voter_threshold: expected a finite number > 0"),
         ("plant:\n  m_r: big\n", "sys.yaml:2: plant.m_r: expected a number"),
     ]:

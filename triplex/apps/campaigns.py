@@ -151,7 +151,7 @@ def replay(folder: Path, run_id: int, *, traces: bool, out: Path | None) -> int:
     folder = Path(folder)
     plan = load_results_plan(folder)
     case, run = plan.locate(run_id)
-    res = run_batch(plan, Batch(case, run, run + 1, traces=traces))
+    res = run_batch(plan, Batch((run_id,), traces=traces))
     table = read_runs(folder, cases=[case])
     ids = table.column("run_id").to_pylist() if table.num_rows else []
     stored = None

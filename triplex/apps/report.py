@@ -211,7 +211,7 @@ def write_report(
     figs.mkdir(parents=True, exist_ok=True)
     images = _delay_figures(plan, table, figs) + _isolation_figure(plan, table, figs)
     for case, res in sorted(worst.items()):
-        run = res.batch.first
+        run = plan.locate(res.batch.run_ids[0])[1]
         name = f"worst-case-{case}.png"
         rid = plan.run_id(case, run)
         reason = res.columns["reason"][0] or "passed"

@@ -97,6 +97,8 @@ class Case:
     duration: float
     disturbance: Disturbance
     faults: tuple[dict[str, Any], ...]
+    group: int = 0
+    """Cases of one group differ only in fault values: their runs share batches."""
 
     @property
     def label(self) -> str:
@@ -131,6 +133,8 @@ class Plan:
     random: tuple[RandomField, ...]
     expect: Expect
     grid_paths: tuple[str, ...]
+    groups: tuple[tuple[int, ...], ...] = ()
+    """The cases of each group, in order (:func:`run_inputs` batches a group's runs)."""
 
     @property
     def runs(self) -> int:
@@ -161,27 +165,41 @@ def run_seed(entropy: int, case: int, run: int) -> np.random.SeedSequence:
 
 
 def run_inputs(
-    plan: Plan, case: int, runs: Sequence[int]
+    plan: Plan, run_ids: Sequence[int]
 ) -> tuple[list[Fault], list[np.random.SeedSequence], dict[str, np.ndarray]]:
-    """The faults (random fields as arrays over ``runs``), seeds and drawn values of ``runs``."""
-    c = plan.cases[case]
-    runs = [int(r) for r in runs]
-    drawn = {rf.path: np.empty(len(runs)) for rf in plan.random}
+    """The faults, seeds and drawn values of the runs ``run_ids`` (of one group of cases).
+
+    Each fault field is a scalar when every run has the same value, else an array over the
+    runs (a random draw, or cases of one group that differ in it): a batch may hold runs of
+    several cases, and each run gets exactly what it would get alone.
+    """
+    ids = [int(r) for r in run_ids]
+    where = [plan.locate(r) for r in ids]
+    groups = {plan.cases[c].group for c, _ in where}
+    if len(groups) != 1:
+        raise ValueError(f"run_inputs: runs of one group of cases expected, got groups {groups}")
+    drawn = {rf.path: np.empty(len(ids)) for rf in plan.random}
     if plan.random:
-        for i, r in enumerate(runs):  # set-up: one generator per run, as the noise streams
+        for i, (c, r) in enumerate(where):  # set-up: one generator per run, as noise streams
             rng = np.random.default_rng(
-                np.random.SeedSequence(plan.entropy, spawn_key=(case, r, _SWEEP_CHILD))
+                np.random.SeedSequence(plan.entropy, spawn_key=(c, r, _SWEEP_CHILD))
             )
             for rf in plan.random:
                 drawn[rf.path][i] = rf.draw(rng)
+    first = plan.cases[where[0][0]]
     faults = []
-    for j, spec in enumerate(c.faults):
-        kw = dict(spec)
+    for j, spec in enumerate(first.faults):
+        kw: dict[str, Any] = {k: spec[k] for k in ("plane", "channel", "kind")}
+        for key in spec:
+            if key in kw:
+                continue
+            vals = [plan.cases[c].faults[j][key] for c, _ in where]
+            kw[key] = vals[0] if all(v == vals[0] for v in vals) else np.asarray(vals, float)
         for rf in plan.random:
             if rf.fault == j:
                 kw[rf.field] = drawn[rf.path]
         faults.append(_fault(kw))
-    seeds = [run_seed(plan.entropy, case, r) for r in runs]
+    seeds = [run_seed(plan.entropy, c, r) for c, r in where]
     return faults, seeds, drawn
 
 
@@ -683,6 +701,22 @@ def plan_from_text(
                 )
         randoms.append(rf)
 
+    signatures: dict[str, int] = {}
+    members: list[list[int]] = []
+    for k, c in enumerate(cases):
+        sig = repr(
+            (
+                c.duration,
+                c.disturbance,
+                [(f["plane"], f["channel"], f["kind"], sorted(f)) for f in c.faults],
+            )
+        )
+        g = signatures.setdefault(sig, len(signatures))
+        if g == len(members):
+            members.append([])
+        members[g].append(k)
+        cases[k] = dataclasses.replace(c, group=g)
+
     sys_canon = _canonical(system)
     payload = {"campaign": base.model_dump(mode="json"), "system": sys_canon}
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
@@ -700,4 +734,5 @@ def plan_from_text(
         random=tuple(randoms),
         expect=base.expect,
         grid_paths=tuple(keys),
+        groups=tuple(tuple(m) for m in members),
     )

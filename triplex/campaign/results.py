@@ -5,10 +5,11 @@ Layout of ``DIR``:
 - ``campaign.json``: the manifest (name, campaign hash, entropy, cases, seeds, triplex version);
   ``campaign.yaml`` (and ``system.yaml`` for a system file) the texts that were run, so that
   ``triplex replay DIR RUN_ID`` reruns a run from what is in ``DIR`` alone;
-- ``runs.parquet/``: a dataset of one part file per finished batch, ``part-cCCCCC-rFIRST-END``
-  (runs ``FIRST..END-1`` of case ``CCCCC``), each written under a hidden temporary name and then
-  renamed (:func:`write_part`): a part is whole or absent, so a campaign killed at any instant
-  resumes from the parts that exist, and no run is lost or counted twice;
+- ``runs.parquet/``: a dataset of one part file per finished batch, ``part-FIRST-N`` (the batch's
+  first ``run_id`` and its number of runs; a batch may hold runs of several cases of one group),
+  each written under a hidden temporary name and then renamed (:func:`write_part`): a part is
+  whole or absent, so a campaign killed at any instant resumes from the parts that exist
+  (:func:`done_runs` reads their ``run_id`` columns), and no run is lost or counted twice;
 - ``summary.json``, ``report.html`` and ``figures/`` once every run is done.
 
 A folder that holds another campaign's results (a different hash) is refused
@@ -44,7 +45,7 @@ __all__ = [
 ]
 
 RUNS = "runs.parquet"
-_PART = re.compile(r"^part-c(\d{5})-r(\d{7})-(\d{7})\.parquet$")
+_PART = re.compile(r"^part-(\d{9})-(\d{6})\.parquet$")
 
 
 def _version() -> str:
@@ -104,59 +105,69 @@ def open_results(out: Path, plan: Plan) -> None:
     atomic_write(out / "campaign.json", (json.dumps(_manifest(plan), indent=2) + "\n").encode())
 
 
-def done_runs(out: Path) -> dict[int, list[tuple[int, int]]]:
-    """The finished run ranges ``[first, end)`` of each case, from the part files' names."""
-    done: dict[int, list[tuple[int, int]]] = {}
+def _parts(out: Path) -> list[Path]:
     folder = Path(out) / RUNS
-    if not folder.is_dir():
-        return done
-    for p in folder.iterdir():
-        m = _PART.match(p.name)
-        if m:
-            case, first, end = (int(g) for g in m.groups())
-            done.setdefault(case, []).append((first, end))
-    for v in done.values():
-        v.sort()
+    return sorted(p for p in folder.iterdir() if _PART.match(p.name)) if folder.is_dir() else []
+
+
+def done_runs(out: Path) -> set[int]:
+    """The run ids of every finished run (the ``run_id`` column of each part file)."""
+    done: set[int] = set()
+    for p in _parts(out):
+        done.update(pq.read_table(p, columns=["run_id"]).column(0).to_pylist())
     return done
 
 
-def part_name(case: int, first: int, end: int) -> str:
-    """The part file of runs ``first..end-1`` of ``case``."""
-    return f"part-c{case:05d}-r{first:07d}-{end:07d}.parquet"
+def part_name(first: int, n: int) -> str:
+    """The part file of a batch of ``n`` runs whose first run id is ``first``."""
+    return f"part-{first:09d}-{n:06d}.parquet"
 
 
-def batch_table(plan: Plan, case: int, first: int, columns: Mapping[str, np.ndarray]) -> pa.Table:
+def _grid_value_columns(plan: Plan) -> dict[str, bool]:
+    """Each swept path, and whether all its values are numbers (a float column; else JSON)."""
+    out: dict[str, bool] = {}
+    for key in plan.grid_paths:
+        vals = [dict(c.values)[key] for c in plan.cases]
+        out[key] = all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals)
+    return out
+
+
+def batch_table(plan: Plan, run_ids: Sequence[int], columns: Mapping[str, np.ndarray]) -> pa.Table:
     """One row per run of a batch: identity, swept values, metrics, ``passed``, ``reason``."""
-    n = len(columns["passed"])
-    runs = np.arange(first, first + n, dtype=np.int64)
-    c = plan.cases[case]
+    ids = np.asarray(run_ids, dtype=np.int64)
+    n = len(ids)
+    case, run = np.divmod(ids, plan.seeds)
     cols: dict[str, Any] = {
-        "run_id": pa.array(case * plan.seeds + runs, pa.int64()),
-        "case": pa.array(np.full(n, case, dtype=np.int32)),
-        "run": pa.array(runs),
+        "run_id": pa.array(ids),
+        "case": pa.array(case.astype(np.int32)),
+        "run": pa.array(run),
         "entropy": pa.array([str(plan.entropy)] * n, pa.string()),
-        "spawn_key": pa.array([[case, int(r)] for r in runs], pa.list_(pa.int64())),
+        "spawn_key": pa.array(
+            [[int(c), int(r)] for c, r in zip(case, run, strict=True)], pa.list_(pa.int64())
+        ),
         "campaign_hash": pa.array([plan.campaign_hash] * n, pa.string()),
         "triplex_version": pa.array([_version()] * n, pa.string()),
     }
-    for key, value in c.values:
-        if isinstance(value, bool | int | float):
-            cols[key] = pa.array(np.full(n, float(value)))
+    for key, numeric in _grid_value_columns(plan).items():
+        vals = [dict(plan.cases[int(c)].values)[key] for c in case]
+        if numeric:
+            cols[key] = pa.array(np.asarray(vals, dtype=np.float64))
         else:
-            cols[key] = pa.array([json.dumps(value, sort_keys=True)] * n, pa.string())
+            cols[key] = pa.array([json.dumps(v, sort_keys=True) for v in vals], pa.string())
     for key, arr in columns.items():
         if key in ("passed", "reason"):
             continue
         cols[key] = pa.array(np.asarray(arr, dtype=np.float64))
     cols["passed"] = pa.array(np.asarray(columns["passed"], dtype=bool))
     cols["reason"] = pa.array([str(r) for r in columns["reason"]], pa.string())
-    meta = {b"triplex.campaign": plan.name.encode(), b"triplex.case": c.label.encode()}
+    meta = {b"triplex.campaign": plan.name.encode()}
     return pa.table(cols).replace_schema_metadata(meta)
 
 
-def write_part(out: Path, case: int, first: int, table: pa.Table) -> Path:
+def write_part(out: Path, table: pa.Table) -> Path:
     """Write a batch's table as its part file, atomically (temporary name, then rename)."""
-    path = Path(out) / RUNS / part_name(case, first, first + table.num_rows)
+    first = int(table.column("run_id")[0].as_py())
+    path = Path(out) / RUNS / part_name(first, table.num_rows)
     buf = io.BytesIO()
     pq.write_table(table, buf, compression="zstd")
     atomic_write(path, buf.getvalue())
@@ -166,15 +177,14 @@ def write_part(out: Path, case: int, first: int, table: pa.Table) -> Path:
 def read_runs(out: Path, *, cases: Sequence[int] | None = None) -> pa.Table:
     """Every finished run of a results folder, one table sorted by ``run_id`` (columns a case
     does not have, such as another case's fault labels, are null)."""
-    folder = Path(out) / RUNS
-    parts = sorted(p for p in folder.iterdir() if _PART.match(p.name)) if folder.is_dir() else []
-    if cases is not None:
-        keep = {int(c) for c in cases}
-        parts = [p for p in parts if int(_PART.match(p.name).group(1)) in keep]  # type: ignore[union-attr]
+    parts = _parts(out)
     if not parts:
         return pa.table({"run_id": pa.array([], pa.int64())})
     tables = [pq.read_table(p) for p in parts]
     table = pa.concat_tables(
         [t.replace_schema_metadata(None) for t in tables], promote_options="default"
-    )
-    return table.sort_by("run_id")
+    ).sort_by("run_id")
+    if cases is not None:
+        keep = np.isin(table.column("case").to_numpy(), np.asarray(list(cases)))
+        table = table.filter(pa.array(keep))
+    return table

@@ -74,17 +74,15 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class Batch:
-    """Runs ``first..end-1`` of case ``case``; ``traces``: keep the time traces of run
-    ``first`` (the report's worst runs)."""
+    """The runs ``run_ids`` (of one group of cases); ``traces``: keep the time traces of the
+    first one (the report's worst runs)."""
 
-    case: int
-    first: int
-    end: int
+    run_ids: tuple[int, ...]
     traces: bool = False
 
     @property
     def runs(self) -> int:
-        return self.end - self.first
+        return len(self.run_ids)
 
 
 @dataclass
@@ -133,26 +131,20 @@ class CampaignRun:
         }
 
 
-def plan_batches(
-    plan: Plan, done: dict[int, list[tuple[int, int]]], batch_size: int
-) -> list[Batch]:
-    """The batches still to run: each case's runs not covered by a finished part, in
-    contiguous pieces of at most ``batch_size``."""
+def plan_batches(plan: Plan, done: set[int], batch_size: int) -> list[Batch]:
+    """The batches still to run: each group's runs not in a finished part (case after case,
+    run after run), in pieces of at most ``batch_size``. A group is the cases that differ only
+    in fault values (a size or bit sweep), so small cases still make full batches."""
     out: list[Batch] = []
-    for c in range(len(plan.cases)):
-        have = np.zeros(plan.seeds, dtype=bool)
-        for first, end in done.get(c, []):
-            have[first:end] = True
-        run = 0
-        while run < plan.seeds:
-            if have[run]:
-                run += 1
-                continue
-            end = run
-            while end < plan.seeds and not have[end] and end - run < batch_size:
-                end += 1
-            out.append(Batch(c, run, end))
-            run = end
+    for members in plan.groups:
+        ids = [
+            plan.run_id(c, r)
+            for c in members
+            for r in range(plan.seeds)
+            if plan.run_id(c, r) not in done
+        ]
+        for k in range(0, len(ids), batch_size):
+            out.append(Batch(tuple(ids[k : k + batch_size])))
     return out
 
 
@@ -161,8 +153,8 @@ _SIM_LOCK = threading.Lock()  # one simulation at a time per process (numba's wo
 
 def run_batch(plan: Plan, batch: Batch) -> BatchResult:
     """Simulate one batch and judge its runs (what a worker does)."""
-    case = plan.cases[batch.case]
-    faults, seeds, drawn = run_inputs(plan, batch.case, range(batch.first, batch.end))
+    case = plan.cases[plan.locate(batch.run_ids[0])[0]]
+    faults, seeds, drawn = run_inputs(plan, batch.run_ids)
     t0 = time.perf_counter()
     with _SIM_LOCK:
         res = simulate(
@@ -385,7 +377,7 @@ def run_campaign(
     done = done_runs(out)
     if batch_size is not None and batch_size < 1:
         raise ScenarioError(f"--batch-size: expected at least 1, got {batch_size}")
-    left = len(plan_batches(plan, done, plan.seeds))
+    left = len(plan_batches(plan, done, max(1, plan.runs)))
     traces: dict[int, BatchResult] = {}
     ran = steps = 0
     sim_s = 0.0
@@ -413,9 +405,9 @@ def run_campaign(
             assert ex is not None
             for res in ex.run(todo):
                 b = res.batch
-                write_part(out, b.case, b.first, batch_table(plan, b.case, b.first, res.columns))
+                write_part(out, batch_table(plan, b.run_ids, res.columns))
                 ran += b.runs
-                steps += b.runs * plan.steps(b.case)
+                steps += b.runs * plan.steps(plan.locate(b.run_ids[0])[0])
                 sim_s += res.seconds
                 bar.update(b.runs)
         seconds = time.perf_counter() - t0
@@ -425,15 +417,16 @@ def run_campaign(
 
             wanted = worst_runs(read_runs(out))
             assert ex is not None
-            for res in ex.run(Batch(c, r, r + 1, traces=True) for c, r in wanted):
-                traces[res.batch.case] = res
+            for res in ex.run(Batch((plan.run_id(c, r),), traces=True) for c, r in wanted):
+                traces[plan.locate(res.batch.run_ids[0])[0]] = res
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
         if ex is not None:
             ex.close(cancel=True)
             ex = None
-        raise CampaignInterrupted(skipped + ran, plan.runs) from None
+        # what the folder holds (a part renamed into place as the signal came is kept)
+        raise CampaignInterrupted(len(done_runs(out)), plan.runs) from None
     finally:
         where = ex.where if ex is not None else "nothing to run"
         if ex is not None:
