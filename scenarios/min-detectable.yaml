@@ -10,19 +10,22 @@ sweep:
   seeds: 60
   grid:
     faults.0:
+      - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 1.0e-6}
+      - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 2.5e-6}
       - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 5.0e-6}
       - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 1.0e-5}
       - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 2.0e-5}
-      - {plane: sensor, channel: 1, kind: bias, at: 0.8, size: 4.0e-5}
+      - {plane: sensor, channel: 1, kind: drift, at: 0.8, rate: 1.0e-4}
+      - {plane: sensor, channel: 1, kind: drift, at: 0.8, rate: 3.0e-4}
       - {plane: sensor, channel: 1, kind: drift, at: 0.8, rate: 1.0e-3}
       - {plane: sensor, channel: 1, kind: drift, at: 0.8, rate: 3.0e-3}
-      - {plane: sensor, channel: 1, kind: drift, at: 0.8, rate: 1.0e-2}
       - {plane: sensor, channel: 1, kind: noise, at: 0.8, std: 5.0e-6}
       - {plane: sensor, channel: 1, kind: noise, at: 0.8, std: 1.0e-5}
       - {plane: sensor, channel: 1, kind: noise, at: 0.8, std: 2.0e-5}
       - {plane: controller, channel: 1, kind: offset, at: 0.8, size: 12}
       - {plane: controller, channel: 1, kind: offset, at: 0.8, size: 25}
       - {plane: controller, channel: 1, kind: offset, at: 0.8, size: 50}
+      - {plane: actuator, channel: 1, kind: drift, at: 0.8, rate: 1.0}
+      - {plane: actuator, channel: 1, kind: drift, at: 0.8, rate: 3.0}
       - {plane: actuator, channel: 1, kind: drift, at: 0.8, rate: 10.0}
       - {plane: actuator, channel: 1, kind: drift, at: 0.8, rate: 30.0}
-      - {plane: actuator, channel: 1, kind: drift, at: 0.8, rate: 100.0}

@@ -32,7 +32,18 @@ def test_readme_example_prints_what_it_says() -> None:
 
 def test_readme_opens_with_the_two_commands() -> None:
     blocks = re.findall(r"```[a-z]*\n(.*?)```", README.read_text(), re.S)
-    assert blocks[0].strip() == "pip install . && triplex demo"
+    assert blocks[0].strip() == "pip install . && triplex run scenarios/quickstart.yaml"
     assert blocks[1].strip() == "pip install '.[test]' && python -m pytest"
     ci = (README.parent / ".ci" / "run").read_text()
     assert blocks[1].strip() in ci
+
+
+def test_readme_campaign_example_is_a_valid_campaign(tmp_path: Path) -> None:
+    from triplex.campaign.plan import load_plan
+
+    blocks = re.findall(r"```yaml\n(.*?)```", README.read_text(), re.S)
+    assert len(blocks) == 1
+    f = tmp_path / "example.yaml"
+    f.write_text(blocks[0])
+    plan = load_plan(f)
+    assert (len(plan.cases), plan.seeds, plan.runs) == (3, 200, 600)

@@ -183,7 +183,10 @@ def _case_table(c: Mapping[str, Any]) -> str:
         f"<p>{c['runs']} runs of {c['duration_s']} s; {c['passed_runs']} met the expectations. "
         f"False alarms: {fa['runs_with_any']} runs with any, P = {_fmt(fa['probability'])} "
         f"[{_fmt(ci[0])}, {_fmt(ci[1])}]; {fa['total']} in {_fmt(fa['simulated_hours'])} h "
-        f"simulated, {_fmt(fa['per_hour'])}/h [{_fmt(hci[0])}, {_fmt(hci[1])}]. Isolation: "
+        f"simulated, {_fmt(fa['per_hour'])}/h [{_fmt(hci[0])}, {_fmt(hci[1])}]. "
+        f"Fail-passive: {c['outcome']['failsafe_runs']} runs; a plane declared failed: "
+        + ", ".join(f"{p} {k}" for p, k in c["outcome"]["plane_failed_runs"].items())
+        + ". Isolation: "
         f"mean {_fmt(iso['mean'], '.1f')} dB, 5th percentile {_fmt(iso['p5'], '.1f')} dB, "
         f"min {_fmt(iso['min'], '.1f')} dB.</p>"
         + (

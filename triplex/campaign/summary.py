@@ -11,6 +11,8 @@ per case:
 - false alarms: the probability that a run has any (all planes and channels), with its
   Clopper-Pearson interval, and false alarms per hour of simulated time with the exact (Garwood)
   Poisson 95 % interval;
+- the runs that went fail-passive (``system.failsafe_at``), with their Clopper-Pearson interval,
+  and those in which each plane declared it failed (``p.failed_at``);
 - ``isolation_db`` at the end of the runs: mean, 5th percentile, minimum;
 - the runs that met ``expect:`` and, for those that did not, each failed expectation with its
   count and a run id to replay;
@@ -186,6 +188,14 @@ def summarize(plan: Plan, table: pa.Table) -> dict[str, Any]:
             "per_hour_ci95": list(garwood(total, hours)) if hours else None,
             "simulated_hours": hours,
         }
+        fs = np.isfinite(_col(rows, "system.failsafe_at"))
+        entry["outcome"] = {
+            "failsafe_runs": int(fs.sum()),
+            "failsafe_ci95": list(clopper_pearson(int(fs.sum()), n)) if n else None,
+            "plane_failed_runs": {
+                p: int(np.isfinite(_col(rows, f"{p}.failed_at")).sum()) for p in PLANES
+            },
+        }
         db = _col(rows, "isolation_db")
         fin = db[np.isfinite(db)]
         entry["isolation_db"] = {
@@ -310,7 +320,8 @@ def format_summary(summary: Mapping[str, Any]) -> str:
     """The terminal table: one line per case and fault."""
     head = (
         f"{'case':<34} {'runs':>6} {'fault':<24} {'P(detect) [95% CI]':>24} "
-        f"{'delay p50/p99 ms':>17} {'P(FA) upper95':>13} {'iso dB min':>10} {'pass':>5}"
+        f"{'delay p50/p99 ms':>17} {'P(FA) upper95':>13} {'fail-pass.':>10} {'iso dB min':>10} "
+        f"{'pass':>5}"
     )
     lines = [head, "-" * len(head)]
     for c in summary["cases"]:
@@ -330,7 +341,8 @@ def format_summary(summary: Mapping[str, Any]) -> str:
                 pd = f"{f['detection_probability']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "-"
                 d = f["detection_delay_s"]
                 dl = f"{d['p50'] * 1e3:.1f}/{d['p99'] * 1e3:.1f}" if d["p50"] is not None else "-"
-            tail = f"{fa_hi:>13} {iso:>10} {ok:>5}" if i == 0 else ""
+            fp = str(c["outcome"]["failsafe_runs"])
+            tail = f"{fa_hi:>13} {fp:>10} {iso:>10} {ok:>5}" if i == 0 else ""
             lines.append(f"{label:<34} {runs:>6} {fault:<24} {pd:>24} {dl:>17} {tail}".rstrip())
     for m in summary.get("min_detectable", []):
         lines.append(
