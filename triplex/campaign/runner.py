@@ -267,6 +267,9 @@ class _Pool(_Executor):
 
 
 def _dask_task(plan: Plan, batch: Batch) -> BatchResult:
+    import numba
+
+    numba.set_num_threads(1)  # (per calling thread) a worker thread is a core, as in a pool
     return run_batch(plan, batch)
 
 

@@ -360,4 +360,5 @@ def format_summary(summary: Mapping[str, Any]) -> str:
 
 
 def _short_label(label: str) -> str:
+    label = re.sub(r"^faults\.\d+=", "", label)  # a grid over whole faults: the fault is the case
     return label if len(label) <= 34 else label[:31] + "..."
