@@ -49,10 +49,17 @@ def run(quick: bool, repeat: int) -> dict[str, Any]:
     steps = plan.runs * plan.steps(0)
 
     def bare() -> None:
-        c = plan.cases[0]
-        for b in batches:
-            faults, seeds, _ = run_inputs(plan, b.run_ids)
-            simulate(plan.system, faults, c.duration, seeds, c.disturbance)
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(1)  # as a campaign worker runs: one core each
+        try:
+            c = plan.cases[0]
+            for b in batches:
+                faults, seeds, _ = run_inputs(plan, b.run_ids)
+                simulate(plan.system, faults, c.duration, seeds, c.disturbance)
+        finally:
+            numba.set_num_threads(before)
 
     def campaign(workers: int) -> float:
         tmp = Path(tempfile.mkdtemp(prefix="triplex-bench-"))
