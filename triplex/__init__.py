@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from faults.model import Fault, FaultError
 
+from ._version import __version__ as __version__
 from .actuators.servovalve import (
     LaneFaults,
     ServoStatus,
@@ -91,8 +92,6 @@ from .system import (
     reference_system,
     simulate,
 )
-
-__version__ = "0.1.0"
 
 __all__ = [
     "ChannelProcess",

@@ -110,7 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(raw)
     try:
         if args.command in ("run", "validate", "schema", "replay"):
-            from triplex.apps import campaigns
+            import triplex.apps.campaigns as campaigns
 
             if args.command == "run":
                 return campaigns.run(

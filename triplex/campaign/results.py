@@ -30,6 +30,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from triplex._io import atomic_write
+from triplex._version import __version__
 from triplex.errors import ScenarioError
 
 from .plan import Plan
@@ -49,8 +50,6 @@ _PART = re.compile(r"^part-(\d{9})-(\d{6})\.parquet$")
 
 
 def _version() -> str:
-    from triplex import __version__
-
     return __version__
 
 
