@@ -168,6 +168,23 @@ def test_a_second_run_skips_what_is_done_and_another_campaign_is_refused(
     assert main(["run", str(same), "--out", str(reference), "--quiet", "--no-report"]) == 0
 
 
+def test_a_folder_in_use_by_another_run_is_refused(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import fcntl
+
+    f = _write(tmp_path, CAMPAIGN)
+    stale = reference / RUNS / ".part-000000000-000005.parquet.x.tmp"  # a killed run's leftover
+    stale.write_bytes(b"half")
+    with open(reference / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        assert main(["run", str(f), "--out", str(reference), "--quiet"]) == 2
+        assert "another triplex run is writing into this folder" in capsys.readouterr().err
+        assert stale.exists()
+    assert main(["run", str(f), "--out", str(reference), "--quiet", "--no-report"]) == 0
+    assert not stale.exists()
+
+
 def test_replay_reruns_one_run_alone_bit_for_bit(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -37,6 +37,7 @@ from .plan import Plan
 
 __all__ = [
     "RUNS",
+    "ResultsLock",
     "batch_table",
     "done_runs",
     "open_results",
@@ -107,6 +108,42 @@ def open_results(out: Path, plan: Plan) -> None:
 def _parts(out: Path) -> list[Path]:
     folder = Path(out) / RUNS
     return sorted(p for p in folder.iterdir() if _PART.match(p.name)) if folder.is_dir() else []
+
+
+class ResultsLock:
+    """An exclusive lock on a results folder (``DIR/.lock``, ``flock``) while a campaign runs
+    into it: a second ``triplex run`` on the same folder is refused, not mixed in. The kernel
+    drops the lock when the process ends, SIGKILL included. Holding it, the temporary files a
+    killed run left behind are removed."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / ".lock"
+        self._fd: int | None = None
+
+    def __enter__(self) -> ResultsLock:
+        import fcntl
+        import os
+
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise ScenarioError(
+                f"{self.path.parent}: another triplex run is writing into this folder; wait for "
+                "it to end or use another --out"
+            ) from None
+        self._fd = fd
+        for stale in (self.path.parent / RUNS).glob(".part-*.tmp"):
+            stale.unlink(missing_ok=True)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import os
+
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor releases the lock
+            self._fd = None
 
 
 def done_runs(out: Path) -> set[int]:

@@ -44,7 +44,7 @@ from triplex.system.simulation import simulate
 
 from .expect import judge
 from .plan import Plan, run_inputs
-from .results import batch_table, done_runs, open_results, write_part
+from .results import ResultsLock, batch_table, done_runs, open_results, write_part
 
 __all__ = [
     "Batch",
@@ -377,6 +377,22 @@ def run_campaign(
     the report's worst runs), rerun on the same workers after the campaign."""
     out = Path(out)
     open_results(out, plan)
+    with ResultsLock(out):
+        return _run_locked(
+            plan, out, workers, scheduler, batch_size, progress, in_flight, worst_runs
+        )
+
+
+def _run_locked(
+    plan: Plan,
+    out: Path,
+    workers: int | None,
+    scheduler: str | None,
+    batch_size: int | None,
+    progress: bool,
+    in_flight: int | None,
+    worst_runs: Callable[[Any], list[tuple[int, int]]] | None,
+) -> tuple[CampaignRun, dict[int, BatchResult]]:
     done = done_runs(out)
     if batch_size is not None and batch_size < 1:
         raise ScenarioError(f"--batch-size: expected at least 1, got {batch_size}")
