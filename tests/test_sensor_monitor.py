@@ -120,6 +120,27 @@ def test_two_simultaneous_faults_are_unresolved_not_isolated(rng: np.random.Gene
     assert not out[-1].valid.any()
 
 
+def test_one_pair_alone_alarming_leaves_the_mid_value_vouched_for() -> None:
+    """Sensors 1 and 2 off by +/-4 um, no noise: pair (1,2) sees 8 um and alarms, the pairs with
+    sensor 3 see 4 um and do not. One of sensors 1, 2 is suspect, sensor 3 agrees with both:
+    the mid value (sensor 3's reading) is good, and valid stays true; not when all three pairs
+    alarm (the test above)."""
+    steps = 300
+    t = np.arange(steps) * DT
+    y = np.repeat((1.8e-3 * np.sin(OMEGA * t))[None, :, None], 3, axis=2)
+    y[:, 100:, 0] += 4e-6
+    y[:, 100:, 1] -= 4e-6
+    out = run(SensorMonitor(), y)
+    last = out[-1]
+    assert last.pair_alarm.tolist() == [[True, False, False]]
+    assert last.status[0] == SensorStatus.DISAGREEMENT_UNRESOLVED
+    assert not last.isolated.any()
+    assert last.valid.all()
+    assert last.selected[0] == y[0, -1, 2]  # the mid value: sensor 3, between the other two
+    first = next(k for k, r in enumerate(out) if r.pair_alarm.any())
+    assert all(r.valid.all() for r in out[first:])
+
+
 @pytest.mark.parametrize("pattern", list(itertools.product([False, True], repeat=3)))
 def test_isolation_truth_table(pattern: tuple[bool, bool, bool]) -> None:
     # pairs (1,2), (2,3), (3,1): sensor 1 <-> pairs 0 and 2, sensor 2 <-> 0, 1, sensor 3 <-> 1, 2

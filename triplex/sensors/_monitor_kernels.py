@@ -90,7 +90,11 @@ def decide(
         if failed[r]:
             s = _FAILED
         status[r] = s
-        valid[r] = s == _ALL_GOOD or s == _ONE_ISOLATED
+        # One pair alone alarming (code 1, 2 or 4): one of its two sensors is suspect and the
+        # third agrees with both, so the mid value of three still lies between two good
+        # readings: it is vouched for. All three pairs (two faults): it is not.
+        single_pair = code == 1 or code == 2 or code == 4
+        valid[r] = s == _ALL_GOOD or s == _ONE_ISOLATED or (s == _DISAGREEMENT and single_pair)
         can_isolate[r] = n_iso == 0
         can_detect[r] = n_iso <= 1 and not failed[r]
         total = y[r, 0] + y[r, 1] + y[r, 2]

@@ -67,8 +67,12 @@ class SensorStatus(enum.IntEnum):
 
     - ``ALL_GOOD``: three sensors in use, no pair alarms.
     - ``DISAGREEMENT_UNRESOLVED``: no sensor isolated, but the pair alarms do not single one out
-      (one pair alone, or all three): nothing is isolated, ``valid`` is false. Momentary: it ends
-      when the pattern clears or resolves to one sensor.
+      (one pair alone, or all three): nothing is isolated. With one pair alone, one of its two
+      sensors is suspect and the third agrees with both: the mid value of three still lies
+      between two good readings, so ``valid`` stays true (giving up active isolation for one
+      near-threshold sensor fault would be wrong; ``tests/test_claims_gaps.py``). With all three
+      pairs (two sensors wrong) ``valid`` is false. Momentary: it ends when the pattern clears
+      or resolves to one sensor.
     - ``ONE_ISOLATED``: one sensor isolated and replaced by the mean of the other two; the remaining
       pair is still monitored: a second fault can be detected, not located.
     - ``FAILED``: after one isolation, the remaining pair disagreed: one of the two remaining
@@ -84,7 +88,8 @@ class SensorStatus(enum.IntEnum):
 _CAPABILITY = {
     SensorStatus.ALL_GOOD: "detects and isolates one sensor fault",
     SensorStatus.DISAGREEMENT_UNRESOLVED: (
-        "pair alarms match no single sensor: nothing isolated, readings not vouched for"
+        "pair alarms match no single sensor: nothing isolated; the mid value is vouched for "
+        "while one pair alone alarms, not when all three do"
     ),
     SensorStatus.ONE_ISOLATED: (
         "detects a second disagreement on the remaining pair but cannot isolate which sensor"
@@ -183,17 +188,17 @@ class SensorMonitorConfig:
 class SensorMonitorResult(NamedTuple):
     """Result of :meth:`SensorMonitor.update` for ``B`` runs.
 
-    ``values`` (B, 3): validated readings, an isolated sensor's replaced by the mean of the other
-    two; ``selected`` (B,): mid value of ``values`` (the mean of the two in use after one
+    ``values`` (B, 3): validated readings, an isolated sensor's replaced by the mean of the
+    other two; ``selected`` (B,): mid value of ``values`` (the mean of the two in use after one
     isolation); ``valid`` (B,): false when the monitor cannot vouch for ``selected``
-    (``DISAGREEMENT_UNRESOLVED``, ``FAILED``); ``isolated`` (B, 3) latched; ``isolated_at``
-    (B, 3) update index of the isolation or -1; ``fault_onset`` (B, 3) the GLR's estimate, at
-    the isolating step, of the update at which the isolated sensor's fault began, or -1 (a fault
-    large enough to alarm on its first sample is fit by several recent candidates, so the
-    estimate can then be a few samples early); ``pair_alarm`` (B, 3) pairs (1,2),
-    (2,3), (3,1) alarming at this step; ``pair_statistic`` (B, 3) the mean GLR statistic over its
-    threshold (>= 1 alarms); ``status`` (B,) :class:`SensorStatus` codes; ``can_isolate``,
-    ``can_detect`` (B,) what the monitor can still do.
+    (``DISAGREEMENT_UNRESOLVED`` with all three pairs alarming, ``FAILED``); ``isolated`` (B, 3)
+    latched; ``isolated_at`` (B, 3) update index of the isolation or -1; ``fault_onset`` (B, 3)
+    the GLR's estimate, at the isolating step, of the update at which the isolated sensor's
+    fault began, or -1 (a fault large enough to alarm on its first sample is fit by several
+    recent candidates, so the estimate can then be a few samples early); ``pair_alarm`` (B, 3)
+    pairs (1,2), (2,3), (3,1) alarming at this step; ``pair_statistic`` (B, 3) the mean GLR
+    statistic over its threshold (>= 1 alarms); ``status`` (B,) :class:`SensorStatus` codes;
+    ``can_isolate``, ``can_detect`` (B,) what the monitor can still do.
     """
 
     values: FloatArray

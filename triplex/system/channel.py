@@ -31,8 +31,8 @@ and checks every frame that the words are indeed identical. The process engine, 
 channel runs its own monitor, gives the same bits (``tests/test_engines.py``).
 
 **Fail-passive** (per channel): once the channel's monitor cannot vouch for ``Delta`` (a second
-sensor fault it detects but cannot locate, status ``FAILED``, or pair alarms that single out no
-sensor for ``failsafe_after``, e.g. two sensors failing at once), the channel commands zero
+sensor fault it detects but cannot locate, status ``FAILED``, or all three pairs alarming for
+``failsafe_after``, e.g. two sensors failing at once), the channel commands zero
 force from then on. With two channels fail-passive the servo lanes' mid value is zero: the
 actuator holds ``U = 0`` and the elastomeric mount isolates passively.
 

@@ -44,8 +44,7 @@ class SystemConfig:
     anything (a fault transient in the demodulation window would send the gains the wrong way:
     ``tests/test_system.py`` shows the hold lowering the residual after a hardover);
     ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
-    to vouch for ``Delta`` (pair alarms that single out no sensor) before the system goes
-    fail-passive.
+    to vouch for ``Delta`` (all three pairs alarming) before the system goes fail-passive.
     """
 
     loop: LoopConfig = field(default_factory=lambda: reference_config().replace(plant_substeps=4))

@@ -372,8 +372,9 @@ def simulate(
       happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
     - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (two channels command
       zero force, so the servo lanes' mid value is zero) because their monitors could no longer
-      vouch for ``Delta``: a second sensor fault detected but not located, or pair alarms that
-      single out no sensor for ``failsafe_after`` (two sensors failing at once);
+      vouch for ``Delta``: a second sensor fault detected but not located, or all three pairs
+      alarming for ``failsafe_after`` (two sensors failing at once; one pair alone alarming
+      leaves the mid value vouched for);
     - per channel ``c``: ``channel.c.failsafe_at`` (s, NaN) when it went fail-passive,
       ``channel.c.down_at`` (s, NaN) when it stopped sending (``kill``, ``hang``),
       ``channel.c.omitted_frames`` the frames in which a word of it was omitted (down or
