@@ -216,6 +216,14 @@ class FaultInjector:
                 w[..., c] = np.where(a, 0, col)
         return w
 
+    def omitting(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
+        """Processors ``(B, len(channels))`` whose controller ``omission`` is active at ``t``:
+        their gain frame does not arrive (the bus knows it; the words read ``0x000``)."""
+        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
+        for _, f, c in self._ports("controller", channels, ("omission",)):
+            out[:, c] |= f.active(t)
+        return out
+
     def silent(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
         """Channels ``(B, len(channels))`` that are down at ``t`` (``kill`` or ``hang`` begun):
         they send nothing from then on."""

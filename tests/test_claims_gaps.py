@@ -49,3 +49,67 @@ def test_a_near_threshold_single_sensor_fault_never_costs_active_isolation() -> 
         assert not (m[f"sensor.{c}.isolated"][channel != c] == 1).any()
     assert np.all(m["sensor.failed_at"] != m["sensor.failed_at"])  # NaN: plane 1 never failed
     assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()
+
+
+def _two_of_three(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per run: the first faulty channel, the second, and the healthy one (1-based)."""
+    perm = np.array([rng.permutation(3) + 1 for _ in range(n)])
+    return perm[:, 0], perm[:, 1], perm[:, 2]
+
+
+def test_two_processor_omissions_never_isolate_the_one_still_sending() -> None:
+    """Omissions announce themselves: two processors that stop sending 0 to 50 ms apart are
+    isolated as omitted, and the third runs alone (SIMPLEX), keeping active isolation."""
+    rng = np.random.default_rng(7)
+    n = 48
+    first, second, healthy = _two_of_three(rng, n)
+    t1 = rng.uniform(0.5, 0.9, n)
+    t2 = t1 + rng.choice([0.0, 0.0005, 0.003], n, p=[0.25, 0.25, 0.5]) * (rng.random(n) < 0.5)
+    t2 = np.where(rng.random(n) < 0.3, t1 + rng.uniform(0.0, 0.05, n), t2)
+    faults = []
+    for c in (1, 2, 3):
+        at = np.where(first == c, t1, np.where(second == c, t2, np.inf))
+        faults.append(Fault("controller", c, "omission", at=at))
+    m = triplex.simulate(triplex.reference_system(), faults, duration=1.5, seeds=range(n)).metrics
+    for c in (1, 2, 3):
+        iso = m[f"controller.{c}.isolated"]
+        assert (iso[healthy == c] == 0).all()
+        assert (iso[healthy != c] == 1).all()
+    assert (m["controller.status"] == triplex.VoterStatus.SIMPLEX).all()
+    assert np.isnan(m["system.failsafe_at"]).all()
+    assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()
+
+
+def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silent() -> None:
+    """A second processor fault (offsets of 60-400 LSB, beyond the 24 LSB threshold, 0 to
+    500 ms after the first, never the same word as the first): the healthy processor is never
+    isolated; the faulty ones are both isolated or the plane says FAILED (holding the last
+    vouched gains)."""
+    rng = np.random.default_rng(11)
+    n = 48
+    first, second, healthy = _two_of_three(rng, n)
+    t1 = rng.uniform(0.5, 0.7, n)
+    t2 = t1 + np.where(rng.random(n) < 0.25, 0.0, rng.uniform(0.0, 0.5, n))
+    size1 = rng.choice([-1, 1], n) * rng.integers(60, 400, n)
+    size2 = rng.choice([-1, 1], n) * rng.integers(60, 400, n)
+    # never (nearly) the same word at the same time: two faults that agree within the voter's
+    # threshold outvote the healthy processor by comparison alone (the identical-simultaneous
+    # class, a limit of comparison that these tests do not claim)
+    same = (t2 == t1) & (np.abs(size2 - size1) <= 2 * 24)
+    size2 = np.where(same, -size2, size2)
+    faults = []
+    for c in (1, 2, 3):
+        at1 = np.where(first == c, t1, np.inf)
+        at2 = np.where(second == c, t2, np.inf)
+        faults.append(Fault("controller", c, "offset", at=at1, size=size1))
+        faults.append(Fault("controller", c, "offset", at=at2, size=size2))
+    m = triplex.simulate(triplex.reference_system(), faults, duration=1.5, seeds=range(n)).metrics
+    status = m["controller.status"]
+    for c in (1, 2, 3):
+        assert (m[f"controller.{c}.isolated"][healthy == c] == 0).all()
+    both = np.ones(n, dtype=bool)
+    for c in (1, 2, 3):
+        both &= (m[f"controller.{c}.isolated"] == 1) | (healthy == c)
+    failed = status == triplex.VoterStatus.FAILED
+    assert (both | failed).all()
+    assert np.isfinite(m["controller.failed_at"][failed]).all()

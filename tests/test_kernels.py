@@ -169,3 +169,20 @@ def test_a_simulation_compiles_nothing_after_the_warm_up() -> None:
     for batch in (1, 200):
         simulate(reference_system(), faults, duration=0.02, seeds=range(batch))
     assert signatures() == before
+
+
+def test_the_kernels_status_codes_are_the_enums() -> None:
+    """The compiled kernels use plain integers for the planes' statuses: the same as the enums
+    (a renumbered enum would otherwise silently change what a kernel means)."""
+    import triplex.processors._voting_kernels as vk
+    import triplex.sensors._monitor_kernels as mk
+    import triplex.system._recorder_kernels as rk
+    from triplex import SensorStatus, ServoStatus, VoterStatus
+
+    assert (vk._NOMINAL, vk._CONFIRMING, vk._DEGRADED, vk._SIMPLEX, vk._HOLDING, vk._FAILED) == (
+        tuple(VoterStatus)
+    )
+    assert (mk._ALL_GOOD, mk._DISAGREEMENT, mk._ONE_ISOLATED, mk._FAILED) == tuple(SensorStatus)
+    assert rk._SENSOR_FAILED == SensorStatus.FAILED
+    assert rk._VOTER_FAILED == VoterStatus.FAILED
+    assert rk._SERVO_FAILED == ServoStatus.FAILED

@@ -285,3 +285,68 @@ def test_reset_with_a_mask_clears_only_those_runs() -> None:
     assert r.isolated_at[1, 2] == 1 and r.isolated_at[0, 2] == -1
     with pytest.raises(DimensionError, match="mask"):
         v.reset([True])
+
+
+def test_an_omission_isolates_its_channel_after_persistence_frames_and_never_counts() -> None:
+    """A missing word is left out of the comparison (the two that arrived are averaged) and
+    isolates its channel as omitted at exactly the persistence-th missing frame."""
+    v = MajorityVoter(threshold=8, persistence=3)
+    v.vote([[1000, 1002, 1004]])
+    miss = [[True, False, False]]
+    for _ in range(2):
+        r = v.vote([[0, 1002, 1004]], missing=miss)
+        assert not r.isolated.any() and r.valid[0] and r.output[0] == 1003.0
+        assert VoterStatus(int(r.status[0])) is VoterStatus.CONFIRMING
+        assert not r.flags.any()  # the 0x000 word is not compared
+    r = v.vote([[0, 1002, 1004]], missing=miss)
+    assert r.isolated.tolist() == [[True, False, False]] and r.by_omission[0, 0]
+    assert VoterStatus(int(r.status[0])) is VoterStatus.DEGRADED and r.output[0] == 1003.0
+    # it arrives again: the isolation latches
+    r = v.vote([[1000, 1002, 1004]])
+    assert r.isolated[0, 0] and r.output[0] == 1003.0
+
+
+def test_a_word_that_comes_back_before_persistence_is_not_isolated() -> None:
+    v = MajorityVoter(threshold=8, persistence=3)
+    for missing in (True, True, False, True, True, False):
+        r = v.vote([[1000, 1002, 1004]], missing=[[missing, False, False]])
+    assert not r.isolated.any() and VoterStatus(int(r.status[0])) is VoterStatus.NOMINAL
+
+
+def test_two_omissions_leave_the_last_sender_running_alone_not_isolated() -> None:
+    """The paper's scheme would compare the last sender with two 0x000 words and isolate it."""
+    v = MajorityVoter(threshold=8, persistence=3)
+    v.vote([[1000, 1002, 1004]])
+    miss = [[True, True, False]]
+    for _ in range(2):
+        r = v.vote([[0, 0, 1004]], missing=miss)
+        assert VoterStatus(int(r.status[0])) is VoterStatus.HOLDING and not r.valid[0]
+        assert r.output[0] == 1002.0  # the last vouched value
+        assert not r.isolated.any()
+    r = v.vote([[0, 0, 1004]], missing=miss)
+    assert r.isolated.tolist() == [[True, True, False]]
+    assert VoterStatus(int(r.status[0])) is VoterStatus.SIMPLEX and r.valid[0]
+    assert r.output[0] == 1004.0
+    # all three gone: failed, and said so
+    r = v.vote([[0, 0, 0]], missing=[[True, True, True]])
+    r = v.vote([[0, 0, 0]], missing=[[True, True, True]])
+    r = v.vote([[0, 0, 0]], missing=[[True, True, True]])
+    assert VoterStatus(int(r.status[0])) is VoterStatus.FAILED and r.output[0] == 1004.0
+
+
+def test_with_two_left_a_miscompare_blames_neither() -> None:
+    v = MajorityVoter(threshold=8, persistence=2)
+    v.vote([[1000, 1002, 1600]])
+    r = v.vote([[1000, 1002, 1600]])
+    assert r.isolated.tolist() == [[False, False, True]]
+    for _ in range(2):
+        r = v.vote([[1000, 1100, 1600]])
+    assert r.isolated.tolist() == [[False, False, True]]
+    assert VoterStatus(int(r.status[0])) is VoterStatus.FAILED and r.output[0] == 1001.0
+
+
+def test_force_isolates_at_once() -> None:
+    v = MajorityVoter(threshold=8, persistence=4)
+    r = v.vote([[1000, 1002, 1004]], force=[[False, True, False]])
+    assert r.isolated.tolist() == [[False, True, False]] and r.isolated_at[0, 1] == 0
+    assert r.output[0] == 1002.0 and not r.by_omission.any()

@@ -19,7 +19,18 @@ Behaviour (at least that of the Lockheed Martin triplex signal monitor requireme
 - the node can no longer decide when all three flags are set (no two channels agree) or when the
   last two disagree: the output holds the last vouched value and ``valid`` is False. If that lasts
   ``persistence`` frames the node latches :attr:`VoterStatus.FAILED`: it never again outputs a
-  value it cannot vouch for (fail-safe), and says so.
+  value it cannot vouch for (fail-safe), and says so. With two channels left a miscompare
+  blames neither: comparison alone cannot say which of two is wrong;
+- an *omission* (a word that did not arrive: ``missing``) announces itself: the word is left out
+  of every comparison, so it never counts as a disagreement against the channels that still
+  send, and a word missing for ``persistence`` frames isolates its channel (``by_omission``).
+  While it is being confirmed the output is the mean of the two words that arrived (if they
+  agree). After two isolations, the last channel runs alone (:attr:`VoterStatus.SIMPLEX`,
+  valid): one of the two isolations at least was an omission, which a comparison cannot fake
+  (the paper's scheme would compare the last sender against two ``0x000`` words and isolate it);
+- ``force`` isolates channels at once: the voting node isolates a processor on all of its words
+  when one of them isolated it (the processor is faulty, not one word), so two words never vote
+  with different channels in service.
 
 Thresholds count in LSB (integer words), not in floats: a check on quantised data in absolute
 floats trips on healthy channels (see ``notes/glr.md``, PX4's stale-data check).
@@ -49,11 +60,14 @@ class VoterStatus(IntEnum):
     """Three channels, one miscompares and is being confirmed: output is still the mid value."""
     DEGRADED = 2
     """One channel isolated, the other two agree: output is their mean."""
-    HOLDING = 3
-    """The node cannot decide (all three flags, or the last two disagree): output holds the last
-    vouched value, ``valid`` is False. Clears if the disagreement goes away within
-    ``persistence`` frames."""
-    FAILED = 4
+    SIMPLEX = 3
+    """Two channels isolated, at least one by its own omission: the last one runs alone, its
+    word is the output, ``valid`` is True."""
+    HOLDING = 4
+    """The node cannot decide (all three flags, or the last two disagree, or omissions are being
+    confirmed and fewer than two words arrived): output holds the last vouched value, ``valid``
+    is False. Clears if the disagreement goes away within ``persistence`` frames."""
+    FAILED = 5
     """The node could not decide for ``persistence`` frames: latched, output frozen at the last
     vouched value, ``valid`` False for good."""
 
@@ -64,7 +78,9 @@ class VoteResult:
 
     ``output`` (B,) is the selected value in word units (a float: the mean of two words may be a
     half LSB); the same value goes to all three channels. ``isolated`` (B, 3) latches.
-    ``flags`` (B, 3) are the parity flags of eq. 15 for pairs (1,2), (2,3), (3,1).
+    ``flags`` (B, 3) are the parity flags of eq. 15 for pairs (1,2), (2,3), (3,1) (of the words
+    that arrived); ``omitted`` (B, 3) the words missing in this frame; ``by_omission`` (B, 3)
+    latched: isolated because its word stopped, not by a comparison.
     """
 
     output: FloatArray
@@ -73,6 +89,8 @@ class VoteResult:
     valid: BoolArray
     flags: BoolArray
     isolated_at: IntArray
+    omitted: BoolArray
+    by_omission: BoolArray
 
 
 class MajorityVoter:
@@ -113,7 +131,9 @@ class MajorityVoter:
             raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
         self.isolated[m] = False
         self.isolated_at[m] = -1
+        self.by_omission[m] = False
         self.counts[m] = 0
+        self.om_counts[m] = 0
         self.undecided[m] = 0
         self.failed[m] = False
         self.hold[m] = float(2 ** (self.bits - 1))
@@ -122,7 +142,9 @@ class MajorityVoter:
         self._batch = batch
         self.isolated = np.zeros((batch, 3), dtype=np.bool_)
         self.isolated_at = np.full((batch, 3), -1, dtype=np.int64)
+        self.by_omission = np.zeros((batch, 3), dtype=np.bool_)
         self.counts = np.zeros((batch, 3), dtype=np.int64)
+        self.om_counts = np.zeros((batch, 3), dtype=np.int64)
         self.undecided = np.zeros(batch, dtype=np.int64)
         self.failed = np.zeros(batch, dtype=np.bool_)
         self.hold = np.full(batch, float(2 ** (self.bits - 1)))
@@ -142,19 +164,35 @@ class MajorityVoter:
         return wi
 
     # -- step --------------------------------------------------------------------------------
-    def vote(self, words: ArrayLike) -> VoteResult:
-        """Vote one frame of words ``(B, 3)`` and return the selected value and status."""
+    def vote(
+        self, words: ArrayLike, missing: ArrayLike | None = None, force: ArrayLike | None = None
+    ) -> VoteResult:
+        """Vote one frame of words ``(B, 3)`` and return the selected value and status.
+
+        ``missing`` (B, 3): words that did not arrive (their value is ignored); ``force``
+        (B, 3): channels to isolate now (see the module docstring).
+        """
         w = self._check_words(words)
         if self._batch is None:
             self._init_state(w.shape[0])
         b = w.shape[0]
+        miss, frc = (
+            np.zeros((b, 3), dtype=np.bool_)
+            if a is None
+            else np.ascontiguousarray(
+                as_array(a, name, dtype=np.bool_, ndim=2, last=3, finite=False)
+            )
+            for a, name in ((missing, "missing"), (force, "force"))
+        )
+        if miss.shape[0] != b or frc.shape[0] != b:
+            raise DimensionError(f"missing, force: expected shape ({b}, 3)")
         out, status = np.empty(b), np.empty(b, dtype=np.int64)
         vouched, flags = np.empty(b, dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
         # eq. 12-18, row by row in a compiled kernel (triplex.processors._voting_kernels)
         vote_step(
-            np.ascontiguousarray(w), float(self.threshold), self.persistence, self.frame,
-            self.isolated, self.isolated_at, self.counts, self.undecided, self.failed, self.hold,
-            out, status, vouched, flags,
+            np.ascontiguousarray(w), miss, frc, float(self.threshold), self.persistence,
+            self.frame, self.isolated, self.isolated_at, self.by_omission, self.counts,
+            self.om_counts, self.undecided, self.failed, self.hold, out, status, vouched, flags,
         )  # fmt: skip
         self.frame += 1
         return VoteResult(
@@ -164,4 +202,6 @@ class MajorityVoter:
             valid=vouched,
             flags=flags,
             isolated_at=self.isolated_at.copy(),
+            omitted=miss.copy(),
+            by_omission=self.by_omission.copy(),
         )

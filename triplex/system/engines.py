@@ -61,6 +61,10 @@ class ChannelBank(Protocol):
         """Phase 2: the gain words ``(B, n_words, 3)`` as the node receives them, and the
         channels' reports ``(B, 3, ...)``."""
 
+    def gain_missing(self, k: int) -> BoolArray:
+        """The processors ``(B, 3)`` whose gain frame did not arrive in phase 2 of frame ``k``
+        (down, garbled, or a controller ``omission``)."""
+
     def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         """Phase 3: the command words ``(B, 3)`` as the servo lanes receive them, and which of
         them did not arrive."""
@@ -109,6 +113,9 @@ class BatchedChannels:
         words = check_words(words, "gain words", self._gain_bits)
         return np.where(self._omit[:, None, :], OMITTED, words), report
 
+    def gain_missing(self, k: int) -> BoolArray:
+        return np.asarray(self._omit | self._injector.omitting(k * self._dt))
+
     def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         frame = check_words(frame, "voted frame")
         words = check_words(self.channel.command(k, frame), "command words")
@@ -135,7 +142,7 @@ def step_frame(
     ph = physics.sense(k)
     bank.sense(k, ph)
     gain_words, reports = bank.process(k, ph)
-    node_out = node.step(gain_words)
+    node_out = node.step(gain_words, bank.gain_missing(k))
     command_words, missing = bank.command(k, node_out.frame)
     omitted = bank.omitted()
     servo = physics.actuate(k, command_words, missing)

@@ -1,13 +1,20 @@
 """The majority-voting node of plane 2: one selected value of every gain word for every channel.
 
 The node receives the gain words of the three processors (a word that did not arrive reads
-``0x000``), runs one :class:`~triplex.processors.voting.MajorityVoter` per gain word (parity
-equations, thresholds and Boolean isolation of eq. 12-18) and sends the same frame to every
-channel: the voted words and a status word (:data:`~triplex.system.words.FLAG_BITS`).
+``0x000`` and is marked missing: the bus knows what it did not receive, so an omission announces
+itself and is never voted as a value), runs one
+:class:`~triplex.processors.voting.MajorityVoter` per gain word (parity equations, thresholds
+and Boolean isolation of eq. 12-18) and sends the same frame to every channel: the voted words
+and a status word (:data:`~triplex.system.words.FLAG_BITS`).
 
 The voter's output is the mid value of three words, or the mean of the two left after an
 isolation, which may be half an LSB; the node sends a word, so that mean is rounded half up
 (half an LSB of a gain word is 0.012 % of the design gain at the default span).
+
+A processor isolated on one of its gain words is isolated on all of them from the next frame
+on (``force``): the processor is faulty, not the word, and every word then votes with the same
+channels in service (else a later fault could meet a word that still counts the first faulty
+processor in, and outvote the healthy one there).
 """
 
 from __future__ import annotations
@@ -32,7 +39,8 @@ class NodeReport(NamedTuple):
     frame: IntArray
     """The frame it sends to every channel (B, n_words + 1): voted words, status word."""
     flagged: BoolArray
-    """Channels with a miscompare ``L_c`` of any of their gain words (B, 3)."""
+    """Channels with a miscompare ``L_c`` of any of their gain words, or whose words did not
+    arrive (B, 3)."""
     isolated: BoolArray
     """Channels isolated on any gain word (latched) (B, 3)."""
     status: IntArray
@@ -48,6 +56,7 @@ class VotingNode:
         self._voter = MajorityVoter(
             system.voter_threshold, system.voter_persistence, bits=system.gain_bits
         )
+        self._iso = np.zeros((batch, 3), dtype=np.bool_)
 
     def reset(self, mask: BoolArray) -> None:
         """Forget the isolations and counts of the runs in ``mask`` (B,); the others go on."""
@@ -55,14 +64,22 @@ class VotingNode:
         if m.shape != (self.batch,):
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         self._voter.reset(np.repeat(m, self.n_words))
+        self._iso[m] = False
 
-    def step(self, words: IntArray) -> NodeReport:
-        """Vote the gain words ``(B, n_words, 3)`` of one frame."""
+    def step(self, words: IntArray, missing: BoolArray | None = None) -> NodeReport:
+        """Vote the gain words ``(B, n_words, 3)`` of one frame; ``missing`` (B, 3): the
+        processors whose frame did not arrive."""
         b, n = self.batch, self.n_words
-        vote = self._voter.vote(words.reshape(b * n, 3))
+        miss = np.zeros((b, 3), dtype=np.bool_) if missing is None else np.asarray(missing)
+        if miss.shape != (b, 3):
+            raise DimensionError(f"missing: expected shape ({b}, 3), got {miss.shape}")
+        vote = self._voter.vote(
+            words.reshape(b * n, 3), np.repeat(miss, n, axis=0), np.repeat(self._iso, n, axis=0)
+        )
         voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
-        lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1))
+        lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1)) | miss
         viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
+        self._iso = viso
         status = vote.status.reshape(b, n).max(axis=1)
         return NodeReport(
             frame=np.concatenate([voted, status_word(lk, viso)[:, None]], axis=1),

@@ -370,6 +370,9 @@ class ProcessChannels:
                         for c in range(3)]  # fmt: skip
         self._up = np.ones((batch, 3), dtype=np.bool_)
         self._omit = np.zeros((batch, 3), dtype=np.bool_)
+        self._gain_missing = np.zeros((batch, 3), dtype=np.bool_)
+        # the bus side of a controller omission: the processor's gain frame does not come
+        self._injector = FaultInjector(faults, batch)
         self._frames: list[list[bytes | None]] = [[None] * 3 for _ in range(3)]
         self._k = 0
         self._last = 0  # the last frame run
@@ -509,15 +512,21 @@ class ProcessChannels:
         replies = self._ask(k, _PROCESS, bodies)
         words = np.full((b, n, 3), OMITTED, dtype=np.int64)
         packed = np.zeros((b, 3, _REPORT_WIDTH), dtype=np.int8)
+        self._gain_missing = self._injector.omitting(k * self._dt)
         for c, r in enumerate(replies):
             if r is None:
                 self._omit[:, c] = True
+                self._gain_missing[:, c] = True
                 continue
             w, ok = decode_frame(r[0], FrameKind.GAIN, k, c, NODE, b, n)
             words[:, :, c] = w
             self._omit[:, c] |= ~ok
+            self._gain_missing[:, c] |= ~ok
             packed[:, c, :] = np.frombuffer(r[1], dtype=np.int8).reshape(b, _REPORT_WIDTH)
         return words, ChannelReport.unpack(packed)
+
+    def gain_missing(self, k: int) -> BoolArray:
+        return self._gain_missing
 
     def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         b = self.batch

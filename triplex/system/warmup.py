@@ -68,8 +68,9 @@ def warm_up() -> float:
     )  # fmt: skip
     i3, b3i = np.zeros((1, 3), np.int64), np.zeros((1, 3), np.bool_)
     vote_step(
-        i3, 1.0, 1, 0, b3i, i3.copy(), i3.copy(), np.zeros(1, np.int64), np.zeros(1, np.bool_),
-        np.zeros(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_), b3i.copy(),
+        i3, b3i.copy(), b3i.copy(), 1.0, 1, 0, b3i, i3.copy(), b3i.copy(), i3.copy(), i3.copy(),
+        np.zeros(1, np.int64), np.zeros(1, np.bool_), np.zeros(1), np.empty(1),
+        np.empty(1, np.int64), np.empty(1, np.bool_), b3i.copy(),
     )  # fmt: skip
     y3, i1, f1 = np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(1)
     bb = np.zeros(1, np.bool_)
