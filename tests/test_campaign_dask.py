@@ -122,3 +122,7 @@ def test_an_unreachable_scheduler_is_a_clear_error(
     assert rc == 2
     err = capsys.readouterr().err
     assert "--scheduler tcp://127.0.0.1:9: cannot reach the Dask scheduler" in err
+    rc = main(["run", str(f), "--out", str(tmp_path / "o2"), "--scheduler", "bogus"])
+    assert rc == 2
+    assert "--scheduler bogus: expected a Dask scheduler address" in capsys.readouterr().err
+    assert not (tmp_path / "o2").exists()

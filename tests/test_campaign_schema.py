@@ -110,6 +110,39 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
             "[sensor.4]",
             ":11: expect.isolated.0: expected plane.channel, e.g. sensor.2",
         ),
+        # found by review: every value a choice can draw is checked, a whole-number field is
+        # not drawn from a continuous range, a grid path one past the faults, a date, aliases,
+        # NaN and infinity, a fault that is not a mapping, omega and frequency both
+        (
+            "random: {faults.1.at: {uniform: [0.6, 0.8]}}",
+            "random: {faults.1.polarity: {choice: [-1, 0, 1]}}",
+            ":9: sweep.random.faults.1.polarity: draws in [-1.0, 0.0, 1.0] would be invalid: "
+            "polarity expected a non-zero value",
+        ),
+        (
+            "random: {faults.1.at: {uniform: [0.6, 0.8]}}",
+            "random: {faults.1.polarity: {uniform: [-1, 1]}}",
+            ":9: sweep.random.faults.1.polarity: polarity is a whole number",
+        ),
+        ("faults.0.size: [", "faults.2.size: [", ":8: sweep.grid.faults.2.size: expected a path"),
+        ("[5.0e-5, 1.0e-4]", "[5.0e-5, 2024-01-01]", ":8: case 1 (faults.0.size=2024-01-01): "),
+        ("name: t", "description: &a [*a]\nname: t", ":1: description.0: YAML aliases"),
+        ("name: t", "description: &a [x]\nnote: *a\nname: t", ":2: note: YAML aliases"),
+        ("duration: 1.0", "duration: .inf", ":2: duration: expected a finite number"),
+        ("size: 5.0e-5}", "size: .nan}", ":4: faults.0.size: expected a finite number"),
+        (
+            "faults:\n",
+            "disturbance:\n  - {kind: harmonic, amplitude: 1.0, omega: 1.0, frequency: 2.0}\n"
+            "faults:\n",
+            ":4: disturbance.0: case 0 (faults.0.size=5e-05): give one of omega (rad/s) or "
+            "frequency (Hz), not both",
+        ),
+        (
+            "faults:\n",
+            "disturbance:\n  - {kind: manoeuvre, g: .inf}\nfaults:\n",
+            ":4: disturbance.0.g: expected a finite number",
+        ),
+        ("  - {plane: actuator", "  - 3\n  - {plane: actuator", ":5: faults.1: expected a fault"),
         # a duplicate key (YAML would keep the last one silently)
         ("duration: 1.0", "duration: 1.0\nduration: 2.0", ":3: duration: duplicate key"),
     ],
@@ -119,6 +152,28 @@ def test_a_bad_campaign_is_one_line_naming_file_line_and_field(
 ) -> None:
     assert old in GOOD
     _check(tmp_path, capsys, GOOD.replace(old, new, 1), want)
+
+
+def test_validate_checks_every_file_and_says_which_are_bad(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "a.yaml").write_text(GOOD)
+    (tmp_path / "b.yaml").write_text(GOOD.replace("channel: 2", "channel: 4"))
+    (tmp_path / "c.yaml").write_text(GOOD)
+    assert main(["validate", *(str(tmp_path / f"{x}.yaml") for x in "abc")]) == 2
+    out, err = capsys.readouterr()
+    assert out.count(": ok: campaign t") == 2 and "b.yaml:4: faults.0.channel" in err
+
+
+def test_the_schema_references_resolve() -> None:
+    """Every $ref of `triplex schema` points at a definition of the document (the system file's
+    definitions are merged into the root's)."""
+    import re
+
+    schema = json_schema()
+    refs = set(re.findall(r'"\$ref": "#/\$defs/([^"]+)"', json.dumps(schema)))
+    assert refs and refs <= set(schema["$defs"])
+    assert "PlantOverrides" in refs and "SystemFile" in schema["$defs"]
 
 
 def test_the_good_campaign_is_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -220,6 +275,10 @@ def test_a_system_file_overrides_the_reference_system_checked_the_same_way(
         assert main(["validate", str(f)]) == 2
         err = capsys.readouterr().err
         assert want in err, err
+    (tmp_path / "sys.yaml").write_text("controller: {rate_hz: 4000.0}\n")
+    f.write_text(GOOD.replace("duration: 1.0", "system: sys.yaml\nduration: 1.0"))
+    plan = load_plan(f)  # the monitor and the servovalve follow the controller's rate
+    assert plan.system.monitor.dt == plan.system.servo.dt == 1 / 4000.0
     f.write_text(GOOD.replace("duration: 1.0", "system: nothere.yaml\nduration: 1.0"))
     assert main(["validate", str(f)]) == 2
     assert ":2: system: expected paper or the path of a system YAML" in capsys.readouterr().err

@@ -4,8 +4,9 @@
 core schema's is ever constructed: ``!!python/object`` is an error, not an object), builds
 plain Python data (dicts, lists, str, int, float, bool, None) and a map from each field's path
 (``("faults", 0, "size")``) to its 1-based line. Duplicate keys are an error (PyYAML would keep
-the last one silently). A number written without a sign in its exponent (``8.0e5``, which
-YAML 1.1 reads as a string) is read as a float, as YAML 1.2 does.
+the last one silently), and so are aliases (``*name``): a campaign is plain data, and an alias
+can loop or blow a small file up into gigabytes. A number written without a sign in its
+exponent (``8.0e5``, which YAML 1.1 reads as a string) is read as a float, as YAML 1.2 does.
 
 >>> data, lines = load_yaml("a: 1\\nb:\\n  - {c: 8.0e5}\\n", "x.yaml")
 >>> data, lines[("b", 0, "c")]
@@ -50,8 +51,18 @@ def _fmt(path: Path) -> str:
     return ".".join(str(p) for p in path) or "(top level)"
 
 
-def _build(node: yaml.Node, path: Path, lines: Lines, source: str) -> Any:
+def _build(
+    node: yaml.Node, path: Path, lines: Lines, source: str, seen: set[int] | None = None
+) -> Any:
     line = node.start_mark.line + 1
+    seen = set() if seen is None else seen
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode):
+        if id(node) in seen:  # composed once, referenced again: an alias
+            raise ScenarioError(
+                f"{source}:{lines.get(path, line)}: {_fmt(path)}: YAML aliases (*name) are "
+                "not allowed; write the value out"
+            )
+        seen.add(id(node))
     lines.setdefault(path, line)
     if node.tag not in _CORE_TAGS:
         tag = node.tag.replace("tag:yaml.org,2002:", "!!")
@@ -74,10 +85,10 @@ def _build(node: yaml.Node, path: Path, lines: Lines, source: str) -> Any:
                     f"line {lines[(*path, key)]}); give each field once"
                 )
             lines[(*path, key)] = kline
-            out[key] = _build(value_node, (*path, key), lines, source)
+            out[key] = _build(value_node, (*path, key), lines, source, seen)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_build(v, (*path, i), lines, source) for i, v in enumerate(node.value)]
+        return [_build(v, (*path, i), lines, source, seen) for i, v in enumerate(node.value)]
     try:
         return yaml.constructor.SafeConstructor.construct_object(_Loader(""), node)
     except yaml.YAMLError as e:  # e.g. a bad timestamp
@@ -88,14 +99,14 @@ def load_yaml(text: str, source: str) -> tuple[Any, Lines]:
     """Parse ``text`` (named ``source`` in messages): ``(data, lines)``.
 
     Raises :class:`~triplex.errors.ScenarioError` ``"source:line: what"`` for a syntax error, a
-    tag outside the YAML core schema, a complex or duplicate key, an alias loop or anchors.
+    tag outside the YAML core schema, a complex or duplicate key, or an alias.
     """
     try:
         node = yaml.compose(text, Loader=_Loader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         line = f":{mark.line + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e)
+        problem = " ".join(str(getattr(e, "problem", None) or e).split())
         raise ScenarioError(f"{source}{line}: invalid YAML: {problem}") from e
     lines: Lines = {}
     if node is None:

@@ -70,8 +70,9 @@ def run(
     table = read_runs(out)
     summary = summarize(plan, table)
     atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    timing = did.as_dict()
-    atomic_write(out / "timing.json", (json.dumps(timing, indent=2) + "\n").encode())
+    if did.runs:  # a run with nothing left to do keeps the timing of the one that did the work
+        timing = did.as_dict()
+        atomic_write(out / "timing.json", (json.dumps(timing, indent=2) + "\n").encode())
     if report:
         from triplex.apps.report import write_report
 
@@ -94,14 +95,20 @@ def run(
 
 
 def validate(files: list[Path]) -> int:
-    """``triplex validate``: check each file without running it."""
+    """``triplex validate``: check every file without running it (2 if any is bad)."""
+    status = 0
     for f in files:
-        plan = load_plan(f)
+        try:
+            plan = load_plan(f)
+        except ScenarioError as e:
+            print(f"triplex: error: {e}", file=sys.stderr)
+            status = 2
+            continue
         print(
             f"{f}: ok: campaign {plan.name}, {len(plan.cases)} case(s) x {plan.seeds} seeds = "
             f"{plan.runs} runs of {', '.join(sorted({str(c.duration) for c in plan.cases}))} s"
         )
-    return 0
+    return status
 
 
 def schema(out: Path | None) -> int:

@@ -138,6 +138,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (TriplexError, FaultError) as e:
         print(f"triplex: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `triplex replay DIR 3 | head`: the reader has gone
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as e:
         print(f"triplex: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
         return 2

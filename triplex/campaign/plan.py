@@ -16,6 +16,7 @@ field in the order the file gives them (:func:`run_inputs`).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import itertools
@@ -276,13 +277,13 @@ def _message(err: Mapping[str, Any], root: type[BaseModel], data: Any) -> tuple[
         return path, f"unknown key {loc[-1]!r}; known keys: {known}"
     if typ == "missing":
         return [*path, loc[-1]], "required field is missing"
-    if typ in ("union_tag_invalid", "union_tag_not_found"):
+    if typ in ("union_tag_invalid", "union_tag_not_found", "fault"):
         node: Any = data
         for p in path:
             node = node[p]
-        if (isinstance(node, Mapping) and path and path[0] in ("faults",)) or (
-            len(path) >= 2 and path[-2] == "grid"
-        ):
+        if not isinstance(node, Mapping):
+            return path, f"{err['msg']}, got {node!r}"
+        if (path and path[0] in ("faults",)) or (len(path) >= 2 and path[-2] == "grid"):
             plane = node.get("plane") if isinstance(node, Mapping) else None
             if plane not in KINDS:
                 return [*path, "plane"], (
@@ -408,6 +409,11 @@ def system_from_text(text: str, source: str) -> SystemConfig:
             for k, v in spec.model_dump().items()
             if k not in SYSTEM_SECTIONS and k != "system" and v is not None
         }
+        # the sensor monitor and the servovalve run at the controller's rate
+        dt = loop.controller.dt
+        if not math.isclose(dt, system.monitor.dt, rel_tol=1e-12):
+            top["monitor"] = dataclasses.replace(system.monitor, dt=dt)
+            top["servo"] = dataclasses.replace(system.servo, dt=dt)
         try:
             system = dataclasses.replace(system, loop=loop, **top)
         except (ConfigError, ValueError) as e:
@@ -513,7 +519,11 @@ def _check_case(
     for i, d in enumerate(camp.disturbance):
         if isinstance(d, HarmonicSpec) and (d.omega is None) == (d.frequency is None):
             raise _err(
-                source, lines, ["disturbance", i], f"{prefix}give omega (rad/s) or frequency (Hz)"
+                source,
+                lines,
+                ["disturbance", i],
+                f"{prefix}give one of omega (rad/s) or frequency (Hz)"
+                + (", not both" if d.omega is not None else ""),
             )
     kws = []
     for i, f in enumerate(camp.faults):
@@ -582,12 +592,13 @@ def plan_from_text(
             if not sys_path.is_absolute():
                 sys_path = (base_dir or Path(".")) / sys_path
             if not sys_path.is_file():
+                why = "is a folder" if sys_path.is_dir() else "does not exist"
                 raise _err(
                     source,
                     lines,
                     ["system"],
                     f"expected paper or the path of a system YAML, got {base.system!r} "
-                    f"({sys_path} does not exist)",
+                    f"({sys_path} {why})",
                 )
             sys_text = _read(sys_path, "system file")
             sys_source = str(sys_path)
@@ -602,12 +613,22 @@ def plan_from_text(
     grid_paths: list[list[Any]] = []
     for key in grid:
         p = _parse_sweep_path(key)
-        ok = (len(p) == 1 and p[0] in _GRID_FIELDS) or (
-            len(p) in (2, 3)
-            and p[0] in ("faults", "disturbance")
-            and isinstance(p[1], int)
-            and _exists(data, p[:2])
-            and (len(p) == 2 or isinstance(p[2], str))
+        ok = (
+            (len(p) == 1 and p[0] in _GRID_FIELDS)
+            or (
+                len(p) == 2
+                and p[0] in ("faults", "disturbance")
+                and isinstance(p[1], int)
+                and _exists(data, p)
+            )
+            or (
+                len(p) == 3
+                and p[0] in ("faults", "disturbance")
+                and isinstance(p[1], int)
+                and isinstance(p[2], str)
+                and isinstance(data.get(p[0]), list)
+                and p[1] < len(data[p[0]])
+            )
         )
         if not ok:
             raise _err(
@@ -622,7 +643,7 @@ def plan_from_text(
     camps: list[Campaign] = []
     keys = list(grid)
     for index, combo in enumerate(itertools.product(*(range(len(grid[k])) for k in keys))):
-        case_data = json.loads(json.dumps(data))
+        case_data = copy.deepcopy(data)
         values = []
         for key, p, j in zip(keys, grid_paths, combo, strict=True):
             value = grid[key][j]
@@ -644,12 +665,16 @@ def plan_from_text(
         )
         camp, kws = _check_case(case_data, case_lines, source, system, prefix)
         camps.append(camp)
+        try:
+            disturbance = _disturbance(camp.disturbance)
+        except (ScenarioError, ConfigError) as e:
+            raise _err(source, case_lines, ["disturbance"], prefix + str(e)) from None
         cases.append(
             Case(
                 index=index,
                 values=tuple(values),
                 duration=camp.duration,
-                disturbance=_disturbance(camp.disturbance),
+                disturbance=disturbance,
                 faults=tuple(kws),
             )
         )
@@ -670,6 +695,7 @@ def plan_from_text(
         if name == "loguniform" and not (args[0] * args[1] > 0):
             raise _err(source, lines, where, "loguniform: expected low and high of one sign, != 0")
         lo, hi = rf.extremes()
+        drawable = np.array(args if name == "choice" else [lo, hi], dtype=np.float64)
         for c, case in zip(cases, camps, strict=True):
             if p[1] >= len(c.faults):
                 raise _err(source, lines, where, f"case {c.index}: there is no faults.{p[1]}")
@@ -683,13 +709,23 @@ def plan_from_text(
                     f"{kw['plane']}.{kw['kind']} has no field {rf.field!r}; expected one of "
                     f"{', '.join(sorted(fields))}",
                 )
-            kw[rf.field] = np.array([lo, hi])
+            spec = KINDS[kw["plane"]][kw["kind"]].get(rf.field)
+            if spec is not None and spec.integer and name in ("uniform", "loguniform"):
+                raise _err(
+                    source,
+                    lines,
+                    where,
+                    f"{rf.field} is a whole number ({spec.unit}): expected {{integers: [lo, hi]}} "
+                    f"or {{choice: [...]}}, got {name}",
+                )
+            kw[rf.field] = drawable  # every value a choice can draw, the ends of a range
             try:
                 check_faults([_fault(kw)], system)
             except FaultError as e:
                 msg = str(e).split("): ", 1)[-1]
+                what = f"{list(args)}" if name == "choice" else f"[{lo}, {hi}]"
                 raise _err(
-                    source, lines, where, f"draws in [{lo}, {hi}] would be invalid: {msg}"
+                    source, lines, where, f"draws in {what} would be invalid: {msg}"
                 ) from None
             if rf.field == "at" and hi >= case.duration:
                 raise _err(

@@ -279,9 +279,10 @@ class _Dask(_Executor):
             from distributed import Client
         except ImportError as e:  # pragma: no cover - a declared dependency
             raise ScenarioError(f"--scheduler needs dask.distributed: {e}") from None
+        _check_scheduler(address)
         try:
             self._client = Client(address, timeout="10s", set_as_default=False)
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError) as e:
             raise ScenarioError(
                 f"--scheduler {address}: cannot reach the Dask scheduler: {e}"
             ) from None
@@ -325,6 +326,18 @@ class _Dask(_Executor):
             except Exception:
                 pass
         self._client.close()
+
+
+def _check_scheduler(address: str) -> None:
+    """A scheduler address must name a host and a port (``tcp://HOST:PORT``)."""
+    from distributed.comm.addressing import get_address_host_port
+
+    try:
+        get_address_host_port(address)
+    except ValueError as e:
+        raise ScenarioError(
+            f"--scheduler {address}: expected a Dask scheduler address tcp://HOST:PORT ({e})"
+        ) from None
 
 
 def default_workers() -> int:
@@ -376,6 +389,8 @@ def run_campaign(
     ``worst_runs(table)`` is given, the traces of the runs it names (``(case, run)`` each:
     the report's worst runs), rerun on the same workers after the campaign."""
     out = Path(out)
+    if scheduler is not None:
+        _check_scheduler(scheduler)  # before anything is written
     open_results(out, plan)
     with ResultsLock(out):
         return _run_locked(

@@ -54,7 +54,8 @@ _create: Any = create_model  # models built from data: their fields are not know
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    # no NaN or infinity anywhere: a fault that never happens is a fault not listed
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -114,7 +115,12 @@ if TYPE_CHECKING:
 else:
     FaultSpec = Annotated[
         typing.Union[tuple(Annotated[_plane_union(p), Tag(p)] for p in KINDS)],  # noqa: UP007
-        Discriminator(_plane_of),
+        Discriminator(
+            _plane_of,
+            custom_error_type="fault",
+            custom_error_message="expected a fault: a mapping {plane, channel, kind, at, ...} "
+            "with plane one of " + ", ".join(KINDS),
+        ),
     ]
     """A fault: ``{plane, channel, kind, at, until?, <kind's parameters>}``."""
 
@@ -334,7 +340,10 @@ def json_schema() -> dict[str, Any]:
     ``$defs.SystemFile``."""
     schema = Campaign.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema.setdefault("$defs", {})["SystemFile"] = SystemFile.model_json_schema()
+    system = SystemFile.model_json_schema()
+    defs = schema.setdefault("$defs", {})
+    defs.update(system.pop("$defs", {}))  # its references point at the root's $defs
+    defs["SystemFile"] = system
     return schema
 
 

@@ -271,6 +271,7 @@ def min_detectable(plan: Plan, cases: Sequence[Mapping[str, Any]]) -> list[dict[
         if len(sizes) < 2:
             continue
         items.sort(key=lambda t: t[0])
+        sizes = [s for s, _, _ in items]  # one per case (a +size and a -size are two)
         best = None
         for i in range(len(items)):
             if all(lo >= MIN_DETECTABLE_BOUND for _, lo, _ in items[i:]):
