@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import triplex
 from triplex import Fault
@@ -113,3 +114,35 @@ def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silen
     failed = status == triplex.VoterStatus.FAILED
     assert (both | failed).all()
     assert np.isfinite(m["controller.failed_at"][failed]).all()
+
+
+def test_isolation_is_measured_at_the_rotor_speed_actually_flown() -> None:
+    """A rotor 0.3-0.5 % off its nominal speed excites at its own frequency: isolation_db is
+    measured there (it was NaN: nothing at exactly omega_b)."""
+    nominal = triplex.simulate(triplex.reference_system(), [], duration=2.0, seeds=[1, 2])
+    for off in (0.997, 1.003, 0.995, 1.005):
+        dist = [triplex.Harmonic(1000.0, 135.72 * off)]
+        r = triplex.simulate(triplex.reference_system(), [], 2.0, [1, 2], disturbance=dist)
+        db = r.metrics["isolation_db"]
+        assert np.isfinite(db).all() and db.min() > 85.0, (off, db)
+    assert nominal.metrics["isolation_db"].min() > 85.0
+
+
+def test_the_isolation_fit_removes_a_ramp_and_a_curvature_in_the_window() -> None:
+    """A load ramped through the window (and its curvature) no longer leaks into the harmonic:
+    the fitted amplitude of a 1 N (and a 1 mN) harmonic under a 900 N ramp is exact to 1e-6."""
+    from triplex.system.recorders import _windowed_fit
+
+    w = 135.72
+    t = np.arange(4000) * 5e-4
+    ramp = 900.0 * np.clip((t - 1.2) / 1.0, 0, 1) + 50.0 * (t - 1.0) ** 2
+    y = np.stack([1.0 * np.cos(w * t + 0.3) + ramp, 1e-3 * np.sin(w * t) + ramp])
+    t0, t1 = np.full(2, 1.5), np.full(2, 1.5 + 60 * 2 * np.pi / w)
+    amp = _windowed_fit(y, t, w, t0, t1)
+    assert amp == pytest.approx([1.0, 1e-3], rel=1e-6)
+    # the same harmonic and a trend the window does not see whole: the old offset-only fit
+    # was off by the ramp's projection on the sine (tens of dB at 1e-3)
+    basis_old = np.stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+    m = (t >= t0[1]) & (t < t1[1])
+    c = np.linalg.lstsq(basis_old[:, m].T, y[1, m], rcond=None)[0]
+    assert np.hypot(c[1], c[2]) > 10 * 1e-3

@@ -261,7 +261,10 @@ class MetricsRecorder:
             out[f"{p}.status"] = status[p].astype(np.float64)
             out[f"{p}.failed_at"] = when(failed_at[p])
 
-        # Isolation at omega_b, F_t after the measurement filter (its gain divided out).
+        # Isolation at the excitation's own frequency (the disturbance harmonic nearest omega_b:
+        # a rotor off its nominal speed excites at its own speed, not at omega_b), F_t after the
+        # measurement filter (its gain divided out).
+        wb = measurement_frequency(dist, wb)
         gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
         fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
         fd_amp *= float(dist.level(np.array([duration]))[0])
@@ -311,19 +314,38 @@ class MetricsRecorder:
 _FIT_CHUNK = 512  # runs per chunk of the isolation fits
 
 
+def measurement_frequency(dist: Disturbance, omega_b: float) -> float:
+    """The frequency (rad/s) at which isolation is measured: that of the disturbance harmonic
+    nearest ``omega_b`` (``omega_b`` itself without harmonics).
+
+    >>> from triplex.loop.closed_loop import Harmonic
+    >>> measurement_frequency(Disturbance((Harmonic(10.0, 136.1), Harmonic(5.0, 271.4))), 135.72)
+    136.1
+    """
+    if not dist.harmonics:
+        return omega_b
+    return min((h.omega for h in dist.harmonics), key=lambda w: (abs(w - omega_b), w))
+
+
 def _windowed_fit(
     y: FloatArray, t: FloatArray, omega: float, t0: FloatArray, t1: FloatArray
 ) -> FloatArray:
     """Least-squares amplitude of ``omega`` in ``y`` (B, T) over per-run windows ``[t0, t1)``.
 
-    Fits an offset, a cosine and a sine; NaN where the samples in the window span fewer than two
-    periods (a window that starts before ``t[0]`` counts only the samples it holds). The per-run
-    windows make this the batched form of :func:`triplex.loop.metrics.fit_harmonics`.
+    Fits a quadratic trend (an offset, a slope and a curvature: a manoeuvre's load ramped
+    through the window would otherwise leak into the harmonic, tens of dB) with a cosine and a
+    sine; NaN where the samples in the window span fewer than two periods (a window that starts
+    before ``t[0]`` counts only the samples it holds). The per-run windows make this the batched
+    form of :func:`triplex.loop.metrics.fit_harmonics`.
     """
-    basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=0)  # (3, T)
+    s = t / max(float(t[-1]), 1e-12) if t.size else t  # in [0, 1]: a well-scaled trend basis
+    basis = np.stack(
+        [np.ones_like(t), s, s * s, np.cos(omega * t), np.sin(omega * t)], axis=0
+    )  # (5, T)
+    nb = basis.shape[0]
     b = y.shape[0]
-    gram = np.empty((b, 3, 3))
-    rhs = np.empty((b, 3))
+    gram = np.empty((b, nb, nb))
+    rhs = np.empty((b, nb))
     held_n = np.empty(b)
     # in chunks of runs: the (runs, T) temporaries stay small whatever the batch
     for lo in range(0, b, _FIT_CHUNK):
@@ -335,9 +357,9 @@ def _windowed_fit(
     two = 2.0 * (2.0 * math.pi / omega)
     held = held_n * (t[1] - t[0]) if t.size > 1 else np.zeros(t0.shape)
     enough = ((t1 - t0) >= two) & (held >= 0.5 * two)
-    gram = np.where(enough[:, None, None], gram, np.eye(3))
+    gram = np.where(enough[:, None, None], gram, np.eye(nb))
     coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    amp = np.hypot(coef[:, 1], coef[:, 2])
+    amp = np.hypot(coef[:, 3], coef[:, 4])
     return np.asarray(np.where(enough, amp, np.nan))
 
 

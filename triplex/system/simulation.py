@@ -361,15 +361,18 @@ def simulate(
       :class:`~triplex.processors.voting.VoterStatus` (the worst over the gain words),
       :class:`~triplex.actuators.servovalve.ServoStatus`) and ``p.failed_at`` (s, NaN): when the
       plane declared it could no longer vouch for its output;
-    - ``isolation_db``: ``20 log10(|F_d| / |F_t|)`` at ``omega_b`` over the whole periods in the
-      last 0.5 s (``F_t`` after the 300 Hz measurement filter, whose gain is divided out);
+    - ``isolation_db``: ``20 log10(|F_d| / |F_t|)`` at the excitation's frequency (the
+      disturbance harmonic nearest ``omega_b``: a rotor off its nominal speed is measured at its
+      own speed) over the whole periods in the last 0.5 s, fitted with a quadratic trend (a
+      manoeuvre's load ramping through the window does not leak into it; ``F_t`` after the
+      300 Hz measurement filter, whose gain is divided out);
     - for each fault ``f`` (named ``plane.channel.kind``, then ``#2``, ``#3`` for repeats of the
       same name): ``f.isolation_db_before`` over whole periods in the 0.25 s before its onset
       (NaN for an onset before 0.3 s), ``f.isolation_db_after`` from 0.3 s after its onset
       to the next fault's onset (or the end); ``f.peak_force_n``, the peak ``|F_t|`` (raw) in
       the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at`` (NaN if never
       detected or detected before ``at``); isolation figures are NaN for a fault that never
-      happens in a run, and all of them are NaN if the disturbance has no ``omega_b`` part;
+      happens in a run, and all of them are NaN if the disturbance has no harmonic;
     - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (two channels command
       zero force, so the servo lanes' mid value is zero) because their monitors could no longer
       vouch for ``Delta``: a second sensor fault detected but not located, or all three pairs
