@@ -146,3 +146,32 @@ def test_the_isolation_fit_removes_a_ramp_and_a_curvature_in_the_window() -> Non
     m = (t >= t0[1]) & (t < t1[1])
     c = np.linalg.lstsq(basis_old[:, m].T, y[1, m], rcond=None)[0]
     assert np.hypot(c[1], c[2]) > 10 * 1e-3
+
+
+def test_two_open_coils_in_quick_succession_never_shut_the_good_lane_down() -> None:
+    """Two latent open coils 0 to 50 ms apart: each lane checks its coil current against its own
+    demand, and while a lane fails that check the flows are compared with the model of a
+    healthy lane, not their mid value (which two open coils make zero): the good lane stays."""
+    rng = np.random.default_rng(5)
+    n = 36
+    first, second, healthy = _two_of_three(rng, n)
+    t1 = rng.uniform(0.6, 0.9, n)
+    t2 = t1 + np.where(rng.random(n) < 0.25, 0.0, rng.uniform(0.0, 0.05, n))
+    faults = [
+        Fault(
+            "actuator",
+            c,
+            "open_coil",
+            at=np.where(first == c, t1, np.where(second == c, t2, np.inf)),
+        )
+        for c in (1, 2, 3)
+    ]
+    m = triplex.simulate(triplex.reference_system(), faults, duration=1.5, seeds=range(n)).metrics
+    shut = np.zeros(n, dtype=int)
+    for c in (1, 2, 3):
+        assert (m[f"actuator.{c}.isolated"][healthy == c] == 0).all(), c
+        shut += (m[f"actuator.{c}.isolated"] == 1) & (healthy != c)
+    # both are shut down (the good lane carrying alone makes the model's flow large, and the
+    # starved lanes miscompare against it), and the status says two lanes are down
+    assert (shut == 2).all(), shut
+    assert (m["actuator.status"] == triplex.ServoStatus.TWO_LANES_DOWN).all()

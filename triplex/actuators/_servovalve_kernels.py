@@ -117,6 +117,7 @@ def _servo_step(
     loss_of_supply: np.ndarray, lane_gain: np.ndarray, lane_bias: np.ndarray, k_e: float,
     i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
     rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
+    current_monitor: bool,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
     """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
     substeps, the coil currents and the lane monitor (its logic, row by row)."""
@@ -154,6 +155,7 @@ def _servo_step(
         bypass, i_max, tau_v, tau, k_q, dt / substeps, substeps,
     )  # fmt: skip
     current = np.empty((b, 3))
+    in_lane = np.empty((b, 3), dtype=np.bool_)
     flow = np.empty((b, 3))
     miscompare = np.empty((b, 3), dtype=np.bool_)
     new_active = np.empty((b, 3), dtype=np.bool_)
@@ -175,18 +177,36 @@ def _servo_step(
                 q1[r, j] = current[r, j]
             qm1[r] = min(max(model_gain[r] * (c_mid[r] - yy), -i_max), i_max)
         # lane monitor, sampled at the end of the step
+        n_suspect = 0
         for j in range(3):
             flow[r, j] = 0.0 if loss_of_supply[r, j] else q1[r, j]
+            # in-lane check: the coil current against the lane's own demand (what its
+            # amplifier commands, nominal bias included): a hardover, a drift or an open coil
+            # shows in its own lane, whatever the other lanes do
+            demand = min(max(gain[r, j] * (c_lane[r, j] - yy) + lane_bias[j], -i_max), i_max)
+            in_lane[r, j] = (
+                current_monitor and active[r, j] and abs(current[r, j] - demand) > monitor_threshold
+            )
+            n_suspect += int(in_lane[r, j])
         n_active = int(active[r, 0]) + int(active[r, 1]) + int(active[r, 2])
-        if n_active == 3:
+        if n_active == 3 and n_suspect == 0:
             lo = min(flow[r, 0], flow[r, 1])
             hi = max(flow[r, 0], flow[r, 1])
             ref = max(lo, min(hi, flow[r, 2]))
         else:
+            # fewer than three, or a lane failing its own check: the mid value of the flows
+            # may be a failed lane's (two open coils outvote a good one), so each lane is
+            # compared with the model of a healthy lane
             ref = qm1[r]
         n_new = 0
         for j in range(3):
             mc = active[r, j] and abs(flow[r, j] - ref) > monitor_threshold
+            mc = mc or in_lane[r, j]
+            # a lane that delivers less than a quarter of what the model of a healthy lane
+            # would, while that is beyond the threshold, is starved (an open coil the others
+            # hid: two of them make the mid value of the flows zero)
+            if current_monitor and active[r, j] and abs(qm1[r]) > monitor_threshold:
+                mc = mc or abs(flow[r, j]) < 0.25 * abs(qm1[r])
             if supply_monitor:
                 mc = mc or (active[r, j] and loss_of_supply[r, j])
             miscompare[r, j] = mc

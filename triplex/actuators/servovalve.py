@@ -144,6 +144,16 @@ class ServovalveConfig:
     """A supply pressure switch per lane: loss of supply miscompares whatever the command."""
     rescale_gain: bool = True
     """Rescale the remaining lanes' gain by ``3 / n_active`` after a shutdown."""
+    current_monitor: bool = True
+    """The in-lane check: each lane compares its coil current with its own amplifier's demand
+    (``|i_k - sat(K_e g_k s (c_k - y) + b_k)| > monitor_threshold``, the same confirmation).
+    It sees a hardover, a drift and an open coil in the lane itself, so two latent open coils
+    cannot outvote the good lane; while a lane fails it, the flows are compared with the model
+    of a healthy lane instead of their mid value. With it, a lane that delivers less than a
+    quarter of the model's flow while that exceeds the threshold miscompares (starved: what two
+    open coils leave the good lane to carry makes the model's flow large). (An open coil is seen
+    only while its lane's demand, or the model's flow, exceeds the threshold: a single open coil
+    at a small demand stays latent.)"""
 
     def __post_init__(self) -> None:
         tau = check_positive(self.tau, "tau")
@@ -172,7 +182,7 @@ class ServovalveConfig:
             )
         object.__setattr__(self, "lane_gain", gains)
         object.__setattr__(self, "lane_bias", biases)
-        for name in ("supply_monitor", "rescale_gain"):
+        for name in ("supply_monitor", "rescale_gain", "current_monitor"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name}: expected True or False, got {getattr(self, name)!r}")
         if self.substep_stiffness > 2.0:
@@ -613,7 +623,7 @@ class TriplexServovalve:
             a(f.loss_of_supply, dtype=np.bool_), self._gain3, self._bias3, cfg.k_e, cfg.i_max,
             cfg.tau_v, cfg.tau, cfg.k_q,
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
-            cfg.monitor_threshold, cfg.confirmation_steps,
+            cfg.monitor_threshold, cfg.confirmation_steps, cfg.current_monitor,
         )  # fmt: skip
         new_state = ServovalveState(
             y=y,
