@@ -187,6 +187,11 @@ def _servo_step(
             in_lane[r, j] = (
                 current_monitor and active[r, j] and abs(current[r, j] - demand) > monitor_threshold
             )
+            # a lane that delivers less than a quarter of what the model of a healthy lane
+            # would, while that is beyond the threshold, is starved (an open coil the others
+            # hid: two of them make the mid value of the flows zero)
+            if current_monitor and active[r, j] and abs(qm1[r]) > monitor_threshold:
+                in_lane[r, j] = in_lane[r, j] or abs(flow[r, j]) < 0.25 * abs(qm1[r])
             n_suspect += int(in_lane[r, j])
         n_active = int(active[r, 0]) + int(active[r, 1]) + int(active[r, 2])
         if n_active == 3 and n_suspect == 0:
@@ -202,11 +207,6 @@ def _servo_step(
         for j in range(3):
             mc = active[r, j] and abs(flow[r, j] - ref) > monitor_threshold
             mc = mc or in_lane[r, j]
-            # a lane that delivers less than a quarter of what the model of a healthy lane
-            # would, while that is beyond the threshold, is starved (an open coil the others
-            # hid: two of them make the mid value of the flows zero)
-            if current_monitor and active[r, j] and abs(qm1[r]) > monitor_threshold:
-                mc = mc or abs(flow[r, j]) < 0.25 * abs(qm1[r])
             if supply_monitor:
                 mc = mc or (active[r, j] and loss_of_supply[r, j])
             miscompare[r, j] = mc
