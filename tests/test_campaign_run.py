@@ -335,3 +335,26 @@ def test_the_worst_run_is_a_failed_one_then_the_lowest_isolation(reference: Path
     assert worst_runs(plan, t2)[1] == (1, 3)
     s = summarize(plan, t2)
     assert s["passed"] is False and s["cases"][1]["passed_runs"] == 5
+
+
+def test_a_ctrl_c_inside_pyarrow_is_an_interruption_too(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """pyarrow turns a SIGINT that lands in its I/O into ArrowCancelled, not KeyboardInterrupt:
+    the campaign still stops cleanly (this was the one SIGINT in six that exited 1)."""
+    import triplex.campaign.runner as runner
+    from triplex.campaign.runner import CampaignInterrupted, run_campaign
+
+    plan = load_plan(_write(tmp_path, CAMPAIGN))
+    calls = []
+
+    def write_part(out: Path, table: pa.Table) -> Path:
+        if calls:
+            raise pa.lib.ArrowCancelled("Operation cancelled. Detail: received signal 2")
+        calls.append(1)
+        return real(out, table)
+
+    real = runner.write_part
+    monkeypatch.setattr(runner, "write_part", write_part)
+    with pytest.raises(CampaignInterrupted, match="interrupted: 5 of 12 runs are done and kept"):
+        run_campaign(plan, tmp_path / "o", workers=1, batch_size=5)

@@ -149,6 +149,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as e:
         print(f"triplex: {e or 'interrupted'}", file=sys.stderr)
         return 130
+    except Exception as e:
+        if type(e).__name__ != "ArrowCancelled":  # pyarrow's form of a Ctrl-C in its I/O
+            raise
+        print("triplex: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

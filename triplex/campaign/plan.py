@@ -567,25 +567,17 @@ def load_plan(path: str | Path) -> Plan:
     return plan_from_text(_read(path, "campaign file"), str(path), base_dir=path.parent)
 
 
-def plan_from_text(
-    text: str,
+def _resolve_system(
+    base: Campaign,
+    lines: Lines,
     source: str,
-    *,
-    base_dir: Path | None = None,
-    system_text: str | None = None,
-) -> Plan:
-    """A :class:`Plan` from a campaign's text; ``system_text`` replaces reading the system
-    file it names (``replay`` uses the copy kept with the results)."""
-    data, lines = load_yaml(text, source)
-    data = _mapping(data, source, "campaign file")
-    try:
-        base = Campaign.model_validate(data)
-    except ValidationError as e:
-        _raise_validation(e, Campaign, data, lines, source)
-
+    base_dir: Path | None,
+    system_text: str | None,
+) -> tuple[SystemConfig, str | None]:
+    """The campaign's system (``paper`` or its system file) at its sample rate, and the system
+    file's text (None for ``paper``)."""
     if base.system == "paper":
-        system = reference_system()
-        sys_text = None
+        system, sys_text = reference_system(), None
     else:
         if system_text is None:
             sys_path = Path(base.system)
@@ -607,11 +599,13 @@ def plan_from_text(
         system = system_from_text(sys_text, sys_source)
     if base.sample_rate is not None:
         system = _with_rate(system, base.sample_rate, source, lines)
+    return system, sys_text
 
-    # the grid: each path must name a field the campaign has (or may have)
-    grid = base.sweep.grid
-    grid_paths: list[list[Any]] = []
-    for key in grid:
+
+def _grid_paths(base: Campaign, data: dict[str, Any], lines: Lines, source: str) -> list[list[Any]]:
+    """Each grid key as a path; it must name a field the campaign has (or a fault it adds)."""
+    out: list[list[Any]] = []
+    for key in base.sweep.grid:
         p = _parse_sweep_path(key)
         ok = (
             (len(p) == 1 and p[0] in _GRID_FIELDS)
@@ -638,10 +632,23 @@ def plan_from_text(
                 "expected a path faults.N, faults.N.FIELD, disturbance.N, disturbance.N.FIELD "
                 "or duration naming an entry of the file",
             )
-        grid_paths.append(p)
-    cases: list[Case] = []
-    camps: list[Campaign] = []
+        out.append(p)
+    return out
+
+
+def _expand_cases(
+    base: Campaign,
+    data: dict[str, Any],
+    lines: Lines,
+    source: str,
+    system: SystemConfig,
+    grid_paths: list[list[Any]],
+) -> list[Case]:
+    """The grid's Cartesian product, each case checked as a campaign of its own (an error in a
+    swept value points at the value in the grid)."""
+    grid = base.sweep.grid
     keys = list(grid)
+    cases: list[Case] = []
     for index, combo in enumerate(itertools.product(*(range(len(grid[k])) for k in keys))):
         case_data = copy.deepcopy(data)
         values = []
@@ -652,37 +659,30 @@ def plan_from_text(
         case_data["sweep"] = {}
         case_lines = dict(lines)
         for key, p, j in zip(keys, grid_paths, combo, strict=True):
-            # an error inside a swept value points at the value in the grid
             gline = line_of(lines, ("sweep", "grid", key, j))
             case_lines = {
                 k: (gline if tuple(k[: len(p)]) == tuple(p) else v) for k, v in case_lines.items()
             }
             case_lines[tuple(p)] = gline
-        prefix = (
-            f"case {index} ({', '.join(f'{k}={_short(v)}' for k, v in values)}): "
-            if (values)
-            else ""
-        )
+        shown = ", ".join(f"{k}={_short(v)}" for k, v in values)
+        prefix = f"case {index} ({shown}): " if values else ""
         camp, kws = _check_case(case_data, case_lines, source, system, prefix)
-        camps.append(camp)
         try:
             disturbance = _disturbance(camp.disturbance)
         except (ScenarioError, ConfigError) as e:
             raise _err(source, case_lines, ["disturbance"], prefix + str(e)) from None
-        cases.append(
-            Case(
-                index=index,
-                values=tuple(values),
-                duration=camp.duration,
-                disturbance=disturbance,
-                faults=tuple(kws),
-            )
-        )
         if round(camp.duration * system.loop.controller.rate_hz) < 2:
             raise _err(source, lines, ["duration"], "expected at least 2 controller periods")
+        cases.append(Case(index, tuple(values), camp.duration, disturbance, tuple(kws)))
+    return cases
 
-    # random fields: faults.N.FIELD of a fault every case has, within the field's range
-    randoms: list[RandomField] = []
+
+def _random_fields(
+    base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: list[Case]
+) -> list[RandomField]:
+    """The per-run random fields: ``faults.N.FIELD`` of a fault every case has, every value a
+    draw can take within the field's range (and an onset before the end of the run)."""
+    out: list[RandomField] = []
     for key, dist in base.sweep.random.items():
         p = _parse_sweep_path(key)
         where = ["sweep", "random", key]
@@ -696,7 +696,7 @@ def plan_from_text(
             raise _err(source, lines, where, "loguniform: expected low and high of one sign, != 0")
         lo, hi = rf.extremes()
         drawable = np.array(args if name == "choice" else [lo, hi], dtype=np.float64)
-        for c, case in zip(cases, camps, strict=True):
+        for c in cases:
             if p[1] >= len(c.faults):
                 raise _err(source, lines, where, f"case {c.index}: there is no faults.{p[1]}")
             kw = dict(c.faults[p[1]])
@@ -727,18 +727,24 @@ def plan_from_text(
                 raise _err(
                     source, lines, where, f"draws in {what} would be invalid: {msg}"
                 ) from None
-            if rf.field == "at" and hi >= case.duration:
+            if rf.field == "at" and hi >= c.duration:
                 raise _err(
                     source,
                     lines,
                     where,
-                    f"expected onsets before the end of the run ({case.duration} s), the "
+                    f"expected onsets before the end of the run ({c.duration} s), the "
                     f"range reaches {hi}",
                 )
-        randoms.append(rf)
+        out.append(rf)
+    return out
 
+
+def _group(cases: list[Case]) -> tuple[list[Case], tuple[tuple[int, ...], ...]]:
+    """Cases that differ only in fault values (the same duration, disturbance and fault kinds
+    and fields) form a group: their runs share batches."""
     signatures: dict[str, int] = {}
     members: list[list[int]] = []
+    out = []
     for k, c in enumerate(cases):
         sig = repr(
             (
@@ -751,10 +757,31 @@ def plan_from_text(
         if g == len(members):
             members.append([])
         members[g].append(k)
-        cases[k] = dataclasses.replace(c, group=g)
+        out.append(dataclasses.replace(c, group=g))
+    return out, tuple(tuple(m) for m in members)
 
-    sys_canon = _canonical(system)
-    payload = {"campaign": base.model_dump(mode="json"), "system": sys_canon}
+
+def plan_from_text(
+    text: str,
+    source: str,
+    *,
+    base_dir: Path | None = None,
+    system_text: str | None = None,
+) -> Plan:
+    """A :class:`Plan` from a campaign's text; ``system_text`` replaces reading the system
+    file it names (``replay`` uses the copy kept with the results)."""
+    data, lines = load_yaml(text, source)
+    data = _mapping(data, source, "campaign file")
+    try:
+        base = Campaign.model_validate(data)
+    except ValidationError as e:
+        _raise_validation(e, Campaign, data, lines, source)
+    system, sys_text = _resolve_system(base, lines, source, base_dir, system_text)
+    grid_paths = _grid_paths(base, data, lines, source)
+    cases = _expand_cases(base, data, lines, source, system, grid_paths)
+    randoms = _random_fields(base, lines, source, system, cases)
+    cases, groups = _group(cases)
+    payload = {"campaign": base.model_dump(mode="json"), "system": _canonical(system)}
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
     entropy = base.sweep.entropy if base.sweep.entropy is not None else _entropy(base.name)
     return Plan(
@@ -769,6 +796,6 @@ def plan_from_text(
         cases=tuple(cases),
         random=tuple(randoms),
         expect=base.expect,
-        grid_paths=tuple(keys),
-        groups=tuple(tuple(m) for m in members),
+        grid_paths=tuple(base.sweep.grid),
+        groups=groups,
     )

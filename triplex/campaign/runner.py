@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pyarrow.lib import ArrowCancelled as _ArrowCancelled
 
 from triplex.errors import ScenarioError
 from triplex.system.recorders import fault_labels
@@ -453,7 +454,7 @@ def _run_locked(
             assert ex is not None
             for res in ex.run(Batch((plan.run_id(c, r),), traces=True) for c, r in wanted):
                 traces[plan.locate(res.batch.run_ids[0])[0]] = res
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _ArrowCancelled):  # pyarrow turns a SIGINT in its I/O into this
         if bar is not None:
             bar.close()
         if ex is not None:
