@@ -1,8 +1,8 @@
 # Quickstart: one fault in each plane of the paper's system, 300 Monte Carlo runs.
 # Sensor 1 reads 50 um high (10 sigma), processor 2's gain words go 200 LSB high and servo
 # lane 3 goes hardover, each at its own random onset. The claim it checks: each plane
-# isolates its own faulty channel within 50 ms, and no healthy one, with no false alarm.
-# (scenarios/sensor-faults.yaml asks more: that one sensor fault never costs active isolation.)
+# isolates its own faulty channel within 50 ms, and no healthy one, with no false alarm, and
+# the system stays active (never fail-passive).
 #   triplex run scenarios/quickstart.yaml
 name: quickstart
 system: paper
@@ -24,3 +24,4 @@ expect:
   not_isolated: [sensor.2, sensor.3, controller.1, controller.3, actuator.1, actuator.2]
   max_detection_delay: 0.05   # s
   max_false_alarms: 0
+  no_failsafe: true

@@ -93,7 +93,7 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     # Channel 2 had isolated sensor 1 (the offset was sent to it only); when sensor 2 fails it
     # has no good pair left: FAILED, fail-passive, commands zero force from then on.
     assert _status(m, "channel.2.sensor_status") is SensorStatus.FAILED
-    assert m["channel.2.failsafe_at"] == 1.5
+    assert m["channel.2.failsafe_at"] == 1.5015  # 1.5 s + 3 samples: failed_persistence = 4
     # Channels 1 and 3 isolate sensor 2 and carry on: the plane's majority.
     assert _status(m, "channel.1.sensor_status") is SensorStatus.ONE_ISOLATED
     assert _status(m, "channel.3.sensor_status") is SensorStatus.ONE_ISOLATED
@@ -113,8 +113,8 @@ def test_after_the_unseen_loss_one_more_channel_fault_takes_the_system_fail_pass
     # isolated and sensor 3 reading 0x000: it fails passive too, and now the system says so.
     after, alone = byz.run(5), byz.run(6)
     assert np.isnan(alone["system.failsafe_at"]) and alone["isolation_db"] > 65.0
-    assert after["system.failsafe_at"] == 1.8
-    assert after["channel.1.failsafe_at"] == 1.8 and after["channel.2.failsafe_at"] == 1.5
+    assert after["system.failsafe_at"] == 1.8015  # + 3 samples: failed_persistence = 4
+    assert after["channel.1.failsafe_at"] == 1.8015 and after["channel.2.failsafe_at"] == 1.5015
     assert 10.0 < after["isolation_db"] < 20.0  # passive isolation
 
 

@@ -110,6 +110,24 @@ def test_second_fault_after_isolation_is_reported_failed(rng: np.random.Generato
     assert "cannot isolate" in capability(SensorStatus.ONE_ISOLATED)
 
 
+@pytest.mark.parametrize("fp", [1, 2, 4, 7])
+def test_failed_needs_the_remaining_pair_to_exceed_failed_persistence_steps(fp: int) -> None:
+    """After one isolation, FAILED (latched) lands exactly failed_persistence - 1 steps after
+    the remaining pair starts exceeding: a second fault large enough to exceed from its first
+    sample, no noise, so the step is exact."""
+    steps = 400
+    t = np.arange(steps) * DT
+    y = np.repeat((1.8e-3 * np.sin(OMEGA * t))[None, :, None], 3, axis=2)
+    y[:, 100:, 0] += 200e-6  # sensor 1: isolated at once
+    y[:, 300:, 1] += 200e-6  # sensor 2: pair (2,3) exceeds from step 300 on
+    mon = SensorMonitor(SensorMonitorConfig(failed_persistence=fp))
+    out = run(mon, y)
+    assert out[100].isolated.tolist() == [[True, False, False]]
+    assert mon.failed_at.tolist() == [300 + fp - 1]
+    assert out[300 + fp - 2].status[0] == SensorStatus.ONE_ISOLATED  # one step short: not yet
+    assert out[300 + fp - 1].status[0] == SensorStatus.FAILED
+
+
 def test_two_simultaneous_faults_are_unresolved_not_isolated(rng: np.random.Generator) -> None:
     y = readings(rng, 3, 300)
     y[:, 100:, 0] += 80e-6

@@ -26,6 +26,7 @@ def decide(
     threshold: float,
     variance_threshold: float,
     persistence: int,
+    failed_persistence: int,
     k: int,
     count: np.ndarray,  # (B, 3) in place
     isolated: np.ndarray,  # (B, 3) bool, in place
@@ -78,7 +79,9 @@ def decide(
             # after one isolation only the remaining pair is meaningful: its alarm is a
             # second fault that cannot be located
             iso = 0 if isolated[r, 0] else (1 if isolated[r, 1] else 2)
-            if alarm[r, (iso + 1) % 3]:
+            # (FAILED latches: the pair must exceed for failed_persistence steps in a row, so a
+            # one-sample false alarm of the two healthy sensors left never fails the plane)
+            if count[r, (iso + 1) % 3] >= max(persistence, failed_persistence):
                 failed[r] = True
                 failed_at[r] = k
         n_iso = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])

@@ -134,7 +134,12 @@ class SensorMonitorConfig:
     in-phase/quadrature terms of the signature (empty: a bias step only); ``ramp`` adds a ramp
     term; ``variance_test`` enables the extra-noise GLR; ``bias_process_noise`` process noise
     variance per step of each pair filter's bias state; ``persistence`` the number of consecutive
-    steps a pair must exceed its threshold before it counts as alarming.
+    steps a pair must exceed its threshold before it counts as alarming; ``failed_persistence``
+    the number of consecutive steps the remaining pair must exceed it, after one isolation,
+    before the monitor declares ``FAILED`` (latched, and the channel goes fail-passive): a
+    healthy pair's false alarm lasts a sample (the one that failed a quickstart run of 300 did),
+    a second fault keeps the pair above its threshold, so 4 steps (2 ms) keep the first and
+    cost the second 1.5 ms.
     """
 
     dt: float = 5e-4
@@ -149,6 +154,7 @@ class SensorMonitorConfig:
     variance_test: bool = True
     bias_process_noise: float = 0.0
     persistence: int = 1
+    failed_persistence: int = 4
 
     def __post_init__(self) -> None:
         check_positive(self.dt, "dt")
@@ -178,6 +184,7 @@ class SensorMonitorConfig:
                 f"got {self.bias_process_noise!r}"
             )
         check_int(self.persistence, "persistence", 1)
+        check_int(self.failed_persistence, "failed_persistence", 1)
 
     @property
     def pair_noise_var(self) -> float:
@@ -340,9 +347,9 @@ class SensorMonitor:
         decide(
             np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
             variance, float(self.threshold), float(self.variance_threshold),
-            self.config.persistence, k, self._count, self._isolated, self._isolated_at,
-            self._onset, self._failed, self._failed_at, values, selected, valid, alarm, ratio,
-            status, can_isolate, can_detect,
+            self.config.persistence, self.config.failed_persistence, k, self._count,
+            self._isolated, self._isolated_at, self._onset, self._failed, self._failed_at,
+            values, selected, valid, alarm, ratio, status, can_isolate, can_detect,
         )  # fmt: skip
         self._k += 1
         return SensorMonitorResult(
