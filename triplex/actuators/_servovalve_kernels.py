@@ -110,6 +110,37 @@ def _rk4_substeps(
 
 
 @numba.njit(cache=True, nogil=True)
+def _lane_checks(
+    current: np.ndarray, c_lane: np.ndarray, gain: np.ndarray, lane_bias: np.ndarray,
+    flow: np.ndarray, active: np.ndarray, qm: float, y: float, i_max: float, threshold: float,
+    current_monitor: bool, in_lane: np.ndarray,
+) -> float:  # fmt: skip
+    """One run's in-lane checks (written to ``in_lane`` (3,)) and the flow each lane is compared
+    with: the mid value of the three flows, or the healthy-lane model's ``qm``."""
+    n_suspect = 0
+    for j in range(3):
+        # in-lane check: the coil current against the lane's own demand (what its amplifier
+        # commands, nominal bias included): a hardover, a drift or an open coil shows in its own
+        # lane, whatever the other lanes do
+        demand = min(max(gain[j] * (c_lane[j] - y) + lane_bias[j], -i_max), i_max)
+        in_lane[j] = current_monitor and active[j] and abs(current[j] - demand) > threshold
+        # a lane that delivers less than a quarter of what the model of a healthy lane would,
+        # while that is beyond the threshold, is starved (an open coil the others hid: two of
+        # them make the mid value of the flows zero)
+        if current_monitor and active[j] and abs(qm) > threshold:
+            in_lane[j] = in_lane[j] or abs(flow[j]) < 0.25 * abs(qm)
+        n_suspect += int(in_lane[j])
+    n_active = int(active[0]) + int(active[1]) + int(active[2])
+    if n_active == 3 and n_suspect == 0:
+        lo = min(flow[0], flow[1])
+        hi = max(flow[0], flow[1])
+        return float(max(lo, min(hi, flow[2])))
+    # fewer than three, or a lane failing its own check: the mid value of the flows may be a
+    # failed lane's (two open coils outvote a good one), so each lane is compared with the model
+    return qm
+
+
+@numba.njit(cache=True, nogil=True)
 def _servo_step(
     y: np.ndarray, q: np.ndarray, qm: np.ndarray, drift0: np.ndarray, active: np.ndarray,
     count0: np.ndarray, shut0: np.ndarray, k: int, commands: np.ndarray, hardover: np.ndarray,
@@ -177,32 +208,12 @@ def _servo_step(
                 q1[r, j] = current[r, j]
             qm1[r] = min(max(model_gain[r] * (c_mid[r] - yy), -i_max), i_max)
         # lane monitor, sampled at the end of the step
-        n_suspect = 0
         for j in range(3):
             flow[r, j] = 0.0 if loss_of_supply[r, j] else q1[r, j]
-            # in-lane check: the coil current against the lane's own demand (what its
-            # amplifier commands, nominal bias included): a hardover, a drift or an open coil
-            # shows in its own lane, whatever the other lanes do
-            demand = min(max(gain[r, j] * (c_lane[r, j] - yy) + lane_bias[j], -i_max), i_max)
-            in_lane[r, j] = (
-                current_monitor and active[r, j] and abs(current[r, j] - demand) > monitor_threshold
-            )
-            # a lane that delivers less than a quarter of what the model of a healthy lane
-            # would, while that is beyond the threshold, is starved (an open coil the others
-            # hid: two of them make the mid value of the flows zero)
-            if current_monitor and active[r, j] and abs(qm1[r]) > monitor_threshold:
-                in_lane[r, j] = in_lane[r, j] or abs(flow[r, j]) < 0.25 * abs(qm1[r])
-            n_suspect += int(in_lane[r, j])
-        n_active = int(active[r, 0]) + int(active[r, 1]) + int(active[r, 2])
-        if n_active == 3 and n_suspect == 0:
-            lo = min(flow[r, 0], flow[r, 1])
-            hi = max(flow[r, 0], flow[r, 1])
-            ref = max(lo, min(hi, flow[r, 2]))
-        else:
-            # fewer than three, or a lane failing its own check: the mid value of the flows
-            # may be a failed lane's (two open coils outvote a good one), so each lane is
-            # compared with the model of a healthy lane
-            ref = qm1[r]
+        ref = _lane_checks(
+            current[r], c_lane[r], gain[r], lane_bias, flow[r], active[r], qm1[r], yy, i_max,
+            monitor_threshold, current_monitor, in_lane[r],
+        )  # fmt: skip
         n_new = 0
         for j in range(3):
             mc = active[r, j] and abs(flow[r, j] - ref) > monitor_threshold
