@@ -111,6 +111,19 @@ class FaultInjector:
         self._held: dict[int, FloatArray] = {}
         self._caught = np.zeros((n, self.batch), dtype=np.bool_)
 
+    def schedule(self, i: int, at: float, until: float | None = None) -> None:
+        """Move fault ``i``'s onset to ``at`` (and its end to ``until``, None: permanent) in every
+        run, while the runs go on: a stateful test decides when to inject (the fault was given
+        with its onset at infinity). Only the batched engine's injector is here; the process
+        engine's channels hold their own copies."""
+        if not 0 <= i < len(self.faults):
+            raise FaultError(f"schedule: fault index expected 0..{len(self.faults) - 1}, got {i}")
+        f = self.faults[i]
+        if f.kind in ("kill", "hang") and until is not None:
+            raise FaultError(f"schedule: {f.label}: until is not allowed: the process stays down")
+        f.at[:] = at
+        f.until[:] = np.inf if until is None else until
+
     def of_plane(self, plane: str) -> tuple[CompiledFault, ...]:
         """The compiled faults of one plane, in the order given."""
         return tuple(f for f in self.faults if f.plane == plane)

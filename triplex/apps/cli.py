@@ -59,6 +59,17 @@ def _parser() -> argparse.ArgumentParser:
         help="batched: the three channels in this process (default); processes: one OS "
         "process per channel, exchanging framed 12-bit words",
     )
+    cl = sub.add_parser("claims", help="search every claim for counterexamples; print the table")
+    cl.add_argument(
+        "--examples", type=_positive, default=None, help="examples per claim (default 48)"
+    )
+    cl.add_argument("--seed", type=_nonnegative, default=0, help="root seed of the search")
+    cl.add_argument("--out", type=Path, default=Path("triplex-out/claims"), help="output folder")
+    cl.add_argument(
+        "--thorough", action="store_true", help="1024 examples per claim (about an hour)"
+    )
+    cl.add_argument("--only", action="append", default=[], metavar="CLAIM", help="this claim")
+    cl.add_argument("--quiet", action="store_true", help="no progress bar")
     paper = sub.add_parser("paper", help="regenerate the paper's figures 5-12 and paper.json")
     paper.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
     bench = sub.add_parser(
@@ -126,6 +137,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.command == "schema":
                 return campaigns.schema(args.out)
             return campaigns.replay(args.dir, args.run_id, traces=args.traces, out=args.out)
+        if args.command == "claims":
+            from triplex.apps.claims import run_claims
+
+            return run_claims(
+                args.examples,
+                args.seed,
+                args.out,
+                thorough=args.thorough,
+                only=args.only,
+                quiet=args.quiet,
+            )
         if args.command == "demo":
             from triplex.apps.demo import run_demo
 

@@ -217,6 +217,9 @@ class Simulation:
         batch = len(self.seeds)
         self.batch = batch
         injector = FaultInjector(self.faults, batch)
+        self.injector = injector
+        """The batch's :class:`faults.FaultInjector` (:meth:`~faults.FaultInjector.schedule`
+        moves a fault's onset while the run goes on, batched engine)."""
         self.disturbance = _disturbance(disturbance)
         self.dt = system.loop.controller.dt
         self.n_steps = round(self.duration / self.dt)

@@ -1,0 +1,314 @@
+"""The claims machinery: batched runs equal runs alone, replays give the search's bits, the
+predicates are pinned at their bounds, the shrinker finds the simplest failing example, the
+invariants fire at the frame they are broken, and a small budget of every claim's search
+(the thorough budget is behind the slow marker)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis.stateful import run_state_machine_as_test
+
+from triplex.apps.cli import main
+from triplex.campaign.plan import plan_from_text, run_inputs
+from triplex.claims import CLAIMS, INVARIANTS, InvariantRecorder, get_claim, run_examples
+from triplex.claims.claims import MIN_ISOLATION_DB, MIN_RINGDOWN_DB
+from triplex.claims.replay import campaign_yaml
+from triplex.claims.search import Outcome, draw_examples, search, shrink
+from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
+from triplex.system.simulation import simulate
+from triplex.testing.machine import SystemMachine
+
+BIAS = FaultCase("sensor", 2, "bias", at=0.6, params=(("size", 5e-5),))
+HARD = FaultCase("actuator", 3, "hardover", at=0.8, params=(("polarity", 1.0),))
+OFFSET = FaultCase("controller", 1, "offset", at=0.7, until=0.9, params=(("size", 200.0),))
+
+
+def _same(a: dict[str, float], b: dict[str, float]) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        assert np.float64(a[k]).tobytes() == np.float64(b[k]).tobytes(), k
+
+
+def test_an_example_in_a_batch_gives_the_bits_it_gives_alone() -> None:
+    """Examples with different faults share one batch (absent faults have their onset at
+    infinity there): each gives, metric for metric and bit for bit, what it gives alone."""
+    exs = [
+        Example((BIAS,), NOMINAL, 11),
+        Example((HARD, BIAS), NOMINAL, 12),
+        Example((OFFSET,), NOMINAL, 13),
+        Example((), NOMINAL, 14),
+    ]
+    together = run_examples(exs, duration=1.2)
+    for ex, (m, v) in zip(exs, together, strict=True):
+        (alone, va) = run_examples([ex], duration=1.2)[0]
+        _same({k: m[k] for k in alone}, alone)
+        assert v == va
+
+
+def test_the_replay_yaml_is_a_campaign_that_gives_the_search_its_bits() -> None:
+    """The counterexample YAML loads as a campaign; its one run has the example's seed and
+    faults, so simulating it gives exactly the metrics the search saw."""
+    ex = Example((HARD, OFFSET), DisturbanceCase(700.0, 1.002, 0.3, 100.0, 1.5, 0.5, 0.4), 99)
+    ((m, _),) = run_examples([ex])
+    text = campaign_yaml("one-actuator-fault", ex, "something")
+    plan = plan_from_text(text, "replay.yaml")
+    faults, seeds, _ = run_inputs(plan, [0])
+    assert seeds[0].entropy == ex.entropy and seeds[0].spawn_key == (0, 0)
+    case = plan.cases[0]
+    res = simulate(plan.system, faults, case.duration, seeds, case.disturbance)
+    _same({k: float(v[0]) for k, v in res.metrics.items()}, m)
+
+
+def _metrics(**over: float) -> dict[str, float]:
+    """A fault-free run's metrics that hold every claim; ``over`` changes some."""
+    m: dict[str, float] = {"isolation_db": 90.0, "system.failsafe_at": math.nan}
+    for p in ("sensor", "controller", "actuator"):
+        m[f"{p}.status"] = 0.0
+        m[f"{p}.failed_at"] = math.nan
+        for c in (1, 2, 3):
+            m[f"{p}.{c}.isolated"] = 0.0
+            m[f"{p}.{c}.isolated_at"] = math.nan
+            m[f"{p}.{c}.false_alarms"] = 0.0
+    for c in (1, 2, 3):
+        m[f"channel.{c}.failsafe_at"] = math.nan
+    m.update(over)
+    return m
+
+
+def test_the_isolation_bounds_are_pinned() -> None:
+    claim = get_claim("fault-free")
+    ex = Example((), NOMINAL, 0)
+    assert claim.check(_metrics(isolation_db=MIN_ISOLATION_DB), ex) == ""
+    assert claim.check(_metrics(isolation_db=np.nextafter(MIN_ISOLATION_DB, 0)), ex) != ""
+    assert claim.check(_metrics(isolation_db=math.nan), ex) != ""
+    one = get_claim("one-sensor-fault")
+    f = replace(BIAS, params=(("size", 1e-6),))  # below its declared size: no detection claimed
+    fx = Example((f,), NOMINAL, 0)
+    ok = _metrics(**{"sensor.2.bias.isolation_db_after": MIN_RINGDOWN_DB})
+    assert one.check(ok, fx) == ""
+    low = np.nextafter(MIN_RINGDOWN_DB, 0)
+    assert "after sensor.2.bias" in one.check(
+        _metrics(**{"sensor.2.bias.isolation_db_after": low}), fx
+    )
+
+
+def test_a_detection_is_claimed_to_the_declared_delay() -> None:
+    """A 50 um bias is declared detected within 60 ms and then isolated: at 60 ms it holds,
+    one ulp later it fails; never detected fails; detected but not isolated fails."""
+    claim = get_claim("one-sensor-fault")
+    ex = Example((BIAS,), NOMINAL, 0)
+    iso = {"sensor.2.isolated": 1.0, "sensor.2.isolated_at": 0.61}
+    assert claim.check(_metrics(**{"sensor.2.bias.detection_delay": 0.06}, **iso), ex) == ""
+    late = np.nextafter(0.06, 1)
+    assert "detected after" in claim.check(
+        _metrics(**{"sensor.2.bias.detection_delay": late}, **iso), ex
+    )
+    assert "not detected" in claim.check(
+        _metrics(**{"sensor.2.bias.detection_delay": math.nan}, **iso), ex
+    )
+    assert "never isolated" in claim.check(_metrics(**{"sensor.2.bias.detection_delay": 0.01}), ex)
+    # a healthy sensor isolated
+    bad = _metrics(**{"sensor.2.bias.detection_delay": 0.01, "sensor.1.isolated": 1.0}, **iso)
+    assert "healthy sensor 1" in claim.check(bad, ex)
+
+
+def test_two_faults_blame_and_silence_are_pinned() -> None:
+    """Two sensor faults: the healthy sensor isolated while a faulty one is in use fails,
+    unless the plane says FAILED; a detectable fault left in use with no status fails."""
+    claim = get_claim("two-sensor-faults")
+    a = replace(BIAS, channel=1)
+    b = replace(BIAS, channel=2, at=0.62, params=(("size", -8e-5),))
+    ex = Example((a, b), NOMINAL, 0)
+    healthy = {"sensor.3.isolated": 1.0, "sensor.3.isolated_at": 0.6, "sensor.status": 2.0}
+    assert "while faulty" in claim.check(_metrics(**healthy), ex)
+    from triplex.sensors.monitor import SensorStatus
+
+    failed = dict(healthy, **{"sensor.status": float(SensorStatus.FAILED)})
+    assert claim.check(_metrics(**failed), ex) == ""
+    one = {"sensor.1.isolated": 1.0, "sensor.1.isolated_at": 0.6, "sensor.status": 2.0}
+    assert "silent" in claim.check(_metrics(**one), ex)
+    both = dict(one, **{"sensor.2.isolated": 1.0, "sensor.2.isolated_at": 0.63})
+    assert claim.check(_metrics(**both), ex) == ""
+
+
+def test_the_shrinker_finds_the_simplest_failing_example() -> None:
+    """A claim that fails whenever a sensor bias is above 1e-4 m: from a complex failing
+    example (two faults, a manoeuvre, odd numbers) the shrinker gets to one bias of 2e-4 m
+    in channel 1 at 1 s, permanent, under the nominal disturbance."""
+    claim = replace(
+        get_claim("faults-in-different-planes"),
+        min_faults=1,
+        valid=lambda fs: len(fs) >= 1,
+    )
+
+    def fails(ex: Example) -> str:
+        big = [f for f in ex.faults if f.kind == "bias" and abs(f.param("size")) > 1e-4]
+        return "too big" if big else ""
+
+    def runner(c, exs, system):  # type: ignore[no-untyped-def]
+        return [Outcome(e, {}, fails(e)) for e in exs]
+
+    start = Example(
+        (
+            FaultCase("actuator", 2, "drift", at=0.7311, until=0.9, params=(("rate", 33.3),)),
+            FaultCase("sensor", 3, "bias", at=0.8123, until=1.01, params=(("size", 2.345e-4),)),
+        ),
+        DisturbanceCase(1234.0, 1.003, 0.7, 55.0, 2.5, 0.8, 1.1),
+        5,
+    )
+    best, tried = shrink(claim, Outcome(start, {}, "too big"), runner=runner)
+    assert best.example == Example(
+        (FaultCase("sensor", 1, "bias", at=1.0, params=(("size", 2e-4),)),), NOMINAL, 5
+    )
+    assert tried > 0
+
+
+def _frame(k: int, **over: object) -> SimpleNamespace:
+    """A fault-free frame of one run (the fields the invariants read)."""
+    f = dict(
+        sensor_isolated=np.zeros((1, 3, 3), bool),
+        sensor_status=np.zeros((1, 3), np.int64),
+        failsafe=np.zeros((1, 3), bool),
+        node_isolated=np.zeros((1, 3), bool),
+        node_status=np.zeros(1, np.int64),
+        word=np.zeros(1, np.int64),
+        active=np.ones((1, 3), bool),
+        servo_status=np.zeros(1, np.int64),
+        current=np.ones((1, 3)),
+    )
+    f.update(over)
+    return SimpleNamespace(
+        k=k,
+        up=np.ones((1, 3), bool),
+        channels=SimpleNamespace(sensor_isolated=f["sensor_isolated"],
+                                 sensor_status=f["sensor_status"], failsafe=f["failsafe"]),
+        node=SimpleNamespace(isolated=f["node_isolated"], status=f["node_status"],
+                             frame=np.concatenate([np.zeros((1, 4), np.int64),
+                                                   np.asarray(f["word"])[:, None]], axis=1)),
+        servo=SimpleNamespace(active=f["active"], status=f["servo_status"], current=f["current"]),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("code", range(len(INVARIANTS)))
+def test_each_invariant_fires_at_the_frame_it_is_broken(code: int) -> None:
+    """Frames 0-4 keep every invariant (a lane shut down at frame 3 with its current, a
+    processor isolated with DEGRADED status and its bit in the status word); frame 5 breaks
+    invariant ``code`` alone: the recorder names it, at frame 5."""
+    iso1 = np.zeros((1, 3), bool)
+    iso1[0, 1] = True
+    down = dict(active=np.array([[True, True, False]]), servo_status=np.array([1]))
+    good = [_frame(k) for k in range(3)]
+    good.append(_frame(3, **down))  # the trip step: still its current
+    good.append(_frame(4, **down, current=np.array([[1.0, 1.0, 0.0]]), node_isolated=iso1,
+                       node_status=np.array([2]), word=np.array([16])))  # fmt: skip
+    base = dict(down, current=np.array([[1.0, 1.0, 0.0]]), node_isolated=iso1,
+                node_status=np.array([2]), word=np.array([16]))  # fmt: skip
+    s_iso = np.zeros((1, 3, 3), bool)
+    broken = {
+        0: None,  # needs a sensor isolated first: below
+        1: dict(
+            node_isolated=np.zeros((1, 3), bool), node_status=np.array([0]), word=np.array([0])
+        ),
+        2: dict(active=np.ones((1, 3), bool), servo_status=np.array([0]), current=np.ones((1, 3))),
+        3: None,
+        4: dict(sensor_status=np.array([[2, 0, 0]])),
+        5: dict(node_status=np.array([0])),
+        6: dict(servo_status=np.array([2])),
+        7: dict(word=np.array([0])),
+        8: dict(current=np.array([[1.0, 1.0, 0.5]])),
+    }
+    rec = InvariantRecorder(1)
+    if code in (0, 3):  # a latch broken: set at frame 4, cleared at 5
+        key = "sensor_isolated" if code == 0 else "failsafe"
+        val = s_iso.copy()
+        val[0, :, 0] = True
+        on = {key: val if code == 0 else np.ones((1, 3), bool)}
+        if code == 0:
+            on["sensor_status"] = np.full((1, 3), 2)
+        good[4] = _frame(4, **base, **on)
+        last = _frame(5, **base)
+    else:
+        last = _frame(5, **{**base, **broken[code]})  # type: ignore[dict-item]
+    for fr in good:
+        rec.record(fr)  # type: ignore[arg-type]
+    assert rec.violation(0) is None
+    rec.record(last)  # type: ignore[arg-type]
+    assert rec.first_at[0] == 5 and rec.code[0] == code, (rec.first_at, rec.code)
+    assert INVARIANTS[code] in (rec.violation(0) or "")
+
+
+def test_the_state_machine_finds_no_violation() -> None:
+    """Hypothesis drives the system step: inject pending faults at chosen frames, advance, and
+    check the invariants and the blame rules after every frame."""
+    run_state_machine_as_test(
+        SystemMachine,
+        settings=settings(
+            max_examples=12,
+            stateful_step_count=8,
+            deadline=None,
+            derandomize=True,
+            suppress_health_check=list(HealthCheck),
+        ),
+    )
+
+
+HOLDS = [c.name for c in CLAIMS if not c.limit]
+LIMITS = [c.name for c in CLAIMS if c.limit]
+
+
+@pytest.mark.parametrize("name", HOLDS)
+def test_a_small_search_of_each_claim_holds(name: str) -> None:
+    """16 examples of each claim (one disturbance): no counterexample."""
+    r = search(get_claim(name), 16, seed=7, group=16, shrink_budget_s=0.0)
+    assert r.held, [(str(o.example), o.failure) for o in r.examples if o.failure][:3]
+    assert r.tried == 16
+
+
+@pytest.mark.parametrize("name", LIMITS)
+def test_each_limit_is_real(name: str) -> None:
+    """The limits the table lists do fail: every identical pair outvotes the healthy channel,
+    and an open coil at 1441 N costs active isolation in every run."""
+    claim = get_claim(name)
+    exs = draw_examples(claim, 6, seed=7, group=6)
+    dist = NOMINAL if name != "open-coil" else DisturbanceCase(1441.0)
+    exs = [replace(e, disturbance=dist) for e in exs]
+    outs = run_examples(exs)
+    failures = [claim.check(m, e) or (v or "") for e, (m, v) in zip(exs, outs, strict=True)]
+    assert all(failures), failures
+
+
+def test_the_command_writes_the_table_the_json_and_a_replay(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    rc = main(["claims", "--examples", "2", "--only", "fault-free", "--only",
+               "two-identical-faults", "--out", str(tmp_path), "--quiet"])  # fmt: skip
+    assert rc == 0  # a limit failing is what it states, not a broken claim
+    out = capsys.readouterr().out
+    assert "fault-free" in out and "two-identical-faults" in out and "limit" in out
+    doc = json.loads((tmp_path / "claims.json").read_text())
+    by = {c["claim"]: c for c in doc["claims"]}
+    assert by["fault-free"]["verdict"] == "held" and by["fault-free"]["examples"] == 2
+    lim = by["two-identical-faults"]
+    assert lim["verdict"] == "limit" and lim["failures"] == 2
+    replay = tmp_path / lim["replay"]
+    assert main(["validate", str(replay)]) == 0
+    assert plan_from_text(replay.read_text(), str(replay)).cases[0].duration == DURATION
+
+
+def test_a_bad_claim_name_is_a_one_line_error(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["claims", "--only", "nope", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("triplex: error: --only: expected a claim name") and "nope" in err
+    assert not (tmp_path / "claims.json").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", HOLDS)
+def test_a_thorough_search_of_each_claim_holds(name: str) -> None:
+    r = search(get_claim(name), 256, seed=2026, group=32, shrink_budget_s=0.0)
+    assert r.held, [(str(o.example), o.failure) for o in r.examples if o.failure][:3]

@@ -1,0 +1,139 @@
+"""``triplex claims``: search every claim for counterexamples and print the table.
+
+Writes ``claims.json`` (atomically) in ``--out`` and, for every claim that failed, a campaign
+YAML in ``--out/replay/`` that replays its shrunk counterexample. Exit status 0 when every
+claim held or failed only as the limit it states, 1 when a claim failed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from triplex._io import atomic_write
+from triplex._version import __version__
+from triplex.claims.claims import CLAIMS, claim_names
+from triplex.claims.replay import campaign_yaml
+from triplex.claims.search import ClaimResult, search
+from triplex.errors import ConfigError
+
+__all__ = ["DEFAULT_EXAMPLES", "THOROUGH_EXAMPLES", "format_table", "run_claims"]
+
+DEFAULT_EXAMPLES = 48
+"""Examples per claim of the default run (a few minutes on 2 cores)."""
+
+THOROUGH_EXAMPLES = 1024
+"""Examples per claim of ``--thorough``."""
+
+
+def _cell(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def format_table(results: Sequence[ClaimResult]) -> str:
+    """The claims table: claim, examples, verdict, failure interval, shrunk counterexample."""
+    lines = [
+        f"{'claim':28s} {'examples':>8s} {'verdict':7s} {'P(fail) 95%':>17s}  counterexample",
+    ]
+    for r in results:
+        lo, hi = r.failure_rate()
+        ce = "" if r.shrunk is None else f"{r.shrunk.example} -> {r.shrunk.failure}"
+        lines.append(
+            f"{r.claim.name:28s} {r.tried:8d} {r.verdict:7s} {f'[{lo:.3f}, {hi:.3f}]':>17s}  "
+            + _cell(ce, 150)
+        )
+    return "\n".join(lines)
+
+
+def run_claims(
+    examples: int | None,
+    seed: int,
+    out: Path,
+    *,
+    thorough: bool = False,
+    only: Sequence[str] = (),
+    group: int | None = None,
+    shrink_budget_s: float = 90.0,
+    quiet: bool = False,
+) -> int:
+    """Run the search of every claim (or those in ``only``); see the module docstring."""
+    for name in only:
+        if name not in claim_names():
+            raise ConfigError(
+                f"--only: expected a claim name ({', '.join(claim_names())}), got {name!r}"
+            )
+    n = examples if examples is not None else (THOROUGH_EXAMPLES if thorough else DEFAULT_EXAMPLES)
+    if n < 1:
+        raise ConfigError(f"--examples: expected at least 1, got {n}")
+    g = group if group is not None else (32 if thorough else 16)
+    chosen = [c for c in CLAIMS if not only or c.name in only]
+    results: list[ClaimResult] = []
+    t0 = time.perf_counter()
+    bar: Any = None
+    if not quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n * len(chosen), unit="example", file=sys.stderr, leave=False)
+    try:
+        for c in chosen:
+            if bar is not None:
+                bar.set_description(c.name)
+            results.append(
+                search(
+                    c,
+                    n,
+                    seed,
+                    group=g,
+                    shrink_budget_s=shrink_budget_s,
+                    progress=None if bar is None else bar.update,
+                )
+            )
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    replay_dir = out / "replay"
+    doc: dict[str, Any] = {
+        "triplex": __version__,
+        "seed": seed,
+        "examples_per_claim": n,
+        "group": g,
+        "seconds": round(elapsed, 1),
+        "command": _command(examples, seed, thorough, only),
+        "claims": [],
+    }
+    for r in results:
+        d = r.as_dict()
+        if r.shrunk is not None:
+            replay_dir.mkdir(exist_ok=True)
+            path = replay_dir / f"{r.claim.name}.yaml"
+            atomic_write(
+                path, campaign_yaml(r.claim.name, r.shrunk.example, r.shrunk.failure).encode()
+            )
+            d["replay"] = str(path.relative_to(out))
+        doc["claims"].append(d)
+    atomic_write(out / "claims.json", (json.dumps(doc, indent=2) + "\n").encode())
+    print(format_table(results))
+    tried = sum(r.tried for r in results)
+    print(f"\n{tried} examples in {elapsed:.0f} s; wrote {out / 'claims.json'}")
+    broken = [r.claim.name for r in results if not r.held and not r.claim.limit]
+    if broken:
+        print(f"claims that failed: {', '.join(broken)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _command(examples: int | None, seed: int, thorough: bool, only: Sequence[str]) -> str:
+    parts = ["triplex", "claims", "--seed", str(seed)]
+    if thorough:
+        parts.append("--thorough")
+    if examples is not None:
+        parts += ["--examples", str(examples)]
+    for name in only:
+        parts += ["--only", name]
+    return " ".join(parts)

@@ -1,0 +1,487 @@
+"""The claims, as code: what triplex says the system survives, each a named predicate over one
+run's metrics (and, through :class:`~triplex.claims.invariants.InvariantRecorder`, over every
+step of it) with the random draw of the examples it is searched over.
+
+A :class:`Claim` has a ``name``, a ``statement`` (what a reviewer reads), a ``draw`` (the faults
+of one example from a numpy generator; the disturbance is drawn per batch) and a ``check``
+(``None`` if the claim held in that run, else why not). ``limit`` is set for a claim that states
+what comparison alone cannot do: its search is expected to find counterexamples, which the table
+lists as the limit they show, with a replay.
+
+What "handled" means, everywhere below:
+
+- **no healthy channel isolated**: a channel with no fault of that plane (a channel fault
+  counts in every plane) is never isolated;
+- **active**: no channel goes fail-passive, no plane declares ``FAILED``, and isolation stays at
+  least :data:`MIN_ISOLATION_DB` dB at the end and 0.3 s after every onset (the ring-down);
+- **detected**: a fault at or above its kind's declared size (:data:`~triplex.claims.space.
+  DETECTION`) that lasts its declared delay is detected within it and, if permanent, isolated;
+- **explicit**: with two faults in a plane, the plane may run out of what it can vouch for, but
+  then it says so: a healthy channel is isolated only if both faulty ones are too, or the plane
+  is ``FAILED`` or the system fail-passive; a detectable fault left in use is never silent.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from faults import PLANES
+from triplex.actuators.servovalve import ServoStatus
+from triplex.claims.draw import draw_fault, draw_gap, draw_onset
+from triplex.claims.space import DURATION, DisturbanceCase, Example, FaultCase, declared_delay
+from triplex.processors.voting import VoterStatus
+from triplex.sensors.monitor import SensorStatus
+
+__all__ = [
+    "CLAIMS",
+    "MANOEUVRE_DB",
+    "MIN_ISOLATION_DB",
+    "MIN_RINGDOWN_DB",
+    "Claim",
+    "claim_names",
+    "get_claim",
+    "identical_class",
+]
+
+MIN_ISOLATION_DB = 40.0
+"""The active isolation (dB at the excitation's frequency) kept at the end of a run (its last
+0.5 s, at least 1.1 s after the last onset); passive isolation (both servo commands zero) is
+13.6 dB, fault-free about 90 dB."""
+
+MIN_RINGDOWN_DB = 20.0
+"""The isolation kept from 0.3 s after each onset to the next (or the end), the ring-down
+included: well above passive (13.6 dB). A servo hardover at 260 N rings down for about 1 s
+(29.7 dB over that window, 86-94 dB after it)."""
+
+MANOEUVRE_DB = 20.0
+"""The end-of-run bound instead of :data:`MIN_ISOLATION_DB` while a manoeuvre's load is still
+ramping in the last 0.5 s: the harmonic residual during a ramp is real (44 dB at 3 g and
+1000 N; it scales with the load, not with the harmonic)."""
+
+_MARGIN = 0.01  # s: a detection is claimed only if it fits in the run this much before its end
+
+Metrics = Mapping[str, float]
+
+
+def _failed_code(plane: str) -> int:
+    """The code of the plane's FAILED status."""
+    codes = {"sensor": SensorStatus.FAILED, "controller": VoterStatus.FAILED}
+    return int(codes.get(plane, ServoStatus.FAILED))
+
+
+def _iso(m: Metrics, plane: str, c: int) -> bool:
+    return m[f"{plane}.{c}.isolated"] == 1.0
+
+
+def _faulty(faults: tuple[FaultCase, ...]) -> set[tuple[str, int]]:
+    out = set()
+    for f in faults:
+        planes = PLANES if f.plane == "channel" else (f.plane,)
+        out |= {(p, f.channel) for p in planes}
+    return out
+
+
+def _labels(faults: tuple[FaultCase, ...]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for f in faults:
+        n = seen.get(f.label, 0) + 1
+        seen[f.label] = n
+        out.append(f.label if n == 1 else f"{f.label}#{n}")
+    return out
+
+
+def _healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[str, ...]) -> str:
+    for p in planes:
+        for c in (1, 2, 3):
+            if (p, c) not in faulty and _iso(m, p, c):
+                return f"healthy {p} {c} isolated at {m[f'{p}.{c}.isolated_at']:.4f} s"
+    return ""
+
+
+def _dead_lane(f: FaultCase, d: DisturbanceCase) -> bool:
+    """An open coil: its lane delivers nothing and is seen only at high demand; near the lane
+    monitor's threshold (about 1400 N) it costs active isolation (claim ``open-coil``)."""
+    return f.plane == "actuator" and f.kind == "open_coil"
+
+
+def _ramping_at_end(d: DisturbanceCase) -> bool:
+    return d.g != 0 and d.start < DURATION and d.start + d.ramp > DURATION - 0.5
+
+
+def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
+    faults = ex.faults
+    if not math.isnan(m["system.failsafe_at"]):
+        return f"system fail-passive at {m['system.failsafe_at']:.4f} s"
+    for c in (1, 2, 3):
+        at = m[f"channel.{c}.failsafe_at"]
+        if not math.isnan(at):
+            return f"channel {c} fail-passive at {at:.4f} s"
+    for p in planes:
+        if m[f"{p}.status"] == _failed_code(p):
+            return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
+    db = m["isolation_db"]
+    bound = MANOEUVRE_DB if _ramping_at_end(ex.disturbance) else MIN_ISOLATION_DB
+    if any(_dead_lane(f, ex.disturbance) for f in faults):
+        bound = min(bound, MIN_RINGDOWN_DB)
+    if not db >= bound:
+        return f"isolation {db:.1f} dB at the end (< {bound:g})"
+    for label in _labels(faults):
+        after = m.get(f"{label}.isolation_db_after", math.nan)
+        if not math.isnan(after) and after < MIN_RINGDOWN_DB:
+            return f"isolation {after:.1f} dB after {label} (< {MIN_RINGDOWN_DB:g})"
+    return ""
+
+
+def _detected(m: Metrics, ex: Example, require_isolation: bool = True) -> str:
+    faults = ex.faults
+    for f, label in zip(faults, _labels(faults), strict=True):
+        d = declared_delay(f, ex.disturbance)
+        if d is None or f.at + d > DURATION - _MARGIN:
+            continue
+        if f.until is not None and f.until - f.at < d:
+            continue
+        delay = m[f"{label}.detection_delay"]
+        if not delay <= d:
+            return (
+                f"{label} detected after {delay * 1e3:.1f} ms (declared {d * 1e3:.1f} ms)"
+                if not math.isnan(delay)
+                else f"{label} not detected (declared within {d * 1e3:.1f} ms)"
+            )
+        if require_isolation and f.until is None and f.plane != "channel":
+            if not _iso(m, f.plane, f.channel):
+                return f"{label} detected but never isolated"
+    return ""
+
+
+def _handled_alone(m: Metrics, ex: Example) -> str:
+    """Each fault handled as if it were alone (one fault per plane)."""
+    return (
+        _healthy_isolated(m, _faulty(ex.faults), PLANES)
+        or _active(m, ex, PLANES)
+        or _detected(m, ex)
+    )
+
+
+def _explicit(m: Metrics, ex: Example, plane: str) -> str:
+    """Two faults in ``plane``: operative or an explicit status, never the healthy channel
+    isolated while a faulty one is in use, never a detectable fault left silent."""
+    faults = ex.faults
+    faulty = _faulty(faults)
+    others = tuple(p for p in PLANES if p != plane)
+    bad = _healthy_isolated(m, faulty, others)
+    if bad:
+        return bad
+    explicit = m[f"{plane}.status"] == _failed_code(plane) or not math.isnan(
+        m["system.failsafe_at"]
+    )
+    in_use = [c for (p, c) in faulty if p == plane and not _iso(m, p, c)]
+    for c in (1, 2, 3):
+        if (plane, c) not in faulty and _iso(m, plane, c) and in_use and not explicit:
+            return (
+                f"healthy {plane} {c} isolated at {m[f'{plane}.{c}.isolated_at']:.4f} s while "
+                f"faulty {plane} {in_use[0]} stays in use, status {m[f'{plane}.status']:g}"
+            )
+    if not explicit:
+        for f, label in zip(faults, _labels(faults), strict=True):
+            d = declared_delay(f, ex.disturbance)
+            if d is None or f.until is not None or f.at + d > DURATION - _MARGIN:
+                continue
+            if f.plane == plane and not _iso(m, plane, f.channel):
+                return f"{label} in use and silent: not isolated, status {m[f'{plane}.status']:g}"
+    return ""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A claim: see the module docstring."""
+
+    name: str
+    statement: str
+    draw: Callable[[np.random.Generator], tuple[FaultCase, ...]]
+    check: Callable[[Metrics, Example], str]
+    limit: str | None = None
+    vary_disturbance: bool = True
+    min_faults: int = 0
+    """The fewest faults an example of the claim has (the shrinker keeps at least these)."""
+    tied: bool = False
+    """The faults are one fault repeated (the shrinker changes them together)."""
+    fixed_kinds: bool = False
+    valid: Callable[[tuple[FaultCase, ...]], bool] = lambda faults: True
+    """Whether faults are an example of the claim (the shrinker's candidates must be)."""
+
+
+def _channels(rng: np.random.Generator, n: int) -> list[int]:
+    return [int(c) + 1 for c in rng.permutation(3)[:n]]
+
+
+def _one(plane: str) -> Callable[[np.random.Generator], tuple[FaultCase, ...]]:
+    def draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+        (c,) = _channels(rng, 1)
+        return (draw_fault(rng, plane, c, draw_onset(rng)),)
+
+    return draw
+
+
+def identical_class(a: FaultCase, b: FaultCase) -> bool:
+    """Two faults of one plane that comparison cannot tell from one fault of the third channel:
+    the same kind, sizes within the plane's threshold, at the same sample (claim
+    ``two-identical-faults``, a limit)."""
+    if a.kind != b.kind or a.at != b.at:
+        return False
+    if a.plane == "controller" and a.kind == "offset":
+        return abs(a.param("size") - b.param("size")) <= 24
+    if a.plane == "controller" and a.kind == "bitflip":
+        return a.param("bit") == b.param("bit")
+    if a.plane == "sensor" and a.kind in ("bias", "drift"):
+        p = "size" if a.kind == "bias" else "rate"
+        return abs(a.param(p) - b.param(p)) <= 0.2 * abs(a.param(p))
+    return False
+
+
+def _two(plane: str) -> Callable[[np.random.Generator], tuple[FaultCase, ...]]:
+    def draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+        c1, c2 = _channels(rng, 2)
+        t1 = draw_onset(rng)
+        while True:
+            a = draw_fault(rng, plane, c1, t1)
+            b = draw_fault(rng, plane, c2, round(t1 + draw_gap(rng), 4))
+            if not identical_class(a, b):
+                return (a, b)
+
+    return draw
+
+
+def _identical(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+    c1, c2 = _channels(rng, 2)
+    t = draw_onset(rng)
+    if rng.random() < 0.5:
+        size = float(rng.choice([-1, 1]) * math.exp(rng.uniform(math.log(1e-5), math.log(1e-3))))
+        a = FaultCase("sensor", c1, "bias", at=t, params=(("size", size),))
+        b = FaultCase("sensor", c2, "bias", at=t, params=(("size", size),))
+    else:
+        size = float(rng.choice([-1, 1]) * int(rng.integers(40, 2000)))
+        a = FaultCase("controller", c1, "offset", at=t, params=(("size", size),))
+        b = FaultCase("controller", c2, "offset", at=t, params=(("size", size),))
+    return (a, b)
+
+
+def _different_planes(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+    n = int(rng.integers(2, 4))
+    planes = [PLANES[i] for i in rng.permutation(3)[:n]]
+    return tuple(draw_fault(rng, p, int(rng.integers(1, 4)), draw_onset(rng)) for p in planes)
+
+
+LATENT = {
+    "sensor": (("bias", "size", 1e-7, 2e-6), ("noise", "std", 1e-7, 3e-6)),
+    "controller": (("offset", "size", 1, 12), ("bitflip", "bit", 0, 3)),
+    "actuator": (("open_coil", "", 0, 0),),
+}
+"""The latent faults drawn first by ``latent-then-second``: far below detection (a sensor bias
+or extra noise under 2-3 um, a gain word a few LSB off), or invisible at the demand flown (an
+open coil)."""
+
+
+def _latent(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+    plane = PLANES[int(rng.integers(3))]
+    c1, c2 = _channels(rng, 2)
+    kinds = LATENT[plane]
+    kind, param, lo, hi = kinds[int(rng.integers(len(kinds)))]
+    t1 = draw_onset(rng)
+    params: tuple[tuple[str, float], ...] = ()
+    if param:
+        if kind in ("bitflip", "offset"):
+            v = float(rng.integers(int(lo), int(hi) + 1))
+        else:
+            v = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        if kind in ("bias", "offset") and rng.random() < 0.5:
+            v = -v
+        params = ((param, v),)
+    first = FaultCase(plane, c1, kind, at=t1, params=params)
+    t2 = round(round((t1 + float(rng.uniform(0.0, 0.6))) / 5e-4) * 5e-4, 4)
+    return (first, draw_fault(rng, plane, c2, t2, transient=0.0))
+
+
+def _valid_two(plane: str) -> Callable[[tuple[FaultCase, ...]], bool]:
+    def valid(fs: tuple[FaultCase, ...]) -> bool:
+        return (
+            len(fs) == 2
+            and all(f.plane == plane for f in fs)
+            and fs[0].channel != fs[1].channel
+            and fs[1].at >= fs[0].at
+            and not identical_class(fs[0], fs[1])
+        )
+
+    return valid
+
+
+def _valid_one(plane: str) -> Callable[[tuple[FaultCase, ...]], bool]:
+    return lambda fs: len(fs) == 1 and fs[0].plane == plane
+
+
+def _valid_planes(fs: tuple[FaultCase, ...]) -> bool:
+    return len(fs) >= 2 and len({f.plane for f in fs}) == len(fs)
+
+
+def _is_latent(f: FaultCase) -> bool:
+    for kind, param, lo, hi in LATENT.get(f.plane, ()):
+        if f.kind == kind and (not param or lo <= abs(f.param(param)) <= hi):
+            return f.until is None
+    return False
+
+
+def _valid_latent(fs: tuple[FaultCase, ...]) -> bool:
+    return (
+        len(fs) == 2
+        and _is_latent(fs[0])
+        and fs[1].plane == fs[0].plane
+        and fs[1].channel != fs[0].channel
+        and fs[1].at >= fs[0].at
+    )
+
+
+def _valid_identical(fs: tuple[FaultCase, ...]) -> bool:
+    return len(fs) == 2 and fs[0].channel != fs[1].channel and identical_class(*fs)
+
+
+def _dead_lane_draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+    (c,) = _channels(rng, 1)
+    return (FaultCase("actuator", c, "open_coil", at=draw_onset(rng)),)
+
+
+def _dead_lane_check(m: Metrics, ex: Example) -> str:
+    db = m["isolation_db"]
+    if _ramping_at_end(ex.disturbance) or db >= MIN_ISOLATION_DB:
+        return ""
+    return f"isolation {db:.1f} dB at the end (< {MIN_ISOLATION_DB:g}) with a dead lane unseen"
+
+
+def _fault_free_check(m: Metrics, ex: Example) -> str:
+    for p in PLANES:
+        for c in (1, 2, 3):
+            if m[f"{p}.{c}.false_alarms"] > 0:
+                return f"{p} {c}: {m[f'{p}.{c}.false_alarms']:g} false alarms"
+            if _iso(m, p, c):
+                return f"{p} {c} isolated at {m[f'{p}.{c}.isolated_at']:.4f} s"
+        if m[f"{p}.status"] != 0:
+            return f"{p} status {m[f'{p}.status']:g}"
+    return _active(m, ex, PLANES)
+
+
+def _plane_check(plane: str) -> Callable[[Metrics, Example], str]:
+    def check(m: Metrics, ex: Example) -> str:
+        return _explicit(m, ex, plane)
+
+    return check
+
+
+def _latent_check(m: Metrics, ex: Example) -> str:
+    return _explicit(m, ex, ex.faults[0].plane)
+
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "fault-free",
+        "no alarm and no isolation in any plane, and active isolation, across the disturbances "
+        "flown (200-2000 N, rotor speed +-0.5 %, a second harmonic, a manoeuvre up to 3 g "
+        "starting at any time)",
+        lambda rng: (),
+        _fault_free_check,
+        valid=lambda fs: not fs,
+    ),
+    *(
+        Claim(
+            f"one-{plane}-fault",
+            f"one {plane} fault of any kind, size, onset and duration: no healthy channel "
+            "isolated, never fail-passive or FAILED, active isolation kept, detected within "
+            "its kind's declared delay at or above its declared size",
+            _one(plane),
+            _handled_alone,
+            min_faults=1,
+            valid=_valid_one(plane),
+        )
+        for plane in (*PLANES, "channel")
+    ),
+    *(
+        Claim(
+            f"two-{plane}-faults",
+            f"two {plane} faults in two channels, of any kinds, 0 to 500 ms apart (the same "
+            "sample included): operative or an explicit status; the healthy channel never "
+            "isolated while a faulty one is in use; no detectable fault silent",
+            _two(plane),
+            _plane_check(plane),
+            min_faults=2,
+            valid=_valid_two(plane),
+        )
+        for plane in PLANES
+    ),
+    Claim(
+        "faults-in-different-planes",
+        "one fault in each of two or three planes, any kinds and times: each handled as if it "
+        "were alone",
+        _different_planes,
+        _handled_alone,
+        min_faults=2,
+        valid=_valid_planes,
+    ),
+    Claim(
+        "latent-then-second",
+        "a latent fault (below detection, or an open coil) then a second fault of the same "
+        "plane in another channel: as two faults in that plane",
+        _latent,
+        _latent_check,
+        min_faults=2,
+        valid=_valid_latent,
+    ),
+    Claim(
+        "open-coil",
+        "a servo lane whose coil opens (it delivers nothing): active isolation kept (40 dB) "
+        "at every demand flown",
+        _dead_lane_draw,
+        _dead_lane_check,
+        min_faults=1,
+        fixed_kinds=True,
+        valid=lambda fs: len(fs) == 1 and fs[0].kind == "open_coil",
+        limit=(
+            "the lane monitor compares flows, which scale with the demand: below about 1000 N "
+            "an open coil is not seen and the identification adapts around it (87-97 dB); "
+            "from 2000 N it is seen and shut down (112 dB); in between (1441 N) the miscompare "
+            "flickers without confirming, and every flag holds the identification: 35 dB. "
+            "Not inherent (an x-out-of-y confirmation would shut it down); one-actuator-fault "
+            "claims 20 dB for an open coil"
+        ),
+    ),
+    Claim(
+        "two-identical-faults",
+        "two identical faults at the same sample (two sensors with the same bias, two gain "
+        "words with the same offset): never silent",
+        _identical,
+        _latent_check,
+        min_faults=2,
+        tied=True,
+        fixed_kinds=True,
+        valid=_valid_identical,
+        limit=(
+            "comparison alone is outvoted: the two faulty channels agree, so the healthy one "
+            "is the odd one out and is isolated, and nothing in the words tells them apart "
+            "(a flat line or a frozen word does, see the in-lane checks; a common bias does "
+            "not)"
+        ),
+    ),
+)
+"""Every claim, in the order of the table."""
+
+
+def claim_names() -> tuple[str, ...]:
+    return tuple(c.name for c in CLAIMS)
+
+
+def get_claim(name: str) -> Claim:
+    for c in CLAIMS:
+        if c.name == name:
+            return c
+    raise KeyError(name)

@@ -1,0 +1,397 @@
+"""Search the claims for counterexamples: many examples simulated in one batch, every failure
+shrunk to the simplest example that still fails.
+
+:func:`run_examples` runs a list of :class:`~triplex.claims.space.Example` in as few batches as
+their disturbances allow (examples with the same disturbance share a batch: a fault that is not
+in a run has its onset at infinity there, so each run gets exactly what it would alone; a run's
+bits do not depend on its batch, ``tests/test_claims.py``), checking the per-step invariants
+(:mod:`triplex.claims.invariants`) of every run.
+
+:func:`search` draws ``examples`` examples of a claim, ``group`` of them per disturbance, from
+``SeedSequence(seed, spawn_key=(claim index,))``; :func:`shrink` takes a failing example and,
+round by round, simulates every one-step simplification of it in one batch and keeps the
+simplest that still fails (the way hypothesis shrinks, but batched): no fault that is not
+needed, the nominal disturbance, a permanent fault, round onsets and sizes, channel 1 first,
+the simplest kind.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from faults import KINDS, REFERENCE_SIZES, Fault
+from triplex.campaign.summary import clopper_pearson
+from triplex.claims.claims import CLAIMS, Claim
+from triplex.claims.draw import draw_disturbance, kinds_of
+from triplex.claims.invariants import InvariantRecorder
+from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
+from triplex.system.config import SystemConfig, reference_system
+from triplex.system.simulation import Simulation
+
+__all__ = ["ClaimResult", "Outcome", "check_example", "run_examples", "search", "shrink"]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One example's run: its metrics and why the claim failed there ("" if it held)."""
+
+    example: Example
+    metrics: dict[str, float]
+    failure: str
+
+
+def _slots(examples: Sequence[Example]) -> tuple[list[tuple[str, int, str, int]], list[list[int]]]:
+    """The fault slots of a batch ((plane, channel, kind, repeat)) and each example's slots."""
+    slots: list[tuple[str, int, str, int]] = []
+    index: dict[tuple[str, int, str, int], int] = {}
+    own: list[list[int]] = []
+    for ex in examples:
+        seen: dict[str, int] = {}
+        mine = []
+        for f in ex.faults:
+            n = seen.get(f.label, 0)
+            seen[f.label] = n + 1
+            key = (f.plane, f.channel, f.kind, n)
+            if key not in index:
+                index[key] = len(slots)
+                slots.append(key)
+            mine.append(index[key])
+        own.append(mine)
+    return slots, own
+
+
+def _batch_faults(examples: Sequence[Example]) -> list[Fault]:
+    """One :class:`faults.Fault` per slot, with per-run arrays (onset inf where absent)."""
+    slots, own = _slots(examples)
+    b = len(examples)
+    out = []
+    for s, (plane, channel, kind, _) in enumerate(slots):
+        users = [(i, ex.faults[own[i].index(s)]) for i, ex in enumerate(examples) if s in own[i]]
+        first = users[0][1]
+        at = np.full(b, np.inf)
+        until = np.full(b, np.inf)
+        params = {k: np.full(b, v) for k, v in first.params}
+        for i, f in users:
+            at[i] = f.at
+            until[i] = np.inf if f.until is None else f.until
+            for k, v in f.params:
+                params[k][i] = v
+        any_until = bool(np.isfinite(until).any())
+        out.append(Fault(plane, channel, kind, at=at, until=until if any_until else None, **params))
+    return out
+
+
+def run_examples(
+    examples: Sequence[Example],
+    system: SystemConfig | None = None,
+    duration: float = DURATION,
+) -> list[tuple[dict[str, float], str | None]]:
+    """Simulate ``examples`` (batched by disturbance): each one's metrics and its first
+    invariant violation (None if none)."""
+    system = reference_system() if system is None else system
+    out: list[tuple[dict[str, float], str | None] | None] = [None] * len(examples)
+    by_dist: dict[DisturbanceCase, list[int]] = {}
+    for i, ex in enumerate(examples):
+        by_dist.setdefault(ex.disturbance, []).append(i)
+    for dist, idx in by_dist.items():
+        batch = [examples[i] for i in idx]
+        inv = InvariantRecorder(len(batch), system.loop.controller.dt)
+        with Simulation(
+            system,
+            _batch_faults(batch),
+            duration,
+            [ex.seed() for ex in batch],
+            dist.disturbance(),
+            recorders=[inv],
+        ) as sim:
+            sim.run()
+            res = sim.result()
+        for j, i in enumerate(idx):
+            m = {k: float(v[j]) for k, v in res.metrics.items()}
+            out[i] = (m, inv.violation(j))
+    return [o for o in out if o is not None]
+
+
+def check_example(claim: Claim, metrics: dict[str, float], violation: str | None,
+                  example: Example) -> str:  # fmt: skip
+    """Why ``claim`` failed in this run ("" if it held): an invariant first, then the claim."""
+    if violation:
+        return violation
+    return claim.check(metrics, example)
+
+
+def _outcomes(claim: Claim, examples: Sequence[Example], system: SystemConfig) -> list[Outcome]:
+    runs = run_examples(examples, system)
+    return [
+        Outcome(ex, m, check_example(claim, m, v, ex))
+        for ex, (m, v) in zip(examples, runs, strict=True)
+    ]
+
+
+# -- shrinking ------------------------------------------------------------------------------
+
+
+def _sig(v: float) -> int:
+    """Significant digits of ``v`` (0 for 0)."""
+    if v == 0 or not math.isfinite(v):
+        return 0
+    for d in range(1, 17):
+        if float(f"{v:.{d}g}") == v:
+            return d
+    return 17
+
+
+def cost(ex: Example) -> tuple[float, ...]:
+    """How complex an example is (lexicographic): faults, disturbance, then kinds, channels,
+    ends and digits."""
+    d = ex.disturbance
+    dcost = sum(
+        getattr(d, k) != getattr(NOMINAL, k)
+        for k in ("amplitude", "speed", "phase", "second", "g", "ramp", "start")
+    )
+    fcost = 0.0
+    digits = 0
+    for f in ex.faults:
+        fcost += kinds_of(f.plane).index(f.kind) + f.channel + (f.until is not None)
+        digits += _sig(f.at) + sum(_sig(v) for _, v in f.params)
+        digits += 0 if f.until is None else _sig(f.until)
+    return (len(ex.faults), dcost, fcost, digits)
+
+
+def _rounded(v: float) -> Iterator[float]:
+    """Simpler values near ``v``: 1 and 2 significant digits, the powers of ten around it."""
+    if v == 0 or not math.isfinite(v):
+        return
+    for d in (1, 2):
+        yield float(f"{v:.{d}g}")
+    e = math.floor(math.log10(abs(v)))
+    for p in (e, e + 1):
+        yield math.copysign(10.0**p, v)
+
+
+def _fault_variants(f: FaultCase, fixed_kind: bool) -> Iterator[FaultCase]:
+    if f.until is not None:
+        yield replace(f, until=None)
+    for k, v in f.params:
+        spec = KINDS[f.plane][f.kind][k]
+        for r in _rounded(v):
+            if spec.integer:
+                r = float(round(r))
+            lo = -math.inf if spec.lo is None else spec.lo
+            hi = math.inf if spec.hi is None else spec.hi
+            if r != v and lo <= r <= hi and not (spec.nonzero and r == 0):
+                yield replace(f, params=tuple((n, r if n == k else x) for n, x in f.params))
+    if not fixed_kind:
+        kinds = kinds_of(f.plane)
+        for kind in kinds[: kinds.index(f.kind)]:
+            ref = REFERENCE_SIZES.get((f.plane, kind), {})
+            yield replace(f, kind=kind, params=tuple((k, float(v)) for k, v in ref.items()))
+
+
+def _snap(t: float, step: float) -> float:
+    return round(round(t / step) * step, 6)
+
+
+def candidates(claim: Claim, ex: Example) -> Iterator[Example]:
+    """Every one-step simplification of ``ex`` within ``claim``'s domain."""
+    if claim.vary_disturbance and ex.disturbance != NOMINAL:
+        d = ex.disturbance
+        yield replace(ex, disturbance=NOMINAL)
+        for change in (
+            {"g": 0.0, "ramp": 1.0, "start": 0.0},
+            {"second": 0.0},
+            {"speed": 1.0},
+            {"phase": 0.0},
+            {"amplitude": 1000.0},
+        ):
+            nd = replace(d, **change)
+            if nd != d:
+                yield replace(ex, disturbance=nd)
+    fs = ex.faults
+    if len(fs) > claim.min_faults:
+        for j in range(len(fs)):
+            yield ex.with_faults(fs[:j] + fs[j + 1 :])
+    # onsets: the first onset snapped to coarser grids (every fault moved with it), then each
+    # later fault's gap to the first snapped
+    if fs:
+        t0 = fs[0].at
+        for step in (0.5, 0.1, 0.01, 0.001):
+            t = max(_snap(t0, step), 0.35)
+            if t != t0:
+                shift = t - t0
+                yield ex.with_faults(tuple(_shifted(f, shift) for f in fs))
+        for j in range(1, len(fs)):
+            gap = fs[j].at - t0
+            for new_gap in (0.0, _snap(gap, 0.01), _snap(gap, 0.001)):
+                if new_gap != gap and new_gap >= 0:
+                    moved = _shifted(fs[j], t0 + new_gap - fs[j].at)
+                    yield ex.with_faults((*fs[:j], moved, *fs[j + 1 :]))
+    # channels in order of appearance: 1, then 2, then 3
+    order: dict[int, int] = {}
+    for f in fs:
+        order.setdefault(f.channel, len(order) + 1)
+    if any(k != v for k, v in order.items()):
+        yield ex.with_faults(tuple(replace(f, channel=order[f.channel]) for f in fs))
+    for j, f in enumerate(fs):
+        for v in _fault_variants(f, claim.fixed_kinds or (claim.tied and j > 0)):
+            new: tuple[FaultCase, ...] = (*fs[:j], v, *fs[j + 1 :])
+            if claim.tied:  # the identical faults move together
+                new = tuple(replace(h, kind=v.kind, params=v.params, until=v.until) for h in new)
+            yield ex.with_faults(new)
+
+
+def _shifted(f: FaultCase, dt: float) -> FaultCase:
+    until = None if f.until is None else round(f.until + dt, 6)
+    return replace(f, at=round(f.at + dt, 6), until=until)
+
+
+def shrink(
+    claim: Claim,
+    failing: Outcome,
+    system: SystemConfig | None = None,
+    max_rounds: int = 20,
+    budget_s: float = 300.0,
+    runner: Callable[[Claim, Sequence[Example], SystemConfig], list[Outcome]] | None = None,
+) -> tuple[Outcome, int]:
+    """The simplest failing example found from ``failing`` (and the examples tried);
+    ``runner`` runs a batch of candidates (default: simulate them)."""
+    run = _outcomes if runner is None else runner
+    system = reference_system() if system is None else system
+    best = failing
+    tried = 0
+    t0 = time.perf_counter()
+    for _ in range(max_rounds):
+        if time.perf_counter() - t0 > budget_s:
+            break
+        seen = set()
+        cands = []
+        for c in candidates(claim, best.example):
+            if c not in seen and claim.valid(c.faults) and cost(c) < cost(best.example):
+                seen.add(c)
+                cands.append(c)
+        if not cands:
+            break
+        tried += len(cands)
+        fails = [o for o in run(claim, cands, system) if o.failure]
+        if not fails:
+            break
+        best = min(fails, key=lambda o: cost(o.example))
+    return best, tried
+
+
+# -- the search -----------------------------------------------------------------------------
+
+
+@dataclass
+class ClaimResult:
+    """What the search of one claim found."""
+
+    claim: Claim
+    tried: int
+    failures: int
+    first: Outcome | None = None
+    shrunk: Outcome | None = None
+    shrink_tried: int = 0
+    seconds: float = 0.0
+    disturbances: int = 0
+    examples: list[Outcome] = field(default_factory=list)
+
+    @property
+    def held(self) -> bool:
+        return self.failures == 0
+
+    @property
+    def verdict(self) -> str:
+        if self.held:
+            return "held"
+        return "limit" if self.claim.limit else "FAILED"
+
+    def failure_rate(self) -> tuple[float, float]:
+        """The exact two-sided 95 % interval of P(failure) per example."""
+        return clopper_pearson(self.failures, self.tried)
+
+    def as_dict(self) -> dict[str, Any]:
+        lo, hi = self.failure_rate()
+        d: dict[str, Any] = {
+            "claim": self.claim.name,
+            "statement": self.claim.statement,
+            "verdict": self.verdict,
+            "examples": self.tried,
+            "disturbances": self.disturbances,
+            "failures": self.failures,
+            "failure_rate_95": [lo, hi],
+            "seconds": round(self.seconds, 2),
+        }
+        if self.claim.limit:
+            d["limit"] = self.claim.limit
+        if self.shrunk is not None:
+            d["counterexample"] = _example_dict(self.shrunk)
+            d["shrink_examples"] = self.shrink_tried
+        if self.first is not None:
+            d["first_failure"] = _example_dict(self.first)
+        return d
+
+
+def _example_dict(o: Outcome) -> dict[str, Any]:
+    ex = o.example
+    return {
+        "text": str(ex),
+        "failure": o.failure,
+        "faults": [f.as_dict() for f in ex.faults],
+        "disturbance": ex.disturbance.as_list(),
+        "entropy": ex.entropy,
+    }
+
+
+def draw_examples(claim: Claim, n: int, seed: int, group: int) -> list[Example]:
+    """``n`` examples of ``claim``: a disturbance per ``group`` examples, then each example's
+    faults and noise entropy, all from ``SeedSequence(seed, spawn_key=(claim index,))``."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(CLAIMS.index(claim),)))
+    out: list[Example] = []
+    dist = NOMINAL
+    for i in range(n):
+        if i % group == 0 and claim.vary_disturbance:
+            dist = draw_disturbance(rng)
+        faults = claim.draw(rng)
+        out.append(Example(faults, dist, int(rng.integers(0, 2**62))))
+    return out
+
+
+def search(
+    claim: Claim,
+    examples: int,
+    seed: int = 0,
+    *,
+    group: int = 32,
+    system: SystemConfig | None = None,
+    shrink_budget_s: float = 300.0,
+    progress: Callable[[int], None] | None = None,
+) -> ClaimResult:
+    """Search ``claim`` over ``examples`` examples (see the module docstring)."""
+    system = reference_system() if system is None else system
+    t0 = time.perf_counter()
+    exs = draw_examples(claim, examples, seed, group)
+    outcomes: list[Outcome] = []
+    for lo in range(0, len(exs), group):
+        outcomes += _outcomes(claim, exs[lo : lo + group], system)
+        if progress is not None:
+            progress(min(group, len(exs) - lo))
+    fails = [o for o in outcomes if o.failure]
+    res = ClaimResult(
+        claim,
+        tried=len(outcomes),
+        failures=len(fails),
+        disturbances=len({ex.disturbance for ex in exs}),
+        examples=outcomes,
+    )
+    if fails:
+        res.first = fails[0]
+        res.shrunk, res.shrink_tried = shrink(claim, fails[0], system, budget_s=shrink_budget_s)
+    res.seconds = time.perf_counter() - t0
+    return res
