@@ -22,6 +22,7 @@ from triplex.claims.claims import MIN_ISOLATION_DB, MIN_RINGDOWN_DB
 from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import Outcome, draw_examples, search, shrink
 from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
+from triplex.system.config import reference_system
 from triplex.system.simulation import simulate
 from triplex.testing.machine import SystemMachine
 
@@ -312,3 +313,21 @@ def test_a_bad_claim_name_is_a_one_line_error(tmp_path, capsys) -> None:  # type
 def test_a_thorough_search_of_each_claim_holds(name: str) -> None:
     r = search(get_claim(name), 256, seed=2026, group=32, shrink_budget_s=0.0)
     assert r.held, [(str(o.example), o.failure) for o in r.examples if o.failure][:3]
+
+
+@pytest.mark.parametrize("name", [c.name for c in CLAIMS])
+def test_every_draw_and_every_shrink_candidate_is_a_valid_example(name: str) -> None:
+    """What the search draws, and every simplification the shrinker tries, is an example of
+    the claim that the system accepts (a 12-bit word's offset within +/-4095 LSB, a bit 0-11):
+    a search never stops on a fault it made up."""
+    from triplex.claims.search import candidates
+    from triplex.system.simulation import check_faults
+
+    claim = get_claim(name)
+    system = reference_system()
+    for ex in draw_examples(claim, 40, seed=1, group=8):
+        assert claim.valid(ex.faults), str(ex)
+        check_faults([f.fault() for f in ex.faults], system)
+        for cand in candidates(claim, ex):
+            if claim.valid(cand.faults):
+                check_faults([f.fault() for f in cand.faults], system)

@@ -65,7 +65,7 @@ def draw_fault(
 
 def draw_onset(rng: np.random.Generator) -> float:
     """A first fault's onset, on the controller's 0.5 ms grid."""
-    return round(float(rng.uniform(*ONSETS)) / 5e-4) * 5e-4
+    return round(round(float(rng.uniform(*ONSETS)) / 5e-4) * 5e-4, 4)
 
 
 def draw_gap(rng: np.random.Generator) -> float:
@@ -75,7 +75,7 @@ def draw_gap(rng: np.random.Generator) -> float:
     if u < 0.25:
         return 0.0
     g = rng.uniform(0.0, 0.05) if u < 0.75 else rng.uniform(0.05, 0.5)
-    return round(float(g) / 5e-4) * 5e-4
+    return round(round(float(g) / 5e-4) * 5e-4, 4)
 
 
 def draw_disturbance(rng: np.random.Generator) -> DisturbanceCase:

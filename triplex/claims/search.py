@@ -28,9 +28,9 @@ import numpy as np
 from faults import KINDS, REFERENCE_SIZES, Fault
 from triplex.campaign.summary import clopper_pearson
 from triplex.claims.claims import CLAIMS, Claim
-from triplex.claims.draw import draw_disturbance, kinds_of
+from triplex.claims.draw import PERMANENT, draw_disturbance, kinds_of
 from triplex.claims.invariants import InvariantRecorder
-from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
+from triplex.claims.space import DURATION, NOMINAL, SIZES, DisturbanceCase, Example, FaultCase
 from triplex.system.config import SystemConfig, reference_system
 from triplex.system.simulation import Simulation
 
@@ -180,18 +180,22 @@ def _fault_variants(f: FaultCase, fixed_kind: bool) -> Iterator[FaultCase]:
         yield replace(f, until=None)
     for k, v in f.params:
         spec = KINDS[f.plane][f.kind][k]
+        rng = SIZES[(f.plane, f.kind)][k]  # candidates stay in the range the search draws
         for r in _rounded(v):
             if spec.integer:
                 r = float(round(r))
             lo = -math.inf if spec.lo is None else spec.lo
             hi = math.inf if spec.hi is None else spec.hi
-            if r != v and lo <= r <= hi and not (spec.nonzero and r == 0):
+            inside = rng.lo <= (abs(r) if rng.signed else r) <= rng.hi
+            if r != v and inside and lo <= r <= hi and not (spec.nonzero and r == 0):
                 yield replace(f, params=tuple((n, r if n == k else x) for n, x in f.params))
     if not fixed_kind:
         kinds = kinds_of(f.plane)
         for kind in kinds[: kinds.index(f.kind)]:
             ref = REFERENCE_SIZES.get((f.plane, kind), {})
-            yield replace(f, kind=kind, params=tuple((k, float(v)) for k, v in ref.items()))
+            until = None if kind in PERMANENT else f.until
+            params = tuple((k, float(v)) for k, v in ref.items())
+            yield replace(f, kind=kind, params=params, until=until)
 
 
 def _snap(t: float, step: float) -> float:
