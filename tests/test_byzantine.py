@@ -9,7 +9,8 @@ and the servo lanes take the mid value of the commands, both of which mask one c
 differs. With three channels, comparison alone cannot settle such a disagreement (agreement
 despite one arbitrarily faulty source needs four, Lamport-Shostak-Pease); these tests state what
 happens in each case, including the one where a later genuine fault leaves one channel
-fail-passive without any plane flagging it.
+fail-passive without any plane flagging it (a fault that moves with the signal: a zero-output
+sensor fails its own flat-line check, and the channel carries on, SIMPLEX).
 """
 
 from __future__ import annotations
@@ -25,12 +26,13 @@ AT = 1.0
 SCENARIOS: list[list[tuple[int, str, float, dict[str, float]]]] = [
     [(1, "asymmetric", AT, {"to3": 20})],  # A: one receiver sees the offset
     [(1, "asymmetric", AT, {"to2": 20, "to3": -20})],  # B: two receivers, opposite offsets
-    [(1, "asymmetric", AT, {"to2": 20}), (2, "zero", 1.5, {})],  # C: then a genuine fault
+    [(1, "asymmetric", AT, {"to2": 20}), (2, "bias", 1.5, {"size": 1e-4})],  # C: then a bias
     [(1, "asymmetric", AT, {"to3": 2})],  # D: 2 LSB (about 1 sigma) to one receiver
     [(1, "bias", AT, {"size": 20 * 2.44140625e-6})],  # E: the same 20 LSB, symmetric
     # F: C, then channel 3 is killed; G: the same kill alone.
-    [(1, "asymmetric", AT, {"to2": 20}), (2, "zero", 1.5, {}), (3, "kill", 1.8, {})],
+    [(1, "asymmetric", AT, {"to2": 20}), (2, "bias", 1.5, {"size": 1e-4}), (3, "kill", 1.8, {})],
     [(3, "kill", 1.8, {})],
+    [(1, "asymmetric", AT, {"to2": 20}), (2, "zero", 1.5, {})],  # H: C with a zero output
 ]
 
 
@@ -90,8 +92,9 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     byz: SimulationResult,
 ) -> None:
     m = byz.run(2)
-    # Channel 2 had isolated sensor 1 (the offset was sent to it only); when sensor 2 fails it
-    # has no good pair left: FAILED, fail-passive, commands zero force from then on.
+    # Channel 2 had isolated sensor 1 (the offset was sent to it only); when sensor 2 fails (a
+    # bias: its word still moves, no in-lane check sees it) it has no good pair left: FAILED,
+    # fail-passive, commands zero force from then on.
     assert _status(m, "channel.2.sensor_status") is SensorStatus.FAILED
     assert m["channel.2.failsafe_at"] == 1.5015  # 1.5 s + 3 samples: failed_persistence = 4
     # Channels 1 and 3 isolate sensor 2 and carry on: the plane's majority.
@@ -105,17 +108,43 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     _nothing_flagged_downstream(m)
 
 
-def test_after_the_unseen_loss_one_more_channel_fault_takes_the_system_fail_passive(
+def test_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     byz: SimulationResult,
 ) -> None:
-    # The same kill of channel 3: alone, the other two carry on (70.6 dB measured); after the
-    # Byzantine fault and the second sensor fault, channel 1 is left alone with sensor 2
-    # isolated and sensor 3 reading 0x000: it fails passive too, and now the system says so.
+    # The same kill of channel 3: alone, the other two carry on (70.6 dB measured). After the
+    # Byzantine fault and the second sensor fault, channel 1 is left with sensor 2 isolated
+    # and sensor 3 reading 0x000: the remaining pair disagrees, sensor 3 is out of range since
+    # it began to, and fails its range check 30 samples on (1.8 s + 29 samples): channel 1
+    # carries on alone on sensor 1 (SIMPLEX), right. But it is the last channel commanding
+    # force, and with channel 3's command missing the servo lanes no longer mask channel 2's
+    # unseen zero: the isolation is passive, and the system's fail-passive flag (two channels
+    # that are up, fail-passive) stays down. Plane 1's status (the worse of the two channels
+    # up: channel 2's FAILED) is what says it.
     after, alone = byz.run(5), byz.run(6)
     assert np.isnan(alone["system.failsafe_at"]) and alone["isolation_db"] > 65.0
-    assert after["system.failsafe_at"] == 1.8015  # + 3 samples: failed_persistence = 4
-    assert after["channel.1.failsafe_at"] == 1.8015 and after["channel.2.failsafe_at"] == 1.5015
+    assert _status(after, "channel.1.sensor_status") is SensorStatus.SIMPLEX
+    assert after["sensor.3.isolated_by"] == 1 and after["sensor.2.isolated_by"] == 1
+    assert np.isnan(after["channel.1.failsafe_at"]) and after["channel.2.failsafe_at"] == 1.5015
+    assert np.isnan(after["system.failsafe_at"])
+    assert _status(after, "sensor.status") is SensorStatus.FAILED
+    assert after["sensor.failed_at"] == 1.8
     assert 10.0 < after["isolation_db"] < 20.0  # passive isolation
+
+
+def test_a_zero_output_second_fault_is_located_by_the_flat_line_check(
+    byz: SimulationResult,
+) -> None:
+    # C with sensor 2 reading zero: channel 2's remaining pair disagrees, sensor 2's word stops
+    # changing and fails its flat-line check 20 samples on; channel 2 carries on alone on
+    # sensor 3 (SIMPLEX): no channel is lost, seen or unseen.
+    m = byz.run(7)
+    assert _status(m, "channel.2.sensor_status") is SensorStatus.SIMPLEX
+    assert _status(m, "channel.1.sensor_status") is SensorStatus.ONE_ISOLATED
+    assert _status(m, "channel.3.sensor_status") is SensorStatus.ONE_ISOLATED
+    assert m["sensor.2.isolated_by"] == 3 and m["sensor.2.isolated_at"] == 1.5
+    assert all(np.isnan(m[f"channel.{c}.failsafe_at"]) for c in (1, 2, 3))
+    assert m["isolation_db"] > 85.0
+    _nothing_flagged_downstream(m)
 
 
 def test_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(

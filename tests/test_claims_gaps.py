@@ -175,3 +175,119 @@ def test_two_open_coils_in_quick_succession_never_shut_the_good_lane_down() -> N
     # starved lanes miscompare against it), and the status says two lanes are down
     assert (shut == 2).all(), shut
     assert (m["actuator.status"] == triplex.ServoStatus.TWO_LANES_DOWN).all()
+
+
+# Plane 1's in-lane checks (range, flat line): one batch, three classes of runs.
+N_PAIR, N_SINGLE, N_SECOND = 48, 12, 6
+
+
+@pytest.fixture(scope="module")
+def inlane() -> dict[str, np.ndarray]:
+    """One batch: ``N_PAIR`` runs with two sensors failing identically (zero or stuck, the same
+    kind), at the same sample in half of them and 1 frame to 50 ms apart in the others; ``N_SINGLE``
+    runs with one zero, stuck or +6 mm (beyond the ADC's rail) sensor; ``N_SECOND`` runs with a
+    10-sigma bias, isolated by comparison, then a zero-output sensor 150 ms later. Channels and
+    onsets at random. Returns the metrics and each run's truth."""
+    rng = np.random.default_rng(2027)
+    n = N_PAIR + N_SINGLE + N_SECOND
+    pair, single, second = (
+        np.arange(n) < N_PAIR,
+        (np.arange(n) >= N_PAIR) & (np.arange(n) < N_PAIR + N_SINGLE),
+        np.arange(n) >= N_PAIR + N_SINGLE,
+    )
+    first, other, healthy = _two_of_three(rng, n)
+    kind = np.where(rng.random(n) < 0.5, "zero", "stuck")
+    kind[single] = np.resize(["zero", "stuck", "range"], N_SINGLE)
+    # onsets on the frame grid (k * dt, as the simulation's clock): the gap in frames is exact
+    k1 = rng.integers(800, 1200, n)
+    same = pair & (np.arange(n) % 2 == 0)
+    gap = np.where(rng.random(n) < 0.3, rng.integers(1, 3, n), rng.integers(3, 101, n))
+    gap = np.where(same, 0, gap)  # 0 (the same frame), 1 or 2 frames, 1.5-50 ms
+    t1, t2 = k1 * 5e-4, (k1 + gap) * 5e-4
+    t1[second], t2[second] = 0.4, 0.55
+    faults = []
+    for c in (1, 2, 3):
+        for k in ("zero", "stuck"):
+            at = np.where((first == c) & (kind == k) & ~second, t1, np.inf)
+            at = np.where((other == c) & (kind == k) & pair, t2, at)
+            at = np.where((other == c) & second & (k == "zero"), t2, at)
+            faults.append(Fault("sensor", c, k, at=at))
+        faults.append(Fault("sensor", c, "bias", at=np.where(
+            (first == c) & (kind == "range") & single, t1, np.inf), size=6e-3))  # fmt: skip
+        faults.append(Fault("sensor", c, "bias", at=np.where(
+            (first == c) & second, t1, np.inf), size=5e-5))  # fmt: skip
+    # 1.5 s: the isolation is measured over the last 0.5 s, from 0.45 s after the second fault
+    # (the gains take that long to settle after it: 59 dB over 0.7-1.2 s, 87-93 dB over 1.1-1.6)
+    m = triplex.simulate(triplex.reference_system(), faults, duration=1.5, seeds=range(n)).metrics
+    iso = np.stack([m[f"sensor.{c}.isolated"] == 1 for c in (1, 2, 3)], axis=1)
+    return {
+        "iso": iso, "status": m["sensor.status"], "failed_at": m["sensor.failed_at"],
+        "failsafe_at": m["system.failsafe_at"], "db": m["isolation_db"], "pair": pair,
+        "single": single, "second": second, "same": same, "first": first, "other": other,
+        "healthy": healthy, "gap": gap,
+    }  # fmt: skip
+
+
+def _column(c: np.ndarray) -> np.ndarray:
+    """One-hot ``(B, 3)`` of the 1-based channels ``c``."""
+    return np.asarray(c[:, None] == np.arange(1, 4), dtype=bool)
+
+
+def test_two_sensors_failing_identically_are_never_outvoting_silently(
+    inlane: dict[str, np.ndarray],
+) -> None:
+    """Two sensors that fail identically (zero or stuck) outvote the healthy one by comparison
+    alone. With the in-lane checks every run ends with both faulty sensors isolated, and:
+
+    - at the same sample: ``FAILED``, explicitly (``sensor.failed_at`` finite, fail-passive):
+      the two agreeing faulty sensors single out the healthy one at once (eq. 11: both its
+      pairs alarm), which latches; ``flatline_samples`` (20) later both faulty ones fail their
+      flat-line check, no sensor is left, the plane says so;
+    - 0-50 ms apart (a frame or more): ``SIMPLEX`` on the healthy sensor: the first is isolated
+      by comparison at its onset; when the second goes flat the remaining pair disagrees, the
+      monitor waits for the flat-line check instead of declaring FAILED, and it isolates the
+      second: the healthy one carries alone, active isolation kept.
+    """
+    d = inlane
+    p = d["pair"]
+    faulty = _column(d["first"]) | _column(d["other"])
+    assert (d["iso"][p] >= faulty[p]).all()  # both faulty ones isolated, in every run
+    simplex = d["status"] == triplex.SensorStatus.SIMPLEX
+    failed = d["status"] == triplex.SensorStatus.FAILED
+    assert (simplex | failed)[p].all()
+    assert np.isfinite(d["failed_at"][p & failed]).all()
+    assert np.isfinite(d["failsafe_at"][p & failed]).all()
+    # SIMPLEX: exactly the faulty two isolated, the healthy one in use, no fail-passive
+    assert (d["iso"][p & simplex] == faulty[p & simplex]).all()
+    assert np.isnan(d["failsafe_at"][p & simplex]).all()
+    # which of the two: the same sample FAILED (24 runs), a frame or more apart SIMPLEX (24)
+    assert failed[p & d["same"]].all()
+    assert simplex[p & ~d["same"]].all()
+    assert (d["gap"][p & ~d["same"]] == 1).any()  # one frame apart is enough
+
+
+def test_a_single_zero_stuck_or_out_of_range_sensor_is_isolated_alone(
+    inlane: dict[str, np.ndarray],
+) -> None:
+    """One zero-output, stuck or +6 mm sensor (past the ADC's rail), two healthy ones: exactly
+    that sensor is isolated, the two others carry on (ONE_ISOLATED, no fail-passive)."""
+    d = inlane
+    s = d["single"]
+    assert (d["iso"][s] == _column(d["first"])[s]).all()
+    assert (d["status"][s] == triplex.SensorStatus.ONE_ISOLATED).all()
+    assert np.isnan(d["failsafe_at"][s]).all() and np.isnan(d["failed_at"][s]).all()
+
+
+def test_a_second_zero_sensor_after_one_isolated_by_comparison_leaves_simplex(
+    inlane: dict[str, np.ndarray],
+) -> None:
+    """A 10-sigma bias isolated by comparison, then a zero-output sensor 150 ms later: the
+    remaining pair disagrees (comparison cannot say which); the zero one fails its flat-line
+    check and is isolated, the healthy one is used alone (SIMPLEX), and active isolation is
+    kept: no fail-passive, more than 60 dB."""
+    d = inlane
+    s = d["second"]
+    assert (d["iso"][s] == (_column(d["first"]) | _column(d["other"]))[s]).all()
+    assert (d["status"][s] == triplex.SensorStatus.SIMPLEX).all()
+    assert np.isnan(d["failsafe_at"][s]).all() and np.isnan(d["failed_at"][s]).all()
+    assert d["db"][s].min() > 60.0, d["db"][s]

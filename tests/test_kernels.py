@@ -182,7 +182,9 @@ def test_the_kernels_status_codes_are_the_enums() -> None:
     assert (vk._NOMINAL, vk._CONFIRMING, vk._DEGRADED, vk._SIMPLEX, vk._HOLDING, vk._FAILED) == (
         tuple(VoterStatus)
     )
-    assert (mk._ALL_GOOD, mk._DISAGREEMENT, mk._ONE_ISOLATED, mk._FAILED) == tuple(SensorStatus)
+    assert (
+        mk._ALL_GOOD, mk._DISAGREEMENT, mk._ONE_ISOLATED, mk._SIMPLEX, mk._FAILED
+    ) == tuple(SensorStatus)  # fmt: skip
     assert rk._SENSOR_FAILED == SensorStatus.FAILED
     assert rk._VOTER_FAILED == VoterStatus.FAILED
     assert rk._SERVO_FAILED == ServoStatus.FAILED

@@ -254,11 +254,15 @@ def test_third_servo_lane_failure_goes_to_bypass(second_faults: SimulationResult
 
 
 def test_two_sensors_failing_at_once_fail_passive() -> None:
-    # Two sensors at once: the pair alarms single out no sensor, plane 1 cannot vouch for
-    # Delta; after failsafe_after (20 ms) the system goes fail-passive, and says so.
+    # Two sensors at once (opposite biases, both still moving: no in-lane check sees them):
+    # the pair alarms single out no sensor, plane 1 cannot vouch for Delta; after
+    # failsafe_after (20 ms) the system goes fail-passive, and says so.
     r = simulate(
         reference_system(),
-        [Fault("sensor", 1, "zero", at=0.5), Fault("sensor", 2, "bias", at=0.5, size=1e-3)],
+        [
+            Fault("sensor", 1, "bias", at=0.5, size=-1e-3),
+            Fault("sensor", 2, "bias", at=0.5, size=1e-3),
+        ],
         duration=1.2,
         seeds=[1],
     )
@@ -267,6 +271,26 @@ def test_two_sensors_failing_at_once_fail_passive() -> None:
     assert SensorStatus(int(m["sensor.status"])) is SensorStatus.DISAGREEMENT_UNRESOLVED
     assert 0.515 <= m["system.failsafe_at"] <= 0.525
     assert all(m[f"sensor.{c}.false_alarms"] == 0 for c in (1, 2, 3))  # nobody singled out
+    assert 10.0 < m["isolation_db"] < 20.0  # passive
+
+
+def test_a_zero_sensor_among_two_at_once_is_located_by_its_flat_line() -> None:
+    # Sensor 1 reads zero and sensor 2 is biased 1 mm at the same sample: comparison cannot
+    # locate either; sensor 1's word stops changing and fails its flat-line check 20 samples
+    # on (isolated at 0.5 s + 19 samples); the remaining pair disagrees with neither sensor
+    # flat: FAILED at that sample, fail-passive at once (not failsafe_after later).
+    r = simulate(
+        reference_system(),
+        [Fault("sensor", 1, "zero", at=0.5), Fault("sensor", 2, "bias", at=0.5, size=1e-3)],
+        duration=1.2,
+        seeds=[1],
+    )
+    m = r.run(0)
+    at = pytest.approx(0.5 + 19 * 5e-4)
+    assert m["sensor.1.isolated"] == 1 and m["sensor.1.isolated_at"] == at
+    assert m["sensor.2.isolated"] == 0 and m["sensor.3.isolated"] == 0
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.FAILED
+    assert m["sensor.failed_at"] == at and m["system.failsafe_at"] == at
     assert 10.0 < m["isolation_db"] < 20.0  # passive
 
 

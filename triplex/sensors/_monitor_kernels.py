@@ -1,7 +1,8 @@
 """Compiled kernel of :meth:`~triplex.sensors.monitor.SensorMonitor.update` after its tests
-(numba): the pair alarms, the isolation logic of eq. 11, the status and the validated values,
-row by row (the same bits alone or in a batch). The state arrays are updated in place; the
-logic is the monitor's (its module and class docstrings).
+(numba): each sensor's in-lane checks (range, flat line), the pair alarms, the isolation logic
+of eq. 11, the status and the validated values, row by row (the same bits alone or in a batch).
+The state arrays are updated in place; the logic is the monitor's (its module and class
+docstrings).
 """
 
 from __future__ import annotations
@@ -12,7 +13,40 @@ import numpy as np
 __all__ = ["decide"]
 
 # SensorStatus codes (triplex.sensors.monitor)
-_ALL_GOOD, _DISAGREEMENT, _ONE_ISOLATED, _FAILED = 0, 1, 2, 3
+_ALL_GOOD, _DISAGREEMENT, _ONE_ISOLATED, _SIMPLEX, _FAILED = 0, 1, 2, 3, 4
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _inlane(
+    r: int, y: np.ndarray, range_limit: float, range_samples: int, flatline_samples: int,
+    by_check: np.ndarray, last: np.ndarray, flat: np.ndarray, over: np.ndarray,
+    inlane: np.ndarray, since: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """Run ``r``: each sensor's own checks on its reading. ``over`` counts the consecutive
+    readings at or beyond ``range_limit`` while another sensor not failed by its own check
+    (``by_check``) reads within it (all of them at a rail is ``Delta`` beyond the sensors'
+    range, no sensor's fault); ``flat`` the consecutive identical readings within the limit (a
+    reading at the rail is the range check's, not a flat line); ``inlane[r, j]`` the sensor
+    fails a check now, ``since[j]`` the sample its failing run began (offset back from now,
+    0 = this sample)."""
+    for j in range(3):
+        out[j] = range_limit > 0.0 and abs(y[r, j]) >= range_limit
+    for j in range(3):
+        v = y[r, j]
+        a, b = (j + 1) % 3, (j + 2) % 3
+        other_in = (not out[a] and not by_check[r, a]) or (not out[b] and not by_check[r, b])
+        over[r, j] = over[r, j] + 1 if out[j] and other_in else 0
+        if out[j]:
+            flat[r, j] = 0
+        elif v == last[r, j]:
+            flat[r, j] += 1
+        else:
+            flat[r, j] = 1
+        last[r, j] = v
+        bad_range = range_limit > 0.0 and over[r, j] >= range_samples
+        bad_flat = flatline_samples > 0 and flat[r, j] >= flatline_samples
+        inlane[r, j] = bad_range or bad_flat
+        since[j] = max(over[r, j] if bad_range else 0, flat[r, j] if bad_flat else 0) - 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -27,23 +61,34 @@ def decide(
     variance_threshold: float,
     persistence: int,
     failed_persistence: int,
+    range_limit: float,  # 0: no range check
+    range_samples: int,
+    flatline_samples: int,  # 0: no flat-line check
     k: int,
     count: np.ndarray,  # (B, 3) in place
     isolated: np.ndarray,  # (B, 3) bool, in place
     isolated_at: np.ndarray,  # (B, 3) in place
+    by_check: np.ndarray,  # (B, 3) bool, in place: isolated by its own check
     onset: np.ndarray,  # (B, 3) in place
     failed: np.ndarray,  # (B,) bool, in place
     failed_at: np.ndarray,  # (B,) in place
+    last: np.ndarray,  # (B, 3) in place: the previous reading
+    flat: np.ndarray,  # (B, 3) in place: identical readings in a row
+    over: np.ndarray,  # (B, 3) in place: readings out of range in a row
     values: np.ndarray,  # (B, 3) out
     selected: np.ndarray,  # (B,) out
     valid: np.ndarray,  # (B,) out
     alarm: np.ndarray,  # (B, 3) bool out
     ratio: np.ndarray,  # (B, 3) out: mean statistic / threshold
+    inlane: np.ndarray,  # (B, 3) bool out: the sensor fails its own check now
     status: np.ndarray,  # (B,) out
     can_isolate: np.ndarray,  # (B,) out
     can_detect: np.ndarray,  # (B,) out
 ) -> None:
     pon = np.empty(3, dtype=np.int64)
+    since = np.empty(3, dtype=np.int64)
+    out = np.empty(3, dtype=np.bool_)
+    out_of_use = np.empty(3, dtype=np.bool_)
     for r in range(y.shape[0]):
         n_iso = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         code = 0
@@ -62,6 +107,19 @@ def decide(
             ratio[r, p] = stat[i] / threshold
             if alarm[r, p]:
                 code += 1 << p
+        _inlane(r, y, range_limit, range_samples, flatline_samples, by_check, last, flat, over,
+                inlane, since, out)  # fmt: skip
+        # a sensor failing its own check is isolated as what it is, whatever came before
+        n_check = 0
+        if not failed[r]:
+            for j in range(3):
+                if inlane[r, j] and not isolated[r, j]:
+                    isolated[r, j] = True
+                    isolated_at[r, j] = k
+                    by_check[r, j] = True
+                    onset[r, j] = k - since[j]
+                    n_check += 1
+        n_now = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         # eq. 11: sensor s is isolated when exactly the two pairs containing it alarm
         cand = -1
         if code == 3:
@@ -70,26 +128,53 @@ def decide(
             cand = 0
         elif code == 6:
             cand = 2
-        if n_iso == 0 and not failed[r] and cand >= 0:
+        waiting = False
+        suspect = -1  # the one waited for, if only one is
+        if n_now == 3 and not failed[r]:
+            failed[r] = True
+            failed_at[r] = k
+        elif n_iso == 0 and n_check == 0 and not failed[r] and cand >= 0:
             isolated[r, cand] = True
             isolated_at[r, cand] = k
             pa, pb = (cand + 2) % 3, cand  # pairs (s-1, s) and (s, s+1)
             onset[r, cand] = min(pon[pa], pon[pb])
-        elif n_iso == 1 and not failed[r]:
+        elif n_now == 1 and not failed[r]:
             # after one isolation only the remaining pair is meaningful: its alarm is a
-            # second fault that cannot be located
+            # second fault that comparison cannot locate
             iso = 0 if isolated[r, 0] else (1 if isolated[r, 1] else 2)
-            # (FAILED latches: the pair must exceed for failed_persistence steps in a row, so a
-            # one-sample false alarm of the two healthy sensors left never fails the plane)
-            if count[r, (iso + 1) % 3] >= max(persistence, failed_persistence):
-                failed[r] = True
-                failed_at[r] = k
+            rp = (iso + 1) % 3  # the remaining pair, sensors rp and (iso + 2) % 3
+            n_ex = count[r, rp]
+            # A sensor of the two that has been flat (unchanged from a sample to the next at
+            # least once) or out of range since the pair began to exceed is suspect: its own
+            # check, which locates the fault, is waited for, and the other one is used
+            # meanwhile (while both are, their mean).
+            n_suspect = 0
+            if n_ex >= persistence:
+                for j in (rp, (iso + 2) % 3):
+                    if (flatline_samples > 0 and flat[r, j] >= max(n_ex, 2)) or (
+                        range_limit > 0.0 and over[r, j] >= n_ex
+                    ):
+                        suspect = j
+                        n_suspect += 1
+            if n_suspect != 1:
+                suspect = -1
+            # FAILED latches: the pair must exceed for failed_persistence steps in a row (a
+            # one-sample false alarm of the two healthy sensors left never fails the plane),
+            # and neither of the two be suspect
+            if n_ex >= max(persistence, failed_persistence):
+                if n_suspect > 0:
+                    waiting = True
+                else:
+                    failed[r] = True
+                    failed_at[r] = k
         n_iso = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         s = _ALL_GOOD
         if n_iso == 0 and code != 0:
             s = _DISAGREEMENT
         if n_iso == 1:
             s = _ONE_ISOLATED
+        if n_iso == 2:
+            s = _SIMPLEX
         if failed[r]:
             s = _FAILED
         status[r] = s
@@ -97,12 +182,38 @@ def decide(
         # third agrees with both, so the mid value of three still lies between two good
         # readings: it is vouched for. All three pairs (two faults): it is not.
         single_pair = code == 1 or code == 2 or code == 4
-        valid[r] = s == _ALL_GOOD or s == _ONE_ISOLATED or (s == _DISAGREEMENT and single_pair)
+        valid[r] = (
+            s == _ALL_GOOD
+            or (s == _ONE_ISOLATED and not waiting)
+            or s == _SIMPLEX
+            or (s == _DISAGREEMENT and single_pair)
+        )
         can_isolate[r] = n_iso == 0
         can_detect[r] = n_iso <= 1 and not failed[r]
-        total = y[r, 0] + y[r, 1] + y[r, 2]
         for j in range(3):
-            values[r, j] = (total - y[r, j]) / 2.0 if isolated[r, j] else y[r, j]
-        lo = min(values[r, 0], values[r, 1])
-        hi = max(values[r, 0], values[r, 1])
-        selected[r] = max(lo, min(hi, values[r, 2]))
+            out_of_use[j] = isolated[r, j] or j == suspect
+        _values(r, y, out_of_use, n_iso + int(suspect >= 0), values, selected)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _values(
+    r: int, y: np.ndarray, out_of_use: np.ndarray, n_out: int, values: np.ndarray,
+    selected: np.ndarray,
+) -> None:  # fmt: skip
+    """Run ``r``: the value of a sensor out of use is the mean of the two in use (one out) or
+    the reading of the one left (two); nothing replaces them with three out."""
+    total = y[r, 0] + y[r, 1] + y[r, 2]
+    left = 0.0
+    for j in range(3):
+        if not out_of_use[j]:
+            left = y[r, j]
+    for j in range(3):
+        if not out_of_use[j] or n_out == 3:
+            values[r, j] = y[r, j]
+        elif n_out == 1:
+            values[r, j] = (total - y[r, j]) / 2.0
+        else:
+            values[r, j] = left
+    lo = min(values[r, 0], values[r, 1])
+    hi = max(values[r, 0], values[r, 1])
+    selected[r] = max(lo, min(hi, values[r, 2]))

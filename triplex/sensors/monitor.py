@@ -19,6 +19,20 @@ a stuck sensor gives a bias plus that sinusoid. The default signature therefore 
 in-phase/quadrature terms at ``omega_b`` and ``2 omega_b`` (:func:`harmonic_signature`), so
 zero-output, stuck and scale-factor faults accumulate evidence like a bias does, whatever the
 vibration amplitude. A variance GLR per pair (:class:`VarianceGLRDetector`) catches extra noise.
+
+In-lane checks. Comparison alone lets two sensors that fail identically at the same sample (both
+read zero) outvote the healthy one. Each sensor therefore also checks its own reading: a
+**range** check (``|y| >= range_limit``, the ADC rail, for ``range_samples`` samples in a row,
+not counting samples at which every sensor is at the rail: ``Delta`` beyond their range) and a
+**flat-line** check (the reading exactly unchanged for ``flatline_samples`` samples in a row,
+which the 12-bit word of a healthy, vibrating, noisy sensor never is for so long;
+:class:`SensorMonitorConfig` gives the measurements). A sensor failing its own check is
+isolated as what it is, whatever comparison did before; with two isolated the third is used
+alone (``SIMPLEX``), vouched for by its own checks only; with three, ``FAILED``. After one
+isolation a disagreement of the remaining pair is a second fault comparison cannot locate
+(``FAILED``), unless one of the two has been flat or out of range since the pair began to
+exceed: that one is suspect, the other is used, and its own check, which will locate it, is
+waited for.
 """
 
 from __future__ import annotations
@@ -30,7 +44,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex._arrays import (
+    BoolArray,
+    FloatArray,
+    IntArray,
+    as_array,
+    check_int,
+    check_number,
+    check_positive,
+)
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._monitor_kernels import decide
 from triplex.sensors.glrt import (
@@ -44,6 +66,7 @@ from triplex.sensors.glrt import (
 from triplex.sensors.kalman import KalmanFilter, steady_state_filter
 
 __all__ = [
+    "ADC_RAIL",
     "PAIRS",
     "SensorMonitor",
     "SensorMonitorConfig",
@@ -57,6 +80,10 @@ OMEGA_B = 135.72  # rad/s, blade passage frequency (21.6 Hz)
 
 PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (1, 2), (2, 0))
 """The sensor pairs (1,2), (2,3), (3,1), 0-based; pair p is y[PAIRS[p][0]] - y[PAIRS[p][1]]."""
+
+ADC_RAIL = 5e-3 - 1.5 * (10e-3 / 4096)
+"""Default ``range_limit`` (m): half an LSB inside the positive rail of the 12-bit ADC over
++/-5 mm (see :class:`SensorMonitorConfig`)."""
 
 # Pair-alarm pattern (bit p set when pair p alarms) -> the one sensor in exactly those two pairs.
 _ISOLATE = np.array([-1, -1, -1, 1, -1, 0, 2, -1], dtype=np.int64)
@@ -74,15 +101,24 @@ class SensorStatus(enum.IntEnum):
       pairs (two sensors wrong) ``valid`` is false. Momentary: it ends when the pattern clears
       or resolves to one sensor.
     - ``ONE_ISOLATED``: one sensor isolated and replaced by the mean of the other two; the remaining
-      pair is still monitored: a second fault can be detected, not located.
-    - ``FAILED``: after one isolation, the remaining pair disagreed: one of the two remaining
-      sensors is wrong and the monitor cannot say which; latched until reset; ``valid`` false.
+      pair is still monitored: a second fault can be detected, not located by comparison (the
+      in-lane checks still locate a flat or out-of-range one). While the monitor waits for them
+      (the remaining pair disagrees and one of the two has been flat or out of range since it
+      began to), ``valid`` is false.
+    - ``SIMPLEX``: two sensors isolated (at least one by its own check); the one left is used
+      alone, vouched for only by its own in-lane checks; no comparison is left.
+    - ``FAILED``: after one isolation, the remaining pair disagreed and neither sensor fails its
+      own check: one of the two is wrong and the monitor cannot say which; or all three
+      sensors are isolated. Latched until reset; ``valid`` false.
+
+    The codes are ordered worse = larger (the recorders take the median of three channels).
     """
 
     ALL_GOOD = 0
     DISAGREEMENT_UNRESOLVED = 1
     ONE_ISOLATED = 2
-    FAILED = 3
+    SIMPLEX = 3
+    FAILED = 4
 
 
 _CAPABILITY = {
@@ -94,7 +130,12 @@ _CAPABILITY = {
     SensorStatus.ONE_ISOLATED: (
         "detects a second disagreement on the remaining pair but cannot isolate which sensor"
     ),
-    SensorStatus.FAILED: "cannot vouch for any reading: the two remaining sensors disagree",
+    SensorStatus.SIMPLEX: (
+        "one sensor left, vouched for by its own range and flat-line checks only"
+    ),
+    SensorStatus.FAILED: (
+        "cannot vouch for any reading: the two remaining sensors disagree, or none is left"
+    ),
 }
 
 
@@ -140,6 +181,35 @@ class SensorMonitorConfig:
     healthy pair's false alarm lasts a sample (the one that failed a quickstart run of 300 did),
     a second fault keeps the pair above its threshold, so 4 steps (2 ms) keep the first and
     cost the second 1.5 ms.
+
+    In-lane checks (each sensor on its own reading; 0 disables a check), measured with
+    ``python benchmarks/flat_runs.py`` (64 runs of 3 s with healthy sensors under each of the
+    1000 N harmonic, a 200 N one, the 1000 N one with the 3 g manoeuvre, the extremes of the
+    disturbances the claims are searched over, 2000 N with a 1000 N second harmonic or with
+    +/-3 g ramped over 0.2 s, and 3 g after the servovalve went to bypass):
+
+    ``range_limit`` (m): a reading with ``|y| >= range_limit`` for ``range_samples`` samples in
+    a row, while another sensor (not failed by its own check) reads within the limit, fails the
+    range check. The default, :data:`ADC_RAIL` = 5 mm - 1.5 LSB, is the ADC's rail: the 12-bit
+    offset-binary words span -5 mm (word 0) to 5 mm - 1 LSB (word 4095), and the limit lies half
+    an LSB inside the positive rail, so a reading at either rail (a sensor at its stop or open, a
+    word that reads 0x000) is out of range and the next word in is not (the check is on ``|y|``,
+    and offset binary is one word longer on the negative side, so word 1 is out of range too).
+    Healthy sensors reach the rail together: ``Delta`` leaves their range in the start-up
+    transient from rest (all three at the rail for up to 18 samples at 1000 N, 57 at 2000 N with
+    the second harmonic) and for seconds under a manoeuvre with passive isolation (3471 samples);
+    that is the physics, not a sensor's fault, so those samples do not count. The samples that do
+    count (one sensor at the rail, another just inside it, near the peak) measured at most 3 in a
+    row; ``range_samples`` = 30 (15 ms) keeps a wide margin and still locates a sensor at a rail
+    within ``SystemConfig.failsafe_after`` (20 ms) of an unresolved disagreement.
+
+    ``flatline_samples``: a reading exactly unchanged (the same word) for that many samples in
+    a row fails the flat-line check (a zero-output or stuck sensor); readings at or beyond the
+    range limit do not count (they are the range check's: a saturated healthy sensor reads the
+    rail word). A healthy word moves with the 5 um noise (2 LSB) and the vibration: the longest
+    run of identical in-range words measured is 6 samples, under the 200 N harmonic (its smaller
+    ``Delta`` turns slowly at its peaks; 3-5 under the others); 20 samples (10 ms) keep a wide
+    margin. With the range check off, saturated words count as flat.
     """
 
     dt: float = 5e-4
@@ -155,6 +225,9 @@ class SensorMonitorConfig:
     bias_process_noise: float = 0.0
     persistence: int = 1
     failed_persistence: int = 4
+    range_limit: float = ADC_RAIL
+    range_samples: int = 30
+    flatline_samples: int = 20
 
     def __post_init__(self) -> None:
         check_positive(self.dt, "dt")
@@ -185,6 +258,9 @@ class SensorMonitorConfig:
             )
         check_int(self.persistence, "persistence", 1)
         check_int(self.failed_persistence, "failed_persistence", 1)
+        check_number(self.range_limit, "range_limit", lo=0.0)
+        check_int(self.range_samples, "range_samples", 1)
+        check_int(self.flatline_samples, "flatline_samples", 0)
 
     @property
     def pair_noise_var(self) -> float:
@@ -204,8 +280,18 @@ class SensorMonitorResult(NamedTuple):
     fault began, or -1 (a fault large enough to alarm on its first sample is fit by several
     recent candidates, so the estimate can then be a few samples early); ``pair_alarm`` (B, 3)
     pairs (1,2), (2,3), (3,1) alarming at this step; ``pair_statistic`` (B, 3) the mean GLR
-    statistic over its threshold (>= 1 alarms); ``status`` (B,) :class:`SensorStatus` codes;
-    ``can_isolate``, ``can_detect`` (B,) what the monitor can still do.
+    statistic over its threshold (>= 1 alarms); ``inlane_failed`` (B, 3) the sensors failing
+    their own range or flat-line check at this step, ``isolated_by_check`` (B, 3) those
+    isolated by such a check (latched; ``fault_onset`` is then the sample their flat or
+    out-of-range run began); ``status`` (B,)
+    :class:`SensorStatus` codes; ``can_isolate``, ``can_detect`` (B,) what comparison can
+    still do (isolate: no sensor isolated; detect: at most one).
+
+    ``values`` after two isolations are all the reading of the one left (``selected`` is it);
+    with three isolated nothing replaces the readings (``valid`` is false). After one
+    isolation, while the remaining pair alarms and exactly one of the two is suspect (flat or
+    out of range since the pair began to), that one is out of use too: ``values`` and
+    ``selected`` are the other's reading until its own check decides.
     """
 
     values: FloatArray
@@ -216,6 +302,8 @@ class SensorMonitorResult(NamedTuple):
     fault_onset: IntArray
     pair_alarm: BoolArray
     pair_statistic: FloatArray
+    inlane_failed: BoolArray
+    isolated_by_check: BoolArray
     status: IntArray
     can_isolate: BoolArray
     can_detect: BoolArray
@@ -281,9 +369,13 @@ class SensorMonitor:
         self._count = np.zeros((b, 3), dtype=np.int64)
         self._isolated = np.zeros((b, 3), dtype=bool)
         self._isolated_at = np.full((b, 3), -1, dtype=np.int64)
+        self._by_check = np.zeros((b, 3), dtype=bool)
         self._onset = np.full((b, 3), -1, dtype=np.int64)
         self._failed = np.zeros(b, dtype=bool)
         self._failed_at = np.full(b, -1, dtype=np.int64)
+        self._last = np.full((b, 3), np.nan)
+        self._flat = np.zeros((b, 3), dtype=np.int64)
+        self._over = np.zeros((b, 3), dtype=np.int64)
 
     @property
     def n_updates(self) -> int:
@@ -319,9 +411,13 @@ class SensorMonitor:
         self._count[m] = 0
         self._isolated[m] = False
         self._isolated_at[m] = -1
+        self._by_check[m] = False
         self._onset[m] = -1
         self._failed[m] = False
         self._failed_at[m] = -1
+        self._last[m] = np.nan
+        self._flat[m] = 0
+        self._over[m] = 0
 
     def update(self, y: ArrayLike) -> SensorMonitorResult:
         """Check the three readings ``y`` (B, 3) of one sample; return validated values."""
@@ -339,17 +435,21 @@ class SensorMonitor:
         rm = self._glr.update(e)
         variance = self.config.variance_test
         rv = self._var.update(e) if variance else rm
-        # Pair alarms, eq. 11's isolation, status and values: a compiled kernel, row by row.
+        # In-lane checks, pair alarms, eq. 11's isolation, status and values: a compiled
+        # kernel, row by row.
         values, ratio = np.empty((b, 3)), np.empty((b, 3))
-        alarm = np.empty((b, 3), dtype=np.bool_)
+        alarm, inlane = np.empty((b, 3), dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
         selected, status = np.empty(b), np.empty(b, dtype=np.int64)
         valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
+        c = self.config
         decide(
             np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
-            variance, float(self.threshold), float(self.variance_threshold),
-            self.config.persistence, self.config.failed_persistence, k, self._count,
-            self._isolated, self._isolated_at, self._onset, self._failed, self._failed_at,
-            values, selected, valid, alarm, ratio, status, can_isolate, can_detect,
+            variance, float(self.threshold), float(self.variance_threshold), c.persistence,
+            c.failed_persistence, float(c.range_limit), c.range_samples, c.flatline_samples, k,
+            self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
+            self._failed,
+            self._failed_at, self._last, self._flat, self._over, values, selected, valid,
+            alarm, ratio, inlane, status, can_isolate, can_detect,
         )  # fmt: skip
         self._k += 1
         return SensorMonitorResult(
@@ -361,6 +461,8 @@ class SensorMonitor:
             fault_onset=self._onset.copy(),
             pair_alarm=alarm,
             pair_statistic=ratio,
+            inlane_failed=inlane,
+            isolated_by_check=self._by_check.copy(),
             status=status,
             can_isolate=can_isolate,
             can_detect=can_detect,

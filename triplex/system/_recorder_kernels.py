@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["record_frame"]
 
-_SENSOR_FAILED, _VOTER_FAILED, _SERVO_FAILED = 3, 5, 3  # the planes' FAILED status codes
+_SENSOR_FAILED, _VOTER_FAILED, _SERVO_FAILED = 4, 5, 3  # the planes' FAILED status codes
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
