@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -291,3 +292,33 @@ def test_a_second_zero_sensor_after_one_isolated_by_comparison_leaves_simplex(
     assert (d["status"][s] == triplex.SensorStatus.SIMPLEX).all()
     assert np.isnan(d["failsafe_at"][s]).all() and np.isnan(d["failed_at"][s]).all()
     assert d["db"][s].min() > 60.0, d["db"][s]
+
+
+def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() -> None:
+    """Two processors whose gain words stick at the same frame (random pair, onsets 0.35-0.7 s
+    while the identification still moves the gains): by comparison alone their two equal
+    words outvote the healthy processor, which the node isolates (every run here, the
+    isolation falling to 35-63 dB). Each processor reads back what it sent: at the
+    identifier's next update both see their word stuck while their intended one moves and
+    withhold their gain frames; the node isolates both by omission and the healthy one runs
+    alone (SIMPLEX), active isolation kept."""
+    rng = np.random.default_rng(13)
+    n = 24
+    first, second, healthy = _two_of_three(rng, n)
+    at = rng.integers(700, 1400, n) * 5e-4  # on the frame grid
+    faults = [
+        Fault("controller", c, "stuck", at=np.where((first == c) | (second == c), at, np.inf))
+        for c in (1, 2, 3)
+    ]
+    ok = triplex.reference_system()
+    off = dataclasses.replace(ok, stuck_frames=0)  # the node's comparison alone
+    for system, inlane_check in ((ok, True), (off, False)):
+        m = triplex.simulate(system, faults, duration=1.5, seeds=range(n)).metrics
+        iso = np.stack([m[f"controller.{c}.isolated"] == 1 for c in (1, 2, 3)], axis=1)
+        if not inlane_check:
+            assert iso[np.arange(n), healthy - 1].all()  # the gap: the healthy one goes
+            continue
+        assert (iso == ~_column(healthy)).all()
+        assert (m["controller.status"] == triplex.VoterStatus.SIMPLEX).all()
+        assert np.isnan(m["system.failsafe_at"]).all()
+        assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()

@@ -102,6 +102,35 @@ def test_asymmetric_sensor_words_give_the_same_bits_in_both_engines() -> None:
     assert batched.metrics["sensor.1.isolated_by"][0] == 1  # only channel 3 isolated it
 
 
+def test_a_processor_withholding_stuck_gain_words_gives_the_same_bits_in_both_engines() -> None:
+    """Run 0: processor 3's gain words stuck; run 1: processors 1 and 2 stuck at the same
+    frame; run 2 fault-free. Each stuck processor withholds its gain frame at the identifier's
+    next update (its report's ``gain_withheld``, carried as bytes in the process engine), the
+    node isolates it by omission ``voter_persistence`` frames on: the same bits either way."""
+    at = [0.07, np.inf, np.inf]
+    both = [np.inf, 0.07, np.inf]
+    faults = [
+        Fault("controller", 3, "stuck", at=at),
+        Fault("controller", 1, "stuck", at=both),
+        Fault("controller", 2, "stuck", at=both),
+    ]
+    batched, procs = _both(faults, 3)
+    _same(batched, procs)
+    m = batched.metrics
+    p = SYSTEM.voter_persistence
+    assert m["controller.3.isolated"].tolist() == [1.0, 0.0, 0.0]
+    assert m["controller.3.isolated_at"][0] == pytest.approx(
+        m["controller.3.detected_at"][0] + (p - 1) * DT, abs=1e-12
+    )
+    assert 0.07 < m["controller.3.detected_at"][0] < 0.07 + 0.05  # the next update
+    assert m["controller.1.isolated"].tolist() == m["controller.2.isolated"].tolist() == [0, 1, 0]
+    assert m["controller.status"].tolist() == [
+        VoterStatus.DEGRADED,
+        VoterStatus.SIMPLEX,
+        VoterStatus.NOMINAL,
+    ]
+
+
 @pytest.fixture(scope="module")
 def killed() -> tuple[SimulationResult, SimulationResult]:
     return _both([Fault("channel", 2, "kill", at=ONSET)], 2)

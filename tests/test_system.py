@@ -14,13 +14,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from faults import REFERENCE_SIZES, Fault, FaultError, reference_fault, reference_onset
+from faults import (
+    REFERENCE_SIZES,
+    Fault,
+    FaultError,
+    FaultInjector,
+    reference_fault,
+    reference_onset,
+)
 from triplex.actuators.servovalve import ServoStatus
 from triplex.errors import ConfigError, ScenarioError
 from triplex.loop.closed_loop import Harmonic, Manoeuvre
 from triplex.processors.voting import VoterStatus
 from triplex.sensors.monitor import SensorStatus
 from triplex.system import GainCodec, SimulationResult, reference_system, simulate
+from triplex.system.channel import Channel
+from triplex.system.words import OMITTED
 
 PLANES = ("sensor", "controller", "actuator")
 
@@ -76,8 +85,9 @@ def test_every_fault_kind_in_every_channel(
     at = _onset(plane, kind)
     key = f"{plane}.{ch}"
     # Detected, within the plane's bound.
-    # (A stuck word is seen only once the true gain has moved a threshold away from it: measured
-    # 42.5 ms after the 0.35 s onset, while the identification converges.)
+    # (A stuck word is seen only once the true gain moves away from it: at the identifier's next
+    # update, once per blade period, 42.5 ms after the 0.35 s onset here; the processor's own
+    # check withholds its gain frame then, the node's comparison would flag it then too.)
     bound = 0.1 if kind == "stuck" and plane == "controller" else DETECT_WITHIN[plane]
     assert at <= m[f"{key}.detected_at"] <= at + bound
     # The right channel isolated, and nothing else anywhere.
@@ -401,6 +411,9 @@ def test_gain_words_round_trip_within_half_an_lsb() -> None:
             ConfigError,
             "identify_hold",
         ),
+        (lambda: dataclasses.replace(reference_system(), stuck_frames=-1), ConfigError, "stuck_"),
+        (lambda: dataclasses.replace(reference_system(), stuck_lsb=0), ConfigError, "stuck_lsb"),
+        (lambda: dataclasses.replace(reference_system(), stuck_lsb=4096), ConfigError, "4095"),
     ],
 )
 def test_bad_arguments(call: object, error: type[Exception], match: str) -> None:
@@ -418,3 +431,113 @@ def test_demo_prints_the_table_and_writes_the_figure(tmp_path: Path) -> None:
     png = tmp_path / "demo.png"
     assert png.stat().st_size > 10_000
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# -- plane 2's in-lane check: a processor that reads back a stuck gain word goes fail-silent --
+
+
+def _gain_frames(ch: Channel, frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """A channel bank driven on its own for ``frames`` frames (a sinusoidal Delta, the force
+    measured proportional to it, channel 1's gain words standing for the vote): the gain words
+    each processor sent ``(frames, B, n_words, 3)`` and ``gain_withheld`` ``(frames, B, 3)``.
+    The identifier sees only the sensor words and the force, never the words it sent, so a
+    processor's intended words are those a fault-free bank sends on the same inputs."""
+    b = ch.batch
+    rng = np.random.default_rng(9)
+    sent, withheld = [], []
+    for k in range(frames):
+        delta = np.full(b, 1.8e-3 * np.sin(135.72 * k * 5e-4))
+        words = ch.sense(k, delta, rng.standard_normal((b, 3)), np.zeros((b, 3)),
+                         np.zeros(b, dtype=np.bool_))  # fmt: skip
+        gains, report = ch.process(k, words.transpose(0, 2, 1), 100.0 * delta)
+        voted = np.concatenate([gains[:, :, 0], np.zeros((b, 1), dtype=np.int64)], axis=1)
+        ch.command(k, voted)
+        sent.append(gains)
+        withheld.append(report.gain_withheld)
+    return np.array(sent), np.array(withheld)
+
+
+@pytest.mark.parametrize("stuck_frames", [4, 100])
+def test_a_stuck_gain_word_is_withheld_at_exactly_the_frame_the_rule_gives(
+    stuck_frames: int,
+) -> None:
+    """Run 0: processor 1 offset 200 LSB, processor 2 bit 10 flipped, processor 3 stuck from
+    frame K0; run 1: processor 3 omitted for 3 frames over an identifier update; run 2:
+    processor 2 offset 4095 LSB, every word it sends saturated at the top rail while its
+    intended words move (a rail is not judged). The stuck
+    processor withholds its gain frame (0x000 words, ``gain_withheld``) at the first frame at
+    which its sent word has been unchanged for ``stuck_frames`` frames and the intended word
+    has moved ``stuck_lsb`` since the sent word took its value, and from then on; one frame
+    earlier it still sends the stuck word. The identifier updates once per blade period (93
+    frames): with 4 frames that is its next update; with 100 frames, exactly 100 frames after a
+    sent word that moves last changed. Offset, bit flip and omission never trip the check."""
+    system = dataclasses.replace(reference_system(), identify_after=0.02, stuck_frames=stuck_frames)
+    dt, frames = system.loop.controller.dt, 700
+    healthy = Channel(system, 3, FaultInjector([], 3))
+    intended, none = _gain_frames(healthy, frames)
+    assert not none.any()
+    p3 = intended[:, 0, :, 2]  # (frames, n_words): processor 3's intended words in run 0
+    moves = np.flatnonzero((np.diff(p3, axis=0) != 0).any(axis=1)) + 1  # its update frames
+    assert np.all(np.diff(moves) >= 92)  # once per blade period, in steps
+    # stuck 3 frames after an update u at which every word that moves at the next one, v,
+    # changed too: the sent words then last changed at u (or never, for words that never move)
+    steps = np.diff(p3, axis=0, prepend=p3[:1]) != 0
+    i = next(
+        i for i in range(1, len(moves) - 2) if not (steps[moves[i + 1]] & ~steps[moves[i]]).any()
+    )
+    u, v = int(moves[i]), int(moves[i + 1])
+    k0 = u + 3
+    # the rule, from the intended words: the sent word last changed at kc (per word)
+    kc = np.array([max((int(m) for m in moves if m <= k0 and p3[m, w] != p3[m - 1, w]), default=0)
+                   for w in range(p3.shape[1])])  # fmt: skip
+    due = [
+        k for k in range(k0, frames)
+        if any(k - kc[w] >= stuck_frames and abs(p3[k, w] - p3[kc[w], w]) >= system.stuck_lsb
+               for w in range(p3.shape[1]))
+    ]  # fmt: skip
+    k_w = due[0]
+    # 4 frames: the next update; 100 frames: exactly 100 frames after u, between two updates
+    assert k_w == (v if stuck_frames == 4 else u + 100) and v - u < 100
+    upd = int(moves[3])  # run 1: omitted over this update, at which its words move
+    assert (intended[upd, 1, :, 2] != intended[upd - 1, 1, :, 2]).any()
+    inj = FaultInjector(
+        [
+            Fault("controller", 1, "offset", at=[0.1, np.inf, np.inf], size=200),
+            Fault("controller", 2, "bitflip", at=[0.1, np.inf, np.inf], bit=10),
+            Fault("controller", 3, "stuck", at=[k0 * dt, np.inf, np.inf]),
+            Fault("controller", 3, "omission", at=[np.inf, (upd - 1) * dt, np.inf],
+                  until=[np.inf, (upd + 1.5) * dt, np.inf]),
+            Fault("controller", 2, "offset", at=[np.inf, np.inf, 0.1], size=4095),
+        ],
+        3,
+    )  # fmt: skip
+    sent, withheld = _gain_frames(Channel(system, 3, inj), frames)
+    assert withheld[:, 0, 2].tolist() == [k >= k_w for k in range(frames)]
+    assert not withheld[:, 0, :2].any() and not withheld[:, 1:].any()
+    assert (sent[200:, 2, :, 1] == 4095).all() and (np.diff(intended[200:, 2], axis=0) != 0).any()
+    assert (sent[k0:k_w, 0, :, 2] == p3[k0]).all()  # the stuck word, up to the frame before
+    assert (sent[k_w:, 0, :, 2] == OMITTED).all()
+    np.testing.assert_array_equal(sent[:, 1, :, :2], intended[:, 1, :, :2])
+
+
+def test_offsets_and_bit_flips_never_trip_the_gain_output_check() -> None:
+    """Offsets (200 LSB, and +/-2000 LSB: past a rail, where the word saturates) and bit flips
+    (bits 0, 10, 11) move with the intended word or sit at a rail, which the check does not
+    judge: the same bits as with the check off, run for run."""
+    specs: list[tuple[str, dict[str, float]]] = [
+        ("offset", {"size": 200}), ("offset", {"size": 2000}), ("offset", {"size": -2000}),
+        ("bitflip", {"bit": 0}), ("bitflip", {"bit": 10}), ("bitflip", {"bit": 11}),
+    ]  # fmt: skip
+    n = len(specs)
+    faults = []
+    for i, (kind, params) in enumerate(specs):
+        at = np.full(n, np.inf)
+        at[i] = 0.4 + 0.05 * i
+        faults.append(Fault("controller", 1 + i % 3, kind, at=at, **params))
+    on = simulate(reference_system(), faults, duration=1.0, seeds=range(n)).metrics
+    off = dataclasses.replace(reference_system(), stuck_frames=0)
+    ref = simulate(off, faults, duration=1.0, seeds=range(n)).metrics
+    for k, v in on.items():
+        assert np.array_equal(v, ref[k], equal_nan=True), k
+    # they acted: the node isolates all but the flip of bit 0 (1 LSB, under its threshold)
+    assert [on[f"controller.{1 + i % 3}.isolated"][i] for i in range(n)] == [1, 1, 1, 0, 1, 1]

@@ -325,6 +325,8 @@ SystemFile: type[BaseModel] = _create(
     identify_after=(float | None, Field(default=None, description="s")),
     identify_hold=(float | None, Field(default=None, description="s")),
     failsafe_after=(float | None, Field(default=None, description="s")),
+    stuck_frames=(int | None, Field(default=None, description="frames (0: no check)")),
+    stuck_lsb=(int | None, Field(default=None, description="LSB")),
     **{
         name: (
             _section_model(kind, name.capitalize() + "Overrides", _SKIP.get(name, ())) | None,

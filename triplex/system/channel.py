@@ -10,9 +10,10 @@ that takes the frame's inputs and returns the words it sends:
    fault makes them differ).
 2. :meth:`Channel.process` (the three sensor words it received, the measured force): **its own**
    :class:`~triplex.sensors.monitor.SensorMonitor` on those words (plane 1: the mid value of
-   three, or the mean of the two left after an isolation), its processor's
-   :class:`~triplex.loop.identification.OnlineIdentifier` and the gain words it sends to the
-   voting node (the controller faults act on those words).
+   three, the mean of the two left after an isolation, or the one left, ``SIMPLEX``), its
+   processor's :class:`~triplex.loop.identification.OnlineIdentifier` and the gain words it
+   sends to the voting node (the controller faults act on those words; the processor checks
+   what it sent, below).
 3. :meth:`Channel.command` (the voted frame from the node): its controller (HDC with the voted
    gains, CDC, G3, its own band-pass filters) and its 12-bit DAC: the command word it sends to
    the servo lanes.
@@ -35,6 +36,19 @@ sensor fault it detects but cannot locate, status ``FAILED``, or all three pairs
 ``failsafe_after``, e.g. two sensors failing at once), the channel commands zero
 force from then on. With two channels fail-passive the servo lanes' mid value is zero: the
 actuator holds ``U = 0`` and the elastomeric mount isolates passively.
+
+**Fail-silent gain output** (per processor): the processor reads back every gain word it sent
+(after the controller faults: its own output) and compares it with the word its identifier
+intends (before them). A sent word that has not changed for ``stuck_frames`` frames while the
+intended one moved ``stuck_lsb`` LSB or more since the sent word took its value is stuck: the
+processor declares its gain output bad and withholds its gain frame from that frame on (latched
+until :meth:`Channel.reset`). The node sees exactly an omission (``0x000`` words, marked
+missing, ``ChannelReport.gain_withheld``) and isolates it by omission after its persistence; with
+two processors withheld, the third runs alone (``SIMPLEX``). The node's comparison would need the
+true gains to drift ``voter_threshold`` from the stuck word first, and two words stuck at once
+agree with each other. A healthy processor sends what it intends, so the check cannot trip on
+one; an offset or a bit flip still moves with the intended word; a word at a rail is saturated
+(an offset past it, or a healthy gain beyond the codec's span) and is not judged.
 
 **Adaptation hold**: anything the planes flag (an alarm of a pair of sensors still in use, the
 node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
@@ -60,7 +74,7 @@ from triplex.quantizer import Quantizer
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
 from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
-from triplex.system.words import GainCodec, flagged_in_service
+from triplex.system.words import OMITTED, GainCodec, flagged_in_service
 
 __all__ = ["Channel", "ChannelReport"]
 
@@ -82,6 +96,9 @@ class ChannelReport(NamedTuple):
     """:class:`~triplex.sensors.monitor.SensorStatus` of the channel's monitor (B, n)."""
     failsafe: BoolArray
     """The channel has gone fail-passive (B, n)."""
+    gain_withheld: BoolArray
+    """The processor withholds its gain frame: a sent gain word stuck while its identifier
+    moves (latched) (B, n); the node receives an omission."""
 
     @staticmethod
     def fields() -> tuple[tuple[str, int], ...]:
@@ -92,10 +109,11 @@ class ChannelReport(NamedTuple):
             ("sensor_isolated", 3),
             ("sensor_status", 1),
             ("failsafe", 1),
+            ("gain_withheld", 1),
         )
 
     def pack(self) -> np.ndarray:
-        """The report as ``int8`` ``(B, n, 11)``."""
+        """The report as ``int8`` ``(B, n, 12)``."""
         shape = self.failsafe.shape
         cols = [np.asarray(getattr(self, f)).reshape(*shape, w) for f, w in self.fields()]
         return np.concatenate(cols, axis=-1).astype(np.int8)
@@ -177,6 +195,14 @@ class Channel:
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
         self._selected = np.zeros(rows)
         self._pair_in_use_alarm = np.zeros(rows, dtype=np.bool_)
+        # the gain output check: per row and gain word, the word sent in the frame before, the
+        # frames it has stayed unchanged, the intended word when it took its value
+        self._stuck_frames = system.stuck_frames
+        self._stuck_lsb = system.stuck_lsb
+        self._sent = np.full((rows, self.n_words), -1, dtype=np.int64)
+        self._unchanged = np.zeros((rows, self.n_words), dtype=np.int64)
+        self._intended_then = np.zeros((rows, self.n_words), dtype=np.int64)
+        self._withheld = np.zeros(rows, dtype=np.bool_)
 
     def reset(self, mask: BoolArray, k: int) -> None:
         """Restart the runs in ``mask`` (B,) from frame ``k`` on, as at the start: every
@@ -199,6 +225,10 @@ class Channel:
         self._invalid_for[rows] = 0
         self._selected[rows] = 0.0
         self._pair_in_use_alarm[rows] = False
+        self._sent[rows] = -1
+        self._unchanged[rows] = 0
+        self._intended_then[rows] = 0
+        self._withheld[rows] = False
 
     # -- phase 1 ----------------------------------------------------------------------------
     def sense(self, k: int, delta: FloatArray, noise: FloatArray, fault_noise: FloatArray,
@@ -251,8 +281,12 @@ class Channel:
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
-        words = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)
-        words = self._injector.controller(tk, words, bits=self.system.gain_bits, channels=self.ids)
+        intended = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)
+        words = self._injector.controller(
+            tk, intended, bits=self.system.gain_bits, channels=self.ids
+        )
+        self._check_gain_output(intended, words, self._injector.omitting(tk, channels=self.ids))
+        words = np.where(self._withheld.reshape(b, n)[:, None, :], OMITTED, words)
         # Fail-passive once the monitor cannot vouch for Delta (see the module docstring).
         self._invalid_for = np.where(valid, 0, self._invalid_for + 1)
         lost = (status == SensorStatus.FAILED) | (self._invalid_for >= self._failsafe_steps)
@@ -263,8 +297,34 @@ class Channel:
             sensor_isolated=iso_s.reshape(b, n, 3),
             sensor_status=status.reshape(b, n),
             failsafe=self._failsafe.reshape(b, n),
+            gain_withheld=self._withheld.reshape(b, n).copy(),
         )
         return words, report
+
+    def _check_gain_output(self, intended: IntArray, sent: IntArray, omitted: BoolArray) -> None:
+        """The in-lane check of the gain words ``(B, n_words, n)`` sent against those intended
+        (see the module docstring): latches ``_withheld`` for the rows whose output is stuck.
+        A frame that a controller ``omission`` keeps off the bus (``omitted`` (B, n)) was not
+        sent: there is nothing to read back, and the check skips it. A word at a rail (0 or
+        ``2**gain_bits - 1``) is saturated, not stuck: the codec saturates healthy words too, and
+        so does an offset that runs past the rail."""
+        rows = self.batch * self.n
+        now = sent.transpose(0, 2, 1).reshape(rows, self.n_words)
+        meant = intended.transpose(0, 2, 1).reshape(rows, self.n_words)
+        skip = np.asarray(omitted).reshape(rows, 1)
+        changed = now != self._sent
+        self._unchanged = np.where(skip, self._unchanged, np.where(changed, 0, self._unchanged + 1))
+        self._intended_then = np.where(changed & ~skip, meant, self._intended_then)
+        self._sent = np.where(skip, self._sent, now)
+        if self._stuck_frames > 0:
+            top = 2**self.system.gain_bits - 1
+            stuck = (
+                (self._unchanged >= self._stuck_frames)
+                & (np.abs(meant - self._intended_then) >= self._stuck_lsb)
+                & (now > 0)
+                & (now < top)
+            )
+            self._withheld |= (stuck & ~skip).any(axis=1)
 
     # -- phase 3 ----------------------------------------------------------------------------
     def command(self, k: int, voted: IntArray) -> IntArray:

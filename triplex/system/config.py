@@ -45,6 +45,29 @@ class SystemConfig:
     ``tests/test_system.py`` shows the hold lowering the residual after a hardover);
     ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
     to vouch for ``Delta`` (all three pairs alarming) before the system goes fail-passive.
+
+    ``stuck_frames`` and ``stuck_lsb``: plane 2's in-lane check in each processor
+    (:class:`~triplex.system.channel.Channel`): it reads back every gain word it sent and
+    compares it with the word its identifier intends; a sent word unchanged for
+    ``stuck_frames`` frames in a row while the intended one moved ``stuck_lsb`` LSB or more since
+    the sent word took its value is stuck, and the processor withholds its gain frame from then
+    on (fail-silent: the node sees an omission). A healthy processor sends what it intends, so
+    the check cannot trip on one, whatever the values; an offset or a bit flip still moves with
+    the intended word and does not trip it either (a word at a rail, 0 or the top word, is
+    saturated and not judged: an offset past the rail, a healthy gain beyond the codec's span).
+    So the defaults are the most sensitive that make sense: 1 LSB (any move), and 4 frames (2 ms,
+    the voter's persistence), which costs nothing: the identifier moves the gains in steps once
+    per blade period (93 frames), so a healthy word stays unchanged for about 92 frames between
+    two updates anyway, and a stuck word shows at the first update that moves its gain
+    (``python benchmarks/stuck_words.py``: stuck words at random onsets in 0.35-1.2 s, 96 runs:
+    all detected and isolated, none wrongly, delay p50 20.4 ms and p99 48.6 ms, about one
+    update period; comparison alone, whose 24 LSB threshold misses the small late moves,
+    detected 40 %, p99 206.5 ms; 2 LSB detected 97 %, 4 LSB 68 %). At the reference onset of
+    ``scenarios/controller-faults.yaml`` (0.35 s, the update after it 42.5 ms later) the node's
+    comparison and the check see the stuck word at the same frame: 42.5 ms either way; what
+    the check adds is the small moves, and two words stuck at once, which agree with each
+    other and outvote the healthy one by comparison. ``stuck_frames = 0`` turns the check
+    off.
     """
 
     loop: LoopConfig = field(default_factory=lambda: reference_config().replace(plant_substeps=4))
@@ -59,6 +82,8 @@ class SystemConfig:
     identify_hold: float = 0.25
     failsafe_after: float = 0.02
     identification: IdentificationConfig | None = None
+    stuck_frames: int = 4
+    stuck_lsb: int = 1
 
     def __post_init__(self) -> None:
         for name, kind in (
@@ -104,6 +129,8 @@ class SystemConfig:
                 f"gain_span: expected a fraction of the design gain <= 10, got {span}"
             )
         check_positive(self.failsafe_after, "failsafe_after")
+        check_int(self.stuck_frames, "stuck_frames", 0)
+        check_int(self.stuck_lsb, "stuck_lsb", 1, 2**self.gain_bits - 1)
         if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
             raise ConfigError(
                 f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"

@@ -63,7 +63,8 @@ class ChannelBank(Protocol):
 
     def gain_missing(self, k: int) -> BoolArray:
         """The processors ``(B, 3)`` whose gain frame did not arrive in phase 2 of frame ``k``
-        (down, garbled, or a controller ``omission``)."""
+        (down, garbled, a controller ``omission``, or withheld by the processor itself:
+        ``ChannelReport.gain_withheld``)."""
 
     def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         """Phase 3: the command words ``(B, 3)`` as the servo lanes receive them, and which of
@@ -95,6 +96,7 @@ class BatchedChannels:
         self._up = np.ones((batch, 3), dtype=np.bool_)
         self._omit = np.zeros((batch, 3), dtype=np.bool_)
         self._received = np.zeros((batch, 3, 3), dtype=np.int64)
+        self._withheld = np.zeros((batch, 3), dtype=np.bool_)
         self._gain_bits = system.gain_bits
 
     def sense(self, k: int, ph: PhysicsReport) -> None:
@@ -111,10 +113,11 @@ class BatchedChannels:
     def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
         words, report = self.channel.process(k, self._received, ph.f_meas)
         words = check_words(words, "gain words", self._gain_bits)
+        self._withheld = report.gain_withheld  # a processor's own fail-silence
         return np.where(self._omit[:, None, :], OMITTED, words), report
 
     def gain_missing(self, k: int) -> BoolArray:
-        return np.asarray(self._omit | self._injector.omitting(k * self._dt))
+        return np.asarray(self._omit | self._injector.omitting(k * self._dt) | self._withheld)
 
     def command(self, k: int, frame: IntArray) -> tuple[IntArray, BoolArray]:
         frame = check_words(frame, "voted frame")

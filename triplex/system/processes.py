@@ -523,7 +523,10 @@ class ProcessChannels:
             self._omit[:, c] |= ~ok
             self._gain_missing[:, c] |= ~ok
             packed[:, c, :] = np.frombuffer(r[1], dtype=np.int8).reshape(b, _REPORT_WIDTH)
-        return words, ChannelReport.unpack(packed)
+        report = ChannelReport.unpack(packed)
+        # a processor that withholds its gain frame (its own check, carried in its report)
+        self._gain_missing |= report.gain_withheld
+        return words, report
 
     def gain_missing(self, k: int) -> BoolArray:
         return self._gain_missing
