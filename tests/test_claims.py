@@ -274,15 +274,29 @@ def test_a_small_search_of_each_claim_holds(name: str) -> None:
 
 @pytest.mark.parametrize("name", LIMITS)
 def test_each_limit_is_real(name: str) -> None:
-    """The limits the table lists do fail: every identical pair outvotes the healthy channel,
-    and an open coil at 1441 N costs active isolation in every run."""
+    """The limits the table lists do fail: every identical pair of offsets or biases outvotes
+    the healthy channel."""
     claim = get_claim(name)
-    exs = draw_examples(claim, 6, seed=7, group=6)
-    dist = NOMINAL if name != "open-coil" else DisturbanceCase(1441.0)
-    exs = [replace(e, disturbance=dist) for e in exs]
+    exs = [replace(e, disturbance=NOMINAL) for e in draw_examples(claim, 6, seed=7, group=6)]
     outs = run_examples(exs)
     failures = [claim.check(m, e) or (v or "") for e, (m, v) in zip(exs, outs, strict=True)]
     assert all(failures), failures
+
+
+def test_an_open_coil_near_the_monitor_threshold_is_confirmed() -> None:
+    """At 1441 N an open coil's lane miscompares only at the peaks of each cycle (7.5 % of its
+    samples): the up-down confirmation shuts it down and isolation stays active. With the old
+    consecutive-sample confirmation (``confirmation_leak=0``) it never confirmed, every flag
+    held the identification, and isolation fell to 35 dB."""
+    ex = [Example((FaultCase("actuator", 1, "open_coil", at=0.9),), DisturbanceCase(1441.0), s)
+          for s in (3, 4)]  # fmt: skip
+    for m, v in run_examples(ex):
+        assert v is None
+        assert m["actuator.1.isolated"] == 1.0 and m["isolation_db"] > 90.0, m["isolation_db"]
+    old = reference_system()
+    old = replace(old, servo=replace(old.servo, confirmation_leak=0))
+    for m, _ in run_examples(ex, system=old):
+        assert m["actuator.1.isolated"] == 0.0 and 30.0 < m["isolation_db"] < 40.0
 
 
 def test_the_command_writes_the_table_the_json_and_a_replay(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
@@ -280,7 +280,11 @@ def test_any_single_failure_stays_within_bound(kind, lane, onset, rate, h) -> No
     sched = LaneFaultSchedule.single(1, lane, kind, onset, drift_rate=rate)
     u = harmonic_command(n, *h)
     run = simulate_servovalve(CFG, u[:, None], sched, y0=u[0])
-    bound = CFG.single_failure_bound(float(run.fault_free_error_peak[0]))
+    err = float(run.fault_free_error_peak[0])
+    # the bound's premise (the good lanes do not saturate); the harmonics drawn keep to it,
+    # the largest of them within a hair of its edge, where the last bit can cross it
+    assume(CFG.k_e * err <= CFG.i_max / 3.0)
+    bound = CFG.single_failure_bound(err)
     assert run.transient_peak[0] <= bound
     assert run.false_shutdowns[0] == 0
     assert run.status[-1, 0] <= ServoStatus.ONE_LANE_DOWN

@@ -148,7 +148,7 @@ def _servo_step(
     loss_of_supply: np.ndarray, lane_gain: np.ndarray, lane_bias: np.ndarray, k_e: float,
     i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
     rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
-    current_monitor: bool,
+    current_monitor: bool, leak: int,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
     """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
     substeps, the coil currents and the lane monitor (its logic, row by row)."""
@@ -221,8 +221,12 @@ def _servo_step(
             if supply_monitor:
                 mc = mc or (active[r, j] and loss_of_supply[r, j])
             miscompare[r, j] = mc
-            cnt = count0[r, j] + 1 if mc else 0
-            trip = cnt >= confirmation
+            if leak > 0:  # up `leak` per miscompare, down 1 per pass
+                cnt = count0[r, j] + leak if mc else max(count0[r, j] - 1, 0)
+                trip = cnt >= leak * confirmation
+            else:
+                cnt = count0[r, j] + 1 if mc else 0
+                trip = cnt >= confirmation
             new_active[r, j] = active[r, j] and not trip
             shut[r, j] = k if (trip and active[r, j]) else shut0[r, j]
             count[r, j] = 0 if trip else cnt

@@ -136,6 +136,15 @@ class ServovalveConfig:
     """Lane miscompare threshold on the monitored flow (mA-equivalent of spool position)."""
     confirmation_time: float = 10e-3
     """A miscompare must persist this long (s) before the lane is shut down."""
+    confirmation_leak: int = 32
+    """Confirm with an up-down count: up ``confirmation_leak`` per miscompare sample, down 1 per
+    pass, shut down at ``confirmation_leak * confirmation_steps`` (0: consecutive samples, the
+    count reset by a pass). A persistent miscompare trips at exactly the same sample either way;
+    with the count, a lane that miscompares in more than ``1 / (confirmation_leak + 1)`` of its
+    samples (3 % at 32) trips too. An open coil at a demand near the threshold (1441 N)
+    miscompares only at the peaks of each cycle (7.5 % of samples): with consecutive samples it
+    never confirmed, and every flag held the identification, 35 dB of isolation (claim
+    ``open-coil``, ``triplex claims``)."""
     lane_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
     """Electrical gain tolerance of each lane's amplifier (1.0 = nominal, each in 0.5..1.5)."""
     lane_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -167,6 +176,7 @@ class ServovalveConfig:
             )
         check_positive(self.dt, "dt")
         check_int(self.substeps, "substeps", 1, 1000)
+        check_int(self.confirmation_leak, "confirmation_leak", 0, 10_000)
         check_positive(self.i_max, "i_max")
         check_positive(self.lane_rate, "lane_rate")
         check_positive(self.monitor_threshold, "monitor_threshold")
@@ -417,7 +427,8 @@ class ServovalveState(NamedTuple):
     active: BoolArray
     """Lanes not shut down (B, 3)."""
     miscompare_count: IntArray
-    """Consecutive miscompare samples of each lane (B, 3)."""
+    """Each lane's confirmation count (B, 3): the up-down count of ``confirmation_leak``
+    (consecutive miscompare samples with 0)."""
     shut_down_at: IntArray
     """Step index at whose end each lane was shut down, -1 if active (B, 3)."""
     k: int
@@ -624,6 +635,7 @@ class TriplexServovalve:
             cfg.tau_v, cfg.tau, cfg.k_q,
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
             cfg.monitor_threshold, cfg.confirmation_steps, cfg.current_monitor,
+            cfg.confirmation_leak,
         )  # fmt: skip
         new_state = ServovalveState(
             y=y,

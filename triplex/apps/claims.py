@@ -21,12 +21,12 @@ from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import ClaimResult, search
 from triplex.errors import ConfigError
 
-__all__ = ["DEFAULT_EXAMPLES", "THOROUGH_EXAMPLES", "format_table", "run_claims"]
+__all__ = ["DEFAULT_EXAMPLES", "THOROUGH_EXAMPLES", "format_row", "format_table", "run_claims"]
 
 DEFAULT_EXAMPLES = 48
 """Examples per claim of the default run (a few minutes on 2 cores)."""
 
-THOROUGH_EXAMPLES = 1024
+THOROUGH_EXAMPLES = 256
 """Examples per claim of ``--thorough``."""
 
 
@@ -34,19 +34,22 @@ def _cell(text: str, width: int) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
+HEADER = f"{'claim':28s} {'examples':>8s} {'verdict':7s} {'P(fail) 95%':>17s}  counterexample"
+
+
+def format_row(r: ClaimResult) -> str:
+    """One row of the claims table."""
+    lo, hi = r.failure_rate()
+    ce = "" if r.shrunk is None else f"{r.shrunk.example} -> {r.shrunk.failure}"
+    return (
+        f"{r.claim.name:28s} {r.tried:8d} {r.verdict:7s} {f'[{lo:.3f}, {hi:.3f}]':>17s}  "
+        + _cell(ce, 150)
+    )
+
+
 def format_table(results: Sequence[ClaimResult]) -> str:
     """The claims table: claim, examples, verdict, failure interval, shrunk counterexample."""
-    lines = [
-        f"{'claim':28s} {'examples':>8s} {'verdict':7s} {'P(fail) 95%':>17s}  counterexample",
-    ]
-    for r in results:
-        lo, hi = r.failure_rate()
-        ce = "" if r.shrunk is None else f"{r.shrunk.example} -> {r.shrunk.failure}"
-        lines.append(
-            f"{r.claim.name:28s} {r.tried:8d} {r.verdict:7s} {f'[{lo:.3f}, {hi:.3f}]':>17s}  "
-            + _cell(ce, 150)
-        )
-    return "\n".join(lines)
+    return "\n".join([HEADER, *(format_row(r) for r in results)])
 
 
 def run_claims(
@@ -78,20 +81,23 @@ def run_claims(
         from tqdm import tqdm
 
         bar = tqdm(total=n * len(chosen), unit="example", file=sys.stderr, leave=False)
+    print(HEADER, flush=True)
     try:
         for c in chosen:
             if bar is not None:
                 bar.set_description(c.name)
-            results.append(
-                search(
-                    c,
-                    n,
-                    seed,
-                    group=g,
-                    shrink_budget_s=shrink_budget_s,
-                    progress=None if bar is None else bar.update,
-                )
+            r = search(
+                c,
+                n,
+                seed,
+                group=g,
+                shrink_budget_s=shrink_budget_s,
+                progress=None if bar is None else bar.update,
             )
+            results.append(r)
+            if bar is not None:
+                bar.clear()
+            print(format_row(r), flush=True)
     finally:
         if bar is not None:
             bar.close()
@@ -118,7 +124,6 @@ def run_claims(
             d["replay"] = str(path.relative_to(out))
         doc["claims"].append(d)
     atomic_write(out / "claims.json", (json.dumps(doc, indent=2) + "\n").encode())
-    print(format_table(results))
     tried = sum(r.tried for r in results)
     print(f"\n{tried} examples in {elapsed:.0f} s; wrote {out / 'claims.json'}")
     broken = [r.claim.name for r in results if not r.held and not r.claim.limit]

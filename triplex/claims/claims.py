@@ -103,12 +103,6 @@ def _healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[st
     return ""
 
 
-def _dead_lane(f: FaultCase, d: DisturbanceCase) -> bool:
-    """An open coil: its lane delivers nothing and is seen only at high demand; near the lane
-    monitor's threshold (about 1400 N) it costs active isolation (claim ``open-coil``)."""
-    return f.plane == "actuator" and f.kind == "open_coil"
-
-
 def _ramping_at_end(d: DisturbanceCase) -> bool:
     return d.g != 0 and d.start < DURATION and d.start + d.ramp > DURATION - 0.5
 
@@ -126,8 +120,6 @@ def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
             return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
     db = m["isolation_db"]
     bound = MANOEUVRE_DB if _ramping_at_end(ex.disturbance) else MIN_ISOLATION_DB
-    if any(_dead_lane(f, ex.disturbance) for f in faults):
-        bound = min(bound, MIN_RINGDOWN_DB)
     if not db >= bound:
         return f"isolation {db:.1f} dB at the end (< {bound:g})"
     for label in _labels(faults):
@@ -348,16 +340,9 @@ def _valid_identical(fs: tuple[FaultCase, ...]) -> bool:
     return len(fs) == 2 and fs[0].channel != fs[1].channel and identical_class(*fs)
 
 
-def _dead_lane_draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+def _open_coil_draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
     (c,) = _channels(rng, 1)
     return (FaultCase("actuator", c, "open_coil", at=draw_onset(rng)),)
-
-
-def _dead_lane_check(m: Metrics, ex: Example) -> str:
-    db = m["isolation_db"]
-    if _ramping_at_end(ex.disturbance) or db >= MIN_ISOLATION_DB:
-        return ""
-    return f"isolation {db:.1f} dB at the end (< {MIN_ISOLATION_DB:g}) with a dead lane unseen"
 
 
 def _fault_free_check(m: Metrics, ex: Example) -> str:
@@ -439,21 +424,14 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     Claim(
         "open-coil",
-        "a servo lane whose coil opens (it delivers nothing): active isolation kept (40 dB) "
-        "at every demand flown",
-        _dead_lane_draw,
-        _dead_lane_check,
+        "a servo lane whose coil opens (it delivers nothing), at every demand flown: active "
+        "isolation kept (40 dB); near the lane monitor's threshold (about 1400 N) its "
+        "miscompare flickers at the peaks of each cycle and must still be confirmed",
+        _open_coil_draw,
+        _handled_alone,
         min_faults=1,
         fixed_kinds=True,
         valid=lambda fs: len(fs) == 1 and fs[0].kind == "open_coil",
-        limit=(
-            "the lane monitor compares flows, which scale with the demand: below about 1000 N "
-            "an open coil is not seen and the identification adapts around it (87-97 dB); "
-            "from 2000 N it is seen and shut down (112 dB); in between (1441 N) the miscompare "
-            "flickers without confirming, and every flag holds the identification: 35 dB. "
-            "Not inherent (an x-out-of-y confirmation would shut it down); one-actuator-fault "
-            "claims 20 dB for an open coil"
-        ),
     ),
     Claim(
         "two-identical-faults",
