@@ -65,9 +65,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     cl.add_argument("--seed", type=_nonnegative, default=0, help="root seed of the search")
     cl.add_argument("--out", type=Path, default=Path("triplex-out/claims"), help="output folder")
-    cl.add_argument(
-        "--thorough", action="store_true", help="256 examples per claim"
-    )
+    cl.add_argument("--thorough", action="store_true", help="256 examples per claim")
     cl.add_argument("--only", action="append", default=[], metavar="CLAIM", help="this claim")
     cl.add_argument("--quiet", action="store_true", help="no progress bar")
     paper = sub.add_parser("paper", help="regenerate the paper's figures 5-12 and paper.json")
