@@ -35,6 +35,7 @@ from triplex.claims.draw import draw_fault, draw_gap, draw_onset
 from triplex.claims.space import DURATION, DisturbanceCase, Example, FaultCase, declared_delay
 from triplex.processors.voting import VoterStatus
 from triplex.sensors.monitor import SensorStatus
+from triplex.system.recorders import fault_labels
 
 __all__ = [
     "CLAIMS",
@@ -85,16 +86,6 @@ def _faulty(faults: tuple[FaultCase, ...]) -> set[tuple[str, int]]:
     return out
 
 
-def _labels(faults: tuple[FaultCase, ...]) -> list[str]:
-    seen: dict[str, int] = {}
-    out = []
-    for f in faults:
-        n = seen.get(f.label, 0) + 1
-        seen[f.label] = n
-        out.append(f.label if n == 1 else f"{f.label}#{n}")
-    return out
-
-
 def _healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[str, ...]) -> str:
     for p in planes:
         for c in (1, 2, 3):
@@ -122,7 +113,7 @@ def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
     bound = MANOEUVRE_DB if _ramping_at_end(ex.disturbance) else MIN_ISOLATION_DB
     if not db >= bound:
         return f"isolation {db:.1f} dB at the end (< {bound:g})"
-    for label in _labels(faults):
+    for label in fault_labels(faults):
         after = m.get(f"{label}.isolation_db_after", math.nan)
         if not math.isnan(after) and after < MIN_RINGDOWN_DB:
             return f"isolation {after:.1f} dB after {label} (< {MIN_RINGDOWN_DB:g})"
@@ -131,7 +122,7 @@ def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
 
 def _detected(m: Metrics, ex: Example, require_isolation: bool = True) -> str:
     faults = ex.faults
-    for f, label in zip(faults, _labels(faults), strict=True):
+    for f, label in zip(faults, fault_labels(faults), strict=True):
         d = declared_delay(f, ex.disturbance)
         if d is None or f.at + d > DURATION - _MARGIN:
             continue
@@ -179,7 +170,7 @@ def _explicit(m: Metrics, ex: Example, plane: str) -> str:
                 f"faulty {plane} {in_use[0]} stays in use, status {m[f'{plane}.status']:g}"
             )
     if not explicit:
-        for f, label in zip(faults, _labels(faults), strict=True):
+        for f, label in zip(faults, fault_labels(faults), strict=True):
             d = declared_delay(f, ex.disturbance)
             if d is None or f.until is not None or f.at + d > DURATION - _MARGIN:
                 continue
