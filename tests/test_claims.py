@@ -137,6 +137,13 @@ def test_two_faults_blame_and_silence_are_pinned() -> None:
     assert "silent" in claim.check(_metrics(**one), ex)
     both = dict(one, **{"sensor.2.isolated": 1.0, "sensor.2.isolated_at": 0.63})
     assert claim.check(_metrics(**both), ex) == ""
+    # sensor 1 isolated, sensor 3 (healthy) isolated, sensor 2 in use: wrong while sensor 2's
+    # fault lasts to the end (or one sample past it), right once it has ended
+    wrong = dict(healthy, **{"sensor.1.isolated": 1.0, "sensor.1.isolated_at": 0.6})
+    assert "while faulty sensor 2" in claim.check(_metrics(**wrong), ex)
+    for until, held in ((DURATION, False), (np.nextafter(DURATION, 0), True), (0.7, True)):
+        tx = Example((a, replace(b, until=until)), NOMINAL, 0)
+        assert (claim.check(_metrics(**wrong), tx) == "") is held, until
 
 
 def test_the_shrinker_finds_the_simplest_failing_example() -> None:

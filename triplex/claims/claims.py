@@ -17,8 +17,10 @@ What "handled" means, everywhere below:
 - **detected**: a fault at or above its kind's declared size (:data:`~triplex.claims.space.
   DETECTION`) that lasts its declared delay is detected within it and, if permanent, isolated;
 - **explicit**: with two faults in a plane, the plane may run out of what it can vouch for, but
-  then it says so: a healthy channel is isolated only if both faulty ones are too, or the plane
-  is ``FAILED`` or the system fail-passive; a detectable fault left in use is never silent.
+  then it says so: at the end of the run, a healthy channel is isolated only if the faulty
+  ones still faulty are too (a transient that has ended leaves its channel good to use), or the
+  plane is ``FAILED`` or the system fail-passive; a detectable permanent fault left in use is
+  never silent.
 """
 
 from __future__ import annotations
@@ -162,7 +164,10 @@ def _explicit(m: Metrics, ex: Example, plane: str) -> str:
     explicit = m[f"{plane}.status"] == _failed_code(plane) or not math.isnan(
         m["system.failsafe_at"]
     )
-    in_use = [c for (p, c) in faulty if p == plane and not _iso(m, p, c)]
+    # faulty at the end: a channel whose transient fault has ended reads right again, and
+    # using it then is right (the per-step rule of triplex.testing.machine covers the while)
+    lasting = _faulty(tuple(f for f in faults if f.until is None or f.until >= DURATION))
+    in_use = [c for (p, c) in sorted(lasting) if p == plane and not _iso(m, p, c)]
     for c in (1, 2, 3):
         if (plane, c) not in faulty and _iso(m, plane, c) and in_use and not explicit:
             return (
