@@ -322,3 +322,32 @@ def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() ->
         assert (m["controller.status"] == triplex.VoterStatus.SIMPLEX).all()
         assert np.isnan(m["system.failsafe_at"]).all()
         assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()
+
+
+def test_a_zero_and_a_reading_that_agrees_with_it_never_leave_a_faulty_sensor_in_use() -> None:
+    """Sensor A reads zero and sensor B, at the same sample, reads what A does (a bias of
+    exactly -Delta at that instant): comparison sees A and B agree and outvotes the healthy
+    sensor; A then fails its flat-line check. That comparison counted on A, which was failing
+    its own check from the sample it was made: the verdict cannot stand, and plane 1 declares
+    FAILED (explicit) instead of running SIMPLEX on B, still faulty (what the claims search
+    found: a zero and a 0.4 mm intermittent at the same sample)."""
+    rng = np.random.default_rng(31)
+    n = 24
+    a, b, healthy = _two_of_three(rng, n)
+    t = np.round(rng.uniform(0.6, 1.2, n) / 5e-4) * 5e-4
+    free = triplex.simulate(triplex.reference_system(), [], 1.5, range(n), traces=True)
+    k = np.round(t / 5e-4).astype(int)
+    delta_at = free.traces["delta"][np.arange(n), k]
+    faults = []
+    for c in (1, 2, 3):
+        faults.append(Fault("sensor", c, "zero", at=np.where(a == c, t, np.inf)))
+        faults.append(Fault("sensor", c, "bias", at=np.where(b == c, t, np.inf), size=-delta_at))
+    m = triplex.simulate(triplex.reference_system(), faults, 1.5, range(n)).metrics
+    status = m["sensor.status"]
+    h_iso = np.array([m[f"sensor.{healthy[i]}.isolated"][i] for i in range(n)])
+    b_iso = np.array([m[f"sensor.{b[i]}.isolated"][i] for i in range(n)])
+    outvoted = h_iso == 1
+    assert outvoted.sum() >= n // 2, outvoted.sum()  # the class happens: comparison is outvoted
+    wrong = outvoted & (b_iso == 0) & (status != triplex.SensorStatus.FAILED)
+    assert not wrong.any(), np.flatnonzero(wrong)
+    assert np.isfinite(m["sensor.failed_at"][outvoted & (b_iso == 0)]).all()

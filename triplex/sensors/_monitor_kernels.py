@@ -119,6 +119,16 @@ def decide(
                     by_check[r, j] = True
                     onset[r, j] = k - since[j]
                     n_check += 1
+                    # a sensor isolated by comparison at or after this one began to fail its
+                    # own check was outvoted with this one's help: that verdict cannot stand,
+                    # and what is left cannot be vouched for (a zero and a reading that happens
+                    # to agree with it at the same sample outvote the healthy sensor)
+                    for s2 in range(3):
+                        if s2 != j and isolated[r, s2] and not by_check[r, s2] and (
+                            isolated_at[r, s2] >= onset[r, j]
+                        ) and not inlane[r, s2]:
+                            failed[r] = True
+                            failed_at[r] = k
         n_now = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         # eq. 11: sensor s is isolated when exactly the two pairs containing it alarm
         cand = -1
