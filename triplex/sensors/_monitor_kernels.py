@@ -124,9 +124,13 @@ def decide(
                     # and what is left cannot be vouched for (a zero and a reading that happens
                     # to agree with it at the same sample outvote the healthy sensor)
                     for s2 in range(3):
-                        if s2 != j and isolated[r, s2] and not by_check[r, s2] and (
-                            isolated_at[r, s2] >= onset[r, j]
-                        ) and not inlane[r, s2]:
+                        if (
+                            s2 != j
+                            and isolated[r, s2]
+                            and not by_check[r, s2]
+                            and (isolated_at[r, s2] >= onset[r, j])
+                            and not inlane[r, s2]
+                        ):
                             failed[r] = True
                             failed_at[r] = k
         n_now = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
