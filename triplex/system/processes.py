@@ -343,6 +343,10 @@ def _raise_child_error(ch: _Child, parts: list[bytes], when: str) -> None:
     raise err
 
 
+_STOP_GRACE = 10.0
+"""Seconds a healthy channel process may take to exit after the stop message."""
+
+
 class ProcessChannels:
     """Three channel processes for one batch (``engine="processes"``); see the module
     docstring. ``deadline`` (s) per reply; ``drop_after`` frames in a row with a missed
@@ -577,9 +581,12 @@ class ProcessChannels:
         for ch in self._children:
             if ch.up and ch.late is None:
                 ch.send(_message(_STOP, 0))
+        # a healthy channel asked to stop gets its interpreter's shutdown time, not a frame's
+        # deadline (on a loaded 2-core machine a 0.5 s deadline killed one that was exiting)
         for ch in self._children:
             if ch.proc.is_alive():
-                ch.proc.join(timeout=self.deadline if ch.up and ch.late is None else 0.0)
+                wait = max(self.deadline, _STOP_GRACE) if ch.up and ch.late is None else 0.0
+                ch.proc.join(timeout=wait)
         self._terminate()
         for ch in self._children:
             if ch.missed and not self._faulty[ch.c]:
