@@ -178,6 +178,46 @@ def test_two_open_coils_in_quick_succession_never_shut_the_good_lane_down() -> N
     assert (m["actuator.status"] == triplex.ServoStatus.TWO_LANES_DOWN).all()
 
 
+@pytest.mark.parametrize("amplitude", [200.0, 408.0])
+def test_a_loss_of_command_at_a_small_demand_is_shut_down_with_a_processor_fault_too(
+    amplitude: float,
+) -> None:
+    """A loss of command announces itself in its own lane (the command wrap-around), at the
+    smallest disturbance users fly (200 N: a command of about 37 N, whose flows alone stay under
+    the lane monitor's threshold) and with a processor fault in another plane 0-100 ms away:
+    the lane is flagged and shut down within the declared 20 ms, no other lane is, and active
+    isolation is kept (the class of
+    ``scenarios/counterexample-faults-in-different-planes.yaml``, 24.5 dB before the fix)."""
+    rng = np.random.default_rng(int(amplitude))
+    n = 32
+    lane = rng.integers(1, 4, n)
+    at = rng.uniform(0.5, 0.9, n)
+    proc = rng.integers(1, 4, n)
+    p_at = np.where(rng.random(n) < 0.75, at + rng.uniform(-0.1, 0.1, n), np.inf)
+    size = rng.choice([-1, 1], n) * rng.integers(60, 400, n)
+    faults = [
+        Fault("actuator", c, "loss_of_command", at=np.where(lane == c, at, np.inf))
+        for c in (1, 2, 3)
+    ]
+    faults += [
+        Fault("controller", c, "offset", at=np.where(proc == c, p_at, np.inf), size=size)
+        for c in (1, 2, 3)
+    ]
+    dist = triplex.Disturbance(harmonics=(triplex.Harmonic(amplitude, 135.72),))
+    res = triplex.simulate(
+        triplex.reference_system(), faults, duration=1.5, seeds=range(n), disturbance=dist
+    )
+    m = res.metrics
+    for c in (1, 2, 3):
+        mine = lane == c
+        assert (m[f"actuator.{c}.isolated"][mine] == 1).all(), c
+        assert (m[f"actuator.{c}.isolated"][~mine] == 0).all(), c
+        assert (m[f"actuator.{c}.isolated_at"][mine] - at[mine] <= 0.02).all(), c
+    assert (m["actuator.status"] == triplex.ServoStatus.ONE_LANE_DOWN).all()
+    assert np.isnan(m["system.failsafe_at"]).all()
+    assert m["isolation_db"].min() > 40.0, m["isolation_db"].min()
+
+
 # Plane 1's in-lane checks (range, flat line): one batch, three classes of runs.
 N_PAIR, N_SINGLE, N_SECOND = 48, 12, 6
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import assume, given
@@ -207,10 +209,11 @@ def test_each_fault_in_each_lane_shuts_that_lane_only() -> None:
         FaultKind.HARDOVER_NEG: CFG.dt,
         FaultKind.LOSS_OF_SUPPLY: 0.0,
         FaultKind.DRIFT: CFG.monitor_threshold / 2000.0 + CFG.dt,
-        # visible only while the servo error (open coil) or the command (loss of command)
-        # exceeds threshold / K_e: at worst the next half period of 21.6 Hz
+        # visible only while the servo error exceeds threshold / K_e: at worst the next half
+        # period of 21.6 Hz
         FaultKind.OPEN_COIL: np.pi / W1,
-        FaultKind.LOSS_OF_COMMAND: np.pi / W1,
+        # the command wrap-around sees it at once: 500 N near its peak is far beyond 5 N
+        FaultKind.LOSS_OF_COMMAND: 0.0,
     }
     for r, (kd, lane) in enumerate(cases):
         others = [j for j in range(3) if j != lane]
@@ -218,6 +221,32 @@ def test_each_fault_in_each_lane_shuts_that_lane_only() -> None:
         assert tc <= run.time_to_shutdown[r, lane] <= tc + slack[kd] + 1e-12, (kd.name, lane)
     assert np.all(run.status[-1] == ServoStatus.ONE_LANE_DOWN)
     assert np.all(run.false_shutdowns == 0)
+
+
+def test_a_loss_of_command_is_shut_down_by_the_wrap_around_at_any_demand() -> None:
+    """The lane reads back its amplifier's input against its own mid-value select: a loss of
+    command miscompares in every sample while ``|c| > command_threshold`` (strictly) and is shut
+    down at exactly the confirmation sample, whatever the demand; the flows alone (the
+    wrap-around off) never see a small one."""
+    onset, n = 40, 200
+    thr = CFG.command_threshold
+    levels = np.array([thr, np.nextafter(thr, np.inf), 2.0 * thr, 40.0, 400.0, -40.0, -thr])
+    b = levels.size
+    sched = LaneFaultSchedule(
+        kind=np.tile([FaultKind.NONE, FaultKind.LOSS_OF_COMMAND, FaultKind.NONE], (b, 1)),
+        onset=np.full((b, 3), onset),
+        drift_rate=np.zeros(3),
+    )
+    cmd = np.repeat(levels[None, :], n, axis=0)
+    run = simulate_servovalve(CFG, cmd, sched)
+    seen = np.abs(levels) > thr
+    assert list(seen) == [False, True, True, True, True, True, False]
+    steps = CFG.confirmation_steps
+    np.testing.assert_array_equal(run.shut_down_at[seen, 1], onset + steps - 1)
+    assert np.all(run.shut_down_at[~seen] == -1)
+    assert np.all(run.shut_down_at[:, [0, 2]] == -1)
+    off = simulate_servovalve(dataclasses.replace(CFG, command_monitor=False), cmd, sched)
+    assert np.all(off.shut_down_at[np.abs(levels) <= 40.0] == -1)  # the flows alone miss it
 
 
 def test_command_input_faults_are_masked_by_mid_value_select() -> None:

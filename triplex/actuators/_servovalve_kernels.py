@@ -111,9 +111,10 @@ def _rk4_substeps(
 
 @numba.njit(cache=True, nogil=True)
 def _lane_checks(
-    current: np.ndarray, c_lane: np.ndarray, gain: np.ndarray, lane_bias: np.ndarray,
-    flow: np.ndarray, active: np.ndarray, qm: float, y: float, i_max: float, threshold: float,
-    current_monitor: bool, in_lane: np.ndarray,
+    current: np.ndarray, c_lane: np.ndarray, c_mid: float, gain: np.ndarray,
+    lane_bias: np.ndarray, flow: np.ndarray, active: np.ndarray, qm: float, y: float,
+    i_max: float, threshold: float, current_monitor: bool, command_monitor: bool,
+    command_threshold: float, in_lane: np.ndarray,
 ) -> float:  # fmt: skip
     """One run's in-lane checks (written to ``in_lane`` (3,)) and the flow each lane is compared
     with: the mid value of the three flows, or the healthy-lane model's ``qm``."""
@@ -129,6 +130,10 @@ def _lane_checks(
         # them make the mid value of the flows zero)
         if current_monitor and active[j] and abs(qm) > threshold:
             in_lane[j] = in_lane[j] or abs(flow[j]) < 0.25 * abs(qm)
+        # command wrap-around: the amplifier's input read back against the lane's own mid-value
+        # select (a loss of command, or a command word that did not arrive)
+        if command_monitor and active[j] and abs(c_lane[j] - c_mid) > command_threshold:
+            in_lane[j] = True
         n_suspect += int(in_lane[j])
     n_active = int(active[0]) + int(active[1]) + int(active[2])
     if n_active == 3 and n_suspect == 0:
@@ -148,7 +153,7 @@ def _servo_step(
     loss_of_supply: np.ndarray, lane_gain: np.ndarray, lane_bias: np.ndarray, k_e: float,
     i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
     rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
-    current_monitor: bool, leak: int,
+    current_monitor: bool, leak: int, command_monitor: bool, command_threshold: float,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
     """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
     substeps, the coil currents and the lane monitor (its logic, row by row)."""
@@ -211,8 +216,9 @@ def _servo_step(
         for j in range(3):
             flow[r, j] = 0.0 if loss_of_supply[r, j] else q1[r, j]
         ref = _lane_checks(
-            current[r], c_lane[r], gain[r], lane_bias, flow[r], active[r], qm1[r], yy, i_max,
-            monitor_threshold, current_monitor, in_lane[r],
+            current[r], c_lane[r], c_mid[r], gain[r], lane_bias, flow[r], active[r], qm1[r], yy,
+            i_max, monitor_threshold, current_monitor, command_monitor, command_threshold,
+            in_lane[r],
         )  # fmt: skip
         n_new = 0
         for j in range(3):

@@ -163,6 +163,19 @@ class ServovalveConfig:
     open coils leave the good lane to carry makes the model's flow large). (An open coil is seen
     only while its lane's demand, or the model's flow, exceeds the threshold: a single open coil
     at a small demand stays latent.)"""
+    command_monitor: bool = True
+    """The command wrap-around, in-lane: each lane reads back its amplifier's input and compares
+    it with its own mid-value select's output (``|c_k - c| > command_threshold`` miscompares,
+    the same confirmation). A loss of command announces itself there whatever the demand: the
+    flows alone see it ``K_e s (c - 0)`` apart from the others, which at a small demand stays
+    under ``monitor_threshold`` in most samples. Without the wrap-around, a loss of command at a
+    408 N disturbance (a 75 N command) miscompared in 0.5-2 % of the samples, never confirmed,
+    and every flag held the identification: 24.5 dB of isolation
+    (``scenarios/counterexample-faults-in-different-planes.yaml``). A lane whose command word
+    did not arrive has the same zero input (:mod:`triplex.system.physics`)."""
+    command_threshold: float = 5.0
+    """Wrap-around threshold (N of command: 10 LSB of the 12-bit +-1000 N command word). A loss
+    of command is seen while ``|c|`` exceeds it."""
 
     def __post_init__(self) -> None:
         tau = check_positive(self.tau, "tau")
@@ -180,6 +193,7 @@ class ServovalveConfig:
         check_positive(self.i_max, "i_max")
         check_positive(self.lane_rate, "lane_rate")
         check_positive(self.monitor_threshold, "monitor_threshold")
+        check_positive(self.command_threshold, "command_threshold")
         check_positive(self.confirmation_time, "confirmation_time")
         gains = _tuple3(self.lane_gain, "lane_gain")
         if any(not 0.5 <= g <= 1.5 for g in gains):
@@ -192,7 +206,7 @@ class ServovalveConfig:
             )
         object.__setattr__(self, "lane_gain", gains)
         object.__setattr__(self, "lane_bias", biases)
-        for name in ("supply_monitor", "rescale_gain", "current_monitor"):
+        for name in ("supply_monitor", "rescale_gain", "current_monitor", "command_monitor"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name}: expected True or False, got {getattr(self, name)!r}")
         if self.substep_stiffness > 2.0:
@@ -635,7 +649,7 @@ class TriplexServovalve:
             cfg.tau_v, cfg.tau, cfg.k_q,
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
             cfg.monitor_threshold, cfg.confirmation_steps, cfg.current_monitor,
-            cfg.confirmation_leak,
+            cfg.confirmation_leak, cfg.command_monitor, cfg.command_threshold,
         )  # fmt: skip
         new_state = ServovalveState(
             y=y,

@@ -128,8 +128,9 @@ DETECTION: Mapping[tuple[str, str], Detection | None] = {
     ("controller", "omission"): Detection(delay=0.01),
     ("actuator", "hardover"): Detection(delay=0.01),
     ("actuator", "drift"): Detection("rate", 10.0, 0.02, scale=2.0),
-    # at 500 N the slowest of 32 took 41 ms, at 300 N 400 ms, at 200 N it was never seen
-    ("actuator", "loss_of_command"): Detection(delay=0.02, min_amplitude=600.0),
+    # the command wrap-around sees it at any demand: at 200 N the slowest of 64 was flagged
+    # after 3.3 ms and shut down after 13.6 ms (tests/test_claims_gaps.py pins 20 ms)
+    ("actuator", "loss_of_command"): Detection(delay=0.02),
     ("actuator", "loss_of_supply"): Detection(delay=0.01),
     ("actuator", "open_coil"): None,  # latent at low demand
     ("channel", "kill"): Detection(delay=0.01),
