@@ -35,7 +35,9 @@ the mid value of the three; with two or one left, the mid value of two is ambigu
 is compared with the monitor's model of a healthy lane (the same spool lag driven by
 ``sat(K_e s (c - y))`` from the mid-value command and the measured output); the good lane then
 matches to within its tolerances and only the faulty one is shut down. A miscompare
-``|difference| > monitor_threshold`` (or a supply pressure switch, ``supply_monitor``) that
+``|difference| > monitor_threshold`` (or a supply pressure switch, ``supply_monitor``, or a lane
+failing its own checks: its coil current against its own demand, ``current_monitor``, and its
+amplifier's input against its own mid-value select, ``command_monitor``) that
 persists for ``confirmation_steps`` consecutive samples shuts the lane down (latched: flow cut,
 coil de-energised). After two shutdowns the last lane drives the actuator alone (two-fail
 operative). A third detected failure shuts the last lane down too: status ``FAILED``, the actuator

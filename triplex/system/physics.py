@@ -11,10 +11,11 @@ command word did not arrive (the channel is down, or the frame failed its CRC) h
 that frame: its amplifier input goes to zero (the ``loss_of_command`` state: the lane's
 electronics still close their loop on the actuator output, driving it to zero against the other
 two), so the lane monitor shuts a lane that keeps missing down like any other failed lane, within
-its confirmation time. (A de-energised coil, ``open_coil``, would be the other choice; it is
-latent at the reference operating point, ``tests/test_system.py``, so a dead channel's lane would
-stay in service unseen.) The other lanes' mid-value select reads the missing word as ``0x000``
-and masks it.
+its confirmation time (its command wrap-around sees the zero input whenever the mid-value command
+exceeds ``command_threshold``, whatever the demand). (A de-energised coil, ``open_coil``, would
+be the other choice; it is latent at the reference operating point, ``tests/test_system.py``, so a
+dead channel's lane would stay in service unseen.) The other lanes' mid-value select reads the
+missing word as ``0x000`` and masks it.
 
 Noise: every run has its own generator, a child of ``numpy.random.SeedSequence(seed)`` (or of
 the run's own ``SeedSequence``, e.g. a campaign's ``SeedSequence(entropy, spawn_key=(case, run))``)
