@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 from pyarrow.lib import ArrowCancelled as _ArrowCancelled
+from pyarrow.lib import enable_signal_handlers as _arrow_signal_handlers
 
 from triplex.errors import ScenarioError
 from triplex.system.recorders import fault_labels
@@ -419,10 +420,22 @@ def _run_locked(
     ex: _Executor | None = None
     bar: Any = None
 
-    def on_term(signum: int, frame: Any) -> None:
+    # A Ctrl-C (or SIGTERM) must never be lost: once seen it is remembered, and checked again
+    # after every part written (an interrupt swallowed inside a library call still stops the
+    # run). pyarrow's own cancelling handler is off while the campaign runs, so every signal
+    # reaches this one: a fresh-clone test run once saw a SIGINT sent right after a part was
+    # written leave the campaign running to its end.
+    seen: list[int] = []
+
+    def on_signal(signum: int, frame: Any) -> None:
+        seen.append(signum)
         raise KeyboardInterrupt
 
-    old = signal.signal(signal.SIGTERM, on_term) if _main_thread() else None
+    main = _main_thread()
+    old = signal.signal(signal.SIGTERM, on_signal) if main else None
+    old_int = signal.signal(signal.SIGINT, on_signal) if main else None
+    if main:
+        _arrow_signal_handlers(False)
     t0 = time.perf_counter()
     skipped = plan.runs
     try:
@@ -441,6 +454,8 @@ def _run_locked(
             for res in ex.run(todo):
                 b = res.batch
                 write_part(out, batch_table(plan, b.run_ids, res.columns))
+                if seen:
+                    raise KeyboardInterrupt
                 ran += b.runs
                 steps += b.runs * plan.steps(plan.locate(b.run_ids[0])[0])
                 sim_s += res.seconds
@@ -468,6 +483,10 @@ def _run_locked(
             ex.close()
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
+        if main:
+            _arrow_signal_handlers(True)
     return CampaignRun(ran, steps, skipped, seconds, sim_s, n_workers, where), traces
 
 
