@@ -24,6 +24,7 @@ the same command resumes.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import math
 import multiprocessing
 import os
@@ -420,74 +421,82 @@ def _run_locked(
     ex: _Executor | None = None
     bar: Any = None
 
-    # A Ctrl-C (or SIGTERM) must never be lost: once seen it is remembered, and checked again
-    # after every part written (an interrupt swallowed inside a library call still stops the
-    # run). pyarrow's own cancelling handler is off while the campaign runs, so every signal
-    # reaches this one: a fresh-clone test run once saw a SIGINT sent right after a part was
-    # written leave the campaign running to its end.
+    t0 = time.perf_counter()
+    skipped = plan.runs
+    with _interrupts() as seen:
+        try:
+            if left or worst_runs is not None:
+                ex = _executor(plan, workers, scheduler, in_flight)
+            n_workers = ex.workers if ex is not None else 1
+            if batch_size is None:
+                per = math.ceil(plan.runs / max(1, n_workers))
+                batch_size = max(8, min(DEFAULT_BATCH, per))
+            todo = plan_batches(plan, done, batch_size)
+            skipped = plan.runs - sum(b.runs for b in todo)
+            bar = _progress(plan.runs, skipped, plan.name, progress)
+            t0 = time.perf_counter()
+            if todo:
+                assert ex is not None
+                for res in ex.run(todo):
+                    b = res.batch
+                    write_part(out, batch_table(plan, b.run_ids, res.columns))
+                    if seen:
+                        raise KeyboardInterrupt
+                    ran += b.runs
+                    steps += b.runs * plan.steps(plan.locate(b.run_ids[0])[0])
+                    sim_s += res.seconds
+                    bar.update(b.runs)
+            seconds = time.perf_counter() - t0
+            bar.close()
+            if worst_runs is not None:
+                from .results import read_runs
+
+                wanted = worst_runs(read_runs(out))
+                assert ex is not None
+                for res in ex.run(Batch((plan.run_id(c, r),), traces=True) for c, r in wanted):
+                    traces[plan.locate(res.batch.run_ids[0])[0]] = res
+        except (KeyboardInterrupt, _ArrowCancelled):  # pyarrow turns a SIGINT in its I/O into this
+            if bar is not None:
+                bar.close()
+            if ex is not None:
+                ex.close(cancel=True)
+                ex = None
+            # what the folder holds (a part renamed into place as the signal came is kept)
+            raise CampaignInterrupted(len(done_runs(out)), plan.runs) from None
+        finally:
+            where = ex.where if ex is not None else "nothing to run"
+            if ex is not None:
+                ex.close()
+    return CampaignRun(ran, steps, skipped, seconds, sim_s, n_workers, where), traces
+
+
+@contextlib.contextmanager
+def _interrupts() -> Iterator[list[int]]:
+    """While a campaign runs, a Ctrl-C (or SIGTERM) is never lost: once seen it is remembered
+    (the list yielded), and the run loop checks it again after every part written, so an
+    interrupt swallowed inside a library call still stops the run. pyarrow's own cancelling
+    handler is off meanwhile, so every signal reaches this one: a fresh-clone test run once saw a
+    SIGINT sent right after a part was written leave the campaign running to its end. (pyarrow
+    has no getter for its setting: it is turned on again afterwards, its default.)"""
     seen: list[int] = []
+    if not _main_thread():
+        yield seen
+        return
 
     def on_signal(signum: int, frame: Any) -> None:
         seen.append(signum)
         raise KeyboardInterrupt
 
-    main = _main_thread()
-    old = signal.signal(signal.SIGTERM, on_signal) if main else None
-    old_int = signal.signal(signal.SIGINT, on_signal) if main else None
-    if main:
-        _arrow_signal_handlers(False)
-    t0 = time.perf_counter()
-    skipped = plan.runs
+    old_term = signal.signal(signal.SIGTERM, on_signal)
+    old_int = signal.signal(signal.SIGINT, on_signal)
+    _arrow_signal_handlers(False)
     try:
-        if left or worst_runs is not None:
-            ex = _executor(plan, workers, scheduler, in_flight)
-        n_workers = ex.workers if ex is not None else 1
-        if batch_size is None:
-            per = math.ceil(plan.runs / max(1, n_workers))
-            batch_size = max(8, min(DEFAULT_BATCH, per))
-        todo = plan_batches(plan, done, batch_size)
-        skipped = plan.runs - sum(b.runs for b in todo)
-        bar = _progress(plan.runs, skipped, plan.name, progress)
-        t0 = time.perf_counter()
-        if todo:
-            assert ex is not None
-            for res in ex.run(todo):
-                b = res.batch
-                write_part(out, batch_table(plan, b.run_ids, res.columns))
-                if seen:
-                    raise KeyboardInterrupt
-                ran += b.runs
-                steps += b.runs * plan.steps(plan.locate(b.run_ids[0])[0])
-                sim_s += res.seconds
-                bar.update(b.runs)
-        seconds = time.perf_counter() - t0
-        bar.close()
-        if worst_runs is not None:
-            from .results import read_runs
-
-            wanted = worst_runs(read_runs(out))
-            assert ex is not None
-            for res in ex.run(Batch((plan.run_id(c, r),), traces=True) for c, r in wanted):
-                traces[plan.locate(res.batch.run_ids[0])[0]] = res
-    except (KeyboardInterrupt, _ArrowCancelled):  # pyarrow turns a SIGINT in its I/O into this
-        if bar is not None:
-            bar.close()
-        if ex is not None:
-            ex.close(cancel=True)
-            ex = None
-        # what the folder holds (a part renamed into place as the signal came is kept)
-        raise CampaignInterrupted(len(done_runs(out)), plan.runs) from None
+        yield seen
     finally:
-        where = ex.where if ex is not None else "nothing to run"
-        if ex is not None:
-            ex.close()
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGTERM, old_term)
         if old_int is not None:
             signal.signal(signal.SIGINT, old_int)
-        if main:
-            _arrow_signal_handlers(True)
-    return CampaignRun(ran, steps, skipped, seconds, sim_s, n_workers, where), traces
+        _arrow_signal_handlers(True)
 
 
 def _main_thread() -> bool:
