@@ -8,8 +8,8 @@ amplitude of the component at ``w_n`` (``a sin(w t)`` has ``A = -j a``).
 >>> t = np.arange(4000) * 5e-4
 >>> x = 2.0 + 3.0 * np.sin(135.72 * t) + 0.5 * np.cos(271.44 * t)
 >>> a = fit_harmonics(x, t, [135.72, 271.44], t_start=0.5, t_stop=2.0)
->>> np.round(a, 9).tolist()
-[-3j, (0.5+0j)]
+>>> [(float(round(z.real, 9)) + 0.0, float(round(z.imag, 9)) + 0.0) for z in a]  # no signed 0
+[(0.0, -3.0), (0.5, 0.0)]
 >>> round(float(isolation_db(1000.0, 0.001)), 6)
 120.0
 """

@@ -164,8 +164,8 @@ def frequency_response(
     the bound functions of this module.
 
     >>> G = frequency_response([[-1.0]], [[1.0]], [[1.0]], None, [0.0, 1.0])
-    >>> np.round(G[:, 0, 0], 12).tolist()
-    [(1+0j), (0.5-0.5j)]
+    >>> [(float(round(g.real, 12)) + 0.0, float(round(g.imag, 12)) + 0.0) for g in G[:, 0, 0]]
+    [(1.0, 0.0), (0.5, -0.5)]
     """
     a = as_array(A, "A", min_ndim=2)
     b = as_array(B, "B", min_ndim=2)
