@@ -16,7 +16,7 @@ from typing import Any
 
 from triplex._io import atomic_write
 from triplex._version import __version__
-from triplex.claims.claims import CLAIMS, claim_names
+from triplex.claims.claims import CLAIMS, Claim, claim_names
 from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import ClaimResult, search
 from triplex.errors import ConfigError
@@ -63,7 +63,34 @@ def run_claims(
     shrink_budget_s: float = 90.0,
     quiet: bool = False,
 ) -> int:
-    """Run the search of every claim (or those in ``only``); see the module docstring."""
+    """Run the search of every claim (or those in ``only``); see the module docstring.
+
+    Its steps: check the arguments (:func:`_chosen`), search each claim and print its row as it
+    finishes (:func:`_search_all`), write ``claims.json`` and the replays (:func:`_write`), and
+    the exit status (:func:`_status`).
+    """
+    n, g, chosen = _chosen(examples, thorough, only, group)
+    t0 = time.perf_counter()
+    results = _search_all(chosen, n, seed, g, shrink_budget_s, quiet)
+    elapsed = time.perf_counter() - t0
+    meta = {
+        "triplex": __version__,
+        "seed": seed,
+        "examples_per_claim": n,
+        "group": g,
+        "seconds": round(elapsed, 1),
+        "command": _command(examples, seed, thorough, only),
+    }
+    _write(out, results, meta)
+    tried = sum(r.tried for r in results)
+    print(f"\n{tried} examples in {elapsed:.0f} s; wrote {out / 'claims.json'}")
+    return _status(results)
+
+
+def _chosen(
+    examples: int | None, thorough: bool, only: Sequence[str], group: int | None
+) -> tuple[int, int, list[Claim]]:
+    """Examples per claim, examples per disturbance group and the claims to search."""
     for name in only:
         if name not in claim_names():
             raise ConfigError(
@@ -73,9 +100,14 @@ def run_claims(
     if n < 1:
         raise ConfigError(f"--examples: expected at least 1, got {n}")
     g = group if group is not None else (32 if thorough else 16)
-    chosen = [c for c in CLAIMS if not only or c.name in only]
+    return n, g, [c for c in CLAIMS if not only or c.name in only]
+
+
+def _search_all(
+    chosen: Sequence[Claim], n: int, seed: int, group: int, budget_s: float, quiet: bool
+) -> list[ClaimResult]:
+    """Search each claim in turn, printing the table's header and each row as it comes."""
     results: list[ClaimResult] = []
-    t0 = time.perf_counter()
     bar: Any = None
     if not quiet:
         from tqdm import tqdm
@@ -90,8 +122,8 @@ def run_claims(
                 c,
                 n,
                 seed,
-                group=g,
-                shrink_budget_s=shrink_budget_s,
+                group=group,
+                shrink_budget_s=budget_s,
                 progress=None if bar is None else bar.update,
             )
             results.append(r)
@@ -101,18 +133,14 @@ def run_claims(
     finally:
         if bar is not None:
             bar.close()
-    elapsed = time.perf_counter() - t0
+    return results
+
+
+def _write(out: Path, results: Sequence[ClaimResult], meta: dict[str, Any]) -> None:
+    """``claims.json`` (``meta`` then every claim's result) and a replay YAML per failure."""
     out.mkdir(parents=True, exist_ok=True)
     replay_dir = out / "replay"
-    doc: dict[str, Any] = {
-        "triplex": __version__,
-        "seed": seed,
-        "examples_per_claim": n,
-        "group": g,
-        "seconds": round(elapsed, 1),
-        "command": _command(examples, seed, thorough, only),
-        "claims": [],
-    }
+    doc: dict[str, Any] = {**meta, "claims": []}
     for r in results:
         d = r.as_dict()
         if r.shrunk is not None:
@@ -124,8 +152,10 @@ def run_claims(
             d["replay"] = str(path.relative_to(out))
         doc["claims"].append(d)
     atomic_write(out / "claims.json", (json.dumps(doc, indent=2) + "\n").encode())
-    tried = sum(r.tried for r in results)
-    print(f"\n{tried} examples in {elapsed:.0f} s; wrote {out / 'claims.json'}")
+
+
+def _status(results: Sequence[ClaimResult]) -> int:
+    """0 when every claim held or failed only as the limit it states, else 1 (named)."""
     broken = [r.claim.name for r in results if not r.held and not r.claim.limit]
     if broken:
         print(f"claims that failed: {', '.join(broken)}", file=sys.stderr)
