@@ -12,6 +12,7 @@ This package depends on numpy only; :mod:`triplex` imports it, never the reverse
 from __future__ import annotations
 
 from .catalogue import REFERENCE_SIZES, reference_fault, reference_onset
+from .errors import TriplexError
 from .inject import ALL_CHANNELS, CompiledFault, FaultInjector, LaneFaultArrays
 from .model import FAULT_PLANES, KINDS, PLANES, PROCESS_KINDS, Fault, FaultError, ParamSpec
 
@@ -28,6 +29,7 @@ __all__ = [
     "FaultInjector",
     "LaneFaultArrays",
     "ParamSpec",
+    "TriplexError",
     "reference_fault",
     "reference_onset",
 ]

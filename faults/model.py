@@ -15,16 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from .errors import FaultError  # re-exported: faults.model.FaultError stays importable
+
 __all__ = ["FAULT_PLANES", "KINDS", "PLANES", "PROCESS_KINDS", "Fault", "FaultError", "ParamSpec"]
-
-
-class FaultError(ValueError):
-    """A fault specification is invalid (unknown plane or kind, bad parameter).
-
-    ``faults`` is the lower layer (triplex imports it, never the reverse), so this subclasses
-    ``ValueError`` directly; :mod:`triplex.errors` re-exports it and the command line reports it
-    like every :class:`triplex.errors.TriplexError`.
-    """
 
 
 @dataclass(frozen=True)
@@ -149,7 +142,7 @@ class Fault:
     >>> Fault("sensor", 4, "bias", at=1.0, size=1e-4)
     Traceback (most recent call last):
     ...
-    faults.model.FaultError: Fault(sensor, channel 4, bias): channel expected 1, 2 or 3, got 4
+    faults.errors.FaultError: Fault(sensor, channel 4, bias): channel expected 1, 2 or 3, got 4
     """
 
     __slots__ = ("at", "channel", "kind", "params", "plane", "until")

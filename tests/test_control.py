@@ -136,6 +136,11 @@ def test_controller_step_checks_and_broadcasts(rng: np.random.Generator) -> None
         controller_step(ctrl, x, d, np.zeros((4, 3, 2)))
     with pytest.raises(DimensionError, match="delta"):
         controller_step(ctrl, x, np.zeros(3), g)
+    # one branch's gains (1, 2) are not every branch's: they used to broadcast silently
+    with pytest.raises(DimensionError, match=r"^gains: expected shape \(2, 2\) or \(4, 2, 2\)"):
+        controller_step(ctrl, x, d, g[:1])
+    with pytest.raises(DimensionError, match=r"^gains: expected shape \(2, 2\) or \(4, 2, 2\)"):
+        controller_step(ctrl, x, d, np.zeros((4, 2)))  # (B, 2): used to fail inside numpy
 
 
 def test_hdc_solve_for_another_actuator_zeroes_its_numerator() -> None:

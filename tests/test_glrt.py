@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from triplex.errors import ConfigError, DimensionError, ThresholdError
+from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
 from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
@@ -215,25 +215,83 @@ def test_batch_of_one_equals_batch_of_1e5() -> None:
     assert rb.alarm[0] and rb.alarm[3]
 
 
-@pytest.mark.parametrize(
-    ("args", "error", "match"),
-    [
-        ((0, 10.0, 1.0), ThresholdError, "window: expected an integer >= 1"),
-        ((2.5, 10.0, 1.0), ThresholdError, "window"),
-        ((10, 0.0, 1.0), ThresholdError, "threshold"),
-        ((10, -1.0, 1.0), ThresholdError, "threshold"),
-        ((10, 10.0, -1.0), ConfigError, "innovation_cov: .*not positive definite"),
-        ((10, 10.0, [[1.0, 2.0], [2.0, 1.0]]), ConfigError, "not positive definite"),
-        ((10, 10.0, [[1.0, 0.1], [0.0, 1.0]]), ConfigError, "not symmetric"),
-        ((10, 10.0, np.ones((2, 3))), DimensionError, "innovation_cov"),
-        ((10, 10.0, 1.0, np.ones((9, 1, 1))), DimensionError, r"signature: expected shape \(10"),
-        ((10, 10.0, np.eye(2), np.ones((10, 1, 1))), DimensionError, "signature"),
-        ((10, 10.0, 1.0, np.zeros((10, 1, 1))), ConfigError, "no trace"),
-    ],
-)
-def test_invalid_arguments(args: tuple[object, ...], error: type[Exception], match: str) -> None:
-    with pytest.raises(error, match=match):
+SMALLEST = float(np.nextafter(0.0, 1.0))  # the smallest threshold > 0: legal
+# Every constructor argument of both detectors, (window, threshold, innovation_cov): the exact
+# class (a window is a count, a ConfigError, not its ThresholdError subclass) and the message.
+COMMON_INVALID = [
+    ((0, 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got 0$"),
+    ((-3, 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got -3$"),
+    ((2.5, 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got 2\.5$"),
+    ((True, 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got True$"),
+    (("10", 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got '10'$"),
+    ((None, 10.0, 1.0), ConfigError, r"^window: expected an integer >= 1 .*got None$"),
+    ((10, 0.0, 1.0), ThresholdError, r"^threshold: expected a finite number > 0, got 0\.0$"),
+    ((10, -SMALLEST, 1.0), ThresholdError, r"^threshold: expected a finite number > 0"),
+    ((10, -1.0, 1.0), ThresholdError, r"^threshold: expected a finite number > 0"),
+    ((10, np.nan, 1.0), ThresholdError, r"^threshold: expected a finite number > 0, got nan"),
+    ((10, np.inf, 1.0), ThresholdError, r"^threshold: expected a finite number > 0, got inf"),
+    ((10, "x", 1.0), ThresholdError, r"^threshold: expected a positive number, got 'x'"),
+    ((10, None, 1.0), ThresholdError, r"^threshold: expected a positive number, got None"),
+    ((10, 10.0, -1.0), ConfigError, "^innovation_cov: .*not positive definite"),
+    ((10, 10.0, 0.0), ConfigError, "^innovation_cov: .*not positive definite"),
+    ((10, 10.0, [[1.0, 2.0], [2.0, 1.0]]), ConfigError, "^innovation_cov: .*not positive definite"),
+    ((10, 10.0, [[1.0, 0.1], [0.0, 1.0]]), ConfigError, "^innovation_cov: .*not symmetric"),
+    (
+        (10, 10.0, np.ones((2, 3))),
+        DimensionError,
+        r"^innovation_cov: expected a scalar or a square",
+    ),
+    ((10, 10.0, np.ones((1, 1, 1))), DimensionError, "^innovation_cov: expected a scalar or"),
+    ((10, 10.0, SMALLEST), ConfigError, "^innovation_cov: .*with a finite inverse"),
+    ((10, 10.0, np.nan), NonFiniteError, "^innovation_cov: expected finite values"),
+    ((10, 10.0, np.inf), NonFiniteError, "^innovation_cov: expected finite values"),
+    ((10, 10.0, 1.0 + 0.5j), DimensionError, "^innovation_cov: expected real numbers, .*complex"),
+    ((10, 10.0, True), DimensionError, "^innovation_cov: expected real numbers, .*bool"),
+    ((10, 10.0, "1.0"), DimensionError, "^innovation_cov: expected real numbers, .*<U3"),
+]
+SIGNATURE_INVALID = [
+    (
+        (10, 10.0, 1.0, np.ones((9, 1, 1))),
+        DimensionError,
+        r"^signature: expected shape \(10, 1, p\)",
+    ),
+    (
+        (10, 10.0, np.eye(2), np.ones((10, 1, 1))),
+        DimensionError,
+        r"^signature: expected shape \(10, 2, p\)",
+    ),
+    ((10, 10.0, 1.0, np.ones((10, 1, 0))), DimensionError, "^signature: expected shape"),
+    ((10, 10.0, 1.0, np.ones((10, 1))), DimensionError, "^signature: expected shape"),
+    ((10, 10.0, 1.0, np.zeros((10, 1, 1))), ConfigError, "^signature: the jump leaves no trace"),
+    ((10, 10.0, 1.0, np.full(10, np.nan)), NonFiniteError, "^signature: expected finite values"),
+    ((10, 10.0, 1.0, np.ones(10) * 1j), DimensionError, "^signature: expected real numbers"),
+    ((10, 10.0, 1.0, np.ones(10, dtype=bool)), DimensionError, "^signature: expected real numbers"),
+]
+
+
+@pytest.mark.parametrize(("args", "error", "match"), COMMON_INVALID + SIGNATURE_INVALID)
+def test_invalid_arguments_of_the_mean_glr(
+    args: tuple[object, ...], error: type[Exception], match: str
+) -> None:
+    with pytest.raises(error, match=match) as exc:
         GLRDetector(*args)  # type: ignore[arg-type]
+    assert type(exc.value) is error
+
+
+@pytest.mark.parametrize(("args", "error", "match"), COMMON_INVALID)
+def test_invalid_arguments_of_the_variance_glr(
+    args: tuple[object, ...], error: type[Exception], match: str
+) -> None:
+    with pytest.raises(error, match=match) as exc:
+        VarianceGLRDetector(*args)  # type: ignore[arg-type]
+    assert type(exc.value) is error
+
+
+@pytest.mark.parametrize("cls", [GLRDetector, VarianceGLRDetector])
+def test_the_smallest_legal_arguments_are_taken(cls: type) -> None:
+    det = cls(1, SMALLEST, 1e-300)  # window 1, the smallest positive threshold
+    assert det.window == 1 and det.threshold == SMALLEST
+    assert det.update([0.0]).alarm.tolist() == [False]  # statistic 0 < threshold
 
 
 def test_update_shape_checks() -> None:

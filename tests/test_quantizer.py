@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from triplex.errors import ConfigError, NonFiniteError, ThresholdError
+from triplex.errors import ConfigError, DimensionError, NonFiniteError, ThresholdError
+from triplex.processors.voting import MajorityVoter
 from triplex.quantizer import Quantizer
 
 
@@ -74,3 +75,41 @@ def test_batched_shapes() -> None:
 def test_bad_arguments(make: object, error: type[Exception], match: str) -> None:
     with pytest.raises(error, match=match):
         make()  # type: ignore[operator]
+
+
+ABOVE_MID = float(np.nextafter(2048.0, np.inf))  # the float just above a whole word
+# decode's words and the voter's words: the same check (triplex._arrays.as_words)
+BAD_WORDS = [
+    ([2048.5], ConfigError, r"^words: expected integer words \(whole numbers\), got 2048\.5$"),
+    ([ABOVE_MID], ConfigError, r"^words: expected integer words \(whole numbers\)"),
+    ([4096.0], ConfigError, r"^words: expected integers in 0\.\.4095$"),
+    ([-1.0], ConfigError, r"^words: expected integers in 0\.\.4095$"),
+    ([1e300], ConfigError, r"^words: expected integers in 0\.\.4095$"),  # never cast first
+    ([np.nan], NonFiniteError, "^words: expected integer words, got NaN or infinity"),
+    ([np.inf], NonFiniteError, "^words: expected integer words, got NaN or infinity"),
+    ([True], DimensionError, "^words: expected integer words, got an array of dtype bool"),
+    ([2048 + 0j], DimensionError, "^words: expected integer words, .*complex128"),
+    (["2048"], DimensionError, "^words: expected integer words, .*<U4"),
+    (np.array([2048], dtype=object), DimensionError, "^words: expected integer words, .*object"),
+]
+
+
+@pytest.mark.parametrize(("words", "error", "match"), BAD_WORDS)
+def test_decode_refuses_what_the_voter_refuses(words: object, error: type, match: str) -> None:
+    with pytest.raises(error, match=match) as exc:
+        Quantizer(bits=12).decode(words)  # type: ignore[arg-type]
+    assert type(exc.value) is error
+    with pytest.raises(error, match=match) as exc:
+        MajorityVoter(5, 2).vote(np.broadcast_to(np.asarray(words), (1, 3)))
+    assert type(exc.value) is error
+
+
+def test_decode_takes_whole_numbers_in_any_integer_or_float_dtype() -> None:
+    q = Quantizer(bits=12, full_scale=5e-3)
+    ref = q.decode(np.array([0, 2048, 4095], dtype=np.int64))
+    for dtype in (np.int16, np.uint16, np.int32, np.uint64, np.float32, np.float64):
+        got = q.decode(np.array([0, 2048, 4095], dtype=dtype))
+        assert got.dtype == np.float64 and got.tobytes() == ref.tobytes()
+    assert ref.tolist() == [-5e-3, 0.0, 5e-3 - q.lsb]
+    assert np.shape(q.decode(2048)) == () and float(q.decode(2048.0)) == 0.0  # 0-d stays 0-d
+    assert q.decode(np.zeros((0, 3), dtype=np.int64)).shape == (0, 3)  # elementwise: empty ok

@@ -223,7 +223,8 @@ def test_filter_that_tracks_a_bias_caps_the_information() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"window": 0}, ThresholdError, "window"),
+        ({"window": 0}, ConfigError, r"^window: expected an integer >= 1 .*got 0$"),
+        ({"window": 2.5}, ConfigError, r"^window: expected an integer >= 1 .*got 2\.5$"),
         ({"dt": 0.0}, ThresholdError, "dt"),
         ({"noise_std": -1.0}, ThresholdError, "noise_std"),
         ({"false_alarm": 1.5}, ThresholdError, "false_alarm"),
@@ -240,8 +241,9 @@ def test_filter_that_tracks_a_bias_caps_the_information() -> None:
     ],
 )
 def test_invalid_config(kwargs: dict[str, object], error: type[Exception], match: str) -> None:
-    with pytest.raises(error, match=match):
+    with pytest.raises(error, match=match) as exc:
         SensorMonitorConfig(**kwargs)  # type: ignore[arg-type]
+    assert type(exc.value) is error  # a window is a count: a ConfigError, not a ThresholdError
 
 
 def test_update_checks_shapes() -> None:

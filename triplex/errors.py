@@ -2,14 +2,16 @@
 
 Every error triplex raises on bad input is one of these. They subclass the builtin that a caller
 would otherwise expect (``ValueError``), so ``except ValueError`` still works, and each message
-says which argument was wrong and what was expected. :class:`FaultError` (a bad fault
-specification) lives in :mod:`faults`, the lower layer, and is re-exported here; it subclasses
-``ValueError``, and the command line reports it like the others.
+says which argument was wrong and what was expected. :class:`TriplexError` and
+:class:`FaultError` (a bad fault specification) live in :mod:`faults.errors`, the lower layer
+(triplex imports faults, never the reverse), and are re-exported here:
+``triplex.errors.TriplexError is faults.errors.TriplexError``, and a ``FaultError`` is a
+``TriplexError`` and a ``ValueError`` like the others.
 """
 
 from __future__ import annotations
 
-from faults.model import FaultError
+from faults.errors import FaultError, TriplexError
 
 __all__ = [
     "ConfigError",
@@ -22,26 +24,27 @@ __all__ = [
 ]
 
 
-class TriplexError(Exception):
-    """Base class of every triplex error."""
-
-
 class ConfigError(TriplexError, ValueError):
     """A configuration value is out of its legal range (the message names the legal values)."""
 
 
 class ThresholdError(ConfigError):
-    """A value that must be strictly positive is not: a detection threshold, persistence or
-    window, and any other positive quantity (a mass, a time constant, a full scale, a
-    duration)."""
+    """A real quantity that must be strictly positive is not: a detection threshold, a
+    false-alarm probability, and any other positive quantity (a mass, a time constant, a full
+    scale, a duration). A count (a window, a persistence, a number of bits or samples) out of
+    range is a plain :class:`ConfigError`: it is not a threshold."""
 
 
 class DimensionError(TriplexError, ValueError):
-    """An array has the wrong number of dimensions or the wrong size along an axis."""
+    """An array has the wrong number of dimensions, the wrong size along an axis (an empty
+    batch included), or elements of the wrong kind (bool, complex, object or strings where
+    real numbers are expected)."""
 
 
 class NonFiniteError(TriplexError, ValueError):
-    """An array that must be finite holds NaN or infinity."""
+    """An array that must be finite holds NaN or infinity, or values so large that a part's
+    arithmetic would overflow to them (beyond :data:`triplex._arrays.MAX_MAGNITUDE` or the
+    limit a part's docstring gives)."""
 
 
 class ScenarioError(TriplexError, ValueError):

@@ -5,17 +5,23 @@ A :class:`Quantizer` models a converter (ADC or DAC) or a data link of ``bits`` 
 most negative value to word 0, and the most positive representable value
 ``full_scale - lsb`` to ``2**bits - 1``. Encoding rounds to nearest (halves away from zero, as
 ``numpy.round`` does not: halves to even would bias a dither-free converter) and saturates.
+
+Both directions are elementwise: any shape goes in and comes out (an empty array included).
+:meth:`Quantizer.encode` takes any finite real value (a huge one saturates, as a converter
+does); :meth:`Quantizer.decode` takes integer words only, as the voter
+(:class:`triplex.processors.voting.MajorityVoter`) does: an integer array, or a float array of
+whole numbers (a word passed through a float is still that word); 2.5 is an error, not floored.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import FloatArray, IntArray, as_array, check_int, check_positive
-from triplex.errors import ConfigError
+from triplex._arrays import FloatArray, IntArray, as_input, as_words, check_int, check_positive
 
 __all__ = ["Quantizer"]
 
@@ -54,17 +60,25 @@ class Quantizer:
         return int(2 ** (self.bits - 1))
 
     def encode(self, x: ArrayLike) -> IntArray:
-        """Encode values to integer words in ``0..2**bits-1`` (round to nearest, saturate)."""
-        a = as_array(x, "x")
+        """Encode values to integer words in ``0..2**bits-1`` (round to nearest, saturate).
+
+        ``x``: real numbers of any shape; every finite value is legal (beyond the full scale it
+        saturates); NaN and infinity are a :class:`~triplex.errors.NonFiniteError`, bool,
+        complex, object and string arrays a :class:`~triplex.errors.DimensionError`."""
+        a = as_input(x, "x", limit=math.inf, runs=False)
         scaled = a / self.lsb
         codes = np.sign(scaled) * np.floor(np.abs(scaled) + 0.5) + self.mid_word
         return np.asarray(np.clip(codes, 0, self.max_word), dtype=np.int64)
 
     def decode(self, words: ArrayLike) -> FloatArray:
-        """Decode integer words back to values; words out of ``0..2**bits-1`` are an error."""
-        w = as_array(words, "words", dtype=np.int64, finite=False)
-        if w.size and (int(w.min()) < 0 or int(w.max()) > self.max_word):
-            raise ConfigError(f"words: expected integers in 0..{self.max_word}")
+        """Decode integer words back to values (any shape).
+
+        ``words``: integers in ``0..2**bits-1``, as an integer array or a float array of whole
+        numbers; a non-integer value (2.5) or a word out of range is a
+        :class:`~triplex.errors.ConfigError`, NaN a :class:`~triplex.errors.NonFiniteError`,
+        a bool, complex, object or string array a :class:`~triplex.errors.DimensionError`
+        (:func:`triplex._arrays.as_words`, the voter's check)."""
+        w = as_words(words, "words", self.bits, runs=False)
         return np.asarray((w - self.mid_word) * self.lsb, dtype=np.float64)
 
     def quantize(self, x: ArrayLike) -> FloatArray:

@@ -66,7 +66,16 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex._arrays import (
+    BoolArray,
+    FloatArray,
+    IntArray,
+    as_array,
+    as_flags,
+    as_input,
+    check_int,
+    check_positive,
+)
 from triplex.actuators._servovalve_kernels import servo_step
 from triplex.errors import ConfigError, DimensionError, ScenarioError
 from triplex.midvalue import mid_value_select
@@ -529,7 +538,7 @@ class TriplexServovalve:
     def reset(self, state: ServovalveState, mask: ArrayLike) -> ServovalveState:
         """``state`` with the runs where ``mask`` (B,) is true back at rest with all three
         lanes active (:meth:`initial_state`); the step count goes on."""
-        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        m = as_flags(mask, "mask", ndim=1)
         if m.shape[0] != state.y.shape[0]:
             raise DimensionError(f"mask: expected shape ({state.y.shape[0]},), got {m.shape}")
         fresh = self.initial_state(state.y.shape[0])
@@ -627,10 +636,16 @@ class TriplexServovalve:
 
         ``commands`` (B, 3) are the lane commands in N (the band-pass filter outputs, e.g.
         decoded 12-bit DAC words); ``faults`` acts during this step (``None``: no fault).
+
+        Every finite command is legal: the coil currents saturate at ``i_max`` (a 1e300 N
+        command drives the lanes at their rated current, and every output stays finite). NaN
+        and infinity are a :class:`~triplex.errors.NonFiniteError`; bool, complex, object and
+        string arrays a :class:`DimensionError`. ``state`` is never modified (a refused step
+        leaves it as it was).
         """
         cfg = self.config
         batch = state.y.shape[0]
-        c = as_array(commands, "commands", ndim=2, last=3)
+        c = as_input(commands, "commands", ndim=2, last=3, limit=math.inf)
         if c.shape[0] != batch:
             raise DimensionError(f"commands: expected shape ({batch}, 3), got {c.shape}")
         f = LaneFaults.none(batch) if faults is None else faults

@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import FloatArray, as_array, check_int
+from triplex._arrays import FloatArray, as_array, as_flags, as_input, check_int
 from triplex._kernels import controller_step as _controller_kernel
 from triplex.errors import ConfigError, DimensionError
 from triplex.loop.config import ControllerConfig, LoopConfig, PlantConfig
@@ -179,7 +179,7 @@ class DiscreteController:
 
     def reset(self, state: FloatArray, mask: ArrayLike) -> FloatArray:
         """``state`` with the runs where ``mask`` (B,) is true back at :meth:`initial_state`."""
-        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        m = as_flags(mask, "mask", ndim=1)
         if m.shape[0] != state.shape[0]:
             raise DimensionError(f"mask: expected shape ({state.shape[0]},), got {m.shape}")
         return np.asarray(np.where(m[:, None], 0.0, state), dtype=np.float64)
@@ -222,18 +222,31 @@ def controller_step(
     (B, n, 2) or (n, 2) with ``[..., 0] = K_op,n`` (N/m) and ``[..., 1] = C_op,n`` (N s/m).
     The command (N, shape (B,)) is what goes to the DAC.
 
+    Inputs are real numbers for at least one run (bool, complex, object or string arrays are a
+    :class:`DimensionError`); NaN, infinity and magnitudes above 1e100
+    (:data:`triplex._arrays.MAX_MAGNITUDE`: the command multiplies a gain by a filter state)
+    a :class:`~triplex.errors.NonFiniteError`. ``gains`` of shape (n, 2) apply to every run;
+    any other 2-D shape is a :class:`DimensionError` (a (1, 2) used to broadcast silently
+    over every branch).
+
     >>> from triplex.loop.config import ControllerConfig
     >>> ctrl = DiscreteController(ControllerConfig())
     >>> x, c = controller_step(ctrl, ctrl.initial_state(3), [1e-3, 0.0, -1e-3], np.zeros((2, 2)))
     >>> c.shape, bool(c[0] > 0 and c[1] == 0 and c[2] < 0)
     ((3,), True)
     """
-    x = as_array(state, "state", ndim=2, last=ctrl.n_states)
-    d = as_array(delta, "delta", ndim=1)
-    g = as_array(gains, "gains", min_ndim=2, last=2)
+    x = as_input(state, "state", ndim=2, last=ctrl.n_states)
+    d = as_input(delta, "delta", ndim=1)
+    g = as_input(gains, "gains", min_ndim=2, last=2, runs=False)
     if d.shape[0] != x.shape[0]:
         raise DimensionError(f"delta: expected shape ({x.shape[0]},), got {d.shape}")
-    g = np.broadcast_to(g, (x.shape[0], ctrl.n_branches, 2)) if g.ndim == 2 else g
+    if g.ndim == 2:
+        if g.shape != (ctrl.n_branches, 2):
+            raise DimensionError(
+                f"gains: expected shape ({ctrl.n_branches}, 2) or "
+                f"({x.shape[0]}, {ctrl.n_branches}, 2), got {g.shape}"
+            )
+        g = np.broadcast_to(g, (x.shape[0], ctrl.n_branches, 2))
     if g.shape != (x.shape[0], ctrl.n_branches, 2):
         raise DimensionError(
             f"gains: expected shape ({x.shape[0]}, {ctrl.n_branches}, 2), got {g.shape}"

@@ -71,7 +71,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from triplex._arrays import BoolArray, FloatArray, as_array, check_int, check_positive
+from triplex._arrays import (
+    BoolArray,
+    FloatArray,
+    as_array,
+    as_flags,
+    as_input,
+    check_int,
+    check_positive,
+)
 from triplex.errors import ConfigError, DimensionError, NonFiniteError
 from triplex.loop.config import OMEGA_B
 
@@ -223,7 +231,7 @@ class HarmonicDemodulator:
         or, with ``mask`` (B,) bool, forget only the samples of those runs: their estimate is
         NaN until they have ``window`` samples again, while the other runs go on."""
         if mask is not None:
-            m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            m = as_flags(mask, "mask", ndim=1)
             if m.shape[0] != self.shape[0]:
                 raise DimensionError(f"mask: expected shape ({self.shape[0]},), got {m.shape}")
             self._buf[:, m] = 0.0
@@ -621,7 +629,7 @@ class OnlineIdentifier:
         bool, restart only those runs (their gains from ``k_op``, ``c_op`` or the initial ones;
         they adapt again once their demodulation window has refilled); the others go on."""
         if mask is not None:
-            m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            m = as_flags(mask, "mask", ndim=1)
             if m.shape[0] != self._batch:
                 raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
             fresh = np.broadcast_to(self.config.initial_gains, self._g.shape).copy()
@@ -671,23 +679,30 @@ class OnlineIdentifier:
         ``adapt`` (B,) bool, optional: runs where it is False keep demodulating but do not change
         their gains at this sample (a caller freezes adaptation while a fault transient is in
         the window, so that a transient does not send the gains the wrong way).
+
+        ``ft`` and ``delta`` are real numbers for at least one run (bool, complex, object or
+        string arrays are a :class:`DimensionError`); NaN, infinity and magnitudes above 1e100
+        (:data:`triplex._arrays.MAX_MAGNITUDE`: the normalised step squares the phasors; at
+        1e300 the gains became NaN for good) a :class:`NonFiniteError`. ``adapt`` is booleans
+        (or exactly 0 and 1; 0.5 is a :class:`ConfigError`). Every input is checked before
+        anything changes: a refused sample leaves the identifier as it was.
         """
-        f = as_array(ft, "ft", ndim=1)
-        d = as_array(delta, "delta", ndim=1)
+        f = as_input(ft, "ft", ndim=1)
+        d = as_input(delta, "delta", ndim=1)
         if d.shape != f.shape:
             raise DimensionError(f"delta: expected the shape of ft {f.shape}, got {d.shape}")
+        if self._batch != 0 and f.shape != (self._batch,):
+            raise DimensionError(f"ft: expected shape ({self._batch},), got {f.shape}")
+        mask = None
+        if adapt is not None:
+            mask = as_flags(adapt, "adapt", ndim=1)
+            if mask.shape != f.shape:
+                raise DimensionError(f"adapt: expected shape {f.shape}, got {mask.shape}")
         if self._batch == 0:
             self.reset(f.shape[0])
-        elif f.shape != (self._batch,):
-            raise DimensionError(f"ft: expected shape ({self._batch},), got {f.shape}")
         est = self._demod.update(np.stack([f, d], axis=1))
         e = est.phasors[:, 0, :]
         dd = est.phasors[:, 1, :]
-        mask = None
-        if adapt is not None:
-            mask = as_array(adapt, "adapt", ndim=1, dtype=np.bool_, finite=False)
-            if mask.shape != f.shape:
-                raise DimensionError(f"adapt: expected shape {f.shape}, got {mask.shape}")
         self._since += 1
         updated = est.ready and self._since >= self._n_update
         if updated:

@@ -44,8 +44,16 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike
 
-from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
-from triplex.errors import ConfigError, DimensionError
+from triplex._arrays import (
+    BoolArray,
+    FloatArray,
+    IntArray,
+    as_flags,
+    as_words,
+    check_int,
+    check_positive,
+)
+from triplex.errors import DimensionError
 from triplex.processors._voting_kernels import vote_step
 
 __all__ = ["MajorityVoter", "VoteResult", "VoterStatus"]
@@ -126,7 +134,7 @@ class MajorityVoter:
             self._batch = None
             self.frame = 0
             return
-        m = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+        m = as_flags(mask, "mask", ndim=1)
         if m.shape[0] != self._batch:
             raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
         self.isolated[m] = False
@@ -150,12 +158,7 @@ class MajorityVoter:
         self.hold = np.full(batch, float(2 ** (self.bits - 1)))
 
     def _check_words(self, words: ArrayLike) -> IntArray:
-        w = as_array(words, "words", ndim=2, last=3, dtype=np.float64)
-        if not np.all(w == np.round(w)):
-            raise ConfigError("words: expected integer words")
-        wi = w.astype(np.int64)
-        if wi.size and (int(wi.min()) < 0 or int(wi.max()) > 2**self.bits - 1):
-            raise ConfigError(f"words: expected integers in 0..{2**self.bits - 1}")
+        wi = as_words(words, "words", self.bits, ndim=2, last=3)
         if self._batch is not None and wi.shape[0] != self._batch:
             raise DimensionError(
                 f"words: expected batch size {self._batch} (as in the first frame), "
@@ -171,21 +174,27 @@ class MajorityVoter:
 
         ``missing`` (B, 3): words that did not arrive (their value is ignored); ``force``
         (B, 3): channels to isolate now (see the module docstring).
+
+        ``words`` are integers in ``0..2**bits-1`` for at least one run: an integer array or a
+        float array of whole numbers (:func:`triplex._arrays.as_words`, as
+        :meth:`triplex.Quantizer.decode`); 2.5 or an out-of-range word is a
+        :class:`~triplex.errors.ConfigError`, NaN a :class:`~triplex.errors.NonFiniteError`,
+        a bool, complex, object or string array a :class:`DimensionError`. ``missing`` and
+        ``force`` are booleans (or exactly 0 and 1; 0.5 or NaN is a
+        :class:`~triplex.errors.ConfigError`). Every input is
+        checked before anything changes: a refused frame leaves the node as it was.
         """
         w = self._check_words(words)
-        if self._batch is None:
-            self._init_state(w.shape[0])
         b = w.shape[0]
         miss, frc = (
-            np.zeros((b, 3), dtype=np.bool_)
-            if a is None
-            else np.ascontiguousarray(
-                as_array(a, name, dtype=np.bool_, ndim=2, last=3, finite=False)
-            )
+            np.zeros((b, 3), dtype=np.bool_) if a is None else as_flags(a, name, ndim=2, last=3)
             for a, name in ((missing, "missing"), (force, "force"))
         )
-        if miss.shape[0] != b or frc.shape[0] != b:
-            raise DimensionError(f"missing, force: expected shape ({b}, 3)")
+        for a, name in ((miss, "missing"), (frc, "force")):
+            if a.shape[0] != b:
+                raise DimensionError(f"{name}: expected shape ({b}, 3), got {a.shape}")
+        if self._batch is None:
+            self._init_state(b)
         out, status = np.empty(b), np.empty(b, dtype=np.int64)
         vouched, flags = np.empty(b, dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
         # eq. 12-18, row by row in a compiled kernel (triplex.processors._voting_kernels)

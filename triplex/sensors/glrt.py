@@ -34,6 +34,7 @@ the innovation variance (extra noise), which the mean tests see only weakly.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -43,7 +44,17 @@ import scipy.special
 import scipy.stats
 from numpy.typing import ArrayLike
 
-from triplex._arrays import BoolArray, FloatArray, IntArray, as_array, check_int, check_positive
+from triplex._arrays import (
+    MAX_MAGNITUDE,
+    BoolArray,
+    FloatArray,
+    IntArray,
+    as_array,
+    as_flags,
+    as_input,
+    check_int,
+    check_positive,
+)
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._glrt_kernels import mean_glr_step, variance_glr_step
 
@@ -82,13 +93,25 @@ class GLRResult(NamedTuple):
 
 
 def _check_window(window: int) -> int:
+    """A window is a count of candidate jump times, not a threshold: out of range it is a
+    :class:`ConfigError` (not its :class:`ThresholdError` subclass)."""
     if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
-        raise ThresholdError(f"window: expected an integer >= 1, got {window!r}")
+        raise ConfigError(
+            f"window: expected an integer >= 1 (a number of candidate jump times), got {window!r}"
+        )
     return int(window)
 
 
+def _innovation_limit(v: FloatArray) -> float:
+    """Largest accepted ``|e|``: :data:`MAX_MAGNITUDE` standard deviations of the least
+    variable direction of ``V``, so ``e^T V^-1 e`` (and the statistics built from it) stay far
+    from overflow. At 1e300 the variance statistic became ``inf - inf`` = NaN and never
+    alarmed."""
+    return float(MAX_MAGNITUDE * np.sqrt(np.linalg.eigvalsh(v)[0]))
+
+
 def _covariance(v: ArrayLike, name: str) -> FloatArray:
-    a = as_array(v, name)
+    a = as_input(v, name, limit=math.inf, runs=False)  # real and finite: no complex, no bool
     if a.ndim == 0:
         a = a.reshape(1, 1)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
@@ -101,6 +124,8 @@ def _covariance(v: ArrayLike, name: str) -> FloatArray:
         raise ConfigError(
             f"{name}: expected a symmetric positive definite matrix, not positive definite"
         ) from e
+    if not np.isfinite(np.linalg.inv(a)).all():  # e.g. 5e-324: positive, its inverse is inf
+        raise ConfigError(f"{name}: expected a positive definite matrix with a finite inverse")
     return np.array(a, dtype=np.float64)
 
 
@@ -111,13 +136,20 @@ class _Streaming:
     dim: int
     threshold: float
     innovation_cov: FloatArray
+    _limit: float
 
     def _init_state(self) -> None:
         self._k = 0
         self._batch: int | None = None
 
+    @property
+    def max_innovation(self) -> float:
+        """Largest ``|e|`` an update accepts: ``1e100 sqrt(lambda_min(V))``, 1e100 standard
+        deviations (see :meth:`GLRDetector.update`)."""
+        return self._limit
+
     def _inputs(self, e: ArrayLike) -> FloatArray:
-        ea = as_array(e, "e")
+        ea = as_input(e, "e", limit=self._limit)
         if ea.ndim == 1 and self.dim == 1:
             ea = ea[:, None]
         if ea.ndim != 2 or ea.shape[1] != self.dim:
@@ -165,7 +197,7 @@ class _Streaming:
         if mask is None or self._batch is None:
             self._init_state()
             return None
-        m = as_array(mask, "mask", dtype=bool, ndim=1)
+        m = as_flags(mask, "mask", ndim=1)
         if m.shape[0] != self._batch:
             raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
         self._start[m] = self._k
@@ -215,13 +247,14 @@ class GLRDetector(_Streaming):
         self.window = _check_window(window)
         self.threshold = check_positive(threshold, "threshold")
         self.innovation_cov = _covariance(innovation_cov, "innovation_cov")
+        self._limit = _innovation_limit(self.innovation_cov)
         m = self.innovation_cov.shape[0]
         self.dim = m
         w = self.window
         if signature is None:
             g = np.broadcast_to(np.eye(m), (w, m, m)).copy()
         else:
-            g = as_array(signature, "signature")
+            g = as_input(signature, "signature", limit=math.inf, runs=False)
             if g.ndim == 1 and m == 1:
                 g = g[:, None, None]
             if g.ndim != 3 or g.shape[0] != w or g.shape[1] != m or g.shape[2] < 1:
@@ -294,7 +327,12 @@ class GLRDetector(_Streaming):
         self._d = np.zeros((b, self.dof, self.window))  # component-major ring (_glrt_kernels)
 
     def update(self, e: ArrayLike) -> GLRResult:
-        """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result."""
+        """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result.
+
+        ``e`` holds real numbers (not bool, complex, object or strings: :class:`DimensionError`)
+        for at least one run; NaN, infinity and ``|e| >`` :attr:`max_innovation` are a
+        :class:`NonFiniteError` (a NaN would stay in the window's sums for ``W`` steps). A
+        refused update changes nothing: the detector goes on as if it had not been called."""
         ea = np.ascontiguousarray(self._inputs(e))
         b = ea.shape[0]
         stat, theta, nu = np.empty(b), np.empty(b, dtype=np.int64), np.empty((b, self.dof))
@@ -334,6 +372,7 @@ class VarianceGLRDetector(_Streaming):
         self.window = _check_window(window)
         self.threshold = check_positive(threshold, "threshold")
         self.innovation_cov = _covariance(innovation_cov, "innovation_cov")
+        self._limit = _innovation_limit(self.innovation_cov)
         self.dim = self.innovation_cov.shape[0]
         self._vinv = np.linalg.inv(self.innovation_cov)
         self._init_state()
@@ -352,7 +391,8 @@ class VarianceGLRDetector(_Streaming):
         self._s = np.zeros((b, self.window))
 
     def update(self, e: ArrayLike) -> GLRResult:
-        """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result."""
+        """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result
+        (the inputs are checked as in :meth:`GLRDetector.update`)."""
         ea = np.ascontiguousarray(self._inputs(e))
         b = ea.shape[0]
         stat, theta, lam = np.empty(b), np.empty(b, dtype=np.int64), np.empty(b)

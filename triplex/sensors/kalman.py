@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from triplex._arrays import FloatArray, as_array, check_int
+from triplex._arrays import FloatArray, as_array, as_flags, as_input, check_int
 from triplex.errors import ConfigError, DimensionError
 from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
 
@@ -158,7 +158,7 @@ class KalmanFilter:
         """Return to the initial state (``x0``, ``P0``; innovations cleared to zero), for every
         run or only those where the boolean ``mask`` (B,) is true."""
         if mask is not None:
-            rows = as_array(mask, "mask", dtype=np.bool_, ndim=1, finite=False)
+            rows = as_flags(mask, "mask", ndim=1)
             if rows.shape[0] != self.batch:
                 raise DimensionError(f"mask: expected shape ({self.batch},), got {rows.shape}")
             # new arrays, not writes into old ones: a step's results stay as they were
@@ -186,11 +186,18 @@ class KalmanFilter:
         self.log_likelihood: FloatArray = np.zeros(b)
 
     def predict(self, u: ArrayLike | None = None) -> KalmanPrediction:
-        """Propagate: ``x = F x + Bu u``, ``P = F P F' + Q``. ``u`` is (p,) or (B, p)."""
+        """Propagate: ``x = F x + Bu u``, ``P = F P F' + Q``. ``u`` is (p,) or (B, p).
+
+        ``u`` is checked as ``z`` in :meth:`update` (real, finite, ``|u| <= 1e100``)."""
         if u is not None:
             if self.Bu is None:
                 raise ConfigError("u: the filter was built without a control matrix Bu")
-            ua = as_array(u, "u", last=self.Bu.shape[-1])
+            p = self.Bu.shape[-1]
+            ua = as_input(u, "u", last=p, runs=False)
+            if ua.shape not in ((p,), (self.batch, p)):
+                raise DimensionError(
+                    f"u: expected shape ({p},) or ({self.batch}, {p}), got {ua.shape}"
+                )
             bu = _lead(self.Bu)
             uu = np.ascontiguousarray(ua.reshape(-1, ua.shape[-1]))
         else:
@@ -207,8 +214,13 @@ class KalmanFilter:
         """Correct with measurements ``z`` of shape (B, m) (or (B,) when m == 1).
 
         The arrays of the result are the filter's new ``x``, ``P``, ``y``, ... themselves (no
-        copies): every step replaces them with new arrays and never writes into old ones."""
-        za = as_array(z, "z")
+        copies): every step replaces them with new arrays and never writes into old ones.
+
+        ``z`` holds real numbers (bool, complex, object or string arrays are a
+        :class:`DimensionError`); NaN, infinity and ``|z| > 1e100``
+        (:data:`triplex._arrays.MAX_MAGNITUDE`: the log-likelihood squares the innovation) are
+        a :class:`NonFiniteError`, and a refused update leaves the filter as it was."""
+        za = as_input(z, "z", runs=False)
         if za.ndim == 1 and self.dim_z == 1:
             za = za[:, None]
         if za.shape != (self.batch, self.dim_z):

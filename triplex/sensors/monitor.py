@@ -45,10 +45,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from triplex._arrays import (
+    MAX_MAGNITUDE,
     BoolArray,
     FloatArray,
     IntArray,
     as_array,
+    as_flags,
+    as_input,
     check_int,
     check_number,
     check_positive,
@@ -235,7 +238,9 @@ class SensorMonitorConfig:
         if not (np.isfinite(self.lsb) and self.lsb >= 0.0):
             raise ConfigError(f"lsb: expected a finite number >= 0, got {self.lsb!r}")
         if isinstance(self.window, bool) or not isinstance(self.window, int) or self.window < 1:
-            raise ThresholdError(f"window: expected an integer >= 1, got {self.window!r}")
+            raise ConfigError(
+                f"window: expected an integer >= 1 (a number of samples), got {self.window!r}"
+            )
         fa = check_positive(self.false_alarm, "false_alarm")
         if fa >= 1.0:
             raise ThresholdError(f"false_alarm: expected a probability in (0, 1), got {fa}")
@@ -345,6 +350,9 @@ class SensorMonitor:
         n_tests = 2 if c.variance_test else 1
         alpha = c.false_alarm / n_tests / c.window
         self._probe = GLRDetector(c.window, 1.0, v, sig)
+        # pair differences are at most 2 max|y|, innovations at most 4 max|y| (the filter's
+        # bias estimate averages the differences): a factor 8 keeps them inside both limits
+        self._y_limit = min(self._probe.max_innovation, MAX_MAGNITUDE) / 8.0
         self.threshold = (
             glr_threshold(alpha, self._probe.dof) if c.threshold is None else float(c.threshold)
         )
@@ -383,6 +391,13 @@ class SensorMonitor:
         return self._k
 
     @property
+    def max_reading(self) -> float:
+        """Largest ``|y|`` :meth:`update` accepts (m): an eighth of the pair GLR's
+        ``max_innovation`` (1e100 standard deviations of a healthy pair difference), far
+        beyond any reading, so the pair statistics cannot overflow."""
+        return self._y_limit
+
+    @property
     def information(self) -> FloatArray:
         """Information ``C(a)`` (W, p, p) of each pair's mean GLR (see :class:`GLRDetector`)."""
         return self._probe.information
@@ -400,7 +415,7 @@ class SensorMonitor:
             self._batch = None
             self._k = 0
             return
-        m = as_array(mask, "mask", dtype=bool, ndim=1)
+        m = as_flags(mask, "mask", ndim=1)
         if m.shape[0] != self._batch:
             raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
         m3 = np.repeat(m, 3)
@@ -420,8 +435,15 @@ class SensorMonitor:
         self._over[m] = 0
 
     def update(self, y: ArrayLike) -> SensorMonitorResult:
-        """Check the three readings ``y`` (B, 3) of one sample; return validated values."""
-        ya = as_array(y, "y", ndim=2, last=3)
+        """Check the three readings ``y`` (B, 3) of one sample; return validated values.
+
+        ``y`` holds real numbers (m) for at least one run; a bool, complex, object or string
+        array is a :class:`DimensionError`. NaN, infinity and readings beyond
+        :attr:`max_reading` are a :class:`~triplex.errors.NonFiniteError`, not a sensor fault:
+        a converter's word always decodes to a finite reading, so a NaN here is a caller's
+        bug, and it would stay in the GLR windows for ``window`` samples. A refused update
+        changes nothing."""
+        ya = as_input(y, "y", ndim=2, last=3, limit=self._y_limit)
         if self._batch is None:
             self._allocate(ya.shape[0])
         elif ya.shape[0] != self._batch:
