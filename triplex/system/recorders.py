@@ -37,13 +37,38 @@ from triplex.system.config import SystemConfig
 from triplex.system.node import NodeReport
 from triplex.system.physics import PhysicsReport
 
-__all__ = ["Frame", "MetricsRecorder", "Recorder", "TraceRecorder", "fault_labels"]
+__all__ = [
+    "TRACE_SIGNALS",
+    "Frame",
+    "MetricsRecorder",
+    "Recorder",
+    "TraceRecorder",
+    "fault_labels",
+]
 
 
 class Frame:
-    """Everything the parts reported in one frame ``k`` (arrays over runs)."""
+    """Everything the parts reported in one frame ``k`` (arrays over runs).
 
-    __slots__ = ("channels", "commands", "k", "node", "omitted", "physics", "servo", "up")
+    ``readings`` (B, 3) (m), each sensor lane's reading after the sensor faults (before the
+    ADC), and ``pair_statistic`` (B, 3, 3) (each channel's monitor: the GLR statistic of pairs
+    (1,2), (2,3), (3,1) over its threshold, >= 1 alarms) are for the traces only: an engine
+    that can give them does, one that cannot (the channels in processes of their own) leaves
+    them ``None`` and the traces do without.
+    """
+
+    __slots__ = (
+        "channels",
+        "commands",
+        "k",
+        "node",
+        "omitted",
+        "pair_statistic",
+        "physics",
+        "readings",
+        "servo",
+        "up",
+    )
 
     def __init__(
         self,
@@ -55,6 +80,8 @@ class Frame:
         commands: FloatArray,
         up: BoolArray,
         omitted: BoolArray,
+        readings: FloatArray | None = None,
+        pair_statistic: FloatArray | None = None,
     ) -> None:
         self.k = k
         self.physics = physics
@@ -64,6 +91,8 @@ class Frame:
         self.commands = commands
         self.up = up
         self.omitted = omitted
+        self.readings = readings
+        self.pair_statistic = pair_statistic
 
 
 class Recorder(Protocol):
@@ -84,42 +113,108 @@ def fault_labels(faults: Sequence[Any]) -> list[str]:
     return out
 
 
+TRACE_SIGNALS: dict[str, tuple[tuple[int, ...], str, str]] = {
+    "f_t": ((), "f8", "transmitted force F_t (N)"),
+    "f_t_filtered": ((), "f8", "F_t after the 300 Hz measurement filter (N)"),
+    "delta": ((), "f8", "relative displacement Delta (m)"),
+    "u": ((), "f8", "actuator output force (N)"),
+    "commands": ((3,), "f8", "lane commands as the lanes decode the command words (N)"),
+    "sensors": ((3,), "f8", "sensor lane readings after the sensor faults, before the ADC (m)"),
+    "pair_statistic": (
+        (3, 3),
+        "f8",
+        "[channel, pair]: the monitor's GLR statistic of pairs (1,2), (2,3), (3,1) over its "
+        "threshold (>= 1 alarms)",
+    ),
+    "pair_alarm": ((3, 3), "i1", "[channel, pair]: the monitor's pair alarms, 0 while down"),
+    "sensor_isolated": (
+        (3, 3),
+        "i1",
+        "[channel, sensor]: sensors the monitor has isolated, 0 while the channel is down",
+    ),
+    "sensor_status": ((3,), "i1", "each channel's SensorStatus, -1 while the channel is down"),
+    "voter_status": ((), "i1", "the voting node's VoterStatus"),
+    "voter_flagged": ((3,), "i1", "channels the node flags (miscompare or missing words)"),
+    "voter_isolated": ((3,), "i1", "channels the node has isolated"),
+    "servo_status": ((), "i1", "the servovalve's ServoStatus"),
+    "lane_current": ((3,), "f8", "coil currents (mA), 0 in a shut-down lane"),
+    "lane_flow": ((3,), "f8", "monitored lane flows (mA-equivalent)"),
+    "lane_miscompare": ((3,), "i1", "lanes that miscompared at this sample"),
+    "lane_active": ((3,), "i1", "lanes not shut down"),
+    "failsafe": ((3,), "i1", "channels gone fail-passive (and up)"),
+    "up": ((3,), "i1", "channels up"),
+}
+"""Each trace of :class:`TraceRecorder`: its shape per sample, its dtype and what it is."""
+
+_FROM_ENGINE = {"sensors": "readings", "pair_statistic": "pair_statistic"}
+"""Traces from the :class:`Frame`'s optional fields: kept only when the engine gives them."""
+
+
 class TraceRecorder:
-    """Time traces ``(R, T)``: ``f_t``, ``f_t_filtered``, ``delta``, ``u`` and ``commands``
-    ``(R, T, 3)`` (the lane commands in N, as the lanes decode the command words), for the runs
-    ``runs`` of the batch (all ``batch`` runs by default): a 10,000-run batch keeps the traces
-    of the few runs that ask for them, not 10,000 of them."""
+    """Time traces ``(R, T, ...)`` of the signals :data:`TRACE_SIGNALS` names (forces, the
+    displacement, the lane commands, the sensor readings, the monitors' GLR statistics and
+    alarms, every plane's statuses, flags and isolations, the lane currents and flows), for the
+    runs ``runs`` of the batch (all ``batch`` runs by default): a 10,000-run batch keeps the
+    traces of the few runs that ask for them, not 10,000 of them.
+
+    The recorder only reads the frame (the metrics are :class:`MetricsRecorder`'s, the same
+    with or without traces) and exists only when traces are asked for: a run without traces
+    pays nothing for it. ``sensors`` and ``pair_statistic`` are there when the engine gives
+    :attr:`Frame.readings` / :attr:`Frame.pair_statistic` (NaN in a frame that had none).
+    """
 
     def __init__(self, batch: int, n_steps: int, runs: Sequence[int] | None = None) -> None:
         self.runs = np.arange(batch) if runs is None else np.asarray(runs, dtype=np.int64)
-        r = self.runs.shape[0]
         self._all = runs is None
-        self.f_t = np.empty((r, n_steps))
-        self.f_t_filtered = np.empty((r, n_steps))
-        self.delta = np.empty((r, n_steps))
-        self.u = np.empty((r, n_steps))
-        self.commands = np.empty((r, n_steps, 3))
+        self._n_steps = n_steps
+        self._data = {name: self._new(name) for name in TRACE_SIGNALS if name not in _FROM_ENGINE}
+
+    def _new(self, name: str) -> np.ndarray:
+        shape, dtype, _ = TRACE_SIGNALS[name]
+        full = (self.runs.shape[0], self._n_steps, *shape)
+        return np.full(full, np.nan) if dtype == "f8" else np.zeros(full, dtype=np.int8)
 
     def record(self, frame: Frame) -> None:
         k = frame.k
         sel = slice(None) if self._all else self.runs
-        self.f_t[:, k] = frame.physics.f_t[sel]
-        self.f_t_filtered[:, k] = frame.physics.f_meas[sel]
-        self.delta[:, k] = frame.physics.delta[sel]
-        self.u[:, k] = frame.servo.y[sel]
-        self.commands[:, k] = frame.commands[sel]
+        ph, ch, nd, sv = frame.physics, frame.channels, frame.node, frame.servo
+        up = np.asarray(frame.up)[sel]
+        values = {
+            "f_t": ph.f_t,
+            "f_t_filtered": ph.f_meas,
+            "delta": ph.delta,
+            "u": sv.y,
+            "commands": frame.commands,
+            "voter_status": nd.status,
+            "voter_flagged": nd.flagged,
+            "voter_isolated": nd.isolated,
+            "servo_status": sv.status,
+            "lane_current": sv.current,
+            "lane_flow": sv.flow,
+            "lane_miscompare": sv.miscompare,
+            "lane_active": sv.active,
+            "up": frame.up,
+        }
+        d = self._data
+        for name in _FROM_ENGINE:
+            v = getattr(frame, _FROM_ENGINE[name])
+            if v is not None:
+                values[name] = v
+                if name not in d:
+                    d[name] = self._new(name)
+        for name, v in values.items():
+            d[name][:, k] = np.asarray(v)[sel]
+        # A channel that is down reports nothing: what its report holds then depends on the
+        # engine (a stacked monitor runs on, a killed process sends zeros); the metrics ignore
+        # it too (the recorder's kernel).
+        d["sensor_status"][:, k] = np.where(up, np.asarray(ch.sensor_status)[sel], -1)
+        d["pair_alarm"][:, k] = np.asarray(ch.pair_alarm)[sel] & up[:, :, None]
+        d["sensor_isolated"][:, k] = np.asarray(ch.sensor_isolated)[sel] & up[:, :, None]
+        d["failsafe"][:, k] = np.asarray(ch.failsafe)[sel] & up
 
     def traces(self, t: FloatArray, f_d: FloatArray) -> dict[str, FloatArray]:
         """The traces with the time axis ``t`` and the disturbance force ``f_d``."""
-        return {
-            "t": t,
-            "f_t": self.f_t,
-            "f_t_filtered": self.f_t_filtered,
-            "delta": self.delta,
-            "f_d": f_d,
-            "u": self.u,
-            "commands": self.commands,
-        }
+        return {"t": t, "f_d": f_d, **self._data}
 
 
 class MetricsRecorder:
