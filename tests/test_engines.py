@@ -38,9 +38,14 @@ def _same(a: SimulationResult, b: SimulationResult) -> None:
     assert a.metrics.keys() == b.metrics.keys()
     for k, v in a.metrics.items():
         assert np.array_equal(v, b.metrics[k], equal_nan=True), k
-    assert a.traces.keys() == b.traces.keys()
-    for k, v in a.traces.items():
-        assert np.array_equal(v, b.traces[k]), k
+    # Only the batched engine has the sensor readings and the monitors' statistics: the
+    # channels in processes send their words alone (triplex.system.engines.ChannelBank).
+    only_batched = {"sensors", "pair_statistic"}
+    assert a.traces.keys() - b.traces.keys() <= only_batched
+    assert b.traces.keys() - a.traces.keys() <= only_batched
+    assert a.traces.keys() - only_batched == b.traces.keys() - only_batched
+    for k in a.traces.keys() & b.traces.keys():
+        assert np.array_equal(a.traces[k], b.traces[k]), k
 
 
 def _one_per_run(specs: list[tuple[str, int, str, float, dict[str, float]]]) -> list[Fault]:

@@ -98,3 +98,24 @@ def test_traces_are_kept_only_for_the_runs_that_ask_for_them() -> None:
 def test_bad_trace_runs_are_refused(traces: object, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         simulate(reference_system(), [], duration=0.02, seeds=[1, 2, 3, 4], traces=traces)  # type: ignore[arg-type]
+
+
+def test_traces_hold_the_sensor_readings_and_the_monitor_statistics_behind_an_isolation() -> None:
+    """What an engineer replays a run for: sensor 2's reading jumps by its 1 mm bias at the
+    onset sample (before: the three readings agree to the noise), and channel 1's monitor's
+    statistics of the two pairs with sensor 2 cross their threshold (>= 1) at that sample,
+    when sensor 2 is isolated; the pair without it never does."""
+    system = reference_system()
+    dt = 1.0 / system.loop.controller.rate_hz
+    onset = 40
+    fault = Fault("sensor", 2, "bias", at=onset * dt, size=1e-3)
+    res = simulate(system, [fault], duration=0.05, seeds=[7], traces=True)
+    s, stat = res.traces["sensors"][0], res.traces["pair_statistic"][0]
+    assert s.shape == (100, 3) and stat.shape == (100, 3, 3)
+    jump = s[:, 1] - 0.5 * (s[:, 0] + s[:, 2])
+    assert np.all(np.abs(jump[:onset]) < 1e-4)
+    assert np.all(np.abs(jump[onset:] - 1e-3) < 1e-4)
+    first = int(np.argmax(stat[:, 0, 0] >= 1.0))
+    assert first == onset and bool(np.all(stat[:onset, 0] < 1.0))
+    assert float(res.metrics["sensor.2.isolated_at"][0]) == onset * dt
+    assert bool(np.all(stat[:, 0, 2] < 1.0))  # pair (3, 1): both healthy

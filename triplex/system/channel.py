@@ -245,9 +245,17 @@ class Channel:
             )
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
+        self.readings = lanes  # (B, n): kept for the traces (TraceRecorder), never read here
         own = self._adc.encode(lanes)  # (B, n)
         words = np.repeat(own[:, :, None], 3, axis=2)
         return self._injector.asymmetric(tk, words, bits=self._adc.bits, channels=self.ids)
+
+    def pair_statistic(self) -> FloatArray:
+        """``(B, n, 3)``: each channel's monitor's GLR statistic of pairs (1,2), (2,3), (3,1)
+        over its threshold in the frame just processed (for the traces: computed on request, so
+        a run without traces does not pay for it)."""
+        b, n = self.batch, self.n
+        return np.repeat(self._statistic, self._rep, axis=0).reshape(b, n, 3)
 
     # -- phase 2 ----------------------------------------------------------------------------
     def process(
@@ -267,6 +275,7 @@ class Channel:
         else:
             mon = self._monitor.update(self._adc.decode(received.reshape(b * n, 3)))
             rep = 1
+        self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
         selected = np.repeat(mon.selected, rep)
         pa = np.repeat(mon.pair_alarm, rep, axis=0)
         iso_s = np.repeat(mon.isolated, rep, axis=0)

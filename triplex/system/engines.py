@@ -34,12 +34,12 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from faults import FaultInjector
-from triplex._arrays import BoolArray, IntArray
+from triplex._arrays import BoolArray, FloatArray, IntArray
 from triplex.system.channel import Channel, ChannelReport
 from triplex.system.config import SystemConfig
 from triplex.system.node import VotingNode
 from triplex.system.physics import Physics, PhysicsReport
-from triplex.system.recorders import Frame, Recorder
+from triplex.system.recorders import Frame, MetricsRecorder, Recorder
 from triplex.system.words import OMITTED, check_words
 
 if TYPE_CHECKING:
@@ -75,6 +75,14 @@ class ChannelBank(Protocol):
 
     def omitted(self) -> BoolArray:
         """Channels ``(B, 3)`` with an omitted word in the frame just run."""
+
+    def readings(self) -> FloatArray | None:
+        """Each sensor lane's reading ``(B, 3)`` (m) before its ADC, for the traces; ``None``
+        where the channels run elsewhere (only their words cross)."""
+
+    def pair_statistic(self) -> FloatArray | None:
+        """Each channel's monitor's pair statistics ``(B, 3, 3)`` over their threshold, for
+        the traces; ``None`` where the channels run elsewhere."""
 
     def close(self) -> tuple[ChannelProcess, ...]:
         """Stop the channels; what became of their processes (empty for one process)."""
@@ -130,6 +138,12 @@ class BatchedChannels:
     def omitted(self) -> BoolArray:
         return self._omit
 
+    def readings(self) -> FloatArray:
+        return np.asarray(self.channel.readings)
+
+    def pair_statistic(self) -> FloatArray:
+        return self.channel.pair_statistic()
+
     def close(self) -> tuple[ChannelProcess, ...]:
         return ()
 
@@ -149,6 +163,8 @@ def step_frame(
     command_words, missing = bank.command(k, node_out.frame)
     omitted = bank.omitted()
     servo = physics.actuate(k, command_words, missing)
+    # The signals only traces use, given only when a recorder other than the metrics is there.
+    traced = any(not isinstance(r, MetricsRecorder) for r in recorders)
     frame = Frame(
         k=k,
         physics=ph,
@@ -158,6 +174,8 @@ def step_frame(
         commands=physics.decode_commands(command_words),
         up=bank.up(),
         omitted=omitted,
+        readings=bank.readings() if traced else None,
+        pair_statistic=bank.pair_statistic() if traced else None,
     )
     for r in recorders:
         r.record(frame)

@@ -565,6 +565,14 @@ class ProcessChannels:
     def omitted(self) -> BoolArray:
         return self._omit
 
+    def readings(self) -> None:
+        """Not here: only the channels' words cross to this process."""
+        return None
+
+    def pair_statistic(self) -> None:
+        """Not here: the channel reports carry no statistics."""
+        return None
+
     def _terminate(self) -> None:
         for ch in self._children:
             ch.stop_sending()
