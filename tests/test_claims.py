@@ -352,3 +352,10 @@ def test_every_draw_and_every_shrink_candidate_is_a_valid_example(name: str) -> 
         for cand in candidates(claim, ex):
             if claim.valid(cand.faults):
                 check_faults([f.fault() for f in cand.faults], system)
+
+
+def test_an_unknown_claim_is_a_config_error_naming_the_claims() -> None:
+    from triplex.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"claim: expected one of fault-free, .*got 'nope'"):
+        get_claim("nope")

@@ -35,6 +35,7 @@ from faults import PLANES
 from triplex.actuators.servovalve import ServoStatus
 from triplex.claims.draw import draw_fault, draw_gap, draw_onset
 from triplex.claims.space import DURATION, DisturbanceCase, Example, FaultCase, declared_delay
+from triplex.errors import ConfigError
 from triplex.processors.voting import VoterStatus
 from triplex.sensors.monitor import SensorStatus
 from triplex.system.recorders import fault_labels
@@ -451,11 +452,14 @@ CLAIMS: tuple[Claim, ...] = (
 
 
 def claim_names() -> tuple[str, ...]:
+    """The names of every claim in :data:`CLAIMS`, in their order."""
     return tuple(c.name for c in CLAIMS)
 
 
 def get_claim(name: str) -> Claim:
+    """The claim named ``name``; a :class:`~triplex.errors.ConfigError` naming the claims if
+    there is none."""
     for c in CLAIMS:
         if c.name == name:
             return c
-    raise KeyError(name)
+    raise ConfigError(f"claim: expected one of {', '.join(claim_names())}, got {name!r}")

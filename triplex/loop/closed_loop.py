@@ -61,6 +61,7 @@ __all__ = [
     "LoopResult",
     "Manoeuvre",
     "closed_loop_poles",
+    "identification_config",
     "isolation_response",
     "measurement_filter_response",
     "open_loop_response",

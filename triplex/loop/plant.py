@@ -49,6 +49,7 @@ __all__ = [
 ]
 
 N_STATES = 7
+"""Length of the plant's state vector (:class:`TwoMassPlant`'s state, the rows of its ``A``)."""
 RELATIVE_STATES = (0, 1, 4)
 """Indices of ``[Delta, Delta', U]``: the part of the state the isolation loop acts on."""
 

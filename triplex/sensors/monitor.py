@@ -82,7 +82,7 @@ __all__ = [
 OMEGA_B = 135.72  # rad/s, blade passage frequency (21.6 Hz)
 
 PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (1, 2), (2, 0))
-"""The sensor pairs (1,2), (2,3), (3,1), 0-based; pair p is y[PAIRS[p][0]] - y[PAIRS[p][1]]."""
+"""The sensor pairs (1,2), (2,3), (3,1), 0-based; pair p is ``y[PAIRS[p][0]] - y[PAIRS[p][1]]``."""
 
 ADC_RAIL = 5e-3 - 1.5 * (10e-3 / 4096)
 """Default ``range_limit`` (m): half an LSB inside the positive rail of the 12-bit ADC over
