@@ -282,3 +282,196 @@ def test_a_system_file_overrides_the_reference_system_checked_the_same_way(
     f.write_text(GOOD.replace("duration: 1.0", "system: nothere.yaml\nduration: 1.0"))
     assert main(["validate", str(f)]) == 2
     assert ":2: system: expected paper or the path of a system YAML" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# physical ranges: each bound at, just inside and just beyond it
+
+
+def _fault_text(plane: str, kind: str, param: str, value: float) -> str:
+    extra = {"intermittent": {"size": 1e-4, "period": 0.1}}.get(kind, {})
+    params = {**extra, param: value}
+    body = ", ".join(f"{k}: {v!r}" for k, v in params.items())
+    return (
+        "name: b\nduration: 1.0\nfaults:\n"
+        f"  - {{plane: {plane}, channel: 1, kind: {kind}, at: 0.5, {body}}}\n"
+    )
+
+
+def _bounds() -> list[tuple[str, str, str, float, str, bool]]:
+    """(plane, kind, param, bound, side, the bound itself accepted) of every physical range."""
+    from triplex.campaign.schema import PHYSICAL
+
+    out = []
+    for (plane, kind, param), (lo, hi, open_lo, _) in PHYSICAL.items():
+        out.append((plane, kind, param, lo, "lo", not open_lo))
+        if np.isfinite(hi):
+            out.append((plane, kind, param, hi, "hi", True))
+    return out
+
+
+@pytest.mark.parametrize(("plane", "kind", "param", "bound", "side", "closed"), _bounds())
+def test_each_fault_parameter_s_physical_bound_at_inside_and_beyond(
+    plane: str, kind: str, param: str, bound: float, side: str, closed: bool
+) -> None:
+    from triplex.campaign.plan import plan_from_text
+    from triplex.errors import ScenarioError
+
+    integer = KINDS[plane][kind][param].integer
+    inward = 1.0 if side == "lo" else -1.0
+    step = (lambda v, d: v + d) if integer else (lambda v, d: float(np.nextafter(v, v + d)))
+    inside, beyond = step(bound, inward), step(bound, -inward)
+    plan_from_text(_fault_text(plane, kind, param, inside), "c.yaml")
+    refused = [beyond] if closed else [beyond, bound]
+    if closed:
+        plan_from_text(_fault_text(plane, kind, param, bound), "c.yaml")
+    for v in refused:
+        with pytest.raises(ScenarioError) as info:
+            plan_from_text(_fault_text(plane, kind, param, v), "c.yaml")
+        msg = str(info.value)
+        assert "\n" not in msg
+        # pydantic shows a whole-valued bound without its ".0"; an open lower end of 0 also
+        # keeps faults.KINDS' closed one (>= 0), which a negative value meets first
+        shown = int(bound) if float(bound).is_integer() else bound
+        what = "less than or equal to" if side == "hi" else "greater than or equal to"
+        if side == "lo" and not closed and v == bound:
+            what = "greater than"
+        assert msg.startswith(f"c.yaml:4: faults.0.{param}: expected {what} {shown}, got "), msg
+
+
+def test_the_named_examples_are_refused() -> None:
+    """A 50 m sensor bias, a 1000 g manoeuvre, a noise of std 0, a sample rate of 1e9 Hz."""
+    from triplex.campaign.plan import plan_from_text
+    from triplex.errors import ScenarioError
+
+    base = GOOD.replace("duration: 1.0", "duration: 1.0\nsample_rate: 1.0e9")
+    cases = [
+        (GOOD.replace("size: 5.0e-5}", "size: 50.0}"), ":4: faults.0.size: expected less than"),
+        (
+            GOOD.replace("faults:\n", "disturbance:\n  - {kind: manoeuvre, g: 1000.0}\nfaults:\n"),
+            ":4: disturbance.0.g: expected less than or equal to 3.5, got 1000.0",
+        ),
+        (
+            GOOD.replace("kind: bias, at: 0.5, size: 5.0e-5", "kind: noise, at: 0.5, std: 0.0"),
+            ":4: faults.0.std: expected greater than 0, got 0.0",
+        ),
+        (base, ":3: sample_rate: expected less than or equal to 20000, got 1000000000.0"),
+    ]
+    for text, want in cases:
+        with pytest.raises(ScenarioError) as info:
+            plan_from_text(text, "c.yaml")
+        assert want in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("field", "bound", "line"),
+    [
+        ("amplitude", "hi", "  - {kind: harmonic, omega: 135.72, amplitude: VALUE}"),
+        ("g", "hi", "  - {kind: manoeuvre, g: VALUE}"),
+        ("g", "lo", "  - {kind: manoeuvre, g: VALUE}"),
+    ],
+)
+def test_the_disturbance_s_physical_bounds(field: str, bound: str, line: str) -> None:
+    from triplex.campaign.plan import plan_from_text
+    from triplex.campaign.schema import HARMONIC_MAX, LIMIT_LOAD_FACTOR
+    from triplex.errors import ScenarioError
+
+    top = HARMONIC_MAX if field == "amplitude" else LIMIT_LOAD_FACTOR
+    edge = top if bound == "hi" else -top
+    out = np.inf if bound == "hi" else -np.inf
+
+    def text(v: float) -> str:
+        return f"name: d\ndisturbance:\n{line.replace('VALUE', repr(v))}\n"
+
+    plan_from_text(text(edge), "d.yaml")
+    plan_from_text(text(float(np.nextafter(edge, 0.0))), "d.yaml")
+    beyond = float(np.nextafter(edge, out))
+    with pytest.raises(ScenarioError) as info:
+        plan_from_text(text(beyond), "d.yaml")
+    what = "less than or equal to" if bound == "hi" else "greater than or equal to"
+    assert str(info.value) == (
+        f"d.yaml:3: disturbance.0.{field}: expected {what} {edge}, got {beyond!r}"
+    )
+    assert 2000.0 <= HARMONIC_MAX < 2763.0  # the claims search draws up to 2000 N
+
+
+def test_the_sample_rate_bound() -> None:
+    from triplex.campaign.plan import plan_from_text
+    from triplex.errors import ConfigError, ScenarioError
+    from triplex.loop.config import MAX_RATE_HZ, ControllerConfig
+
+    def text(v: float) -> str:
+        return f"name: r\nduration: 0.01\nsample_rate: {v!r}\n"
+
+    assert plan_from_text(text(MAX_RATE_HZ), "r.yaml").steps(0) == 200
+    plan_from_text(text(float(np.nextafter(MAX_RATE_HZ, 0.0))), "r.yaml")
+    beyond = float(np.nextafter(MAX_RATE_HZ, np.inf))
+    with pytest.raises(ScenarioError) as info:
+        plan_from_text(text(beyond), "r.yaml")
+    assert str(info.value) == (
+        f"r.yaml:3: sample_rate: expected less than or equal to 20000, got {beyond!r}"
+    )
+    # a system file's controller rate: the same bound, in the configuration
+    assert ControllerConfig(rate_hz=MAX_RATE_HZ).rate_hz == MAX_RATE_HZ
+    with pytest.raises(ConfigError, match=r"^controller\.rate_hz: expected at most 20000 Hz"):
+        ControllerConfig(rate_hz=beyond)
+
+
+def test_each_physical_bound_says_where_it_comes_from() -> None:
+    from triplex.campaign.schema import PHYSICAL
+
+    for (plane, kind, param), (*_, why) in PHYSICAL.items():
+        desc = FAULT_MODELS[(plane, kind)].model_fields[param].description
+        assert desc is not None and why in desc
+
+
+# ---------------------------------------------------------------------------------------------
+# the summary block
+
+
+def test_the_summary_block_sets_the_plan_s_options_and_not_its_hash(tmp_path: Path) -> None:
+    from triplex.campaign.options import SummaryOptions
+    from triplex.campaign.plan import plan_from_text
+
+    plain = plan_from_text(GOOD, "g.yaml")
+    assert plain.summary == SummaryOptions()
+    block = "summary: {confidence: 0.99, sided: lower, detect_target: 0.8, max_delay: 0.05}\n"
+    plan = plan_from_text(GOOD + block, "g.yaml")
+    assert plan.summary == SummaryOptions(0.99, "lower", 0.8, 0.05)
+    assert plan.campaign_hash == plain.campaign_hash  # how figures are stated, not what ran
+    assert plan_from_text(GOOD + "summary: {}\n", "g.yaml").summary == SummaryOptions()
+
+
+@pytest.mark.parametrize(
+    ("block", "want"),
+    [
+        ("{confidence: 0.0}", "summary.confidence: expected greater than 0, got 0.0"),
+        ("{confidence: 1.0}", "summary.confidence: expected less than 1, got 1.0"),
+        ("{detect_target: 0.0}", "summary.detect_target: expected greater than 0, got 0.0"),
+        ("{detect_target: 1.0}", "summary.detect_target: expected less than 1, got 1.0"),
+        ("{max_delay: 0.0}", "summary.max_delay: expected greater than 0, got 0.0"),
+        ("{sided: both}", "summary.sided: expected 'two-sided', 'lower' or 'upper', got 'both'"),
+        ("{level: 0.9}", "summary.level: unknown key 'level'; known keys: confidence, sided"),
+    ],
+)
+def test_a_bad_summary_block_is_one_line(block: str, want: str) -> None:
+    from triplex.campaign.plan import plan_from_text
+    from triplex.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        plan_from_text(GOOD + f"summary: {block}\n", "g.yaml")
+    assert str(info.value).startswith(f"g.yaml:12: {want}"), str(info.value)
+
+
+@pytest.mark.parametrize("field", ["confidence", "detect_target"])
+def test_the_summary_s_open_unit_ranges_take_their_inner_neighbours(field: str) -> None:
+    from triplex.campaign.plan import plan_from_text
+
+    for v in (float(np.nextafter(0.0, 1.0)), float(np.nextafter(1.0, 0.0))):
+        plan = plan_from_text(GOOD + f"summary: {{{field}: {v!r}}}\n", "g.yaml")
+        assert getattr(plan.summary, field) == v
+    tiny = float(np.nextafter(0.0, 1.0))
+    assert (
+        plan_from_text(GOOD + f"summary: {{max_delay: {tiny!r}}}\n", "g.yaml").summary.max_delay
+        == tiny
+    )

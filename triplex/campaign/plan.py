@@ -2,10 +2,15 @@
 
 :func:`load_plan` reads a campaign YAML (safe loader, :mod:`triplex._yaml`), validates it
 against :mod:`triplex.campaign.schema`, resolves its system (``paper`` or a system YAML, checked
-the same way), expands the sweep's grid into cases (the Cartesian product, in the order the
-grid's keys are given, the last one fastest) and checks every case as if it were a campaign of
-its own: every error is one :class:`~triplex.errors.ScenarioError`
-``"FILE:LINE: field.path: what was expected"``.
+the same way), refuses a campaign past the caps (:data:`MAX_CASES`, :data:`MAX_RUN_STEPS`, a run
+that alone needs more memory than a worker may use) before building anything, and expands the
+sweep's grid into cases (the Cartesian product, in the order the grid's keys are given, the last
+one fastest). Every case is checked as if it were a campaign of its own, in time linear in the
+cases: a case is made of units (its duration, each fault with the duration, the disturbance),
+each unit is checked once per combination of the grid values it reads, and the cases are a
+:class:`CaseTable` built from the units' results when read. Every error is one
+:class:`~triplex.errors.ScenarioError` ``"FILE:LINE: field.path: what was expected"``, for the
+first invalid case, worded as checking every case in turn would word it.
 
 Seeds: run ``r`` of case ``c`` draws its noise from ``SeedSequence(entropy, spawn_key=(c, r))``
 (:func:`run_seed`), whatever the batch, the order, the worker or a resumption; its random sweep
@@ -16,14 +21,13 @@ field in the order the file gives them (:func:`run_inputs`).
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +42,14 @@ from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.system.config import SystemConfig, reference_system
 from triplex.system.simulation import check_faults
 
+from .estimate import (
+    MEMORY_LIMIT,
+    RUN_STEPS_PER_S,
+    batch_bytes,
+    duration_text,
+    size_text,
+)
+from .options import SummaryOptions
 from .schema import (
     FAULT_MODELS,
     SYSTEM_SECTIONS,
@@ -49,16 +61,38 @@ from .schema import (
 )
 
 __all__ = [
+    "MAX_CASES",
+    "MAX_RUN_STEPS",
     "Case",
+    "CaseTable",
     "Plan",
     "RandomField",
     "load_plan",
     "plan_from_text",
     "run_inputs",
     "run_seed",
+    "sweep_where",
 ]
 
 _SWEEP_CHILD = 2  # the run's SeedSequence child index that draws its random sweep values
+
+MAX_CASES = 1_000_000
+"""The most cases a campaign may have (the product of its grid's lengths).
+
+Why: a million cases are planned in about 3 s (``python /tmp/h2a/time_plan.py`` on a grid of six
+paths x 10 values: 3.2 s and 340 MB of peak resident memory, on the shared 2-core development
+machine at a load of 8; 10^5 cases 0.22 s) and their runs, one seed of 1 s each, take about 10
+core-hours (:mod:`triplex.campaign.estimate`). Past that, what comes out per case (a summary
+row, a report entry, a label in ``plan.json``) is no longer something to read: split the grid
+over several campaigns. Refused before any case is built."""
+
+MAX_RUN_STEPS = 10**11
+"""The most run-steps (controller periods, all runs) a campaign may have.
+
+Why: 10^11 run-steps are about 20 core-days at the measured 58,000 run-steps/s per core
+(:data:`triplex.campaign.estimate.RUN_STEPS_PER_S`): a day on a cluster of 20 cores. The
+shipped scenarios need at most a few 10^7. Refused before any case is built, with the
+estimate."""
 
 
 @dataclass(frozen=True)
@@ -89,9 +123,13 @@ class RandomField:
         return min(self.args), max(self.args)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Case:
-    """One case of the grid: its values and what it simulates (plain data: it pickles)."""
+    """One case of the grid: its values and what it simulates (plain data: it pickles).
+
+    Slotted: a campaign of a million cases holds a million of them. The cases of a grid share
+    their fault mappings and disturbance (one per distinct value, :func:`_expand_cases`):
+    read them, never change them."""
 
     index: int
     values: tuple[tuple[str, Any], ...]
@@ -130,12 +168,18 @@ class Plan:
     entropy: int
     seeds: int
     system: SystemConfig
-    cases: tuple[Case, ...]
+    cases: Sequence[Case]
+    """The grid's cases in order (a :class:`CaseTable`: indexed, iterated, ``len``)."""
     random: tuple[RandomField, ...]
     expect: Expect
     grid_paths: tuple[str, ...]
     groups: tuple[tuple[int, ...], ...] = ()
     """The cases of each group, in order (:func:`run_inputs` batches a group's runs)."""
+    summary: SummaryOptions = dataclasses.field(default_factory=SummaryOptions)
+    """How the summary states its figures (the campaign file's ``summary:`` block)."""
+    sweep_line: int = 0
+    """The line of the file's ``sweep:`` (of its first line without one; 0: unknown), where
+    a refusal of the whole campaign (too many cases, too much memory) points."""
 
     @property
     def runs(self) -> int:
@@ -157,7 +201,14 @@ class Plan:
 
     def steps(self, case: int) -> int:
         """Controller steps per run of ``case``."""
-        return round(self.cases[case].duration * self.system.loop.controller.rate_hz)
+        cases = self.cases
+        duration = cases.duration(case) if isinstance(cases, CaseTable) else cases[case].duration
+        return round(duration * self.system.loop.controller.rate_hz)
+
+
+def sweep_where(plan: Plan) -> str:
+    """``FILE:LINE`` of the campaign's ``sweep:`` (``FILE`` alone if the line is unknown)."""
+    return f"{plan.source}:{plan.sweep_line}" if plan.sweep_line else plan.source
 
 
 def run_seed(entropy: int, case: int, run: int) -> np.random.SeedSequence:
@@ -475,16 +526,6 @@ def _parse_sweep_path(key: str) -> list[Any]:
     return out
 
 
-def _set(data: dict[str, Any], path: Sequence[Any], value: Any) -> None:
-    node: Any = data
-    for p in path[:-1]:
-        node = node.setdefault(p, []) if p == "faults" and node is data else node[p]
-    if isinstance(node, list) and path[-1] == len(node):
-        node.append(value)  # faults.N with N the number of faults: a fault the grid adds
-    else:
-        node[path[-1]] = value
-
-
 def _exists(data: Any, path: Sequence[Any]) -> bool:
     if len(path) == 2 and path[0] == "faults":  # a whole fault: one of them, or one more
         return isinstance(path[1], int) and 0 <= path[1] <= len(data.get("faults", []))
@@ -636,29 +677,162 @@ def _grid_paths(base: Campaign, data: dict[str, Any], lines: Lines, source: str)
     return out
 
 
-def _expand_cases(
-    base: Campaign,
-    data: dict[str, Any],
-    lines: Lines,
-    source: str,
-    system: SystemConfig,
-    grid_paths: list[list[Any]],
-) -> list[Case]:
-    """The grid's Cartesian product, each case checked as a campaign of its own (an error in a
-    swept value points at the value in the grid)."""
-    grid = base.sweep.grid
-    keys = list(grid)
-    cases: list[Case] = []
-    for index, combo in enumerate(itertools.product(*(range(len(grid[k])) for k in keys))):
-        case_data = copy.deepcopy(data)
-        values = []
-        for key, p, j in zip(keys, grid_paths, combo, strict=True):
-            value = grid[key][j]
-            _set(case_data, p, value)
-            values.append((key, value))
-        case_data["sweep"] = {}
+class _Bad(Exception):
+    """A swept value (or combination) that makes its case invalid (the message comes from
+    checking that case in full: :meth:`_Expander.check_one`)."""
+
+
+@dataclass(frozen=True)
+class _Unit:
+    """A part of a case that the grid keys ``keys`` (indices, in the grid's order) decide:
+    ``("duration",)``, ``("fault", N)`` (its entry and the duration) or ``("disturbance",)``.
+    A case is valid exactly when every unit is valid at the case's values of its keys."""
+
+    what: tuple[Any, ...]
+    keys: tuple[int, ...]
+
+
+def _units(data: dict[str, Any], grid_paths: list[list[Any]]) -> list[_Unit]:
+    dur = tuple(k for k, p in enumerate(grid_paths) if p[0] == "duration")
+    n_faults = len(data.get("faults", []))
+    if any(p[0] == "faults" and p[1] == n_faults for p in grid_paths):
+        n_faults += 1  # the grid adds a fault (faults.N, N the number of faults)
+    units = [_Unit(("duration",), dur)]
+    for i in range(n_faults):
+        mine = [k for k, p in enumerate(grid_paths) if p[0] == "faults" and p[1] == i]
+        units.append(_Unit(("fault", i), tuple(sorted({*mine, *dur}))))
+    dist = tuple(k for k, p in enumerate(grid_paths) if p[0] == "disturbance")
+    units.append(_Unit(("disturbance",), dist))
+    return units
+
+
+def _put(node: Any, path: Sequence[Any], value: Any) -> Any:
+    """``node`` (an entry, or a list of entries) with ``path`` set to ``value``; a grid's own
+    values are never changed (a field set on a whole swept entry sets it on a copy)."""
+    if not path:
+        return value
+    if isinstance(node, list):
+        out = list(node)
+        if path[0] == len(out):
+            out.append(None)
+        out[path[0]] = _put(out[path[0]], path[1:], value)
+        return out
+    if isinstance(node, dict):
+        return {**node, path[0]: _put(node.get(path[0]), path[1:], value)}
+    return node  # a field of something that is not a mapping: the entry stays as invalid
+
+
+def _case_data(data: dict[str, Any], sets: Sequence[tuple[list[Any], Any]]) -> dict[str, Any]:
+    """The data of one case: the file's, with each ``(path, value)`` of the grid set in order."""
+    out = dict(data)
+    out["sweep"] = {}
+    for p, value in sets:
+        if p[0] == "duration":
+            out["duration"] = value
+        else:
+            out[p[0]] = _put(out.get(p[0], []), p[1:], value)
+    return out
+
+
+class _Expander:
+    """The grid of one campaign, expanded unit by unit (:class:`_Unit`): each unit is checked
+    once per combination of the values of its own keys (a size sweep of one fault: once per
+    size, not once per case), then the cases are put together from the units' results."""
+
+    def __init__(
+        self,
+        base: Campaign,
+        data: dict[str, Any],
+        lines: Lines,
+        source: str,
+        system: SystemConfig,
+        grid_paths: list[list[Any]],
+    ) -> None:
+        self.base, self.data, self.lines, self.source = base, data, lines, source
+        self.system, self.paths = system, grid_paths
+        self.grid = base.sweep.grid
+        self.keys = list(self.grid)
+        self.sizes = [len(self.grid[k]) for k in self.keys]
+        self.strides = [math.prod(self.sizes[k + 1 :]) for k in range(len(self.keys))]
+        self.head = {"name": data["name"], "disturbance": [], "faults": []}
+        self.rate = system.loop.controller.rate_hz
+
+    def _value(self, k: int, j: int) -> Any:
+        return self.grid[self.keys[k]][j]
+
+    def _duration(self, sets: Sequence[tuple[list[Any], Any]]) -> dict[str, Any]:
+        raw = {"duration": self.data["duration"]} if "duration" in self.data else {}
+        for p, v in sets:
+            if p[0] == "duration":
+                raw = {"duration": v}
+        return raw
+
+    def _check(self, unit: _Unit, sets: list[tuple[list[Any], Any]]) -> Any:
+        """The result of one unit at one combination of its keys' values (raises :class:`_Bad`)."""
+        try:
+            if unit.what[0] == "duration":
+                camp = Campaign.model_validate({**self.head, **self._duration(sets)})
+                if round(camp.duration * self.rate) < 2:
+                    raise _Bad
+                return camp.duration
+            if unit.what[0] == "fault":
+                i = unit.what[1]
+                entries = _case_data(self.data, sets).get("faults", [])
+                camp = Campaign.model_validate(
+                    {**self.head, **self._duration(sets), "faults": [entries[i]]}
+                )
+                kw = {
+                    k: v
+                    for k, v in camp.faults[0].model_dump().items()
+                    if not (k == "until" and v is None)
+                }
+                if kw["at"] >= camp.duration:
+                    raise _Bad
+                check_faults([_fault(kw)], self.system)
+                return kw
+            d = {k: v for k, v in _case_data(self.data, sets).items() if k == "disturbance"}
+            camp = Campaign.model_validate({**self.head, **d} if d else {"name": self.data["name"]})
+            if sum(isinstance(x, ManoeuvreSpec) for x in camp.disturbance) > 1:
+                raise _Bad
+            for x in camp.disturbance:
+                if isinstance(x, HarmonicSpec) and (x.omega is None) == (x.frequency is None):
+                    raise _Bad
+            return _disturbance(camp.disturbance)
+        except (ValidationError, FaultError, ScenarioError, ConfigError):
+            raise _Bad from None
+
+    def tables(self) -> tuple[list[list[Any]], int | None]:
+        """Each unit's results over the combinations of its keys (mixed radix, the last key
+        fastest), and the index of the first invalid case (None: every case is valid)."""
+        out: list[list[Any]] = []
+        first: int | None = None
+        for unit in _units(self.data, self.paths):
+            results: list[Any] = []
+            for sub in itertools.product(*(range(self.sizes[k]) for k in unit.keys)):
+                sets = [
+                    (self.paths[k], self._value(k, j)) for k, j in zip(unit.keys, sub, strict=True)
+                ]
+                try:
+                    results.append(self._check(unit, sets))
+                except _Bad:
+                    results.append(_BAD)
+                    at = sum(j * self.strides[k] for k, j in zip(unit.keys, sub, strict=True))
+                    first = at if first is None else min(first, at)
+            out.append(results)
+        return out, first
+
+    def combo(self, index: int) -> tuple[int, ...]:
+        return tuple(index // s % n for s, n in zip(self.strides, self.sizes, strict=True))
+
+    def check_one(self, index: int) -> Case:
+        """Case ``index`` checked as a campaign of its own, as every case once was: the one
+        place a case's error is worded (an error in a swept value points at it in the grid)."""
+        combo = self.combo(index)
+        lines, source, keys, paths = self.lines, self.source, self.keys, self.paths
+        values = [(key, self.grid[key][j]) for key, j in zip(keys, combo, strict=True)]
+        case_data = _case_data(self.data, [(p, v) for p, (_, v) in zip(paths, values, strict=True)])
         case_lines = dict(lines)
-        for key, p, j in zip(keys, grid_paths, combo, strict=True):
+        for key, p, j in zip(keys, paths, combo, strict=True):
             gline = line_of(lines, ("sweep", "grid", key, j))
             case_lines = {
                 k: (gline if tuple(k[: len(p)]) == tuple(p) else v) for k, v in case_lines.items()
@@ -666,19 +840,247 @@ def _expand_cases(
             case_lines[tuple(p)] = gline
         shown = ", ".join(f"{k}={_short(v)}" for k, v in values)
         prefix = f"case {index} ({shown}): " if values else ""
-        camp, kws = _check_case(case_data, case_lines, source, system, prefix)
+        camp, kws = _check_case(case_data, case_lines, source, self.system, prefix)
         try:
             disturbance = _disturbance(camp.disturbance)
         except (ScenarioError, ConfigError) as e:
             raise _err(source, case_lines, ["disturbance"], prefix + str(e)) from None
-        if round(camp.duration * system.loop.controller.rate_hz) < 2:
+        if round(camp.duration * self.rate) < 2:
             raise _err(source, lines, ["duration"], "expected at least 2 controller periods")
-        cases.append(Case(index, tuple(values), camp.duration, disturbance, tuple(kws)))
-    return cases
+        return Case(index, tuple(values), camp.duration, disturbance, tuple(kws))
+
+
+_BAD = object()
+
+
+def _check_size(base: Campaign, lines: Lines, source: str, system: SystemConfig) -> None:
+    """Refuse, before any case is built, a campaign of more than :data:`MAX_CASES` cases or
+    :data:`MAX_RUN_STEPS` run-steps, or whose longest run alone needs more memory than a
+    worker may use (:data:`triplex.campaign.estimate.MEMORY_LIMIT`)."""
+    grid, seeds = base.sweep.grid, base.sweep.seeds
+    rate = system.loop.controller.rate_hz
+    sizes = [len(v) for v in grid.values()]
+    cases = math.prod(sizes)
+    swept = "duration" in grid
+    durations = [d for d in grid["duration"] if _is_number(d)] if swept else [base.duration]
+    steps = [round(float(d) * rate) for d in durations if math.isfinite(d) and d > 0]
+    per_duration = cases // len(grid["duration"]) if swept else cases
+    run_steps = seeds * per_duration * sum(steps)
+    runs = cases * seeds
+    where = f"{source}:{line_of(lines, ('sweep',))}"
+    size = (
+        f"{cases:,} case(s)"
+        + (f" ({' x '.join(map(str, sizes))} grid values)" if sizes else "")
+        + f" x {seeds:,} seed(s) = {runs:,} runs of {run_steps:,} run-steps in all (about "
+        f"{duration_text(run_steps / RUN_STEPS_PER_S)} on one core)"
+    )
+    if cases > MAX_CASES:
+        raise ScenarioError(
+            f"{where}: sweep: {size}: more than the {MAX_CASES:,} cases a campaign may have; "
+            "split the grid over several campaigns"
+        )
+    if run_steps > MAX_RUN_STEPS:
+        raise ScenarioError(
+            f"{where}: sweep: {size}: more than the {MAX_RUN_STEPS:,} run-steps a campaign may "
+            "have; fewer seeds, cases or seconds"
+        )
+    longest = max(steps, default=0)
+    if batch_bytes(1, longest) > MEMORY_LIMIT:
+        line = line_of(lines, ("sweep", "grid", "duration") if swept else ("duration",))
+        raise ScenarioError(
+            f"{source}:{line}: duration: a run of {longest:,} steps ({longest / rate:g} s at "
+            f"{rate:g} Hz) needs about {size_text(batch_bytes(1, longest))} on its own, more "
+            f"than the {size_text(MEMORY_LIMIT)} a worker may use; shorten the runs"
+        )
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _expand_cases(
+    base: Campaign,
+    data: dict[str, Any],
+    lines: Lines,
+    source: str,
+    system: SystemConfig,
+    grid_paths: list[list[Any]],
+) -> CaseTable:
+    """The grid's Cartesian product (the last key fastest), with its groups of cases.
+
+    Every case is valid exactly when each of its units is (:class:`_Unit`), so the units are
+    checked once per combination of their own keys; if one is invalid, the first case it makes
+    invalid is checked in full (:meth:`_Expander.check_one`), and its error is the campaign's:
+    the same message, at the same case, as checking every case in turn would give."""
+    ex = _Expander(base, data, lines, source, system, grid_paths)
+    tables, first = ex.tables()
+    if first is not None:
+        ex.check_one(first)  # raises: the first invalid case's own message
+        raise RuntimeError(  # pragma: no cover - a unit and its case disagreed: a bug here
+            f"{source}: case {first} failed a unit check but passed the case check"
+        )
+    units = _units(data, grid_paths)
+    weights = [
+        tuple((k, math.prod(ex.sizes[q] for q in u.keys[i + 1 :])) for i, k in enumerate(u.keys))
+        for u in units
+    ]
+    pairs = [[(key, v) for v in ex.grid[key]] for key in ex.keys]
+    return CaseTable(pairs, ex.strides, ex.sizes, weights, tables)
+
+
+class CaseTable(Sequence[Case]):
+    """The cases of a grid, each built when it is read (``plan.cases[i]``, iteration): a
+    million-case campaign holds the units' results once and a group number per case, not a
+    million objects. ``Plan.cases`` reads like the tuple of :class:`Case` it once was."""
+
+    def __init__(
+        self,
+        pairs: list[list[tuple[str, Any]]],
+        strides: list[int],
+        sizes: list[int],
+        weights: list[tuple[tuple[int, int], ...]],
+        tables: list[list[Any]],
+    ) -> None:
+        self._pairs, self._strides, self._sizes = pairs, strides, sizes
+        self._weights, self._tables = weights, tables
+        self._n = math.prod(sizes)
+        self.groups = _groups(self, tables)
+        """Each case's group (int32 array): cases of one group share batches."""
+
+    def __len__(self) -> int:
+        return self._n
+
+    @typing.overload
+    def __getitem__(self, i: int) -> Case: ...
+
+    @typing.overload
+    def __getitem__(self, i: slice) -> tuple[Case, ...]: ...
+
+    def __getitem__(self, i: int | slice) -> Case | tuple[Case, ...]:
+        if isinstance(i, slice):
+            return tuple(self._case(k) for k in range(*i.indices(self._n)))
+        k = int(i) + self._n if int(i) < 0 else int(i)
+        if not 0 <= k < self._n:
+            raise IndexError(f"case {i}: the campaign has {self._n} case(s)")
+        return self._case(k)
+
+    def __iter__(self) -> Iterator[Case]:
+        chunk = 65_536  # positions a chunk at a time: O(chunk) memory, numpy's speed
+        t = self._tables
+        values = itertools.product(*self._pairs)  # in case order, the last key fastest
+        for a in range(0, self._n, chunk):
+            b = min(self._n, a + chunk)
+            at = [self.positions(u, a, b).tolist() for u in range(len(t))]
+            faults = zip(
+                *(map(tf.__getitem__, pos) for tf, pos in zip(t[1:-1], at[1:-1], strict=True)),
+                strict=True,
+            )
+            groups = self.groups[a:b].tolist()
+            for i, k in enumerate(range(a, b)):
+                yield Case(
+                    k,
+                    next(values),
+                    t[0][at[0][i]],
+                    t[-1][at[-1][i]],
+                    next(faults) if len(t) > 2 else (),
+                    groups[i],
+                )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CaseTable):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+
+    __hash__ = None  # type: ignore[assignment]  # holds mappings, as the tuple did
+
+    def __repr__(self) -> str:
+        return f"CaseTable({self._n} case(s))"
+
+    def duration(self, index: int) -> float:
+        """Case ``index``'s duration (s), without building the case."""
+        pos = sum(index // self._strides[k] % self._sizes[k] * w for k, w in self._weights[0])
+        return float(self._tables[0][pos])
+
+    def _case(self, index: int) -> Case:
+        combo = [index // s % n for s, n in zip(self._strides, self._sizes, strict=True)]
+        at = [sum(combo[k] * w for k, w in ws) for ws in self._weights]
+        t = self._tables
+        return Case(
+            index,
+            tuple(p[j] for p, j in zip(self._pairs, combo, strict=True)),
+            t[0][at[0]],
+            t[-1][at[-1]],
+            tuple(tf[a] for tf, a in zip(t[1:-1], at[1:-1], strict=True)),
+            int(self.groups[index]),
+        )
+
+    def positions(self, unit: int, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """Where cases ``start..stop`` find their result in unit ``unit``'s table (int64)."""
+        index = np.arange(start, self._n if stop is None else stop, dtype=np.int64)
+        pos = np.zeros(len(index), dtype=np.int64)
+        for k, w in self._weights[unit]:
+            pos += index // self._strides[k] % self._sizes[k] * w
+        return pos
+
+    def members(self) -> tuple[tuple[int, ...], ...]:
+        """The cases of each group, in order."""
+        order = np.argsort(self.groups, kind="stable")
+        ends = np.cumsum(np.bincount(self.groups)).tolist()
+        return tuple(tuple(order[a:b].tolist()) for a, b in zip([0, *ends[:-1]], ends, strict=True))
+
+    def distinct(self, fault: int) -> list[int]:
+        """The first case of each distinct (fault ``fault``'s mapping, duration), in order."""
+        cols = [self.positions(0)]
+        if fault < len(self._tables) - 2:
+            cols.append(self.positions(1 + fault))
+        return sorted(_first_rows(cols)[0].tolist())
+
+
+def _first_rows(cols: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Of the rows of ``cols`` (columns of small ints): the first index of each distinct row,
+    and each row's distinct-row number."""
+    code = np.zeros(len(cols[0]), dtype=np.int64)
+    span = 1
+    for c in cols:
+        top = int(c.max()) + 1 if len(c) else 1
+        if span * top >= 2**62:
+            _, first, inv = np.unique(
+                np.stack(cols, axis=1), axis=0, return_index=True, return_inverse=True
+            )
+            return first, inv.reshape(-1)
+        code = code * top + c
+        span *= top
+    _, first, inv = np.unique(code, return_index=True, return_inverse=True)
+    return first, inv.reshape(-1)
+
+
+def _groups(cases: CaseTable, tables: list[list[Any]]) -> np.ndarray:
+    """Each case's group: cases of one duration, disturbance and set of fault kinds and fields
+    (their fault values may differ) share batches; groups numbered in order of first case."""
+    kinds: dict[str, int] = {}
+    at = [cases.positions(u) for u in range(len(tables))]
+    cols = [at[0], at[-1]]
+    for t, pos in zip(tables[1:-1], at[1:-1], strict=True):
+        ids = [kinds.setdefault(repr(_kind_sig(kw)), len(kinds)) for kw in t]
+        cols.append(np.asarray(ids, dtype=np.int64)[pos])
+    first, inverse = _first_rows(cols)
+    sig_of: dict[str, int] = {}
+    group_of_row = np.empty(len(first), dtype=np.int32)
+    for r in np.argsort(first, kind="stable").tolist():
+        c = int(first[r])  # the row's first case
+        faults = [_kind_sig(t[int(pos[c])]) for t, pos in zip(tables[1:-1], at[1:-1], strict=True)]
+        sig = repr((tables[0][int(at[0][c])], tables[-1][int(at[-1][c])], faults))
+        group_of_row[r] = sig_of.setdefault(sig, len(sig_of))
+    out: np.ndarray = group_of_row[inverse]
+    return out
+
+
+def _kind_sig(f: Mapping[str, Any]) -> tuple[Any, ...]:
+    return (f["plane"], f["channel"], f["kind"], sorted(f))
 
 
 def _random_fields(
-    base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: list[Case]
+    base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: CaseTable
 ) -> list[RandomField]:
     """The per-run random fields: ``faults.N.FIELD`` of a fault every case has, every value a
     draw can take within the field's range (and an onset before the end of the run)."""
@@ -696,7 +1098,7 @@ def _random_fields(
             raise _err(source, lines, where, "loguniform: expected low and high of one sign, != 0")
         lo, hi = rf.extremes()
         drawable = np.array(args if name == "choice" else [lo, hi], dtype=np.float64)
-        for c in cases:
+        for c in (cases[k] for k in cases.distinct(p[1])):
             if p[1] >= len(c.faults):
                 raise _err(source, lines, where, f"case {c.index}: there is no faults.{p[1]}")
             kw = dict(c.faults[p[1]])
@@ -739,26 +1141,14 @@ def _random_fields(
     return out
 
 
-def _group(cases: list[Case]) -> tuple[list[Case], tuple[tuple[int, ...], ...]]:
-    """Cases that differ only in fault values (the same duration, disturbance and fault kinds
-    and fields) form a group: their runs share batches."""
-    signatures: dict[str, int] = {}
-    members: list[list[int]] = []
-    out = []
-    for k, c in enumerate(cases):
-        sig = repr(
-            (
-                c.duration,
-                c.disturbance,
-                [(f["plane"], f["channel"], f["kind"], sorted(f)) for f in c.faults],
-            )
-        )
-        g = signatures.setdefault(sig, len(signatures))
-        if g == len(members):
-            members.append([])
-        members[g].append(k)
-        out.append(dataclasses.replace(c, group=g))
-    return out, tuple(tuple(m) for m in members)
+def _summary(base: Campaign, lines: Lines, source: str) -> SummaryOptions:
+    """The ``summary:`` block as :class:`SummaryOptions` (the defaults without one)."""
+    if base.summary is None:
+        return SummaryOptions()
+    try:
+        return SummaryOptions(**base.summary.model_dump())
+    except ConfigError as e:  # the schema checks the same ranges: a guard, not a path
+        raise _err(source, lines, ["summary"], str(e)) from None
 
 
 def plan_from_text(
@@ -778,10 +1168,14 @@ def plan_from_text(
         _raise_validation(e, Campaign, data, lines, source)
     system, sys_text = _resolve_system(base, lines, source, base_dir, system_text)
     grid_paths = _grid_paths(base, data, lines, source)
+    _check_size(base, lines, source, system)
     cases = _expand_cases(base, data, lines, source, system, grid_paths)
     randoms = _random_fields(base, lines, source, system, cases)
-    cases, groups = _group(cases)
-    payload = {"campaign": base.model_dump(mode="json"), "system": _canonical(system)}
+    # the summary block only says how the figures are stated: not part of what was run
+    payload = {
+        "campaign": base.model_dump(mode="json", exclude={"summary"}),
+        "system": _canonical(system),
+    }
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
     entropy = base.sweep.entropy if base.sweep.entropy is not None else _entropy(base.name)
     return Plan(
@@ -793,9 +1187,11 @@ def plan_from_text(
         entropy=entropy,
         seeds=base.sweep.seeds,
         system=system,
-        cases=tuple(cases),
+        cases=cases,
         random=tuple(randoms),
         expect=base.expect,
         grid_paths=tuple(base.sweep.grid),
-        groups=groups,
+        groups=cases.members(),
+        summary=_summary(base, lines, source),
+        sweep_line=line_of(lines, ("sweep",)),
     )

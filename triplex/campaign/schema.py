@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import typing
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -28,7 +29,9 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 
 from faults.model import KINDS, PLANES, ParamSpec
 from triplex.actuators.servovalve import ServovalveConfig
+from triplex.campaign.options import SIDES
 from triplex.loop.config import (
+    MAX_RATE_HZ,
     OMEGA_B,
     ControllerConfig,
     ConverterConfig,
@@ -36,14 +39,19 @@ from triplex.loop.config import (
     SensorConfig,
 )
 from triplex.sensors.monitor import SensorMonitorConfig
+from triplex.system.words import WORD_BITS
 
 __all__ = [
+    "HARMONIC_MAX",
+    "LIMIT_LOAD_FACTOR",
+    "PHYSICAL",
     "SYSTEM_SECTIONS",
     "Campaign",
     "Expect",
     "FaultSpec",
     "HarmonicSpec",
     "ManoeuvreSpec",
+    "Summary",
     "Sweep",
     "SystemFile",
     "json_schema",
@@ -59,21 +67,99 @@ class _Model(BaseModel):
 
 
 # ---------------------------------------------------------------------------------------------
-# faults: one model per (plane, kind), from faults.KINDS
+# physical ranges: what a campaign may ask of the reference system (faults.Fault itself takes
+# any size, as a library call on toy signals may)
+
+_ADC = ConverterConfig()
+_PLANT = PlantConfig()
+_RATE = ControllerConfig().rate_hz
+_RANGE = _ADC.adc_full_scale  # m: the displacement sensors read +/-5 mm
+_WORD_MAX = 2**WORD_BITS - 1  # LSB: the largest 12-bit word
+_I_MAX = ServovalveConfig().i_max  # mA: the coil current limit
+_BIAS_WHY = (
+    f"|size| <= {_RANGE:g} m, the sensor's range (converters.adc_full_scale): a larger bias "
+    "reads at the ADC's rail whatever the displacement, a stuck-at-rail fault, not a bias"
+)
+
+PHYSICAL: dict[tuple[str, str, str], tuple[float, float, bool, str]] = {
+    ("sensor", "bias", "size"): (-_RANGE, _RANGE, False, _BIAS_WHY),
+    ("sensor", "intermittent", "size"): (-_RANGE, _RANGE, False, _BIAS_WHY),
+    ("sensor", "intermittent", "period"): (
+        0.0,
+        math.inf,
+        True,
+        "> 0 s: a period of 0 has no on and no off",
+    ),
+    ("sensor", "drift", "rate"): (
+        -_RANGE * _RATE,
+        _RANGE * _RATE,
+        False,
+        f"|rate| <= {_RANGE * _RATE:g} m/s, the sensor's range (converters.adc_full_scale) per "
+        "controller period (1 / controller.rate_hz): a faster drift is a step",
+    ),
+    ("sensor", "noise", "std"): (
+        0.0,
+        _RANGE,
+        True,
+        f"0 < std <= {_RANGE:g} m: a std of 0 is no fault, and a noise beyond the sensor's range "
+        "(converters.adc_full_scale) reads at the ADC's rails",
+    ),
+    ("controller", "offset", "size"): (
+        -_WORD_MAX,
+        _WORD_MAX,
+        False,
+        f"|size| <= {_WORD_MAX} LSB, the largest {WORD_BITS}-bit word: a larger offset puts "
+        "every word at a rail",
+    ),
+    ("actuator", "drift", "rate"): (
+        -_I_MAX * _RATE,
+        _I_MAX * _RATE,
+        False,
+        f"|rate| <= {_I_MAX * _RATE:g} mA/s, the coil's current limit (servo.i_max) per "
+        "controller period (1 / controller.rate_hz): a faster drift is a hardover",
+    ),
+}
+"""The physical range of a fault parameter in a campaign file: ``(lo, hi, lo_excluded, why)``,
+from the reference system's configuration (each entry says where its bound comes from)."""
+
+HARMONIC_MAX = _RANGE * _PLANT.m_r * OMEGA_B**2
+"""The largest harmonic disturbance amplitude (N): 2763 N.
+
+Why: isolated, the transmitted force is nulled and the raft moves as a free mass (eq. 1 with
+``F_t = 0``): ``|Delta| = F / (m_r omega^2)``; at the blade passing frequency the displacement
+sensors' range (``converters.adc_full_scale``, 5 mm) is reached at
+``adc_full_scale * m_r * omega_b^2`` (``plant.m_r`` 30 kg, ``OMEGA_B``). Beyond it the loop
+cannot isolate without the sensors reading at their rails. (The claims search draws up to
+2000 N, :data:`triplex.claims.space.DISTURBANCES`.)"""
+
+LIMIT_LOAD_FACTOR = 3.5
+"""The largest manoeuvre load (g), either sign: the rotorcraft limit manoeuvring load factor
+of 14 CFR 27.337 and 29.337 (at least +3.5 g; the negative limit there is -1.0 g, but the claims
+search draws signed loads up to 3 g, :data:`triplex.claims.space.DISTURBANCES`)."""
 
 
-def _param_field(name: str, spec: ParamSpec) -> tuple[Any, Any]:
-    kind: Any = int if spec.integer else float
+def _param_field(plane: str, kind: str, name: str, spec: ParamSpec) -> tuple[Any, Any]:
+    typ: Any = int if spec.integer else float
     desc = f"{name} ({spec.unit})" + (", non-zero" if spec.nonzero else "")
     if spec.integer:
-        kind = int | float  # 10 or 10.0; faults.Fault checks that it is whole
+        typ = int | float  # 10 or 10.0; faults.Fault checks that it is whole
+    lo, hi = spec.lo, spec.hi
+    gt = None
+    phys = PHYSICAL.get((plane, kind, name))
+    if phys is not None:
+        p_lo, p_hi, open_lo, why = phys
+        lo = p_lo if lo is None else max(lo, p_lo)
+        hi = (p_hi if math.isfinite(p_hi) else hi) if hi is None else min(hi, p_hi)
+        gt = lo if open_lo else None
+        desc += f"; {why}"
     field = Field(
         default=... if spec.default is None else spec.default,
-        ge=spec.lo,
-        le=spec.hi,
+        ge=lo,
+        gt=gt,
+        le=hi,
         description=desc,
     )
-    return kind, field
+    return typ, field
 
 
 def _fault_model(plane: str, kind: str, specs: typing.Mapping[str, ParamSpec]) -> type[BaseModel]:
@@ -85,7 +171,7 @@ def _fault_model(plane: str, kind: str, specs: typing.Mapping[str, ParamSpec]) -
         "until": (float | None, Field(default=None, description="end (s); none: permanent")),
     }
     for name, spec in specs.items():
-        fields[name] = _param_field(name, spec)
+        fields[name] = _param_field(plane, kind, name, spec)
     title = "".join(p.capitalize() for p in (plane, *kind.split("_"))) + "Fault"
     return typing.cast(
         "type[BaseModel]",
@@ -133,7 +219,12 @@ class HarmonicSpec(_Model):
     """``amplitude sin(omega t + phase)``; give ``omega`` (rad/s) or ``frequency`` (Hz)."""
 
     kind: Literal["harmonic"]
-    amplitude: float = Field(ge=0.0, description="N")
+    amplitude: float = Field(
+        ge=0.0,
+        le=HARMONIC_MAX,
+        description=f"N, at most {HARMONIC_MAX:.0f}: the sensors' range times m_r omega_b^2 "
+        "(the raft isolated moves as a free mass; HARMONIC_MAX)",
+    )
     omega: float | None = Field(default=None, gt=0.0, description="rad/s")
     frequency: float | None = Field(default=None, gt=0.0, description="Hz")
     phase: float = Field(default=0.0, description="rad")
@@ -143,7 +234,12 @@ class ManoeuvreSpec(_Model):
     """A manoeuvre load of ``g`` g ramped linearly over ``ramp`` s from ``start`` s."""
 
     kind: Literal["manoeuvre"]
-    g: float = Field(description="load factor (g)")
+    g: float = Field(
+        ge=-LIMIT_LOAD_FACTOR,
+        le=LIMIT_LOAD_FACTOR,
+        description=f"load factor (g), |g| <= {LIMIT_LOAD_FACTOR}: the rotorcraft limit "
+        "manoeuvring load factor (14 CFR 27.337; LIMIT_LOAD_FACTOR)",
+    )
     ramp: float = Field(default=1.0, gt=0.0, description="s")
     start: float = Field(default=0.0, ge=0.0, description="s")
     mass: float | None = Field(default=None, gt=0.0, description="kg (default: m_r)")
@@ -251,6 +347,26 @@ class Expect(_Model):
     no_failsafe: bool = Field(default=False, description="the system never goes fail-passive")
 
 
+class Summary(_Model):
+    """How the summary states its figures (:class:`triplex.campaign.options.SummaryOptions`)."""
+
+    confidence: float = Field(default=0.95, gt=0.0, lt=1.0, description="the intervals' level")
+    sided: Literal["two-sided", "lower", "upper"] = Field(
+        default="two-sided", description="interval: " + ", ".join(SIDES)
+    )
+    detect_target: float = Field(
+        default=0.9,
+        gt=0.0,
+        lt=1.0,
+        description="a size is detectable when P(detect)'s lower end is at least this",
+    )
+    max_delay: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="s: only detections within this delay of the onset count (default: any)",
+    )
+
+
 class Campaign(_Model):
     """A fault-injection campaign (``scenarios/*.yaml``)."""
 
@@ -259,12 +375,19 @@ class Campaign(_Model):
     system: str = Field(default="paper", description="paper, or a path to a system YAML")
     duration: float = Field(default=2.0, gt=0.0, le=3600.0, description="s")
     sample_rate: float | None = Field(
-        default=None, gt=0.0, description="Hz (the controller's; default: the system's)"
+        default=None,
+        gt=0.0,
+        le=MAX_RATE_HZ,
+        description=f"Hz (the controller's; default: the system's), at most {MAX_RATE_HZ:g} "
+        "(triplex.loop.config.MAX_RATE_HZ)",
     )
     disturbance: list[DisturbanceSpec] = Field(default_factory=_paper_disturbance)
     faults: list[FaultSpec] = Field(default_factory=list)
     sweep: Sweep = Field(default_factory=Sweep)
     expect: Expect = Field(default_factory=Expect)
+    summary: Summary | None = Field(
+        default=None, description="how the summary states its figures (default: 95 % two-sided)"
+    )
 
 
 # ---------------------------------------------------------------------------------------------

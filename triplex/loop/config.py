@@ -45,6 +45,7 @@ OMEGA_B = 135.72
 """The blade passing frequency of the paper, 21.6 Hz (rad/s): the one definition in triplex."""
 
 __all__ = [
+    "MAX_RATE_HZ",
     "ControllerConfig",
     "ConverterConfig",
     "LoopConfig",
@@ -53,6 +54,17 @@ __all__ = [
     "load_config",
     "reference_config",
 ]
+
+MAX_RATE_HZ = 20_000.0
+"""The fastest controller rate (Hz) a configuration may ask for: 10 times the reference 2 kHz.
+
+Why: the fastest dynamics of the system is the servovalve's spool (``tau_v`` 0.2 ms, a corner
+near 800 Hz; the measurement filter and the ``G3`` roll-off are at 300 Hz), so 20 kHz samples
+it 25 times per time constant's corner already; and every count of frames the monitors were
+tuned with (the voter's persistence of 4 frames, ``stuck_frames``, the sensor monitor's
+windows) shrinks with the period, to a tenth of its reference time at 20 kHz. The slowest
+rate is bounded by the checks that need it (the harmonics below the Nyquist frequency, the
+servovalve's RK4 substeps). A sample rate of 1e9 Hz once grew a worker to 8 GB."""
 
 GRAVITY = 9.80665
 """Standard gravity (m/s^2), used to turn a manoeuvre's load factor into a force."""
@@ -173,6 +185,11 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         check_positive(self.rate_hz, "controller.rate_hz")
+        if self.rate_hz > MAX_RATE_HZ:
+            raise ConfigError(
+                f"controller.rate_hz: expected at most {MAX_RATE_HZ:g} Hz (MAX_RATE_HZ: 10 "
+                f"times the reference rate), got {self.rate_hz!r}"
+            )
         check_positive(self.omega_b, "controller.omega_b")
         check_positive(self.bpf_damping, "controller.bpf_damping")
         check_positive(self.g3_rolloff_hz, "controller.g3_rolloff_hz")
