@@ -26,13 +26,31 @@ default batch (:func:`default_batch_size`) is never larger than what fits.
 from __future__ import annotations
 
 import math
+from collections.abc import Sized
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from triplex.errors import ScenarioError
 
-if TYPE_CHECKING:
-    from .plan import Plan
+
+class PlanLike(Protocol):
+    """What an estimate reads of a :class:`triplex.campaign.plan.Plan` (a protocol, so that
+    this module, which the planner uses for its caps, does not import the planner)."""
+
+    @property
+    def source(self) -> str: ...
+    @property
+    def sweep_line(self) -> int: ...
+    @property
+    def runs(self) -> int: ...
+    @property
+    def seeds(self) -> int: ...
+    @property
+    def cases(self) -> Sized: ...
+    @property
+    def groups(self) -> tuple[tuple[int, ...], ...]: ...
+    def steps(self, case: int) -> int: ...
+
 
 __all__ = [
     "BASE_BYTES",
@@ -154,7 +172,7 @@ def largest_batch(steps: int, limit: int = MEMORY_LIMIT) -> int:
     return max(0, room // per)
 
 
-def default_batch_size(plan: Plan, workers: int = 1) -> int:
+def default_batch_size(plan: PlanLike, workers: int = 1) -> int:
     """The runner's default batch: ``DEFAULT_BATCH`` runs, fewer for a small campaign (so that
     every worker gets some, at least 8), and never more than fit in :data:`MEMORY_LIMIT` for
     the plan's longest run (at least 1: :func:`check_fits` refuses a run that alone does not
@@ -164,15 +182,15 @@ def default_batch_size(plan: Plan, workers: int = 1) -> int:
     return max(1, min(size, largest_batch(_max_steps(plan))))
 
 
-def _max_steps(plan: Plan) -> int:
+def _max_steps(plan: PlanLike) -> int:
     return max((plan.steps(m[0]) for m in _groups(plan)), default=0)
 
 
-def _groups(plan: Plan) -> tuple[tuple[int, ...], ...]:
+def _groups(plan: PlanLike) -> tuple[tuple[int, ...], ...]:
     return plan.groups or tuple((c,) for c in range(len(plan.cases)))
 
 
-def estimate(plan: Plan, *, workers: int = 1, batch_size: int | None = None) -> Estimate:
+def estimate(plan: PlanLike, *, workers: int = 1, batch_size: int | None = None) -> Estimate:
     """The cost of running ``plan`` on ``workers`` cores with batches of ``batch_size`` runs
     (default :func:`default_batch_size`): each group's runs in batches, as the runner cuts
     them; the wall time is the core-seconds shared by the workers, or the longest batch."""
@@ -213,7 +231,7 @@ def estimate(plan: Plan, *, workers: int = 1, batch_size: int | None = None) -> 
     )
 
 
-def check_fits(plan: Plan, e: Estimate) -> None:
+def check_fits(plan: PlanLike, e: Estimate) -> None:
     """Refuse (one-line :class:`~triplex.errors.ScenarioError` at the file's ``sweep:`` line) a
     batch whose estimated peak exceeds :data:`MEMORY_LIMIT`."""
     if e.fits:

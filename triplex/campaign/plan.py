@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 
 from faults.model import KINDS, Fault, FaultError
 from triplex._yaml import Lines, line_of, load_yaml
@@ -49,16 +49,18 @@ from .estimate import (
     duration_text,
     size_text,
 )
+from .messages import as_mapping as _mapping
+from .messages import err as _err
+from .messages import raise_validation as _raise_validation
+from .messages import read_text as _read
 from .options import SummaryOptions
 from .schema import (
-    FAULT_MODELS,
-    SYSTEM_SECTIONS,
     Campaign,
     Expect,
     HarmonicSpec,
     ManoeuvreSpec,
-    SystemFile,
 )
+from .system_file import load_system, system_from_text
 
 __all__ = [
     "MAX_CASES",
@@ -68,6 +70,7 @@ __all__ = [
     "Plan",
     "RandomField",
     "load_plan",
+    "load_system",
     "plan_from_text",
     "run_inputs",
     "run_seed",
@@ -258,233 +261,6 @@ def run_inputs(
 def _fault(kw: Mapping[str, Any]) -> Fault:
     kw = dict(kw)
     return Fault(kw.pop("plane"), kw.pop("channel"), kw.pop("kind"), kw.pop("at"), **kw)
-
-
-# ---------------------------------------------------------------------------------------------
-# loading and error messages
-
-
-def _fmt_path(path: Sequence[Any]) -> str:
-    return ".".join(str(p) for p in path) or "(top level)"
-
-
-def _data_path(data: Any, loc: Sequence[Any]) -> list[Any]:
-    """The path in the data of a pydantic error location (union tags dropped)."""
-    out: list[Any] = []
-    node = data
-    for p in loc:
-        if isinstance(node, Mapping) and p in node:
-            out.append(p)
-            node = node[p]
-        elif isinstance(node, list) and isinstance(p, int) and 0 <= p < len(node):
-            out.append(p)
-            node = node[p]
-        elif isinstance(node, Mapping | list):
-            continue  # a union tag (the fault's plane and kind, a distribution's name)
-        else:
-            break
-    return out
-
-
-def _model_at(root: type[BaseModel], loc: Sequence[Any]) -> type[BaseModel] | None:
-    """The model that holds the last element of ``loc`` (for the known keys of an extra)."""
-    model: type[BaseModel] | None = root
-    items = list(loc[:-1])
-    i = 0
-    while i < len(items) and model is not None:
-        p = items[i]
-        if isinstance(p, str) and (p, items[i + 1] if i + 1 < len(items) else None) in (
-            FAULT_MODELS
-        ):
-            model = FAULT_MODELS[(p, items[i + 1])]
-            i += 2
-            continue
-        if p == "harmonic":
-            model = HarmonicSpec
-        elif p == "manoeuvre":
-            model = ManoeuvreSpec
-        elif isinstance(p, str) and p in model.model_fields:
-            ann = model.model_fields[p].annotation
-            sub = [a for a in (ann, *typing.get_args(ann)) if _is_model(a)]
-            if sub:
-                model = sub[0]
-        i += 1
-    return model
-
-
-def _is_model(a: Any) -> bool:
-    return isinstance(a, type) and issubclass(a, BaseModel)
-
-
-def _message(err: Mapping[str, Any], root: type[BaseModel], data: Any) -> tuple[list[Any], str]:
-    """``(data path, message)`` of one pydantic error."""
-    loc = err["loc"]
-    typ = err["type"]
-    path = _data_path(data, loc)
-    inp = err.get("input")
-    if typ == "extra_forbidden":
-        model = _model_at(root, loc)
-        known = ", ".join(model.model_fields) if model is not None else "?"
-        return path, f"unknown key {loc[-1]!r}; known keys: {known}"
-    if typ == "missing":
-        return [*path, loc[-1]], "required field is missing"
-    if typ in ("union_tag_invalid", "union_tag_not_found", "fault"):
-        node: Any = data
-        for p in path:
-            node = node[p]
-        if not isinstance(node, Mapping):
-            return path, f"{err['msg']}, got {node!r}"
-        if (path and path[0] in ("faults",)) or (len(path) >= 2 and path[-2] == "grid"):
-            plane = node.get("plane") if isinstance(node, Mapping) else None
-            if plane not in KINDS:
-                return [*path, "plane"], (
-                    f"expected one of {', '.join(KINDS)}, got {plane!r}"
-                    if plane is not None
-                    else "required field is missing (sensor, controller, actuator or channel)"
-                )
-            kind = node.get("kind")
-            if kind is None:
-                return [*path, "kind"], "required field is missing"
-            return [*path, "kind"], (
-                f"unknown kind {kind!r} for plane {plane}; expected one of "
-                f"{', '.join(KINDS[str(plane)])}"
-            )
-        if isinstance(node, Mapping) and "kind" in node:
-            return [*path, "kind"], f"expected harmonic or manoeuvre, got {node['kind']!r}"
-        return path, err["msg"]
-    msg = str(err["msg"])
-    for a, b in (
-        ("Input should be a valid number", "expected a number"),
-        ("Input should be a valid integer", "expected an integer"),
-        ("Input should be a valid boolean", "expected true or false"),
-        ("Input should be a valid string", "expected a string"),
-        ("Input should be a valid list", "expected a list"),
-        ("Input should be a valid dictionary", "expected a mapping"),
-        ("Input should be ", "expected "),
-        ("String should match pattern", "expected a string matching"),
-        ("List should have", "expected"),
-    ):
-        if msg.startswith(a):
-            msg = b + msg[len(a) :]
-            break
-    if typ == "string_pattern_mismatch" and "sensor|controller" in msg:
-        msg = "expected plane.channel, e.g. sensor.2 (planes sensor, controller, actuator)"
-    if inp is not None and not isinstance(inp, Mapping | list) and "got" not in msg:
-        msg += f", got {inp!r}"
-    return path, msg
-
-
-def _raise_validation(
-    e: ValidationError,
-    root: type[BaseModel],
-    data: Any,
-    lines: Lines,
-    source: str,
-    prefix: str = "",
-) -> typing.NoReturn:
-    errs = e.errors()
-    # an unknown key first: a misspelt field also reads as a missing one
-    errs.sort(key=lambda err: err["type"] != "extra_forbidden")
-    path, msg = _message(errs[0], root, data)
-    more = f" (and {len(errs) - 1} more error(s))" if len(errs) > 1 else ""
-    line = line_of(lines, tuple(path))
-    where = f"{source}:{line}" if line else source
-    raise ScenarioError(f"{where}: {prefix}{_fmt_path(path)}: {msg}{more}") from None
-
-
-def _err(source: str, lines: Lines, path: Sequence[Any], msg: str) -> ScenarioError:
-    for head in (_fmt_path(path), str(path[-1]) if path else ""):
-        if head and msg.startswith(f"{head}: "):
-            msg = msg[len(head) + 2 :]  # a configuration's message names its field already
-            break
-    line = line_of(lines, tuple(path))
-    where = f"{source}:{line}" if line else source
-    return ScenarioError(f"{where}: {_fmt_path(path)}: {msg}")
-
-
-def _read(path: Path, what: str) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ScenarioError(f"{path}: cannot read the {what}: {e.strerror or e}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: the {what} is not UTF-8 text") from None
-
-
-def _mapping(data: Any, source: str, what: str) -> dict[str, Any]:
-    if data is None:
-        raise ScenarioError(f"{source}: the {what} is empty; expected a mapping")
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}:1: expected a mapping of fields, got {type(data).__name__}")
-    return data
-
-
-def load_system(path: str | Path) -> SystemConfig:
-    """A system YAML (the reference system with fields overridden), checked like a campaign."""
-    path = Path(path)
-    return system_from_text(_read(path, "system file"), str(path))
-
-
-def system_from_text(text: str, source: str) -> SystemConfig:
-    """A :class:`SystemConfig` from the text of a system YAML (``source`` names it)."""
-    data, lines = load_yaml(text, source)
-    data = {} if data is None else _mapping(data, source, "system file")
-    try:
-        spec = SystemFile.model_validate(data)
-    except ValidationError as e:
-        _raise_validation(e, SystemFile, data, lines, source)
-    system = reference_system()
-    loop = system.loop
-    try:
-        for name in SYSTEM_SECTIONS:
-            sec = getattr(spec, name)
-            if sec is None:
-                continue
-            over = {k: _tuples(v) for k, v in sec.model_dump().items() if v is not None}
-            try:
-                if name in ("monitor", "servo"):
-                    system = dataclasses.replace(
-                        system, **{name: dataclasses.replace(getattr(system, name), **over)}
-                    )
-                else:
-                    loop = dataclasses.replace(
-                        loop, **{name: dataclasses.replace(getattr(loop, name), **over)}
-                    )
-            except (ConfigError, ValueError) as e:
-                raise _err(source, lines, _blame(name, over, str(e)), str(e)) from None
-        servo: Any = getattr(spec, "servo", None)
-        if servo is not None and servo.substeps is not None:
-            loop = dataclasses.replace(loop, plant_substeps=servo.substeps)
-        top = {
-            k: v
-            for k, v in spec.model_dump().items()
-            if k not in SYSTEM_SECTIONS and k != "system" and v is not None
-        }
-        # the sensor monitor and the servovalve run at the controller's rate
-        dt = loop.controller.dt
-        if not math.isclose(dt, system.monitor.dt, rel_tol=1e-12):
-            top["monitor"] = dataclasses.replace(system.monitor, dt=dt)
-            top["servo"] = dataclasses.replace(system.servo, dt=dt)
-        try:
-            system = dataclasses.replace(system, loop=loop, **top)
-        except (ConfigError, ValueError) as e:
-            field = next((k for k in top if str(e).startswith(k)), None)
-            path: list[Any] = [field] if field else []
-            raise _err(source, lines, path, str(e)) from None
-    except ScenarioError:
-        raise
-    return system
-
-
-def _tuples(v: Any) -> Any:
-    return tuple(v) if isinstance(v, list) else v
-
-
-def _blame(section: str, over: Mapping[str, Any], msg: str) -> list[Any]:
-    for k in over:
-        if msg.startswith(k) or f"{section}.{k}" in msg or f" {k}:" in msg:
-            return [section, k]
-    return [section]
 
 
 def _with_rate(system: SystemConfig, rate: float, source: str, lines: Lines) -> SystemConfig:
