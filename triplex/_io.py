@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write", "save_figure"]
+__all__ = ["atomic_write", "error_log_path", "save_figure", "write_error_log"]
 
 
 def _umask() -> int:
@@ -43,3 +43,37 @@ def save_figure(fig: Any, path: Path, *, dpi: int = 110) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     atomic_write(Path(path), buf.getvalue())
+
+
+def error_log_path(folder: Path | None = None) -> Path:
+    """Where to keep the traceback of an unexpected error: ``folder/error.log`` for a run that
+    has a results folder (the traceback belongs with the results it interrupted, and is what
+    one sends in a bug report with them), else ``triplex-error-YYYYmmdd-HHMMSS-PID.log`` in the
+    system's temporary folder (``$TMPDIR``, ``/tmp``): a command that failed before writing
+    anything must not start writing into the user's folders, which may also be read-only."""
+    if folder is not None:
+        return Path(folder) / "error.log"
+    import time
+
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path(tempfile.gettempdir()) / f"triplex-error-{stamp}-{os.getpid()}.log"
+
+
+def write_error_log(path: Path, exc: BaseException, argv: Any = None) -> Path:
+    """Append ``exc``'s traceback (with the command line and versions) to ``path``; returns it."""
+    import datetime
+    import platform
+    import sys
+    import traceback
+
+    from triplex._version import __version__
+
+    head = (
+        f"--- {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} "
+        f"triplex {__version__}, Python {platform.python_version()}, {platform.platform()}\n"
+        f"command: {' '.join(map(str, sys.argv if argv is None else argv))}\n"
+    )
+    text = head + "".join(traceback.format_exception(exc)) + "\n"
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(text)
+    return Path(path)

@@ -39,6 +39,7 @@ __all__ = [
     "RUNS",
     "ResultsLock",
     "batch_table",
+    "check_results",
     "done_runs",
     "open_results",
     "read_manifest",
@@ -81,8 +82,11 @@ def read_manifest(out: Path) -> dict[str, Any]:
     return data
 
 
-def open_results(out: Path, plan: Plan) -> None:
-    """Create ``out`` for ``plan``, or check that it holds ``plan``'s own results."""
+def check_results(out: Path, plan: Plan) -> bool:
+    """Whether ``out`` holds ``plan``'s own results already (True) or may receive them (False:
+    absent, or a folder without run files); :class:`~triplex.errors.ScenarioError` if it holds
+    another campaign's or is not a folder. Reads only: a run checks this before it connects to
+    a cluster, so that nothing is written when it cannot start."""
     out = Path(out)
     if (out / "campaign.json").exists():
         have = read_manifest(out)
@@ -92,11 +96,19 @@ def open_results(out: Path, plan: Plan) -> None:
                 f"{str(have['campaign_hash'])[:12]}; this one is {plan.name!r}, "
                 f"{plan.campaign_hash[:12]}); use another --out"
             )
-        return
+        return True
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"{out}: expected a folder for the results, it is a file")
     if out.is_dir() and (out / RUNS).exists():
         raise ScenarioError(f"{out}: holds run files but no campaign.json; use another --out")
+    return False
+
+
+def open_results(out: Path, plan: Plan) -> None:
+    """Create ``out`` for ``plan``, or check that it holds ``plan``'s own results."""
+    out = Path(out)
+    if check_results(out, plan):
+        return
     (out / RUNS).mkdir(parents=True, exist_ok=True)
     atomic_write(out / "campaign.yaml", plan.text.encode())
     if plan.system_text is not None:

@@ -16,7 +16,7 @@ one to its end and returns what the recorders measured.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,7 +34,19 @@ from triplex.system.physics import Physics, Seed
 from triplex.system.processes import ChannelProcess, ProcessChannels, default_deadline
 from triplex.system.recorders import Frame, MetricsRecorder, Recorder, TraceRecorder, fault_labels
 
-__all__ = ["Simulation", "SimulationError", "SimulationResult", "check_faults", "simulate"]
+__all__ = [
+    "PROGRESS_EVERY",
+    "Simulation",
+    "SimulationError",
+    "SimulationResult",
+    "check_faults",
+    "simulate",
+]
+
+PROGRESS_EVERY = 50
+"""Frames between two calls of :func:`simulate`'s ``progress`` (and one after the last frame):
+25 ms of simulated time at the paper's 2 kHz, a few milliseconds of wall time for a batch of
+hundreds of runs, so a progress bar moves smoothly while a call costs nothing measurable."""
 
 
 class SimulationError(TriplexError, RuntimeError):
@@ -330,6 +342,7 @@ def simulate(
     *,
     engine: str = "batched",
     deadline: float | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
@@ -392,9 +405,19 @@ def simulate(
       ``peak_displacement_m``: peak ``|Delta|`` over the run.
 
     A batch of runs gives, run for run, exactly the numbers of the same seeds run alone.
+
+    ``progress``, if given, is called with the number of frames run so far after every
+    :data:`PROGRESS_EVERY` frames and after the last one (a campaign's progress bar within a
+    batch); it only observes: the results are the same bits with or without it.
     """
     with Simulation(
         system, faults, duration, seeds, disturbance, traces, engine=engine, deadline=deadline
     ) as sim:
-        sim.run()
+        if progress is None:
+            sim.run()
+        else:
+            while not sim.done:
+                sim.step()
+                if sim.k % PROGRESS_EVERY == 0 or sim.done:
+                    progress(sim.k)
         return sim.result()

@@ -9,17 +9,64 @@ beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. 
 time that must not fall in a frame: a channel process that loaded its kernels in its first
 frame would miss its deadline. :func:`warm_up` calls each kernel once on tiny inputs of the
 types the system passes (the same specialisations), when a channel or the physics is built.
+
+:func:`kernels_cached` tells beforehand whether that will be a load (about a second) or a
+compilation (:data:`COMPILE_SECONDS`), so that a campaign can say so instead of sitting at 0.
 """
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
 
-__all__ = ["warm_up"]
+__all__ = ["COMPILE_SECONDS", "KERNEL_MODULES", "kernels_cached", "warm_up"]
 
 _done: float | None = None
+
+COMPILE_SECONDS = 45
+"""About how long the one-time compilation takes on one idle core: measured 43.7 s of CPU
+(85.8 s of wall time on the shared, loaded 2-core development machine) with an empty cache,
+``NUMBA_CACHE_DIR=$(mktemp -d) python -c "from triplex.system.warmup import warm_up; warm_up()"``
+under ``time``; loading the cached kernels took 0.6 s."""
+
+KERNEL_MODULES = (
+    "triplex._kernels",
+    "triplex.actuators._servovalve_kernels",
+    "triplex.processors._voting_kernels",
+    "triplex.sensors._glrt_kernels",
+    "triplex.sensors._kalman_kernels",
+    "triplex.sensors._monitor_kernels",
+    "triplex.system._recorder_kernels",
+)
+"""The modules whose numba kernels :func:`warm_up` loads."""
+
+
+def kernels_cached() -> bool | None:
+    """Whether :func:`warm_up` will only load kernels: True if this process has them already or
+    each module of :data:`KERNEL_MODULES` has an up-to-date entry in numba's on-disk cache (an
+    index whose source stamp matches the file: an edited module counts as not cached; helpers
+    only ever inlined into other kernels have no entry of their own, hence per module), False
+    if a module has none; None if numba's cache cannot be inspected (its layout is numba's own,
+    not a public API). Nothing is compiled or loaded."""
+    if _done is not None:
+        return True
+    try:
+        from numba.core.dispatcher import Dispatcher
+
+        for name in KERNEL_MODULES:
+            caches = [
+                getattr(obj, "_cache")  # noqa: B009 - numba's own attribute, not typed
+                for obj in vars(importlib.import_module(name)).values()
+                if isinstance(obj, Dispatcher)
+                and type(getattr(obj, "_cache", None)).__name__ not in ("NullCache", "NoneType")
+            ]
+            if not any(c._cache_file._load_index() for c in caches):
+                return False
+    except Exception:  # numba's internals moved: say nothing rather than something wrong
+        return None
+    return True
 
 
 def warm_up() -> float:
