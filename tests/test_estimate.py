@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from triplex.campaign import estimate as est
@@ -117,3 +118,14 @@ def test_bad_workers_or_batch_size_are_refused() -> None:
         est.estimate(plan, batch_size=0)
     assert est.estimate(plan, workers=1, batch_size=1).batches == 60
     assert math.isfinite(est.estimate(plan, batch_size=1).seconds)
+
+
+def test_durations_read_in_their_unit_and_a_tiny_one_is_not_zero() -> None:
+    from triplex.campaign.estimate import duration_text
+
+    assert duration_text(np.nextafter(0.1, 0.0)) == "under 0.1 s"
+    assert duration_text(0.1) == "0.1 s"
+    assert duration_text(np.nextafter(60.0, 0.0)) == "60.0 s"
+    assert duration_text(60.0) == "1.0 min"
+    assert duration_text(3600.0) == "1.0 h"
+    assert duration_text(86400.0) == "1.0 days"

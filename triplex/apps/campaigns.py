@@ -54,7 +54,7 @@ def _workers_for_estimate(workers: int | None, scheduler: str | None) -> int:
 
 
 def _header(plan: Plan, out: Path | None) -> str:
-    steps = sum(plan.steps(c.index) for c in plan.cases) * plan.seeds
+    steps = estimate(plan).run_steps  # from the groups: never a walk over every case
     where = "" if out is None else f" -> {out}"
     return (
         f"campaign {plan.name}: {len(plan.cases)} case(s) x {plan.seeds} seeds = {plan.runs} "
@@ -233,15 +233,22 @@ def validate(files: list[Path]) -> int:
             continue
         print(
             f"{f}: ok: campaign {plan.name}, {len(plan.cases)} case(s) x {plan.seeds} seeds = "
-            f"{plan.runs} runs of {', '.join(sorted({str(c.duration) for c in plan.cases}))} s"
+            f"{plan.runs} runs of {_durations(plan)} s"
         )
         print(f"  {_estimate_line(estimate(plan, workers=default_workers()))}")
     return status
 
 
+def _durations(plan: Plan) -> str:
+    """The runs' durations, from one case per group (a group's cases share their duration)."""
+    groups = plan.groups or tuple((c,) for c in range(len(plan.cases)))
+    return ", ".join(sorted({str(plan.cases[m[0]].duration) for m in groups}))
+
+
 def _estimate_line(e: Estimate) -> str:
     """One line of :func:`~triplex.campaign.estimate.format_estimate`'s figures."""
-    from triplex.campaign.estimate import _duration, _size
+    from triplex.campaign.estimate import duration_text as _duration
+    from triplex.campaign.estimate import size_text as _size
 
     return (
         f"estimate: {e.run_steps:,} run-steps, about {_duration(e.seconds)} on {e.workers} "

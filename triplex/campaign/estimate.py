@@ -256,6 +256,8 @@ def size_text(n: float) -> str:
 
 def duration_text(s: float) -> str:
     """``s`` seconds as s, min, h or days."""
+    if s < 0.1:
+        return "under 0.1 s"
     if s < 60:
         return f"{s:.1f} s"
     if s < 3600:
@@ -281,5 +283,3 @@ def format_estimate(e: Estimate) -> str:
     )
 
 
-_duration = duration_text  # the names triplex.apps.campaigns imported first
-_size = size_text
