@@ -358,3 +358,28 @@ def test_a_ctrl_c_inside_pyarrow_is_an_interruption_too(
     monkeypatch.setattr(runner, "write_part", write_part)
     with pytest.raises(CampaignInterrupted, match="interrupted: 5 of 12 runs are done and kept"):
         run_campaign(plan, tmp_path / "o", workers=1, batch_size=5)
+
+
+def test_the_worst_runs_are_rerun_one_batch_per_group_with_the_bits_of_each_alone(
+    tmp_path: Path,
+) -> None:
+    """The report's worst runs of the cases of one group (a size sweep) go in one traced batch,
+    and each run split off it has the columns and traces it has when rerun alone."""
+    from triplex.campaign.runner import Batch, _worst_batches, run_batch, split_result
+
+    plan = load_plan(_write(tmp_path, CAMPAIGN))
+    assert plan.groups == ((0, 1),)
+    wanted = [(0, 4), (1, 2)]
+    batches = _worst_batches(plan, wanted)
+    assert [b.run_ids for b in batches] == [(4, 8)] and batches[0].traces
+    together = split_result(run_batch(plan, batches[0]))
+    assert [r.batch.run_ids for r in together] == [(4,), (8,)]
+    for one in together:
+        alone = run_batch(plan, Batch(one.batch.run_ids, traces=True))
+        assert one.columns.keys() == alone.columns.keys()
+        for k, v in alone.columns.items():
+            a, b = np.asarray(v), np.asarray(one.columns[k])
+            assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), k
+        assert one.traces.keys() == alone.traces.keys()
+        for k, v in alone.traces.items():
+            assert np.array_equal(v, one.traces[k], equal_nan=True), k

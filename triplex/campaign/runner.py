@@ -142,8 +142,8 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class Batch:
-    """The runs ``run_ids`` (of one group of cases); ``traces``: keep the time traces of the
-    first one (the report's worst runs)."""
+    """The runs ``run_ids`` (of one group of cases); ``traces``: keep the time traces of every
+    run of the batch (the report's worst runs, batched by group: :func:`_rerun_worst`)."""
 
     run_ids: tuple[int, ...]
     traces: bool = False
@@ -257,7 +257,7 @@ def run_batch(
             case.duration,
             seeds,
             case.disturbance,
-            traces=[0] if batch.traces else False,
+            traces=batch.traces,
             progress=frames,
         )
     seconds = time.perf_counter() - t0
@@ -911,7 +911,10 @@ def _rerun_worst(
     did: CampaignRun,
     screen: _Screen,
 ) -> dict[int, BatchResult]:
-    """The report's worst runs, rerun one by one with their time traces, with a bar."""
+    """The report's worst runs, rerun with their time traces, with a bar: the worst runs of
+    the cases of one group in one batch (a batch's cost is mostly per frame: bitflip's 12 worst
+    runs took 12 batches of one run each before), each run's result then split off its batch
+    (one run gives the same bits in any batch)."""
     from .results import read_runs
 
     t0 = time.perf_counter()
@@ -920,12 +923,43 @@ def _rerun_worst(
     base = ex.credited()
     ex.on_progress = lambda credited: advance(credited - base)
     traces: dict[int, BatchResult] = {}
-    for res in ex.run(Batch((plan.run_id(c, r),), traces=True) for c, r in wanted):
-        traces[plan.locate(res.batch.run_ids[0])[0]] = res
+    for res in ex.run(_worst_batches(plan, wanted)):
+        for one in split_result(res):
+            traces[plan.locate(one.batch.run_ids[0])[0]] = one
         advance(len(traces))
     screen.close()
     did.traces_seconds = time.perf_counter() - t0
     return traces
+
+
+def _worst_batches(plan: Plan, wanted: Iterable[tuple[int, int]]) -> list[Batch]:
+    """``(case, run)`` pairs as traced batches: one per group, at most DEFAULT_BATCH runs."""
+    group_of = {c: g for g, members in enumerate(plan.groups) for c in members}
+    by_group: dict[int, list[int]] = {}
+    for c, r in wanted:
+        by_group.setdefault(group_of.get(c, -1 - c), []).append(plan.run_id(c, r))
+    return [
+        Batch(tuple(ids[k : k + DEFAULT_BATCH]), traces=True)
+        for ids in by_group.values()
+        for k in range(0, len(ids), DEFAULT_BATCH)
+    ]
+
+
+def split_result(res: BatchResult) -> list[BatchResult]:
+    """One :class:`BatchResult` per run of a batch (its columns and traces of that run alone;
+    the traces ``t`` and ``f_d`` are the batch's, shared by its runs)."""
+    out = []
+    for i, rid in enumerate(res.batch.run_ids):
+        columns = {k: np.asarray(v)[i : i + 1] for k, v in res.columns.items()}
+        traces = {
+            k: v if k in _SHARED_TRACES else np.asarray(v)[i : i + 1] for k, v in res.traces.items()
+        }
+        out.append(BatchResult(Batch((rid,), res.batch.traces), columns, traces, res.seconds))
+    return out
+
+
+_SHARED_TRACES = ("t", "f_d")
+"""The traces of a batch that have no run axis (:meth:`TraceRecorder.traces`)."""
 
 
 @contextlib.contextmanager
