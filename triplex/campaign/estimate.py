@@ -281,5 +281,3 @@ def format_estimate(e: Estimate) -> str:
             f"estimate:   {e.note}",
         ]
     )
-
-
