@@ -6,14 +6,19 @@ says which argument was wrong and what was expected. :class:`TriplexError` and
 :class:`FaultError` (a bad fault specification) live in :mod:`faults.errors`, the lower layer
 (triplex imports faults, never the reverse), and are re-exported here:
 ``triplex.errors.TriplexError is faults.errors.TriplexError``, and a ``FaultError`` is a
-``TriplexError`` and a ``ValueError`` like the others.
+``TriplexError`` and a ``ValueError`` like the others. The errors that are not about the input
+(:class:`CampaignError`, and :class:`triplex.system.SimulationError`) subclass ``RuntimeError``
+instead: the command line exits 2 for the first kind and 3 for these.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from faults.errors import FaultError, TriplexError
 
 __all__ = [
+    "CampaignError",
     "ConfigError",
     "DimensionError",
     "FaultError",
@@ -49,3 +54,14 @@ class NonFiniteError(TriplexError, ValueError):
 
 class ScenarioError(TriplexError, ValueError):
     """A scenario (YAML campaign) is invalid; the message names the file, field and line."""
+
+
+class CampaignError(TriplexError, RuntimeError):
+    """A campaign could not start or go on for a reason outside the campaign file: a scheduler
+    that cannot be reached, that is not a scheduler or has no workers, a worker that cannot
+    import triplex or dies, a failure inside a worker. The command line exits with status 3.
+    ``log``: the file holding the full traceback, when one was written."""
+
+    def __init__(self, message: str, log: Path | None = None) -> None:
+        super().__init__(message)
+        self.log = log

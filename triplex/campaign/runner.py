@@ -54,7 +54,7 @@ import numpy as np
 from pyarrow.lib import ArrowCancelled as _ArrowCancelled
 from pyarrow.lib import enable_signal_handlers as _arrow_signal_handlers
 
-from triplex.errors import ScenarioError, TriplexError
+from triplex.errors import CampaignError, ScenarioError
 from triplex.system.recorders import fault_labels
 from triplex.system.simulation import simulate
 
@@ -108,17 +108,6 @@ MAX_BATCH = 65_536
 """``--batch-size`` may be at most this. Memory, not this cap, is the real limit, checked per
 campaign (:func:`triplex.campaign.estimate.check_fits`); the cap refuses an absurd value before
 any estimate, and a batch this large already gives a worker minutes of work per part file."""
-
-
-class CampaignError(TriplexError, RuntimeError):
-    """A campaign could not start or go on for a reason outside the campaign file: a scheduler
-    that cannot be reached, that is not a scheduler or has no workers, a worker that cannot
-    import triplex or dies, a failure inside a worker. The command line exits with status 3.
-    ``log``: the file holding the full traceback, when one was written."""
-
-    def __init__(self, message: str, log: Path | None = None) -> None:
-        super().__init__(message)
-        self.log = log
 
 
 class CampaignInterrupted(KeyboardInterrupt):
