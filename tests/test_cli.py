@@ -25,6 +25,8 @@ import pytest
 
 import triplex
 import triplex.apps.campaigns as campaigns
+import triplex.campaign.dask_executor as dask_executor
+import triplex.campaign.executors as executors
 import triplex.campaign.runner as runner
 from triplex._version import __version__
 from triplex.apps.cli import EXIT_CODES, main
@@ -197,7 +199,7 @@ def test_a_server_that_is_not_a_dask_scheduler_times_out_with_a_clear_message(
 ) -> None:
     import time
 
-    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(dask_executor, "CONNECT_TIMEOUT", 1.0)
     out = tmp_path / "o"
     t0 = time.monotonic()
     assert main(["run", str(tiny), "--out", str(out), "--scheduler", silent_server]) == 3
@@ -216,7 +218,7 @@ def test_a_scheduler_with_no_workers_is_a_clear_error_and_nothing_is_written(
 ) -> None:
     from distributed import LocalCluster
 
-    monkeypatch.setattr(runner, "WORKER_WAIT", 0.5)
+    monkeypatch.setattr(dask_executor, "WORKER_WAIT", 0.5)
     out = tmp_path / "o"
     with LocalCluster(
         n_workers=0, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
@@ -362,9 +364,9 @@ def test_a_pool_worker_adds_exactly_its_batch_to_the_shared_counter(
     tiny: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     counter = _Counter()
-    monkeypatch.setattr(runner, "_WORKER_PLAN", load_plan(tiny))
-    monkeypatch.setattr(runner, "_WORKER_COUNTER", counter)
-    runner._pool_task(Batch((0, 1, 2)))
+    monkeypatch.setattr(executors, "_WORKER_PLAN", load_plan(tiny))
+    monkeypatch.setattr(executors, "_WORKER_COUNTER", counter)
+    executors._pool_task(Batch((0, 1, 2)))
     v = counter.values
     assert v[-1] == 3.0 and all(x < y for x, y in itertools.pairwise(v[:-1]))
     assert 0.0 < v[1] < 3.0  # within the batch, not only at its end
@@ -460,7 +462,9 @@ def test_a_batch_failing_on_the_cluster_is_one_line_naming_its_runs() -> None:
     a batch whose every worker died, anything else); the cluster tests run the real ones."""
     from distributed.scheduler import KilledWorker
 
-    e = runner._cluster_error(ModuleNotFoundError("No module named 'triplex'"), Batch((3, 4, 5)))
+    e = dask_executor._cluster_error(
+        ModuleNotFoundError("No module named 'triplex'"), Batch((3, 4, 5))
+    )
     assert isinstance(e, runner.CampaignError) and isinstance(e, RuntimeError)
     assert str(e) == (
         "a Dask worker cannot import triplex (ModuleNotFoundError: No module named 'triplex'): "
@@ -469,13 +473,13 @@ def test_a_batch_failing_on_the_cluster_is_one_line_naming_its_runs() -> None:
     from types import SimpleNamespace
 
     killed = KilledWorker("_dask_task-1", SimpleNamespace(address="tcp://10.0.0.7:4000"), 3)
-    assert str(runner._cluster_error(killed, Batch((8, 9)))) == (
+    assert str(dask_executor._cluster_error(killed, Batch((8, 9)))) == (
         "runs 8-9 failed on the cluster: every worker that ran it died (4 in a row, the last "
         "tcp://10.0.0.7:4000): out of memory? try a smaller --batch-size"
     )
-    assert str(runner._cluster_error(ValueError("bad"), Batch((7,)))) == (
+    assert str(dask_executor._cluster_error(ValueError("bad"), Batch((7,)))) == (
         "run 7 failed on the cluster: ValueError: bad"
     )
-    assert str(runner._cluster_error(Exception("remote text"), None)) == (
+    assert str(dask_executor._cluster_error(Exception("remote text"), None)) == (
         "the cluster failed: remote text"
     )

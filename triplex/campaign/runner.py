@@ -20,9 +20,15 @@ number of workers, on a cluster, in any order and after any resumption. Ctrl-C (
 stops the workers and raises :class:`CampaignInterrupted`: the parts already written stay, and
 the same command resumes.
 
+Its parts, each in its module: a batch and what a worker does with it
+(:mod:`triplex.campaign.batch`), the local executors (:mod:`triplex.campaign.executors`: in
+this process or a pool of processes) and the Dask executor (:mod:`triplex.campaign.dask_executor`);
+this module is the loop that writes their results, resumes, and stops cleanly.
+
 Nothing is written before a run can start: a scheduler is reached (with a timeout,
-:data:`CONNECT_TIMEOUT`), asked who it is and shown to have workers before the results folder is
-created; what goes wrong on the cluster or in a worker is a :class:`CampaignError` (exit status
+:data:`triplex.campaign.dask_executor.CONNECT_TIMEOUT`), asked who it is and shown to have
+workers before the results folder is created; what goes wrong on the cluster or in a worker is
+a :class:`~triplex.errors.CampaignError` (exit status
 3 on the command line), a lost Dask worker a warning naming it and the batches it held.
 
 Progress tells the truth: a line while the kernels compile (the first run of a fresh install,
@@ -34,14 +40,10 @@ worst-run reruns.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
 import math
-import multiprocessing
 import os
-import queue
 import signal
-import socket
 import sys
 import threading
 import time
@@ -50,17 +52,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from pyarrow.lib import ArrowCancelled as _ArrowCancelled
 from pyarrow.lib import enable_signal_handlers as _arrow_signal_handlers
 
 from triplex.errors import CampaignError, ScenarioError
-from triplex.system.recorders import fault_labels
-from triplex.system.simulation import simulate
 
+from .batch import Batch, BatchResult, plan_batches, run_batch, split_result
+from .dask_executor import Dask, check_scheduler
 from .estimate import DEFAULT_BATCH, default_batch_size
-from .expect import judge
-from .plan import Plan, run_inputs
+from .executors import Executor, InProcess, Pool
+from .plan import Plan
 from .results import (
     ResultsLock,
     batch_table,
@@ -71,11 +72,9 @@ from .results import (
 )
 
 __all__ = [
-    "CONNECT_TIMEOUT",
     "DEFAULT_BATCH",
     "MAX_BATCH",
     "WORKERS_PER_CORE",
-    "WORKER_WAIT",
     "Batch",
     "BatchResult",
     "CampaignError",
@@ -88,13 +87,6 @@ __all__ = [
     "run_batch",
     "run_campaign",
 ]
-
-CONNECT_TIMEOUT = 10.0
-"""Seconds to reach a Dask scheduler and hear it answer (a port that accepts and says nothing
-would otherwise hang ``distributed.Client`` for ever, whatever its own timeout)."""
-
-WORKER_WAIT = 10.0
-"""Seconds to wait for a scheduler with no workers to get one before giving up."""
 
 WORKERS_PER_CORE = 4
 """``--workers`` may be at most this many times ``os.cpu_count()``. A worker is a CPU-bound
@@ -127,30 +119,6 @@ class CampaignInterrupted(KeyboardInterrupt):
         super().__init__(msg)
         self.done = done
         self.total = total
-
-
-@dataclass(frozen=True)
-class Batch:
-    """The runs ``run_ids`` (of one group of cases); ``traces``: keep the time traces of every
-    run of the batch (the report's worst runs, batched by group: :func:`_rerun_worst`)."""
-
-    run_ids: tuple[int, ...]
-    traces: bool = False
-
-    @property
-    def runs(self) -> int:
-        return len(self.run_ids)
-
-
-@dataclass
-class BatchResult:
-    """A batch's columns (metrics, drawn values, ``passed``, ``reason``), its traces when asked
-    for, and the seconds its simulation took in the worker."""
-
-    batch: Batch
-    columns: dict[str, Any]
-    traces: dict[str, np.ndarray] = field(default_factory=dict)
-    seconds: float = 0.0
 
 
 @dataclass
@@ -200,475 +168,6 @@ class CampaignRun:
             "traces_seconds": round(self.traces_seconds, 3),
             "lost_workers": list(self.lost_workers),
         }
-
-
-def plan_batches(plan: Plan, done: set[int], batch_size: int) -> list[Batch]:
-    """The batches still to run: each group's runs not in a finished part (case after case,
-    run after run), in pieces of at most ``batch_size``. A group is the cases that differ only
-    in fault values (a size or bit sweep), so small cases still make full batches."""
-    out: list[Batch] = []
-    for members in plan.groups:
-        ids = [
-            plan.run_id(c, r)
-            for c in members
-            for r in range(plan.seeds)
-            if plan.run_id(c, r) not in done
-        ]
-        for k in range(0, len(ids), batch_size):
-            out.append(Batch(tuple(ids[k : k + batch_size])))
-    return out
-
-
-_SIM_LOCK = threading.Lock()  # one simulation at a time per process (numba's workqueue layer)
-
-
-def run_batch(
-    plan: Plan, batch: Batch, progress: Callable[[float], None] | None = None
-) -> BatchResult:
-    """Simulate one batch and judge its runs (what a worker does). ``progress``, if given, is
-    called as the frames go with the runs' worth done so far (``runs * frames / all frames``,
-    a float up to ``batch.runs``)."""
-    ci = plan.locate(batch.run_ids[0])[0]
-    case = plan.cases[ci]
-    faults, seeds, drawn = run_inputs(plan, batch.run_ids)
-    frames = None
-    if progress is not None:
-        n, steps, report = batch.runs, plan.steps(ci), progress
-
-        def frames(k: int) -> None:
-            report(n * k / steps)
-
-    t0 = time.perf_counter()
-    with _SIM_LOCK:
-        res = simulate(
-            plan.system,
-            faults,
-            case.duration,
-            seeds,
-            case.disturbance,
-            traces=batch.traces,
-            progress=frames,
-        )
-    seconds = time.perf_counter() - t0
-    labels = fault_labels(faults)
-    passed, reason = judge(
-        plan.expect,
-        res.metrics,
-        [(lab, f.at) for lab, f in zip(labels, faults, strict=True)],
-        duration=case.duration,
-    )
-    columns: dict[str, Any] = {**drawn, **res.metrics, "passed": passed, "reason": reason}
-    traces = {k: np.asarray(v) for k, v in res.traces.items()}
-    return BatchResult(batch, columns, traces, seconds)
-
-
-# ---------------------------------------------------------------------------------------------
-# executors: each yields results as batches finish, with a bounded number in flight, and calls
-# ``on_progress(credited)`` with the runs' worth simulated so far (within batches: local only)
-
-_WORKER_PLAN: Plan | None = None
-_WORKER_COUNTER: Any = None
-
-
-def _worker_init(plan: Plan, counter: Any = None) -> None:
-    global _WORKER_PLAN, _WORKER_COUNTER
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
-    import numba
-
-    numba.set_num_threads(1)
-    from triplex.system.warmup import warm_up
-
-    warm_up()
-    _WORKER_PLAN = plan
-    _WORKER_COUNTER = counter
-
-
-def _pool_task(batch: Batch) -> BatchResult:
-    """A batch in a worker process, adding its progress to the shared counter as it goes and
-    exactly ``batch.runs`` in all (the parent polls the counter)."""
-    assert _WORKER_PLAN is not None
-    counter, credited = _WORKER_COUNTER, [0.0]
-    if counter is None:
-        return run_batch(_WORKER_PLAN, batch)
-
-    def credit(x: float) -> None:
-        with counter.get_lock():
-            counter.value += x - credited[0]
-        credited[0] = x
-
-    res = run_batch(_WORKER_PLAN, batch, credit)
-    credit(float(batch.runs))
-    return res
-
-
-class _Executor:
-    workers = 1
-    where = "local"
-
-    def __init__(self) -> None:
-        self.on_progress: Callable[[float], None] = lambda credited: None
-        self.on_warning: Callable[[str], None] = lambda msg: None
-
-    def credited(self) -> float:
-        """Runs' worth simulated so far, within batches where the executor can see it."""
-        return 0.0
-
-    def run(self, batches: Iterable[Batch]) -> Iterator[BatchResult]:
-        raise NotImplementedError
-
-    def close(self, cancel: bool = False) -> None:
-        """Release the workers (``cancel``: stop them now); may be called more than once."""
-
-
-class _InProcess(_Executor):
-    def __init__(self, plan: Plan) -> None:
-        super().__init__()
-        self.plan = plan
-        self.where = "local, in process"
-        self._credited = 0.0
-
-    def credited(self) -> float:
-        return self._credited
-
-    def run(self, batches: Iterable[Batch]) -> Iterator[BatchResult]:
-        import numba
-
-        before = numba.get_num_threads()
-        numba.set_num_threads(1)  # one worker is one core, as in a pool
-        try:
-            for b in batches:
-                base = self._credited
-
-                def credit(x: float, base: float = base) -> None:
-                    self._credited = base + x
-                    self.on_progress(self._credited)
-
-                res = run_batch(self.plan, b, credit)
-                self._credited = base + b.runs
-                yield res
-        finally:
-            numba.set_num_threads(before)
-
-
-POLL = 0.25
-"""Seconds between two looks at the workers' progress (and, on Dask, at who is still there)."""
-
-
-class _Pool(_Executor):
-    def __init__(self, plan: Plan, workers: int) -> None:
-        super().__init__()
-        self.workers = workers
-        self.where = f"local, {workers} processes"
-        ctx = multiprocessing.get_context("spawn")
-        self._counter = ctx.Value("d", 0.0)
-        self._pool = cf.ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=ctx,
-            initializer=_worker_init,
-            initargs=(plan, self._counter),
-        )
-        self._closed = False
-
-    def credited(self) -> float:
-        return float(self._counter.value)
-
-    def run(self, batches: Iterable[Batch]) -> Iterator[BatchResult]:
-        it = iter(batches)
-        pending: set[cf.Future[BatchResult]] = set()
-
-        def fill() -> None:
-            while len(pending) < 2 * self.workers:
-                b = next(it, None)
-                if b is None:
-                    return
-                pending.add(self._pool.submit(_pool_task, b))
-
-        fill()
-        while pending:
-            done, _ = cf.wait(pending, timeout=POLL, return_when=cf.FIRST_COMPLETED)
-            self.on_progress(self.credited())
-            for f in done:
-                pending.discard(f)
-                try:
-                    res = f.result()
-                except cf.process.BrokenProcessPool:
-                    raise CampaignError(
-                        "a local worker process died (killed, or out of memory: try a smaller "
-                        "--batch-size or fewer --workers)"
-                    ) from None
-                yield res
-            fill()
-
-    def close(self, cancel: bool = False) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        if cancel:
-            for p in list(getattr(self._pool, "_processes", {}).values()):
-                p.terminate()
-        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
-
-
-_VERSION_EXPR = "__import__('triplex._version', fromlist=['__version__']).__version__"
-
-
-def _dask_task(plan: Plan, batch: Batch) -> BatchResult:
-    import numba
-
-    numba.set_num_threads(1)  # (per calling thread) a worker thread is a core, as in a pool
-    return run_batch(plan, batch)
-
-
-RESUBMITS = 3
-"""How many times a batch the scheduler cancelled is submitted again before it is an error."""
-
-
-def _cancelled(e: BaseException) -> bool:
-    return type(e).__name__ in ("FutureCancelledError", "CancelledError")
-
-
-def _runs_text(batch: Batch) -> str:
-    a, b = batch.run_ids[0], batch.run_ids[-1]
-    return f"run {a}" if a == b else f"runs {a}-{b}"
-
-
-def _cluster_error(e: BaseException, batch: Batch | None) -> CampaignError:
-    """What went wrong on the cluster, in one line (the remote traceback is in the log)."""
-    what = str(e) if type(e) is Exception else f"{type(e).__name__}: {e}"  # a remote error
-    where = f"{_runs_text(batch)} failed on the cluster" if batch else "the cluster failed"
-    if "ModuleNotFoundError" in what or "No module named" in what:
-        from triplex._version import __version__
-
-        return CampaignError(
-            f"a Dask worker cannot import triplex ({what}): install triplex {__version__} (the "
-            "same version as here) on every worker"
-        )
-    if type(e).__name__ == "KilledWorker":
-        tries = getattr(e, "allowed_failures", -2) + 1
-        last = getattr(getattr(e, "last_worker", None), "address", "?")
-        return CampaignError(
-            f"{where}: every worker that ran it died ({tries} in a row, the last {last}): out "
-            "of memory? try a smaller --batch-size"
-        )
-    return CampaignError(f"{where}: {what}")
-
-
-class _Dask(_Executor):
-    """A Dask cluster, reached and checked before anything is written (:func:`probe_scheduler`),
-    the plan scattered to every worker once."""
-
-    def __init__(self, plan: Plan, address: str, in_flight: int | None) -> None:
-        super().__init__()
-        try:
-            from distributed import Client
-        except ImportError as e:  # pragma: no cover - a declared dependency
-            raise ScenarioError(f"--scheduler needs dask.distributed: {e}") from None
-        _check_scheduler(address)
-        _wait_for_workers(address, probe_scheduler(address, CONNECT_TIMEOUT))
-        try:
-            self._client = Client(address, timeout=f"{CONNECT_TIMEOUT}s", set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as e:
-            raise CampaignError(
-                f"--scheduler {address}: cannot reach the Dask scheduler: {e}"
-            ) from None
-        self._closed = False
-        self.address = address
-        try:
-            info = self._client.scheduler_info(n_workers=-1)
-            self._known = set(info.get("workers", {}))
-            threads = sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values())
-            self.workers = max(1, len(self._known))
-            self.where = f"dask {address}, {self.workers} workers, {threads} threads"
-            self._in_flight = in_flight or max(2, 2 * threads)
-            self._check_workers_have_triplex()
-            self._plan_value = plan
-            self._plan = self._client.scatter(plan, broadcast=True, hash=False)
-        except CampaignError:
-            self.close()
-            raise
-        except Exception as e:
-            self.close()
-            raise _cluster_error(e, None) from None
-        self.lost: set[str] = set()
-        self._pending: dict[Any, Batch] = {}
-        self._events: queue.Queue[Any] = queue.Queue()
-        self._client.subscribe_topic("all", self._events.put)
-
-    def _check_workers_have_triplex(self) -> None:
-        """Every worker imports triplex, this version: a worker without it would otherwise
-        fail to load the scattered plan from its peers and retry for ever (a hung campaign, seen
-        with one such worker among good ones). Asked with the builtin ``eval`` of a fixed
-        expression: the one function a worker without triplex can still unpickle."""
-        from triplex._version import __version__
-
-        got = self._client.run(eval, _VERSION_EXPR, on_error="return")
-        bad = {w: v for w, v in sorted(got.items()) if v != __version__}
-        if not bad:
-            return
-        w, v = next(iter(bad.items()))
-        more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
-        if isinstance(v, BaseException):
-            raise CampaignError(
-                f"Dask worker {w}{more} cannot import triplex ({type(v).__name__}: {v}): "
-                f"install triplex {__version__} (the same version as here) on every worker"
-            )
-        raise CampaignError(
-            f"Dask worker {w}{more} has triplex {v}, this is {__version__}: install the same "
-            "version on every worker (a run gives the same bits only with the same code)"
-        )
-
-    def run(self, batches: Iterable[Batch]) -> Iterator[BatchResult]:
-        it = iter(batches)
-        done: queue.Queue[Any] = queue.Queue()
-        self._pending = {}
-        again: dict[Batch, int] = {}
-
-        def submit(b: Batch | None) -> None:
-            if b is not None:
-                f = self._client.submit(_dask_task, self._plan, b, pure=False, retries=2)
-                self._pending[f] = b
-                f.add_done_callback(done.put)
-
-        for _ in range(self._in_flight):
-            submit(next(it, None))
-        while self._pending:
-            try:
-                f = done.get(timeout=POLL)
-            except queue.Empty:
-                self._watch()
-                continue
-            self._watch()  # before the batch leaves the pending ones
-            b = self._pending.pop(f)
-            try:
-                res = f.result()
-            except Exception as e:
-                if not _cancelled(e) or again.get(b, 0) >= RESUBMITS:
-                    raise _cluster_error(e, b) from None
-                again[b] = again.get(b, 0) + 1
-                self._resubmit(b, e)
-                submit(b)
-                continue
-            yield res
-            submit(next(it, None))
-
-    def _resubmit(self, b: Batch, e: BaseException) -> None:
-        """A batch the scheduler cancelled (seen after a worker was lost: its task "already
-        forgotten"): said, the plan scattered again if it went with the worker, and the batch
-        submitted again; its result is the same bits wherever and however often it runs."""
-        self.on_warning(f"{_runs_text(b)} cancelled on the cluster ({e}); submitted again")
-        if self._plan.status != "finished":
-            self._plan = self._client.scatter(self._plan_value, broadcast=True, hash=False)
-
-    def _watch(self) -> None:
-        """Report each worker that left: the scheduler's ``remove-worker`` event (topic
-        ``all``) names it and the tasks it was processing, which the scheduler gives to the
-        other workers (up to ``distributed.scheduler.allowed-failures`` deaths per task)."""
-        while True:
-            try:
-                _, msg = self._events.get_nowait()
-            except queue.Empty:
-                return
-            if not isinstance(msg, dict) or msg.get("action") != "remove-worker":
-                continue
-            w = str(msg.get("worker", "?"))
-            keys = set(msg.get("processing-tasks", ()))
-            held = sorted(
-                (b for f, b in self._pending.items() if f.key in keys), key=lambda b: b.run_ids
-            )
-            self.lost.add(w)
-            how = "retired" if msg.get("expected") else "lost"
-            if held:
-                what = f"with {', '.join(_runs_text(b) for b in held)} in progress: retried on"
-                self.on_warning(f"Dask worker {w} left the cluster ({how}) {what} the others")
-            else:
-                self.on_warning(
-                    f"Dask worker {w} left the cluster ({how}); no batch of this campaign was on it"
-                )
-
-    def close(self, cancel: bool = False) -> None:
-        if getattr(self, "_closed", True):
-            return
-        self._closed = True
-        if cancel and getattr(self, "_pending", None):
-            with contextlib.suppress(Exception):
-                self._client.cancel(list(self._pending))
-        self._client.close()
-
-
-def _check_scheduler(address: str) -> None:
-    """A scheduler address must name a host and a port (``tcp://HOST:PORT``)."""
-    from distributed.comm.addressing import get_address_host_port
-
-    try:
-        get_address_host_port(address)
-    except ValueError as e:
-        raise ScenarioError(
-            f"--scheduler {address}: expected a Dask scheduler address tcp://HOST:PORT ({e})"
-        ) from None
-
-
-def probe_scheduler(address: str, timeout: float) -> dict[str, Any]:
-    """Ask what listens at ``address`` who it is (Dask's ``identity`` call), within
-    ``timeout`` seconds for each step: a closed port, an unknown host, a silent or foreign
-    server are a :class:`CampaignError` naming the address, in seconds, not a hang.
-    ``tcp://`` only (other schemes need security settings: left to ``distributed.Client``)."""
-    import asyncio
-
-    from distributed.comm.addressing import get_address_host_port, parse_address
-    from distributed.comm.core import connect
-
-    if parse_address(address)[0] != "tcp":
-        return {}
-    host, port = get_address_host_port(address)
-    try:
-        socket.create_connection((host, port), timeout=timeout).close()
-    except ConnectionRefusedError:
-        raise CampaignError(
-            f"--scheduler {address}: connection refused: no Dask scheduler listens there "
-            "(start one with `dask scheduler`; its address is printed as it starts)"
-        ) from None
-    except OSError as e:
-        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e))
-        raise CampaignError(
-            f"--scheduler {address}: cannot reach it within {timeout:g} s ({why})"
-        ) from None
-
-    async def ask() -> Any:
-        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
-        try:
-            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
-            return await asyncio.wait_for(comm.read(), timeout)
-        finally:
-            comm.abort()
-
-    with cf.ThreadPoolExecutor(1) as pool:  # its own event loop, whatever this thread runs
-        try:
-            info = pool.submit(asyncio.run, ask()).result()
-        except Exception:
-            info = None
-    if not isinstance(info, dict) or "type" not in info:
-        raise CampaignError(
-            f"--scheduler {address}: something accepts connections there but no Dask scheduler "
-            f"answered within {timeout:g} s: is it the scheduler's address (default port 8786)?"
-        )
-    if info["type"] != "Scheduler":
-        raise CampaignError(
-            f"--scheduler {address}: that is a Dask {info['type']}, not a scheduler"
-        )
-    return info
-
-
-def _wait_for_workers(address: str, info: dict[str, Any]) -> None:
-    """A scheduler with no worker is given :data:`WORKER_WAIT` seconds to get one."""
-    end = time.monotonic() + WORKER_WAIT
-    while info and not info.get("n_workers", len(info.get("workers", ()))):
-        if time.monotonic() >= end:
-            raise CampaignError(
-                f"--scheduler {address}: the scheduler has no workers (waited {WORKER_WAIT:g} s); "
-                f"start some with `dask worker {address} --nthreads 1`"
-            )
-        time.sleep(min(0.5, WORKER_WAIT))
-        info = probe_scheduler(address, CONNECT_TIMEOUT)
 
 
 def default_workers() -> int:
@@ -752,9 +251,7 @@ class _Screen:
         self._bars.clear()
 
 
-def _local_executor(
-    plan: Plan, workers: int | None, screen: _Screen, did: CampaignRun
-) -> _Executor:
+def _local_executor(plan: Plan, workers: int | None, screen: _Screen, did: CampaignRun) -> Executor:
     """This process or a pool, after the kernels' one-time compilation, said as it happens:
     compiled here, once, the pool's workers then only load them from the cache."""
     from triplex.system.warmup import COMPILE_SECONDS, kernels_cached, warm_up
@@ -772,9 +269,9 @@ def _local_executor(
             did.compile_seconds = took
             screen.note(f"loaded or compiled kernels in {took:.1f} s")
     if n == 1:
-        return _InProcess(plan)
+        return InProcess(plan)
     screen.note(f"starting {n} worker processes (each loads the kernels before its first batch)")
-    return _Pool(plan, n)
+    return Pool(plan, n)
 
 
 def run_campaign(
@@ -799,10 +296,10 @@ def run_campaign(
     check_workers(workers)
     check_batch_size(batch_size)
     check_results(out, plan)
-    ex: _Executor | None = None
+    ex: Executor | None = None
     if scheduler is not None:
-        _check_scheduler(scheduler)
-        ex = _Dask(plan, scheduler, in_flight)  # before anything is written
+        check_scheduler(scheduler)
+        ex = Dask(plan, scheduler, in_flight)  # before anything is written
     try:
         open_results(out, plan)
         with ResultsLock(out):
@@ -817,7 +314,7 @@ def _run_locked(
     plan: Plan,
     out: Path,
     did: CampaignRun,
-    ex: _Executor | None,
+    ex: Executor | None,
     workers: int | None,
     batch_size: int | None,
     progress: bool,
@@ -831,7 +328,7 @@ def _run_locked(
         try:
             if ex is None and (len(done) < plan.runs or worst_runs is not None):
                 ex = _local_executor(plan, workers, screen, did)
-            elif isinstance(ex, _Dask):
+            elif isinstance(ex, Dask):
                 screen.note(
                     "(on Dask the bar moves per batch; a worker's first batch includes loading "
                     "or compiling its kernels)"
@@ -856,7 +353,7 @@ def _run_locked(
             raise CampaignInterrupted(len(done_runs(out)), plan.runs) from None
         finally:
             screen.close()
-            if isinstance(ex, _Dask):
+            if isinstance(ex, Dask):
                 did.lost_workers = sorted(set(did.lost_workers) | getattr(ex, "lost", set()))
             if ex is not None:
                 ex.close()
@@ -866,7 +363,7 @@ def _run_locked(
 def _run_batches(
     plan: Plan,
     out: Path,
-    ex: _Executor,
+    ex: Executor,
     todo: list[Batch],
     did: CampaignRun,
     screen: _Screen,
@@ -895,7 +392,7 @@ def _run_batches(
 def _rerun_worst(
     plan: Plan,
     out: Path,
-    ex: _Executor,
+    ex: Executor,
     worst_runs: Callable[[Any], list[tuple[int, int]]],
     did: CampaignRun,
     screen: _Screen,
@@ -932,23 +429,6 @@ def _worst_batches(plan: Plan, wanted: Iterable[tuple[int, int]]) -> list[Batch]
         for ids in by_group.values()
         for k in range(0, len(ids), DEFAULT_BATCH)
     ]
-
-
-def split_result(res: BatchResult) -> list[BatchResult]:
-    """One :class:`BatchResult` per run of a batch (its columns and traces of that run alone;
-    the traces ``t`` and ``f_d`` are the batch's, shared by its runs)."""
-    out = []
-    for i, rid in enumerate(res.batch.run_ids):
-        columns = {k: np.asarray(v)[i : i + 1] for k, v in res.columns.items()}
-        traces = {
-            k: v if k in _SHARED_TRACES else np.asarray(v)[i : i + 1] for k, v in res.traces.items()
-        }
-        out.append(BatchResult(Batch((rid,), res.batch.traces), columns, traces, res.seconds))
-    return out
-
-
-_SHARED_TRACES = ("t", "f_d")
-"""The traces of a batch that have no run axis (:meth:`TraceRecorder.traces`)."""
 
 
 @contextlib.contextmanager
