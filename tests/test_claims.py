@@ -176,6 +176,21 @@ def test_the_shrinker_finds_the_simplest_failing_example() -> None:
         (FaultCase("sensor", 1, "bias", at=1.0, params=(("size", 2e-4),)),), NOMINAL, 5
     )
     assert tried > 0
+    # --shrink-rounds: 0 keeps the example as found; each round tries one batch of candidates.
+    rounds = []
+
+    def counting(c, exs, system):  # type: ignore[no-untyped-def]
+        rounds.append(len(exs))
+        return runner(c, exs, system)
+
+    assert shrink(claim, Outcome(start, {}, "too big"), max_rounds=0, runner=counting) == (
+        Outcome(start, {}, "too big"),
+        0,
+    )
+    one, tried_one = shrink(claim, Outcome(start, {}, "too big"), max_rounds=1, runner=counting)
+    assert len(rounds) == 1 and tried_one == rounds[0] and one.example != start
+    two, _ = shrink(claim, Outcome(start, {}, "too big"), max_rounds=2, runner=counting)
+    assert len(rounds) == 3 and two.example != one.example
 
 
 def _frame(k: int, **over: object) -> SimpleNamespace:
@@ -308,7 +323,8 @@ def test_an_open_coil_near_the_monitor_threshold_is_confirmed() -> None:
 
 def test_the_command_writes_the_table_the_json_and_a_replay(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     rc = main(["claims", "--examples", "2", "--only", "fault-free", "--only",
-               "two-identical-faults", "--out", str(tmp_path), "--quiet"])  # fmt: skip
+               "two-identical-faults", "--out", str(tmp_path), "--quiet",
+               "--shrink-rounds", "0"])  # fmt: skip
     assert rc == 0  # a limit failing is what it states, not a broken claim
     out = capsys.readouterr().out
     assert "fault-free" in out and "two-identical-faults" in out and "limit" in out
@@ -316,7 +332,7 @@ def test_the_command_writes_the_table_the_json_and_a_replay(tmp_path, capsys) ->
     by = {c["claim"]: c for c in doc["claims"]}
     assert by["fault-free"]["verdict"] == "held" and by["fault-free"]["examples"] == 2
     lim = by["two-identical-faults"]
-    assert lim["verdict"] == "limit" and lim["failures"] == 2
+    assert lim["verdict"] == "limit" and lim["failures"] == 2 and doc["shrink_rounds"] == 0
     replay = tmp_path / lim["replay"]
     assert main(["validate", str(replay)]) == 0
     assert plan_from_text(replay.read_text(), str(replay)).cases[0].duration == DURATION

@@ -61,6 +61,7 @@ def run_claims(
     only: Sequence[str] = (),
     group: int | None = None,
     shrink_budget_s: float = 90.0,
+    shrink_rounds: int = 20,
     quiet: bool = False,
 ) -> int:
     """Run the search of every claim (or those in ``only``); see the module docstring.
@@ -71,7 +72,7 @@ def run_claims(
     """
     n, g, chosen = _chosen(examples, thorough, only, group)
     t0 = time.perf_counter()
-    results = _search_all(chosen, n, seed, g, shrink_budget_s, quiet)
+    results = _search_all(chosen, n, seed, g, (shrink_rounds, shrink_budget_s), quiet)
     elapsed = time.perf_counter() - t0
     meta = {
         "triplex": __version__,
@@ -80,6 +81,7 @@ def run_claims(
         "group": g,
         "seconds": round(elapsed, 1),
         "command": _command(examples, seed, thorough, only),
+        "shrink_rounds": shrink_rounds,
     }
     _write(out, results, meta)
     tried = sum(r.tried for r in results)
@@ -104,9 +106,15 @@ def _chosen(
 
 
 def _search_all(
-    chosen: Sequence[Claim], n: int, seed: int, group: int, budget_s: float, quiet: bool
+    chosen: Sequence[Claim],
+    n: int,
+    seed: int,
+    group: int,
+    shrinking: tuple[int, float],
+    quiet: bool,
 ) -> list[ClaimResult]:
-    """Search each claim in turn, printing the table's header and each row as it comes."""
+    """Search each claim in turn, printing the table's header and each row as it comes;
+    ``shrinking``: the shrinker's rounds and seconds at most."""
     results: list[ClaimResult] = []
     bar: Any = None
     if not quiet:
@@ -123,7 +131,8 @@ def _search_all(
                 n,
                 seed,
                 group=group,
-                shrink_budget_s=budget_s,
+                shrink_rounds=shrinking[0],
+                shrink_budget_s=shrinking[1],
                 progress=None if bar is None else bar.update,
             )
             results.append(r)

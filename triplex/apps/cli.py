@@ -136,6 +136,13 @@ def _parser() -> argparse.ArgumentParser:
     cl.add_argument("--thorough", action="store_true", help="256 examples per claim")
     cl.add_argument("--only", action="append", default=[], metavar="CLAIM", help="this claim")
     cl.add_argument("--quiet", action="store_true", help="no progress bar")
+    cl.add_argument(
+        "--shrink-rounds",
+        type=_nonnegative,
+        default=20,
+        metavar="N",
+        help="rounds of shrinking each counterexample at most (default 20; 0: keep it as found)",
+    )
     paper = command("paper", "regenerate the paper's figures 5-12 and paper.json")
     paper.add_argument("--out", type=Path, default=Path("triplex-out"), help="output folder")
     bench = sub.add_parser(
@@ -299,6 +306,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             args.out,
             thorough=args.thorough,
             only=args.only,
+            shrink_rounds=args.shrink_rounds,
             quiet=args.quiet,
         )
     if args.command == "demo":

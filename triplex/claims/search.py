@@ -375,9 +375,12 @@ def search(
     group: int = 32,
     system: SystemConfig | None = None,
     shrink_budget_s: float = 300.0,
+    shrink_rounds: int = 20,
     progress: Callable[[int], None] | None = None,
 ) -> ClaimResult:
-    """Search ``claim`` over ``examples`` examples (see the module docstring)."""
+    """Search ``claim`` over ``examples`` examples (see the module docstring); the first
+    failure is shrunk for at most ``shrink_rounds`` rounds (0: kept as found) and
+    ``shrink_budget_s`` seconds."""
     system = reference_system() if system is None else system
     t0 = time.perf_counter()
     exs = draw_examples(claim, examples, seed, group)
@@ -396,6 +399,8 @@ def search(
     )
     if fails:
         res.first = fails[0]
-        res.shrunk, res.shrink_tried = shrink(claim, fails[0], system, budget_s=shrink_budget_s)
+        res.shrunk, res.shrink_tried = shrink(
+            claim, fails[0], system, max_rounds=shrink_rounds, budget_s=shrink_budget_s
+        )
     res.seconds = time.perf_counter() - t0
     return res
