@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -19,8 +20,9 @@ from triplex.apps.cli import main
 from triplex.campaign.plan import plan_from_text, run_inputs
 from triplex.claims import CLAIMS, INVARIANTS, InvariantRecorder, get_claim, run_examples
 from triplex.claims.claims import MIN_ISOLATION_DB, MIN_RINGDOWN_DB
+from triplex.claims.draw import draw_disturbance
 from triplex.claims.replay import campaign_yaml
-from triplex.claims.search import Outcome, draw_examples, search, shrink
+from triplex.claims.search import Outcome, check_example, draw_examples, search, shrink
 from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
 from triplex.system.config import reference_system
 from triplex.system.simulation import simulate
@@ -286,12 +288,26 @@ HOLDS = [c.name for c in CLAIMS if not c.limit]
 LIMITS = [c.name for c in CLAIMS if c.limit]
 
 
-@pytest.mark.parametrize("name", HOLDS)
-def test_a_small_search_of_each_claim_holds(name: str) -> None:
-    """16 examples of each claim (one disturbance): no counterexample."""
-    r = search(get_claim(name), 16, seed=7, group=16, shrink_budget_s=0.0)
-    assert r.held, [(str(o.example), o.failure) for o in r.examples if o.failure][:3]
-    assert r.tried == 16
+def test_a_small_search_of_each_claim_holds() -> None:
+    """16 examples of each claim that holds, as ``search`` draws them (seed 7), under one
+    disturbance drawn from the claims' space for all the claims that vary it: no
+    counterexample. One disturbance for all lets every claim's examples run in one batch (a
+    batch costs mostly per frame: 11 claims in 11 batches took about 100 s, in one about a
+    quarter of that); each claim alone, at 256 examples, is ``-m slow``."""
+    shared = draw_disturbance(np.random.default_rng(np.random.SeedSequence(7, spawn_key=(99,))))
+    owners, examples = [], []
+    for name in HOLDS:
+        claim = get_claim(name)
+        for ex in draw_examples(claim, 16, 7, 16):
+            owners.append(claim)
+            examples.append(replace(ex, disturbance=shared) if claim.vary_disturbance else ex)
+    failures: dict[str, list[tuple[str, str]]] = {}
+    for claim, ex, (m, v) in zip(owners, examples, run_examples(examples), strict=True):
+        why = check_example(claim, m, v, ex)
+        if why:
+            failures.setdefault(claim.name, []).append((str(ex), why))
+    assert failures == {}
+    assert Counter(c.name for c in owners) == dict.fromkeys(HOLDS, 16)
 
 
 @pytest.mark.parametrize("name", LIMITS)

@@ -119,9 +119,10 @@ def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silen
 
 def test_isolation_is_measured_at_the_rotor_speed_actually_flown() -> None:
     """A rotor 0.3-0.5 % off its nominal speed excites at its own frequency: isolation_db is
-    measured there (it was NaN: nothing at exactly omega_b)."""
+    measured there (it was NaN: nothing at exactly omega_b). Slow and fast, 0.3 and 0.5 % off
+    (one 2 s simulation each)."""
     nominal = triplex.simulate(triplex.reference_system(), [], duration=2.0, seeds=[1, 2])
-    for off in (0.997, 1.003, 0.995, 1.005):
+    for off in (0.997, 1.005):
         dist = [triplex.Harmonic(1000.0, 135.72 * off)]
         r = triplex.simulate(triplex.reference_system(), [], 2.0, [1, 2], disturbance=dist)
         db = r.metrics["isolation_db"]

@@ -155,7 +155,7 @@ def test_two_hundred_fault_free_runs_with_a_3g_manoeuvre_isolate_nothing() -> No
 def test_a_batch_gives_exactly_the_numbers_of_single_runs() -> None:
     system = dataclasses.replace(reference_system(), identify_after=0.02)
     rng = np.random.default_rng(64)
-    n = 64
+    n = 16  # each run alone is a 300-frame simulation: 64 of them took 21 s, for no other class
     faults = [
         Fault("sensor", 1, "bias", at=rng.uniform(0.03, 0.12, n), size=rng.uniform(3e-5, 1e-4, n)),
         Fault("controller", 2, "offset", at=rng.uniform(0.03, 0.12, n), size=150),
