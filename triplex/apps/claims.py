@@ -1,8 +1,13 @@
 """``triplex claims``: search every claim for counterexamples and print the table.
 
 Writes ``claims.json`` (atomically) in ``--out`` and, for every claim that failed, a campaign
-YAML in ``--out/replay/`` that replays its shrunk counterexample. Exit status 0 when every
-claim held or failed only as the limit it states, 1 when a claim failed.
+YAML in ``--out/replay/`` that replays its shrunk counterexample. Then the two-fail-operative
+matrices (:mod:`triplex.claims.matrix`): ``--per-cell`` runs of every cell (2 by default, 75 with
+``--thorough``: 72 is the fewest whose 95 % lower bound can reach 0.95), each printed as a matrix
+and kept in ``claims.json`` under ``matrices``, with a replay YAML of the first silent run of each
+cell and of the first failure of each claimed cell below its bound (``--out/replay/CLAIM/``).
+Exit status 0 when every claim held or failed only as the limit it states and every matrix
+held, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -17,17 +22,41 @@ from typing import Any
 from triplex._io import atomic_write
 from triplex._version import __version__
 from triplex.claims.claims import CLAIMS, Claim, claim_names
+from triplex.claims.matrix import (
+    MATRIX_CLAIMS,
+    MatrixClaim,
+    MatrixResult,
+    format_matrix,
+    matrix_claim_names,
+    search_matrix,
+    summary_line,
+)
 from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import ClaimResult, search
 from triplex.errors import ConfigError
 
-__all__ = ["DEFAULT_EXAMPLES", "THOROUGH_EXAMPLES", "format_row", "format_table", "run_claims"]
+__all__ = [
+    "DEFAULT_EXAMPLES",
+    "DEFAULT_PER_CELL",
+    "THOROUGH_EXAMPLES",
+    "THOROUGH_PER_CELL",
+    "format_row",
+    "format_table",
+    "run_claims",
+]
 
 DEFAULT_EXAMPLES = 48
 """Examples per claim of the default run (a few minutes on 2 cores)."""
 
 THOROUGH_EXAMPLES = 256
 """Examples per claim of ``--thorough``."""
+
+DEFAULT_PER_CELL = 2
+"""Runs per cell of each two-fail-operative matrix in the default run (a silent run is found
+where it is common; no cell's bound can reach 0.95)."""
+
+THOROUGH_PER_CELL = 75
+"""Runs per cell of ``--thorough``: 75 of 75 operative reads P >= 0.952 (95 % lower bound)."""
 
 
 def _cell(text: str, width: int) -> str:
@@ -63,6 +92,7 @@ def run_claims(
     shrink_budget_s: float = 90.0,
     shrink_rounds: int = 20,
     quiet: bool = False,
+    per_cell: int | None = None,
 ) -> int:
     """Run the search of every claim (or those in ``only``); see the module docstring.
 
@@ -70,9 +100,13 @@ def run_claims(
     finishes (:func:`_search_all`), write ``claims.json`` and the replays (:func:`_write`), and
     the exit status (:func:`_status`).
     """
-    n, g, chosen = _chosen(examples, thorough, only, group)
+    n, g, chosen, matrices = _chosen(examples, thorough, only, group)
+    pc = per_cell if per_cell is not None else (THOROUGH_PER_CELL if thorough else DEFAULT_PER_CELL)
+    if pc < 1:
+        raise ConfigError(f"--per-cell: expected at least 1, got {pc}")
     t0 = time.perf_counter()
     results = _search_all(chosen, n, seed, g, (shrink_rounds, shrink_budget_s), quiet)
+    measured = _measure_all(matrices, pc, seed, quiet)
     elapsed = time.perf_counter() - t0
     meta = {
         "triplex": __version__,
@@ -80,29 +114,31 @@ def run_claims(
         "examples_per_claim": n,
         "group": g,
         "seconds": round(elapsed, 1),
-        "command": _command(examples, seed, thorough, only),
+        "command": _command(examples, seed, thorough, only, per_cell),
         "shrink_rounds": shrink_rounds,
+        "runs_per_cell": pc,
     }
-    _write(out, results, meta)
-    tried = sum(r.tried for r in results)
+    _write(out, results, meta, measured)
+    tried = sum(r.tried for r in results) + sum(r.tried for r in measured)
     print(f"\n{tried} examples in {elapsed:.0f} s; wrote {out / 'claims.json'}")
-    return _status(results)
+    return _status(results, measured)
 
 
 def _chosen(
     examples: int | None, thorough: bool, only: Sequence[str], group: int | None
-) -> tuple[int, int, list[Claim]]:
-    """Examples per claim, examples per disturbance group and the claims to search."""
+) -> tuple[int, int, list[Claim], list[MatrixClaim]]:
+    """Examples per claim, examples per disturbance group, the claims to search and the
+    matrices to measure."""
+    names = (*claim_names(), *matrix_claim_names())
     for name in only:
-        if name not in claim_names():
-            raise ConfigError(
-                f"--only: expected a claim name ({', '.join(claim_names())}), got {name!r}"
-            )
+        if name not in names:
+            raise ConfigError(f"--only: expected a claim name ({', '.join(names)}), got {name!r}")
     n = examples if examples is not None else (THOROUGH_EXAMPLES if thorough else DEFAULT_EXAMPLES)
     if n < 1:
         raise ConfigError(f"--examples: expected at least 1, got {n}")
     g = group if group is not None else (32 if thorough else 16)
-    return n, g, [c for c in CLAIMS if not only or c.name in only]
+    matrices = [c for c in MATRIX_CLAIMS if not only or c.name in only]
+    return n, g, [c for c in CLAIMS if not only or c.name in only], matrices
 
 
 def _search_all(
@@ -145,11 +181,69 @@ def _search_all(
     return results
 
 
-def _write(out: Path, results: Sequence[ClaimResult], meta: dict[str, Any]) -> None:
-    """``claims.json`` (``meta`` then every claim's result) and a replay YAML per failure."""
+def _measure_all(
+    matrices: Sequence[MatrixClaim], per_cell: int, seed: int, quiet: bool
+) -> list[MatrixResult]:
+    """Measure each matrix in turn, printing its summary line and matrix as it comes."""
+    out: list[MatrixResult] = []
+    if not matrices:
+        return out
+    bar: Any = None
+    if not quiet:
+        from tqdm import tqdm
+
+        total = sum(per_cell * len(m.cells()) for m in matrices)
+        bar = tqdm(total=total, unit="run", file=sys.stderr, leave=False)
+    print(
+        "\ntwo-fail-operative matrices: runs operative of "
+        f"{per_cell} per cell, same sample / 0-50 ms / 50-500 ms "
+        "(* a claimed cell below its bound, ! a silent run, - not claimed)",
+        flush=True,
+    )
+    try:
+        for m in matrices:
+            if bar is not None:
+                bar.set_description(m.name)
+            r = search_matrix(m, per_cell, seed, progress=None if bar is None else bar.update)
+            out.append(r)
+            if bar is not None:
+                bar.clear()
+            print(f"\n{summary_line(r)}\n{format_matrix(r)}", flush=True)
+    finally:
+        if bar is not None:
+            bar.close()
+    return out
+
+
+def _write_matrix_replays(out: Path, r: MatrixResult, d: dict[str, Any]) -> None:
+    """A replay YAML of each cell's first silent run, and of each claimed cell's first failure
+    where the cell is below its bound; their paths into the cells of ``d``."""
+    for c, cd in zip(r.cells, d["cells"], strict=True):
+        picks = [("silent", c.first_silent)]
+        if c.claimed and not c.held:
+            picks.append(("failure", c.first_failure))
+        for what, val in picks:
+            if val is None:
+                continue
+            ex, why = val
+            slug = f"{c.cell.first}-{c.cell.second}-gap{c.cell.gap}-{what}"
+            path = out / "replay" / r.claim.name / f"{slug}.yaml"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, campaign_yaml(r.claim.name, ex, why).encode())
+            cd[f"replay_{what}"] = str(path.relative_to(out))
+
+
+def _write(
+    out: Path,
+    results: Sequence[ClaimResult],
+    meta: dict[str, Any],
+    matrices: Sequence[MatrixResult] = (),
+) -> None:
+    """``claims.json`` (``meta``, every claim's result, every matrix) and a replay YAML per
+    failure."""
     out.mkdir(parents=True, exist_ok=True)
     replay_dir = out / "replay"
-    doc: dict[str, Any] = {**meta, "claims": []}
+    doc: dict[str, Any] = {**meta, "claims": [], "matrices": []}
     for r in results:
         d = r.as_dict()
         if r.shrunk is not None:
@@ -160,24 +254,38 @@ def _write(out: Path, results: Sequence[ClaimResult], meta: dict[str, Any]) -> N
             )
             d["replay"] = str(path.relative_to(out))
         doc["claims"].append(d)
+    for m in matrices:
+        md = m.as_dict()
+        _write_matrix_replays(out, m, md)
+        doc["matrices"].append(md)
     atomic_write(out / "claims.json", (json.dumps(doc, indent=2) + "\n").encode())
 
 
-def _status(results: Sequence[ClaimResult]) -> int:
-    """0 when every claim held or failed only as the limit it states, else 1 (named)."""
+def _status(results: Sequence[ClaimResult], matrices: Sequence[MatrixResult] = ()) -> int:
+    """0 when every claim held or failed only as the limit it states and every matrix held,
+    else 1 (named)."""
     broken = [r.claim.name for r in results if not r.held and not r.claim.limit]
+    broken += [m.claim.name for m in matrices if not m.held]
     if broken:
         print(f"claims that failed: {', '.join(broken)}", file=sys.stderr)
         return 1
     return 0
 
 
-def _command(examples: int | None, seed: int, thorough: bool, only: Sequence[str]) -> str:
+def _command(
+    examples: int | None,
+    seed: int,
+    thorough: bool,
+    only: Sequence[str],
+    per_cell: int | None = None,
+) -> str:
     parts = ["triplex", "claims", "--seed", str(seed)]
     if thorough:
         parts.append("--thorough")
     if examples is not None:
         parts += ["--examples", str(examples)]
+    if per_cell is not None:
+        parts += ["--per-cell", str(per_cell)]
     for name in only:
         parts += ["--only", name]
     return " ".join(parts)

@@ -137,6 +137,13 @@ def _parser() -> argparse.ArgumentParser:
     cl.add_argument("--only", action="append", default=[], metavar="CLAIM", help="this claim")
     cl.add_argument("--quiet", action="store_true", help="no progress bar")
     cl.add_argument(
+        "--per-cell",
+        type=_positive,
+        default=None,
+        metavar="N",
+        help="runs per cell of the two-fail-operative matrices (default 2; 75 with --thorough)",
+    )
+    cl.add_argument(
         "--shrink-rounds",
         type=_nonnegative,
         default=20,
@@ -308,6 +315,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             only=args.only,
             shrink_rounds=args.shrink_rounds,
             quiet=args.quiet,
+            per_cell=args.per_cell,
         )
     if args.command == "demo":
         from triplex.apps.demo import run_demo

@@ -71,7 +71,7 @@ _MARGIN = 0.01  # s: a detection is claimed only if it fits in the run this much
 Metrics = Mapping[str, float]
 
 
-def _failed_code(plane: str) -> int:
+def failed_code(plane: str) -> int:
     """The code of the plane's FAILED status."""
     codes = {"sensor": SensorStatus.FAILED, "controller": VoterStatus.FAILED}
     return int(codes.get(plane, ServoStatus.FAILED))
@@ -81,7 +81,7 @@ def _iso(m: Metrics, plane: str, c: int) -> bool:
     return m[f"{plane}.{c}.isolated"] == 1.0
 
 
-def _faulty(faults: tuple[FaultCase, ...]) -> set[tuple[str, int]]:
+def faulty_units(faults: tuple[FaultCase, ...]) -> set[tuple[str, int]]:
     out = set()
     for f in faults:
         planes = PLANES if f.plane == "channel" else (f.plane,)
@@ -89,7 +89,7 @@ def _faulty(faults: tuple[FaultCase, ...]) -> set[tuple[str, int]]:
     return out
 
 
-def _healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[str, ...]) -> str:
+def healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[str, ...]) -> str:
     for p in planes:
         for c in (1, 2, 3):
             if (p, c) not in faulty and _iso(m, p, c):
@@ -110,7 +110,7 @@ def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
         if not math.isnan(at):
             return f"channel {c} fail-passive at {at:.4f} s"
     for p in planes:
-        if m[f"{p}.status"] == _failed_code(p):
+        if m[f"{p}.status"] == failed_code(p):
             return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
     db = m["isolation_db"]
     bound = MANOEUVRE_DB if _ramping_at_end(ex.disturbance) else MIN_ISOLATION_DB
@@ -147,27 +147,25 @@ def _detected(m: Metrics, ex: Example, require_isolation: bool = True) -> str:
 def _handled_alone(m: Metrics, ex: Example) -> str:
     """Each fault handled as if it were alone (one fault per plane)."""
     return (
-        _healthy_isolated(m, _faulty(ex.faults), PLANES)
+        healthy_isolated(m, faulty_units(ex.faults), PLANES)
         or _active(m, ex, PLANES)
         or _detected(m, ex)
     )
 
 
-def _explicit(m: Metrics, ex: Example, plane: str) -> str:
+def explicit_failure(m: Metrics, ex: Example, plane: str) -> str:
     """Two faults in ``plane``: operative or an explicit status, never the healthy channel
     isolated while a faulty one is in use, never a detectable fault left silent."""
     faults = ex.faults
-    faulty = _faulty(faults)
+    faulty = faulty_units(faults)
     others = tuple(p for p in PLANES if p != plane)
-    bad = _healthy_isolated(m, faulty, others)
+    bad = healthy_isolated(m, faulty, others)
     if bad:
         return bad
-    explicit = m[f"{plane}.status"] == _failed_code(plane) or not math.isnan(
-        m["system.failsafe_at"]
-    )
+    explicit = m[f"{plane}.status"] == failed_code(plane) or not math.isnan(m["system.failsafe_at"])
     # faulty at the end: a channel whose transient fault has ended reads right again, and
     # using it then is right (the per-step rule of triplex.testing.machine covers the while)
-    lasting = _faulty(tuple(f for f in faults if f.until is None or f.until >= DURATION))
+    lasting = faulty_units(tuple(f for f in faults if f.until is None or f.until >= DURATION))
     in_use = [c for (p, c) in sorted(lasting) if p == plane and not _iso(m, p, c)]
     for c in (1, 2, 3):
         if (plane, c) not in faulty and _iso(m, plane, c) and in_use and not explicit:
@@ -356,13 +354,13 @@ def _fault_free_check(m: Metrics, ex: Example) -> str:
 
 def _plane_check(plane: str) -> Callable[[Metrics, Example], str]:
     def check(m: Metrics, ex: Example) -> str:
-        return _explicit(m, ex, plane)
+        return explicit_failure(m, ex, plane)
 
     return check
 
 
 def _latent_check(m: Metrics, ex: Example) -> str:
-    return _explicit(m, ex, ex.faults[0].plane)
+    return explicit_failure(m, ex, ex.faults[0].plane)
 
 
 CLAIMS: tuple[Claim, ...] = (

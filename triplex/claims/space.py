@@ -35,11 +35,13 @@ __all__ = [
     "DETECTION",
     "DISTURBANCES",
     "DURATION",
+    "LOCATABLE",
     "SIZES",
     "Detection",
     "DisturbanceCase",
     "Example",
     "FaultCase",
+    "Locatable",
     "Range",
     "declared_delay",
     "is_detectable",
@@ -138,6 +140,49 @@ DETECTION: Mapping[tuple[str, str], Detection | None] = {
     ("channel", "garble"): Detection(delay=0.01),
 }
 """The declared detection of every kind the search draws (see :class:`Detection`)."""
+
+
+@dataclass(frozen=True)
+class Locatable:
+    """A kind's declared location as the **second** fault of its plane (the two-fail-operative
+    matrix, :mod:`triplex.claims.matrix`): a second fault whose ``param`` is at least
+    ``min_size`` in magnitude (every fault of the kind, for ``param=None``) after a first fault
+    of any kind in another channel of the same plane leaves the system operative with
+    P >= 0.99 (measured by a sweep; the command is in the entry's comment). ``None`` in
+    :data:`LOCATABLE`: no means of the plane locates it as a second fault (a limit the README
+    names); its cells are measured and shown, not claimed."""
+
+    param: str | None = None
+    min_size: float = 0.0
+
+
+LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
+    # a flat line fails its own check (the monitor's flat-line test), whatever is left
+    ("sensor", "zero"): Locatable(),
+    ("sensor", "stuck"): Locatable(),
+    # with two sensors left a miscompare cannot say which one is wrong: plane 1 FAILED
+    ("sensor", "bias"): None,
+    ("sensor", "drift"): None,
+    ("sensor", "noise"): None,
+    ("sensor", "intermittent"): None,
+    # a frozen word fails the processor's own check; an omission is one
+    ("controller", "stuck"): Locatable(),
+    ("controller", "omission"): Locatable(),
+    # two processors left disagree and neither says which is wrong: plane 2 FAILED
+    ("controller", "offset"): None,
+    ("controller", "bitflip"): None,
+    # the lane monitor compares each lane with its model of a healthy lane
+    ("actuator", "hardover"): Locatable(),
+    ("actuator", "drift"): Locatable("rate", 10.0),
+    ("actuator", "loss_of_command"): Locatable(),
+    ("actuator", "loss_of_supply"): Locatable(),
+    ("actuator", "open_coil"): None,  # latent at low demand
+    # the last channel cannot fly alone: a lane's mid value of one word and two zeros is zero
+    ("channel", "kill"): None,
+    ("channel", "hang"): None,
+    ("channel", "garble"): None,
+}
+"""The declared second-fault location of every kind the search draws (see :class:`Locatable`)."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,191 @@
+"""The two-fail-operative matrix (triplex.claims.matrix): its draws, the classification of a run
+and the bound a claimed cell must reach, pinned at their boundaries on synthetic metrics (the
+runs themselves are measured by ``triplex claims``; one small search runs them here)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from faults import PLANES
+from triplex.claims.claims import MANOEUVRE_DB, MIN_ISOLATION_DB, failed_code
+from triplex.claims.matrix import (
+    GAPS,
+    MATRIX_CLAIMS,
+    MIN_P_OPERATIVE,
+    ONSETS,
+    Cell,
+    CellResult,
+    classify,
+    draw_cell_example,
+    draw_matrix,
+    format_matrix,
+    get_matrix_claim,
+    search_matrix,
+)
+from triplex.claims.space import DETECTION, LOCATABLE, DisturbanceCase, Example, FaultCase
+from triplex.errors import ConfigError
+
+DT = 5e-4
+
+
+def _metrics(**over: float) -> dict[str, float]:
+    """The metrics of an operative run: sensor 1 isolated at 1.0 s, 60 dB everywhere."""
+    m: dict[str, float] = {"system.failsafe_at": math.nan}
+    for p in PLANES:
+        m[f"{p}.status"] = 0.0
+        m[f"{p}.failed_at"] = math.nan
+        for c in (1, 2, 3):
+            m[f"{p}.{c}.isolated"] = 0.0
+            m[f"{p}.{c}.isolated_at"] = math.nan
+    for c in (1, 2, 3):
+        m[f"channel.{c}.failsafe_at"] = math.nan
+    m["sensor.1.isolated"] = 1.0
+    m["sensor.1.isolated_at"] = 1.0
+    m["isolation_db"] = 60.0
+    m["isolation_db_recovered"] = 60.0
+    m.update(over)
+    return m
+
+
+def _example(g: float = 0.0) -> Example:
+    a = FaultCase("sensor", 1, "zero", at=0.5)
+    b = FaultCase("sensor", 2, "zero", at=0.6)
+    return Example((a, b), DisturbanceCase(g=g, ramp=0.5, start=1.5), 0)
+
+
+def test_an_operative_run_is_operative() -> None:
+    assert classify(_metrics(), None, _example(), "sensor", 3.0) == ("operative", "")
+
+
+@pytest.mark.parametrize("key", ["isolation_db", "isolation_db_recovered"])
+def test_the_40_db_bound_at_just_below_and_above(key: str) -> None:
+    at = classify(_metrics(**{key: MIN_ISOLATION_DB}), None, _example(), "sensor", 3.0)
+    below = np.nextafter(MIN_ISOLATION_DB, 0.0)
+    under = classify(_metrics(**{key: below}), None, _example(), "sensor", 3.0)
+    above = np.nextafter(MIN_ISOLATION_DB, 100.0)
+    over = classify(_metrics(**{key: above}), None, _example(), "sensor", 3.0)
+    assert at[0] == "operative" and over[0] == "operative"
+    assert under[0] == "silent"  # degraded with no status says nothing: silent
+    nan = classify(_metrics(**{key: math.nan}), None, _example(), "sensor", 3.0)
+    assert nan[0] == "silent"
+
+
+def test_the_recovery_window_is_not_judged_when_nothing_was_isolated() -> None:
+    m = _metrics(**{"sensor.1.isolated": 0.0, "sensor.1.isolated_at": math.nan})
+    m["isolation_db_recovered"] = math.nan
+    assert classify(m, None, _example(), "sensor", 3.0)[0] == "operative"
+
+
+def test_a_ramping_manoeuvre_in_the_recovery_window_uses_its_own_bound() -> None:
+    # the ramp runs 1.5-2.0 s; the window is 1.75-2.0 s after the isolation at 1.0 s
+    m = _metrics(isolation_db_recovered=MANOEUVRE_DB)
+    assert classify(m, None, _example(g=3.0), "sensor", 3.0)[0] == "operative"
+    m = _metrics(isolation_db_recovered=np.nextafter(MANOEUVRE_DB, 0.0))
+    assert classify(m, None, _example(g=3.0), "sensor", 3.0)[0] == "silent"
+    # a ramp that ends before the window: the window's bound is 40 dB
+    early = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.5), 0)
+    m = _metrics(isolation_db_recovered=MANOEUVRE_DB)
+    assert classify(m, None, early, "sensor", 3.0)[0] == "silent"
+
+
+def test_a_failed_plane_is_explicit_and_a_healthy_isolation_is_not_operative() -> None:
+    m = _metrics(**{"sensor.status": float(failed_code("sensor")), "sensor.failed_at": 1.2})
+    assert classify(m, None, _example(), "sensor", 3.0)[0] == "explicit"
+    m = _metrics(**{"sensor.3.isolated": 1.0, "sensor.3.isolated_at": 1.1})
+    verdict, why = classify(m, None, _example(), "sensor", 3.0)
+    assert verdict == "silent" and "healthy sensor 3" in why
+    # channel 3 fail-passive says so, but not while sensor 2's fault stays in use unseen
+    m = _metrics(**{"channel.3.failsafe_at": 1.3})
+    verdict, why = classify(m, None, _example(), "sensor", 3.0)
+    assert verdict == "silent" and "sensor.2.zero in use and silent" in why
+    m.update({"sensor.2.isolated": 1.0, "sensor.2.isolated_at": 0.62})
+    assert classify(m, None, _example(), "sensor", 3.0)[0] == "explicit"
+    assert classify(_metrics(), "an invariant", _example(), "sensor", 3.0)[0] == "silent"
+
+
+def test_a_dead_channel_is_not_fail_passive() -> None:
+    ex = Example((FaultCase("channel", 3, "kill", at=0.5),), DisturbanceCase(), 0)
+    m = _metrics(**{"channel.3.failsafe_at": 0.6, "sensor.1.isolated": 0.0})
+    m.update({"sensor.1.isolated_at": math.nan, "sensor.3.isolated": 1.0})
+    m["sensor.3.isolated_at"] = 0.51
+    assert classify(m, None, ex, "channel", 3.0)[0] == "operative"
+    m["channel.2.failsafe_at"] = 0.6
+    assert classify(m, None, ex, "channel", 3.0)[0] == "explicit"
+
+
+@pytest.mark.parametrize(
+    ("runs", "operative", "held"), [(72, 72, True), (71, 71, False), (73, 72, False)]
+)
+def test_a_claimed_cell_holds_from_72_of_72(runs: int, operative: int, held: bool) -> None:
+    c = CellResult(Cell("zero", "zero", 0), claimed=True)
+    for i in range(runs):
+        c.add("operative" if i < operative else "explicit", "why", _example())
+    assert c.held is held
+    assert (c.interval()[0] >= MIN_P_OPERATIVE) is held
+
+
+def test_one_silent_run_breaks_any_cell_and_an_unclaimed_cell_holds_otherwise() -> None:
+    c = CellResult(Cell("bias", "bias", 0), claimed=False)
+    c.add("explicit", "FAILED", _example())
+    assert c.held and c.explicit == 1 and c.first_failure is not None
+    c.add("silent", "quiet", _example())
+    assert not c.held and c.silent == 1 and c.first_silent == (_example(), "quiet")
+
+
+def test_the_draws_keep_the_gap_class_the_channels_and_the_sizes() -> None:
+    rng = np.random.default_rng(5)
+    d = DisturbanceCase()
+    for g, gap in enumerate(GAPS):
+        for _ in range(200):
+            ex = draw_cell_example(rng, "sensor", Cell("bias", "drift", g), d)
+            a, b = ex.faults
+            frames = round((b.at - a.at) / DT)
+            assert gap.lo <= frames <= gap.hi
+            assert ONSETS[0] <= a.at <= ONSETS[1]
+            assert a.channel != b.channel and a.until is None and b.until is None
+            det_b, det_d = DETECTION[("sensor", "bias")], DETECTION[("sensor", "drift")]
+            assert det_b is not None and det_d is not None
+            assert abs(a.param("size")) >= det_b.min_size
+            assert abs(b.param("rate")) >= det_d.min_size
+
+
+def test_the_gap_classes_reach_their_ends() -> None:
+    rng = np.random.default_rng(0)
+    seen = {
+        round((e.faults[1].at - e.faults[0].at) / DT)
+        for e in (draw_cell_example(rng, "actuator", Cell("hardover", "hardover", 1),
+                                    DisturbanceCase()) for _ in range(3000))
+    }  # fmt: skip
+    assert min(seen) == 1 and max(seen) == 100
+
+
+def test_the_draw_is_deterministic_and_cells_share_each_disturbance() -> None:
+    claim = get_matrix_claim("two-fail-operative-actuator")
+    one, two = draw_matrix(claim, 2, seed=3), draw_matrix(claim, 2, seed=3)
+    assert one == two
+    assert len(one) == 2 and len(one[0]) == len(claim.cells())
+    assert len({ex.disturbance for ex in one[0]}) == 1
+    assert one[0][0].disturbance != one[1][0].disturbance
+
+
+def test_claimed_cells_follow_the_declarations() -> None:
+    for m in MATRIX_CLAIMS:
+        for cell in m.cells():
+            want = all(LOCATABLE[(m.plane, k)] is not None for k in (cell.first, cell.second))
+            assert m.claimed(cell) is want
+    with pytest.raises(ConfigError, match="two-fail-operative-sensor"):
+        get_matrix_claim("two-fail")
+
+
+def test_a_small_matrix_runs_and_prints() -> None:
+    claim = get_matrix_claim("two-fail-operative-channel")
+    res = search_matrix(claim, 1, seed=0)
+    assert res.tried == len(claim.cells()) == 27
+    text = format_matrix(res)
+    assert len(text.splitlines()) == 1 + len(claim.kinds)
+    d = res.as_dict()
+    assert d["examples"] == 27 and len(d["cells"]) == 27
+    assert sum(c.operative + c.explicit + c.silent for c in res.cells) == 27

@@ -1,0 +1,468 @@
+"""Two-fail operative, measured as the claim it is: P(operative) per ordered pair of fault kinds
+and gap class, with exact bounds (the paper: "two-fail operative"; its servoactuator "will
+continue to work satisfactorily after any two failures").
+
+A :class:`MatrixClaim` covers one plane (``sensor``, ``controller``, ``actuator``) or whole
+channels (``channel``). Its **cells** are every ordered pair ``(first kind, second kind)`` of the
+kinds the search draws in that plane (:func:`~triplex.claims.draw.kinds_of`) and every gap class
+of :data:`GAPS` (the same sample, 0-50 ms, 50-500 ms). One example of a cell: the first fault in
+one channel at an onset in :data:`ONSETS`, the second in another channel after a gap drawn in
+the cell's class, both permanent, each at or above its kind's declared second-fault size
+(:data:`~triplex.claims.space.LOCATABLE`; for a kind declared not locatable, at or above its
+declared detectable size, :data:`~triplex.claims.space.DETECTION`), in a disturbance of the
+claims' space (example ``i`` of every cell shares disturbance ``i``: the cells are compared on
+the same disturbances, and one batch runs example ``i`` of every cell).
+
+Each run is classified (:func:`classify`):
+
+- **operative**: no invariant broken, no healthy unit isolated in any plane, no plane
+  ``FAILED``, never fail-passive (no channel but a faulty channel's, not the system), isolation
+  at least :data:`~triplex.claims.claims.MIN_ISOLATION_DB` at the end of the run and again over
+  the window 0.75-1 s after the last isolation (``isolation_db_recovered``: "within 1 s after the
+  second fault is isolated"; :data:`~triplex.claims.claims.MANOEUVRE_DB` where a manoeuvre's
+  load still ramps in the window);
+- **explicit**: not operative, but the system says so: a plane ``FAILED``, a channel or the
+  system fail-passive, and never a healthy unit isolated while a faulty one stays in use
+  (:func:`~triplex.claims.claims.explicit_failure`);
+- **silent**: neither. A silent run is a bug wherever it happens.
+
+The claim holds when every **claimed** cell (both kinds declared locatable) has P(operative)
+at least :data:`MIN_P_OPERATIVE` at the lower end of its exact two-sided 95 % interval (so at
+least 72 runs per cell: 60 of 60 reads only 0.940) and no cell, claimed or not, has a silent
+run. Unclaimed cells are measured and shown: they are the limits the README names.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from faults import PLANES
+from triplex.campaign.summary import clopper_pearson
+from triplex.claims.claims import (
+    MANOEUVRE_DB,
+    MIN_ISOLATION_DB,
+    explicit_failure,
+    failed_code,
+    faulty_units,
+    healthy_isolated,
+)
+from triplex.claims.draw import draw_disturbance, draw_value, kinds_of
+from triplex.claims.search import run_examples
+from triplex.claims.space import (
+    DETECTION,
+    LOCATABLE,
+    SIZES,
+    DisturbanceCase,
+    Example,
+    FaultCase,
+    Range,
+)
+from triplex.errors import ConfigError
+from triplex.system.config import SystemConfig, reference_system
+
+__all__ = [
+    "GAPS",
+    "MATRIX_CLAIMS",
+    "MIN_P_OPERATIVE",
+    "ONSETS",
+    "Cell",
+    "CellResult",
+    "Gap",
+    "MatrixClaim",
+    "MatrixResult",
+    "classify",
+    "draw_cell_example",
+    "get_matrix_claim",
+    "matrix_claim_names",
+    "search_matrix",
+]
+
+MIN_P_OPERATIVE = 0.95
+"""The lower end of the exact two-sided 95 % interval of P(operative) every claimed cell
+reaches."""
+
+ONSETS = (0.35, 1.0)
+"""The first fault's onset range (s): the identification moves the gains from 0.3 s, and the
+last second onset (1.5 s) leaves the recovery window (0.75-1 s after its isolation) and the
+end-of-run window (the last 0.5 s of 3 s) inside the run."""
+
+RECOVERY_WINDOW = (0.75, 1.0)
+"""The window (s after the last isolation) ``isolation_db_recovered`` is measured over."""
+
+DT = 5e-4  # s: the controller's frame (onsets and gaps on its grid)
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A gap class: the second fault ``lo`` to ``hi`` frames after the first (inclusive)."""
+
+    name: str
+    lo: int
+    hi: int
+
+
+GAPS = (Gap("same sample", 0, 0), Gap("0-50 ms", 1, 100), Gap("50-500 ms", 101, 1000))
+"""The gap classes of the matrix, in frames of 0.5 ms: 0, 0.5-50 ms, 50.5-500 ms."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a matrix: the first fault's kind, the second's, the gap class (index into
+    :data:`GAPS`)."""
+
+    first: str
+    second: str
+    gap: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.first}->{self.second} {GAPS[self.gap].name}"
+
+
+@dataclass(frozen=True)
+class MatrixClaim:
+    """Two faults in ``plane`` (or two whole channels): see the module docstring."""
+
+    name: str
+    plane: str
+    statement: str
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return kinds_of(self.plane)
+
+    def cells(self) -> list[Cell]:
+        """Every cell, first kind major, then second kind, then gap class."""
+        return [Cell(a, b, g) for a in self.kinds for b in self.kinds for g in range(len(GAPS))]
+
+    def claimed(self, cell: Cell) -> bool:
+        """Whether the claim covers ``cell``: both kinds declared locatable."""
+        return all(LOCATABLE.get((self.plane, k)) is not None for k in (cell.first, cell.second))
+
+
+def _min_size(plane: str, kind: str, param: str) -> float:
+    """The smallest size a matrix example draws for ``param`` of ``kind``: the declared
+    second-fault size, else the declared detectable size, else the search's own range."""
+    loc = LOCATABLE.get((plane, kind))
+    if loc is not None and loc.param == param:
+        return loc.min_size
+    det = DETECTION.get((plane, kind))
+    if det is not None and det.param == param:
+        return det.min_size
+    if plane == "sensor" and kind == "intermittent" and param == "size":
+        bias = DETECTION[("sensor", "bias")]
+        return 0.0 if bias is None else bias.min_size
+    return 0.0
+
+
+def _draw_fault(rng: np.random.Generator, plane: str, channel: int, kind: str,
+                at: float) -> FaultCase:  # fmt: skip
+    """A permanent fault of ``kind`` at ``at``, each size at or above its declared minimum."""
+    params = []
+    for name, r in SIZES[(plane, kind)].items():
+        lo = max(r.lo, _min_size(plane, kind, name))
+        params.append((name, draw_value(rng, Range(lo, max(lo, r.hi), r.log, r.signed, r.integer))))
+    return FaultCase(plane, channel, kind, at=at, params=tuple(params))
+
+
+def draw_cell_example(rng: np.random.Generator, plane: str, cell: Cell,
+                      dist: DisturbanceCase) -> Example:  # fmt: skip
+    """One example of ``cell`` (see the module docstring) in ``dist``."""
+    c1, c2 = (int(c) + 1 for c in rng.permutation(3)[:2])
+    t1 = round(round(float(rng.uniform(*ONSETS)) / DT) * DT, 4)
+    gap = GAPS[cell.gap]
+    t2 = round(t1 + int(rng.integers(gap.lo, gap.hi + 1)) * DT, 4)
+    a = _draw_fault(rng, plane, c1, cell.first, t1)
+    b = _draw_fault(rng, plane, c2, cell.second, t2)
+    return Example((a, b), dist, int(rng.integers(0, 2**62)))
+
+
+Verdict = tuple[str, str]  # ("operative" | "explicit" | "silent", why not operative)
+
+
+def _fail_passive(m: dict[str, float], ex: Example) -> str:
+    if not math.isnan(m["system.failsafe_at"]):
+        return f"system fail-passive at {m['system.failsafe_at']:.4f} s"
+    dead = {f.channel for f in ex.faults if f.plane == "channel"}
+    for c in (1, 2, 3):
+        at = m[f"channel.{c}.failsafe_at"]
+        if c not in dead and not math.isnan(at):
+            return f"channel {c} fail-passive at {at:.4f} s"
+    return ""
+
+
+def _ramping(d: DisturbanceCase, t0: float, t1: float) -> bool:
+    """A manoeuvre's load ramps somewhere in ``[t0, t1]``."""
+    return d.g != 0 and d.start < t1 and d.start + d.ramp > t0
+
+
+def _not_operative(m: dict[str, float], ex: Example, duration: float) -> str:
+    """Why the run is not operative ("" if it is)."""
+    bad = healthy_isolated(m, faulty_units(ex.faults), PLANES) or _fail_passive(m, ex)
+    if bad:
+        return bad
+    for p in PLANES:
+        if m[f"{p}.status"] == failed_code(p):
+            return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
+    d = ex.disturbance
+    bound = MANOEUVRE_DB if _ramping(d, duration - 0.5, duration) else MIN_ISOLATION_DB
+    if not m["isolation_db"] >= bound:
+        return f"isolation {m['isolation_db']:.1f} dB at the end (< {bound:g})"
+    last = max(
+        (m[f"{p}.{c}.isolated_at"] for p in PLANES for c in (1, 2, 3)),
+        key=lambda v: -math.inf if math.isnan(v) else v,
+    )
+    if not math.isnan(last):
+        rec = m["isolation_db_recovered"]
+        w0, w1 = last + RECOVERY_WINDOW[0], last + RECOVERY_WINDOW[1]
+        bound = MANOEUVRE_DB if _ramping(d, w0, w1) else MIN_ISOLATION_DB
+        if not rec >= bound:
+            return f"isolation {rec:.1f} dB 1 s after the last isolation at {last:.4f} s"
+    return ""
+
+
+def classify(m: dict[str, float], violation: str | None, ex: Example, plane: str,
+             duration: float) -> Verdict:  # fmt: skip
+    """``(verdict, why)`` of one run of a cell of ``plane`` (see the module docstring)."""
+    if violation:
+        return "silent", f"invariant: {violation}"
+    why = _not_operative(m, ex, duration)
+    if not why:
+        return "operative", ""
+    planes = PLANES if plane == "channel" else (plane,)
+    said = any(m[f"{p}.status"] == failed_code(p) for p in PLANES) or bool(_fail_passive(m, ex))
+    wrong = "".join(explicit_failure(m, ex, p) for p in planes)
+    if said and not wrong:
+        return "explicit", why
+    return "silent", wrong or why
+
+
+@dataclass
+class CellResult:
+    """What the runs of one cell showed."""
+
+    cell: Cell
+    claimed: bool
+    runs: int = 0
+    operative: int = 0
+    explicit: int = 0
+    silent: int = 0
+    first_failure: tuple[Example, str] | None = None
+    first_silent: tuple[Example, str] | None = None
+
+    def interval(self) -> tuple[float, float]:
+        """The exact two-sided 95 % interval of P(operative)."""
+        return clopper_pearson(self.operative, self.runs)
+
+    @property
+    def held(self) -> bool:
+        """No silent run, and (claimed) P(operative) at least :data:`MIN_P_OPERATIVE` at the
+        lower end of its interval."""
+        if self.silent:
+            return False
+        return not self.claimed or self.interval()[0] >= MIN_P_OPERATIVE
+
+    def add(self, verdict: str, why: str, ex: Example) -> None:
+        self.runs += 1
+        if verdict == "operative":
+            self.operative += 1
+            return
+        if verdict == "silent":
+            self.silent += 1
+            if self.first_silent is None:
+                self.first_silent = (ex, why)
+        else:
+            self.explicit += 1
+        if self.first_failure is None:
+            self.first_failure = (ex, why)
+
+    def as_dict(self) -> dict[str, Any]:
+        lo, hi = self.interval()
+        d: dict[str, Any] = {
+            "first": self.cell.first,
+            "second": self.cell.second,
+            "gap": GAPS[self.cell.gap].name,
+            "claimed": self.claimed,
+            "runs": self.runs,
+            "operative": self.operative,
+            "explicit": self.explicit,
+            "silent": self.silent,
+            "p_operative_95": [lo, hi],
+            "held": self.held,
+        }
+        for key, val in (("first_failure", self.first_failure),
+                         ("first_silent", self.first_silent)):  # fmt: skip
+            if val is not None:
+                ex, why = val
+                d[key] = {
+                    "text": str(ex),
+                    "failure": why,
+                    "faults": [f.as_dict() for f in ex.faults],
+                    "disturbance": ex.disturbance.as_list(),
+                    "entropy": ex.entropy,
+                }
+        return d
+
+
+@dataclass
+class MatrixResult:
+    """What the measurement of one matrix claim found."""
+
+    claim: MatrixClaim
+    per_cell: int
+    cells: list[CellResult] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def tried(self) -> int:
+        return sum(c.runs for c in self.cells)
+
+    @property
+    def held(self) -> bool:
+        return all(c.held for c in self.cells)
+
+    @property
+    def verdict(self) -> str:
+        return "held" if self.held else "FAILED"
+
+    def min_claimed_lower(self) -> float:
+        """The smallest lower bound of P(operative) over the claimed cells (NaN if none)."""
+        los = [c.interval()[0] for c in self.cells if c.claimed]
+        return min(los) if los else math.nan
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "claim": self.claim.name,
+            "statement": self.claim.statement,
+            "verdict": self.verdict,
+            "plane": self.claim.plane,
+            "runs_per_cell": self.per_cell,
+            "examples": self.tried,
+            "silent": sum(c.silent for c in self.cells),
+            "claimed_cells": sum(c.claimed for c in self.cells),
+            "claimed_cells_held": sum(c.held for c in self.cells if c.claimed),
+            "min_claimed_p_operative_lower": self.min_claimed_lower(),
+            "seconds": round(self.seconds, 2),
+            "cells": [c.as_dict() for c in self.cells],
+        }
+
+
+def _statement(plane: str) -> str:
+    what = "two whole channels" if plane == "channel" else f"two {plane} faults"
+    return (
+        f"{what} in two channels, every ordered pair of kinds, the same sample, 0-50 ms or "
+        "50-500 ms apart: operative (no healthy unit isolated, no plane FAILED, never "
+        f"fail-passive, {MIN_ISOLATION_DB:g} dB at the end and 1 s after the last isolation) "
+        f"with P >= {MIN_P_OPERATIVE} (95 % lower bound) where both kinds are declared "
+        "locatable, and never silent anywhere"
+    )
+
+
+MATRIX_CLAIMS: tuple[MatrixClaim, ...] = tuple(
+    MatrixClaim(f"two-fail-operative-{p}", p, _statement(p)) for p in (*PLANES, "channel")
+)
+"""The four matrix claims, in the order of the table."""
+
+
+def matrix_claim_names() -> tuple[str, ...]:
+    """The names of every claim in :data:`MATRIX_CLAIMS`."""
+    return tuple(c.name for c in MATRIX_CLAIMS)
+
+
+def get_matrix_claim(name: str) -> MatrixClaim:
+    """The matrix claim named ``name`` (a :class:`~triplex.errors.ConfigError` if none)."""
+    for c in MATRIX_CLAIMS:
+        if c.name == name:
+            return c
+    raise ConfigError(f"claim: expected one of {', '.join(matrix_claim_names())}, got {name!r}")
+
+
+def draw_matrix(claim: MatrixClaim, per_cell: int, seed: int) -> list[list[Example]]:
+    """``per_cell`` examples of every cell (``out[i][j]``: example ``i`` of cell ``j``), from
+    ``SeedSequence(seed, spawn_key=(100 + claim index,))``: its first child draws the
+    disturbances, child ``1 + j`` the faults of cell ``j``."""
+    root = np.random.SeedSequence(seed, spawn_key=(100 + MATRIX_CLAIMS.index(claim),))
+    kids = root.spawn(1 + len(claim.cells()))
+    drng = np.random.default_rng(kids[0])
+    dists = [draw_disturbance(drng) for _ in range(per_cell)]
+    rngs = [np.random.default_rng(k) for k in kids[1:]]
+    return [
+        [draw_cell_example(rng, claim.plane, cell, dists[i])
+         for cell, rng in zip(claim.cells(), rngs, strict=True)]
+        for i in range(per_cell)
+    ]  # fmt: skip
+
+
+def search_matrix(
+    claim: MatrixClaim,
+    per_cell: int,
+    seed: int = 0,
+    *,
+    system: SystemConfig | None = None,
+    duration: float = 3.0,
+    progress: Callable[[int], None] | None = None,
+) -> MatrixResult:
+    """Measure every cell of ``claim`` over ``per_cell`` examples (see the module docstring);
+    one batch per example index (every cell's example ``i`` shares disturbance ``i``)."""
+    system = reference_system() if system is None else system
+    t0 = time.perf_counter()
+    cells = claim.cells()
+    res = MatrixResult(claim, per_cell, [CellResult(c, claim.claimed(c)) for c in cells])
+    for row in draw_matrix(claim, per_cell, seed):
+        runs = run_examples(row, system, duration)
+        for cr, ex, (m, v) in zip(res.cells, row, runs, strict=True):
+            cr.add(*classify(m, v, ex, claim.plane, duration), ex)
+        if progress is not None:
+            progress(len(row))
+    res.seconds = time.perf_counter() - t0
+    return res
+
+
+def format_matrix(res: MatrixResult) -> str:
+    """The matrix as text: a row per first kind, a column per second kind, each cell the runs
+    operative per gap class (same sample / 0-50 ms / 50-500 ms) out of ``per_cell``; ``*``
+    marks a claimed cell below its bound, ``!`` a cell with a silent run, ``-`` an unclaimed
+    cell."""
+    kinds = res.claim.kinds
+    by = {(c.cell.first, c.cell.second, c.cell.gap): c for c in res.cells}
+    w = max(12, 4 * len(GAPS) + 2)
+    head = "first \\ second"
+    lines = [f"{head:16s}" + "".join(f"{k[:w]:>{w}s}" for k in kinds)]
+    for a in kinds:
+        row = f"{a:16s}"
+        for b in kinds:
+            parts = []
+            for g in range(len(GAPS)):
+                c = by[(a, b, g)]
+                mark = "!" if c.silent else ("*" if not c.held else ("" if c.claimed else "-"))
+                parts.append(f"{c.operative}{mark}")
+            row += f"{'/'.join(parts):>{w}s}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def summary_line(res: MatrixResult) -> str:
+    """One line: claimed cells held, the smallest lower bound, silent runs, time."""
+    claimed = [c for c in res.cells if c.claimed]
+    held = sum(c.held for c in claimed)
+    silent = sum(c.silent for c in res.cells)
+    lo = res.min_claimed_lower()
+    low = "no claimed cell" if math.isnan(lo) else f"P(operative) >= {lo:.3f} (95 % lower)"
+    return (
+        f"{res.claim.name}: {res.verdict}; {held} of {len(claimed)} claimed cells held, {low}; "
+        f"{silent} silent of {res.tried} runs ({res.per_cell} per cell, {res.seconds:.0f} s)"
+    )
+
+
+def rows_of(results: Sequence[MatrixResult]) -> list[str]:
+    """Every result's summary line and matrix, for the terminal."""
+    out: list[str] = []
+    for r in results:
+        out += ["", summary_line(r), format_matrix(r)]
+    return out
