@@ -7,6 +7,7 @@ import pytest
 
 from faults import Fault
 from triplex.errors import ConfigError
+from triplex.loop.closed_loop import measurement_filter_response
 from triplex.system import Simulation, SimulationError, reference_system, simulate
 from triplex.system.recorders import Frame
 
@@ -119,3 +120,31 @@ def test_traces_hold_the_sensor_readings_and_the_monitor_statistics_behind_an_is
     assert first == onset and bool(np.all(stat[:onset, 0] < 1.0))
     assert float(res.metrics["sensor.2.isolated_at"][0]) == onset * dt
     assert bool(np.all(stat[:, 0, 2] < 1.0))  # pair (3, 1): both healthy
+
+
+def test_isolation_recovered_is_the_fit_one_second_after_the_last_isolation() -> None:
+    """``isolation_db_recovered``: the isolation over whole periods of ``[t2 + 0.75, t2 + 1.0]``
+    s, ``t2`` the last isolation; defined while ``t2 + 1.0`` is at most the run's end (a 1.25 s
+    run, 2500 frames: an isolation at frame 500 fits, one at 501 does not), NaN without any."""
+    system = reference_system()
+    dt = 1.0 / system.loop.controller.rate_hz
+    onsets = np.array([0.24, 0.24 + dt, 0.24 + 2 * dt, np.inf])
+    fault = Fault("actuator", 1, "hardover", at=onsets, polarity=1.0)
+    r = simulate(system, [fault], duration=1.25, seeds=[0, 1, 2, 3], traces=[0])
+    m = r.metrics
+    frames = m["actuator.1.isolated_at"] / dt
+    assert np.array_equal(np.round(frames[:3]), [499, 500, 501]) and np.isnan(frames[3])
+    rec = m["isolation_db_recovered"]
+    assert np.isfinite(rec[:2]).all() and np.isnan(rec[2:]).all(), rec
+    # run 0 by hand: a least-squares fit (quadratic trend, cosine, sine) of the filtered force
+    t, y = r.traces["t"], r.traces["f_t_filtered"][0]
+    w = system.loop.controller.omega_b
+    period = 2 * np.pi / w
+    t0 = 499 * dt + 0.75
+    sel = (t >= t0) & (t < t0 + np.floor(0.25 / period) * period)
+    ts = t[sel] - t0
+    basis = np.stack([np.ones_like(ts), ts, ts * ts, np.cos(w * t[sel]), np.sin(w * t[sel])], 1)
+    coef = np.linalg.lstsq(basis, y[sel], rcond=None)[0]
+    gain = abs(measurement_filter_response(system.loop, np.array([w]))[0])
+    want = 20 * np.log10(1000.0 / (np.hypot(coef[3], coef[4]) / gain))
+    assert rec[0] == pytest.approx(want, abs=1e-6), (rec[0], want)

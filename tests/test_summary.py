@@ -183,6 +183,24 @@ def test_a_channel_fault_is_its_channels_own_fault_in_every_plane(tmp_path: Path
     assert w["runs"] == 1 and w["per_unit"]["controller.3"]["runs"] == 1
 
 
+def test_isolation_recovered_is_summarised_as_isolation_db_is(tmp_path: Path) -> None:
+    plan = _plan(tmp_path)
+    n = plan.runs  # 8: 4 per case
+    rec = [50.0, 30.0, math.nan, 45.0] + [math.nan] * 4
+    s = summarize(plan, _table(plan, {"isolation_db_recovered": rec}))
+    fin = np.array([50.0, 30.0, 45.0])
+    assert s["cases"][0]["isolation_db_recovered"] == {
+        "mean": float(fin.mean()),
+        "p5": float(np.percentile(fin, 5)),
+        "min": 30.0,
+        "nan_runs": 1,
+    }
+    assert s["cases"][1]["isolation_db_recovered"]["nan_runs"] == n // 2
+    # a results table written before the metric existed: every run NaN, no error
+    old = summarize(plan, _table(plan))["cases"][0]["isolation_db_recovered"]
+    assert old == {"mean": None, "p5": None, "min": None, "nan_runs": n // 2}
+
+
 def test_isolation_delays_are_percentiles_of_isolated_at_minus_the_onset(tmp_path: Path) -> None:
     plan = _plan(tmp_path)
     n = plan.runs

@@ -17,7 +17,9 @@ per case (its steps: :func:`_fault_entries`, :func:`_wrong_isolation`, :func:`_f
   simulated time with the exact (Garwood) Poisson interval (:func:`garwood`);
 - the runs that went fail-passive (``system.failsafe_at``), with bounds, and those in which each
   plane declared it failed (``p.failed_at``);
-- ``isolation_db`` at the end of the runs: mean, 5th percentile, minimum;
+- ``isolation_db`` at the end of the runs: mean, 5th percentile, minimum; the same of
+  ``isolation_db_recovered`` (1 s after the last isolation; its NaN runs are those that
+  isolated nothing, or too late in the run to measure it);
 - the runs that met ``expect:`` and, for those that did not, each failed expectation with its
   count and a run id to replay;
 
@@ -244,6 +246,7 @@ def _case_entry(plan: Plan, c: Case, rows: pa.Table) -> dict[str, Any]:
         "wrong_isolation": _wrong_isolation(plan, c, rows),
         "outcome": _outcome_entry(rows, plan.summary),
         "isolation_db": _isolation_db_entry(rows),
+        "isolation_db_recovered": _isolation_db_entry(rows, "isolation_db_recovered"),
     }
     entry.update(_expectation_entry(rows, plan.seeds))
     return entry
@@ -395,9 +398,9 @@ def _outcome_entry(rows: pa.Table, opts: SummaryOptions) -> dict[str, Any]:
     }
 
 
-def _isolation_db_entry(rows: pa.Table) -> dict[str, Any]:
-    """``isolation_db`` at the end of the runs: mean, 5th percentile, minimum, NaN runs."""
-    db = _col(rows, "isolation_db")
+def _isolation_db_entry(rows: pa.Table, name: str = "isolation_db") -> dict[str, Any]:
+    """``isolation_db`` (or ``name``) of the runs: mean, 5th percentile, minimum, NaN runs."""
+    db = _col(rows, name)
     fin = db[np.isfinite(db)]
     return {
         "mean": float(fin.mean()) if fin.size else None,

@@ -379,6 +379,14 @@ class MetricsRecorder:
 
         end = np.full(batch, t[-1] + dt)
         out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)
+        # After the last isolation in any plane: is the isolation back 1 s later (issue 18's
+        # "operative": at least 40 dB again within 1 s of the second fault's isolation)?
+        # In frames, so that "t2 + 1.0 past the end" is exact: the last isolation's frame plus
+        # 1 s of frames at most the run's frames.
+        last = self._iso_at.max(axis=(0, 2))  # (B,): -1 if nothing was isolated
+        fits = (last >= 0) & (last + round(1.0 / dt) <= self._n)
+        t2 = np.where(fits, last * dt, np.nan)
+        out["isolation_db_recovered"] = iso(t2 + 0.75, t2 + 1.0)
 
         onsets = [np.where(np.isfinite(f.at), f.at, np.inf) for f in faults]
         first = self._first

@@ -382,6 +382,10 @@ def simulate(
       own speed) over the whole periods in the last 0.5 s, fitted with a quadratic trend (a
       manoeuvre's load ramping through the window does not leak into it; ``F_t`` after the
       300 Hz measurement filter, whose gain is divided out);
+    - ``isolation_db_recovered``: the same fit over ``[t2 + 0.75, t2 + 1.0]`` s, ``t2`` the
+      latest ``p.c.isolated_at`` over every plane and channel: whether the isolation is back
+      1 s after the last unit was isolated (NaN if nothing was isolated, or if ``t2 + 1.0``
+      is past the end of the run);
     - for each fault ``f`` (named ``plane.channel.kind``, then ``#2``, ``#3`` for repeats of the
       same name): ``f.isolation_db_before`` over whole periods in the 0.25 s before its onset
       (NaN for an onset before 0.3 s), ``f.isolation_db_after`` from 0.3 s after its onset
