@@ -316,6 +316,9 @@ def test_expectations_at_just_below_and_just_above_their_limits() -> None:
     m = _metrics(**{"system.failsafe_at": [np.nan, 0.7, 0.0]})
     ok, why = judge(Expect(no_failsafe=True), m, [], duration=1.0)
     assert ok.tolist() == [True, False, False] and "fail-passive at 0.7 s" in why[1]
+    m = _metrics(isolation_db_recovered=[40.0, np.nextafter(40.0, 0), np.nan])
+    ok, why = judge(Expect(min_recovered_db=40.0), m, [], duration=1.0)
+    assert ok.tolist() == [True, False, True] and "isolation_db_recovered 40.0 < 40.0" in why[1]
     m = _metrics(**{"actuator.3.isolated": [1.0, 0.0, 1.0]})
     ok, _ = judge(Expect(isolated=["actuator.3"]), m, [], duration=1.0)
     assert ok.tolist() == [True, False, True]

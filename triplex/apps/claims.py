@@ -4,7 +4,8 @@ Writes ``claims.json`` (atomically) in ``--out`` and, for every claim that faile
 YAML in ``--out/replay/`` that replays its shrunk counterexample. Then the two-fail-operative
 matrices (:mod:`triplex.claims.matrix`): ``--per-cell`` runs of every cell (2 by default, 75 with
 ``--thorough``: 72 is the fewest whose 95 % lower bound can reach 0.95), each printed as a matrix
-and kept in ``claims.json`` under ``matrices``, with a replay YAML of the first silent run of each
+and kept in ``claims.json`` under ``matrices`` (and as Markdown tables in ``claims.md``:
+:mod:`triplex.claims.tables`), with a replay YAML of the first silent run of each
 cell and of the first failure of each claimed cell below its bound (``--out/replay/CLAIM/``).
 Exit status 0 when every claim held or failed only as the limit it states and every matrix
 held, 1 otherwise.
@@ -33,6 +34,7 @@ from triplex.claims.matrix import (
 )
 from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import ClaimResult, search
+from triplex.claims.tables import matrices_markdown
 from triplex.errors import ConfigError
 
 __all__ = [
@@ -259,6 +261,8 @@ def _write(
         _write_matrix_replays(out, m, md)
         doc["matrices"].append(md)
     atomic_write(out / "claims.json", (json.dumps(doc, indent=2) + "\n").encode())
+    if matrices:
+        atomic_write(out / "claims.md", (matrices_markdown(doc) + "\n").encode())
 
 
 def _status(results: Sequence[ClaimResult], matrices: Sequence[MatrixResult] = ()) -> int:

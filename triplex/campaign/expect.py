@@ -10,7 +10,10 @@ expectations of each run, joined by ``"; "`` (empty when it passed).
   ``detection_delay`` no larger (a fault never detected fails it);
 - ``min_isolation_db``: ``isolation_db`` at least this (NaN fails: no measurement is no pass);
 - ``max_false_alarms``: the false alarms of all planes and channels, summed, at most this;
-- ``no_failsafe``: ``system.failsafe_at`` is NaN (the system never went fail-passive).
+- ``no_failsafe``: ``system.failsafe_at`` is NaN (the system never went fail-passive);
+- ``min_recovered_db``: ``isolation_db_recovered`` (over 0.75-1 s after the last isolation in
+  any plane) at least this; a run where nothing was isolated, or too late to measure it, has
+  NaN there and is not judged by it (``isolated`` says what must be).
 
 >>> import numpy as np
 >>> from triplex.campaign.schema import Expect
@@ -72,6 +75,13 @@ def judge(
         fail(
             total > expect.max_false_alarms,
             np.array([f"{int(c)} false alarms > {expect.max_false_alarms}" for c in total]),
+        )
+    if expect.min_recovered_db is not None:
+        rec = metrics["isolation_db_recovered"]
+        lim_rec = expect.min_recovered_db
+        fail(
+            rec < lim_rec,
+            np.array([f"isolation_db_recovered {d:.1f} < {lim_rec}" for d in rec]),
         )
     if expect.no_failsafe:
         at = metrics["system.failsafe_at"]

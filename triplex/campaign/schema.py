@@ -345,6 +345,11 @@ class Expect(_Model):
         default=None, ge=0, description="false alarms per run, all planes, at most this"
     )
     no_failsafe: bool = Field(default=False, description="the system never goes fail-passive")
+    min_recovered_db: float | None = Field(
+        default=None,
+        description="dB: isolation_db_recovered (0.75-1 s after the last isolation) at least "
+        "this in every run where something was isolated in time to measure it",
+    )
 
 
 class Summary(_Model):

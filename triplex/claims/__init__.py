@@ -3,25 +3,32 @@
 :mod:`~triplex.claims.space` (the examples and the ranges drawn), :mod:`~triplex.claims.claims`
 (the claims), :mod:`~triplex.claims.invariants` (checked at every step),
 :mod:`~triplex.claims.search` (batched random search and shrinking) and
-:mod:`~triplex.claims.replay` (a failure as a campaign YAML). ``triplex claims`` runs them all.
+:mod:`~triplex.claims.replay` (a failure as a campaign YAML), :mod:`~triplex.claims.matrix`
+(two-fail operative measured per ordered pair of kinds and gap class) and
+:mod:`~triplex.claims.tables` (its matrices as Markdown). ``triplex claims`` runs them all.
 """
 
 from triplex.claims.claims import CLAIMS, MIN_ISOLATION_DB, Claim, get_claim
 from triplex.claims.invariants import INVARIANTS, InvariantRecorder
+from triplex.claims.matrix import MATRIX_CLAIMS, MatrixClaim, MatrixResult, search_matrix
 from triplex.claims.search import ClaimResult, Outcome, run_examples, search, shrink
 from triplex.claims.space import (
     DETECTION,
+    LOCATABLE,
     SIZES,
     Detection,
     DisturbanceCase,
     Example,
     FaultCase,
+    Locatable,
 )
 
 __all__ = [
     "CLAIMS",
     "DETECTION",
     "INVARIANTS",
+    "LOCATABLE",
+    "MATRIX_CLAIMS",
     "MIN_ISOLATION_DB",
     "SIZES",
     "Claim",
@@ -31,9 +38,13 @@ __all__ = [
     "Example",
     "FaultCase",
     "InvariantRecorder",
+    "Locatable",
+    "MatrixClaim",
+    "MatrixResult",
     "Outcome",
     "get_claim",
     "run_examples",
     "search",
+    "search_matrix",
     "shrink",
 ]

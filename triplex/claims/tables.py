@@ -1,0 +1,69 @@
+"""The two-fail-operative matrices as Markdown, from ``claims.json`` alone (so the README's and
+the documentation's tables are regenerated from the command's output, never typed:
+``tools/readme_tables.py``).
+
+One table per plane: a row per first fault's kind, a column per second fault's kind, each cell
+the runs operative per gap class (the same sample / 0-50 ms / 50-500 ms) of the runs per cell;
+a cell in italics is not claimed (a kind declared not locatable as a second fault), ``!`` marks a
+gap class with a silent run, ``*`` a claimed gap class below its bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["matrices_markdown", "matrix_markdown"]
+
+_GAPS = ("same sample", "0-50 ms", "50-500 ms")
+
+
+def _kinds(cells: Sequence[Mapping[str, Any]]) -> list[str]:
+    out: list[str] = []
+    for c in cells:
+        if c["first"] not in out:
+            out.append(c["first"])
+    return out
+
+
+def _mark(c: Mapping[str, Any]) -> str:
+    if c["silent"]:
+        return "!"
+    return "*" if not c["held"] else ""
+
+
+def matrix_markdown(m: Mapping[str, Any]) -> str:
+    """One matrix of ``claims.json``'s ``matrices`` as a Markdown table with its summary line."""
+    cells = m["cells"]
+    kinds = _kinds(cells)
+    by = {(c["first"], c["second"], c["gap"]): c for c in cells}
+    n = m["runs_per_cell"]
+    lo = m["min_claimed_p_operative_lower"]
+    low = "no claimed cell" if lo is None or lo != lo else f"P(operative) >= {lo:.3f}"
+    lines = [
+        f"**`{m['claim']}`**: {m['verdict']}; {m['claimed_cells_held']} of "
+        f"{m['claimed_cells']} claimed cells held, {low} (95 % lower bound, the smallest over "
+        f"the claimed cells); {m['silent']} silent of {m['examples']} runs, {n} per cell.",
+        "",
+        "| first \\ second | " + " | ".join(kinds) + " |",
+        "| --- |" + " --- |" * len(kinds),
+    ]
+    for a in kinds:
+        row = []
+        for b in kinds:
+            parts = [by[(a, b, g)] for g in _GAPS]
+            text = "/".join(f"{c['operative']}{_mark(c)}" for c in parts)
+            row.append(text if parts[0]["claimed"] else f"_{text}_")
+        lines.append(f"| {a} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def matrices_markdown(doc: Mapping[str, Any]) -> str:
+    """Every matrix of a ``claims.json`` document, with the command that measured them."""
+    ms = doc.get("matrices", [])
+    head = (
+        f"`{doc['command']}`: {sum(m['examples'] for m in ms)} runs; each cell: runs operative "
+        f"of {doc.get('runs_per_cell', '?')} (same sample / 0-50 ms / 50-500 ms); italics: not "
+        "claimed; `!` a silent run; `*` a claimed cell below its bound."
+    )
+    return "\n\n".join([head, *(matrix_markdown(m) for m in ms)])
