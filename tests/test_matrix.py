@@ -4,15 +4,19 @@ runs themselves are measured by ``triplex claims``; one small search runs them h
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from faults import PLANES
+from triplex.apps.cli import main
 from triplex.claims.claims import MANOEUVRE_DB, MIN_ISOLATION_DB, failed_code
 from triplex.claims.matrix import (
     GAPS,
+    GROUP,
     MATRIX_CLAIMS,
     MIN_P_OPERATIVE,
     ONSETS,
@@ -21,11 +25,10 @@ from triplex.claims.matrix import (
     classify,
     draw_cell_example,
     draw_matrix,
-    format_matrix,
     get_matrix_claim,
-    search_matrix,
 )
 from triplex.claims.space import DETECTION, LOCATABLE, DisturbanceCase, Example, FaultCase
+from triplex.claims.tables import matrices_markdown, matrix_markdown
 from triplex.errors import ConfigError
 
 DT = 5e-4
@@ -164,11 +167,13 @@ def test_the_gap_classes_reach_their_ends() -> None:
 
 def test_the_draw_is_deterministic_and_cells_share_each_disturbance() -> None:
     claim = get_matrix_claim("two-fail-operative-actuator")
-    one, two = draw_matrix(claim, 2, seed=3), draw_matrix(claim, 2, seed=3)
+    n = GROUP + 1
+    one, two = draw_matrix(claim, n, seed=3), draw_matrix(claim, n, seed=3)
     assert one == two
-    assert len(one) == 2 and len(one[0]) == len(claim.cells())
-    assert len({ex.disturbance for ex in one[0]}) == 1
-    assert one[0][0].disturbance != one[1][0].disturbance
+    assert len(one) == n and len(one[0]) == len(claim.cells())
+    assert len({ex.disturbance for row in one[:GROUP] for ex in row}) == 1
+    assert one[GROUP - 1][0].disturbance != one[GROUP][0].disturbance
+    assert one[0][0] != one[1][0]
 
 
 def test_claimed_cells_follow_the_declarations() -> None:
@@ -180,12 +185,22 @@ def test_claimed_cells_follow_the_declarations() -> None:
         get_matrix_claim("two-fail")
 
 
-def test_a_small_matrix_runs_and_prints() -> None:
+def test_triplex_claims_measures_a_matrix_and_writes_it(tmp_path: Path) -> None:
+    """One run per cell of the channel matrix through the command: the matrix printed, kept in
+    claims.json, rendered in claims.md from the JSON alone, a replay per silent cell."""
     claim = get_matrix_claim("two-fail-operative-channel")
-    res = search_matrix(claim, 1, seed=0)
-    assert res.tried == len(claim.cells()) == 27
-    text = format_matrix(res)
-    assert len(text.splitlines()) == 1 + len(claim.kinds)
-    d = res.as_dict()
-    assert d["examples"] == 27 and len(d["cells"]) == 27
-    assert sum(c.operative + c.explicit + c.silent for c in res.cells) == 27
+    args = ["claims", "--only", claim.name, "--per-cell", "1", "--quiet", "--out", str(tmp_path)]
+    rc = main(args)
+    doc = json.loads((tmp_path / "claims.json").read_text())
+    (m,) = doc["matrices"]
+    assert doc["claims"] == [] and doc["runs_per_cell"] == 1
+    assert m["examples"] == len(claim.cells()) == len(m["cells"]) == 27
+    assert sum(c["operative"] + c["explicit"] + c["silent"] for c in m["cells"]) == 27
+    assert rc == (0 if m["verdict"] == "held" else 1)
+    assert (tmp_path / "claims.md").read_text() == matrices_markdown(doc) + "\n"
+    for c in m["cells"]:
+        assert ("replay_silent" in c) is (c["silent"] > 0)
+        if c["silent"]:
+            assert (tmp_path / c["replay_silent"]).is_file()
+    table = matrix_markdown(m).splitlines()
+    assert len(table) == 4 + len(claim.kinds)

@@ -47,3 +47,21 @@ def test_readme_campaign_example_is_a_valid_campaign(tmp_path: Path) -> None:
     f.write_text(blocks[0])
     plan = load_plan(f)
     assert (len(plan.cases), plan.seeds, plan.runs) == (3, 200, 600)
+
+
+def test_the_two_fail_operative_matrices_are_those_of_the_evidence() -> None:
+    """The README's and the claims page's matrices are exactly what
+    ``tools/readme_tables.py docs/evidence/claims.json`` writes: regenerated, never typed."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(README.parent / "tools"))
+    try:
+        import readme_tables
+    finally:
+        sys.path.pop(0)
+    doc = json.loads(readme_tables.EVIDENCE.read_text())
+    assert len(doc["matrices"]) == 4
+    want = readme_tables.block(doc)
+    for page in readme_tables.PAGES:
+        assert want in page.read_text(), f"{page}: run tools/readme_tables.py"

@@ -10,8 +10,8 @@ one channel at an onset in :data:`ONSETS`, the second in another channel after a
 the cell's class, both permanent, each at or above its kind's declared second-fault size
 (:data:`~triplex.claims.space.LOCATABLE`; for a kind declared not locatable, at or above its
 declared detectable size, :data:`~triplex.claims.space.DETECTION`), in a disturbance of the
-claims' space (example ``i`` of every cell shares disturbance ``i``: the cells are compared on
-the same disturbances, and one batch runs example ``i`` of every cell).
+claims' space (example ``i`` of every cell shares disturbance ``i // GROUP``: the cells are
+compared on the same disturbances, and one batch runs :data:`GROUP` examples of every cell).
 
 Each run is classified (:func:`classify`):
 
@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -68,6 +68,7 @@ from triplex.system.config import SystemConfig, reference_system
 
 __all__ = [
     "GAPS",
+    "GROUP",
     "MATRIX_CLAIMS",
     "MIN_P_OPERATIVE",
     "ONSETS",
@@ -78,9 +79,12 @@ __all__ = [
     "MatrixResult",
     "classify",
     "draw_cell_example",
+    "draw_matrix",
+    "format_matrix",
     "get_matrix_claim",
     "matrix_claim_names",
     "search_matrix",
+    "summary_line",
 ]
 
 MIN_P_OPERATIVE = 0.95
@@ -96,6 +100,12 @@ RECOVERY_WINDOW = (0.75, 1.0)
 """The window (s after the last isolation) ``isolation_db_recovered`` is measured over."""
 
 DT = 5e-4  # s: the controller's frame (onsets and gaps on its grid)
+
+GROUP = 5
+"""Example indices per disturbance: example ``i`` of every cell runs in disturbance
+``i // GROUP``, so one batch holds ``GROUP`` examples of every cell (540 runs for the sensor
+matrix: large enough that the per-frame cost of a batch is small against its runs; 15
+disturbances per matrix at 75 runs per cell)."""
 
 
 @dataclass(frozen=True)
@@ -386,14 +396,15 @@ def get_matrix_claim(name: str) -> MatrixClaim:
 def draw_matrix(claim: MatrixClaim, per_cell: int, seed: int) -> list[list[Example]]:
     """``per_cell`` examples of every cell (``out[i][j]``: example ``i`` of cell ``j``), from
     ``SeedSequence(seed, spawn_key=(100 + claim index,))``: its first child draws the
-    disturbances, child ``1 + j`` the faults of cell ``j``."""
+    disturbances (one per :data:`GROUP` example indices), child ``1 + j`` the faults of cell
+    ``j``."""
     root = np.random.SeedSequence(seed, spawn_key=(100 + MATRIX_CLAIMS.index(claim),))
     kids = root.spawn(1 + len(claim.cells()))
     drng = np.random.default_rng(kids[0])
-    dists = [draw_disturbance(drng) for _ in range(per_cell)]
+    dists = [draw_disturbance(drng) for _ in range(-(-per_cell // GROUP))]
     rngs = [np.random.default_rng(k) for k in kids[1:]]
     return [
-        [draw_cell_example(rng, claim.plane, cell, dists[i])
+        [draw_cell_example(rng, claim.plane, cell, dists[i // GROUP])
          for cell, rng in zip(claim.cells(), rngs, strict=True)]
         for i in range(per_cell)
     ]  # fmt: skip
@@ -409,17 +420,19 @@ def search_matrix(
     progress: Callable[[int], None] | None = None,
 ) -> MatrixResult:
     """Measure every cell of ``claim`` over ``per_cell`` examples (see the module docstring);
-    one batch per example index (every cell's example ``i`` shares disturbance ``i``)."""
+    one batch per disturbance (:data:`GROUP` examples of every cell)."""
     system = reference_system() if system is None else system
     t0 = time.perf_counter()
     cells = claim.cells()
     res = MatrixResult(claim, per_cell, [CellResult(c, claim.claimed(c)) for c in cells])
-    for row in draw_matrix(claim, per_cell, seed):
-        runs = run_examples(row, system, duration)
-        for cr, ex, (m, v) in zip(res.cells, row, runs, strict=True):
-            cr.add(*classify(m, v, ex, claim.plane, duration), ex)
+    rows = draw_matrix(claim, per_cell, seed)
+    for lo in range(0, per_cell, GROUP):
+        batch = [ex for row in rows[lo : lo + GROUP] for ex in row]
+        runs = run_examples(batch, system, duration)
+        for i, (ex, (m, v)) in enumerate(zip(batch, runs, strict=True)):
+            res.cells[i % len(cells)].add(*classify(m, v, ex, claim.plane, duration), ex)
         if progress is not None:
-            progress(len(row))
+            progress(len(batch))
     res.seconds = time.perf_counter() - t0
     return res
 
@@ -458,11 +471,3 @@ def summary_line(res: MatrixResult) -> str:
         f"{res.claim.name}: {res.verdict}; {held} of {len(claimed)} claimed cells held, {low}; "
         f"{silent} silent of {res.tried} runs ({res.per_cell} per cell, {res.seconds:.0f} s)"
     )
-
-
-def rows_of(results: Sequence[MatrixResult]) -> list[str]:
-    """Every result's summary line and matrix, for the terminal."""
-    out: list[str] = []
-    for r in results:
-        out += ["", summary_line(r), format_matrix(r)]
-    return out
