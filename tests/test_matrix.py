@@ -26,6 +26,7 @@ from triplex.claims.matrix import (
     draw_cell_example,
     draw_matrix,
     get_matrix_claim,
+    search_matrix,
 )
 from triplex.claims.space import DETECTION, LOCATABLE, DisturbanceCase, Example, FaultCase
 from triplex.claims.tables import matrices_markdown, matrix_markdown
@@ -204,3 +205,18 @@ def test_triplex_claims_measures_a_matrix_and_writes_it(tmp_path: Path) -> None:
             assert (tmp_path / c["replay_silent"]).is_file()
     table = matrix_markdown(m).splitlines()
     assert len(table) == 4 + len(claim.kinds)
+
+
+def test_a_pool_gives_the_same_cells(tmp_path: Path) -> None:
+    """The matrix measured in two spawned processes equals the matrix measured in this one
+    (runs of 20 ms: the equality is what is tested, not the verdicts)."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    claim = get_matrix_claim("two-fail-operative-channel")
+    here = search_matrix(claim, GROUP + 1, seed=4, duration=0.02)
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        there = search_matrix(claim, GROUP + 1, seed=4, duration=0.02, pool=pool)
+    assert [c.as_dict() for c in here.cells] == [c.as_dict() for c in there.cells]
+    assert here.tried == (GROUP + 1) * 27

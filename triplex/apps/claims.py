@@ -95,6 +95,7 @@ def run_claims(
     shrink_rounds: int = 20,
     quiet: bool = False,
     per_cell: int | None = None,
+    workers: int = 1,
 ) -> int:
     """Run the search of every claim (or those in ``only``); see the module docstring.
 
@@ -108,7 +109,7 @@ def run_claims(
         raise ConfigError(f"--per-cell: expected at least 1, got {pc}")
     t0 = time.perf_counter()
     results = _search_all(chosen, n, seed, g, (shrink_rounds, shrink_budget_s), quiet)
-    measured = _measure_all(matrices, pc, seed, quiet)
+    measured = _measure_all(matrices, pc, seed, quiet, workers)
     elapsed = time.perf_counter() - t0
     meta = {
         "triplex": __version__,
@@ -184,12 +185,20 @@ def _search_all(
 
 
 def _measure_all(
-    matrices: Sequence[MatrixClaim], per_cell: int, seed: int, quiet: bool
+    matrices: Sequence[MatrixClaim], per_cell: int, seed: int, quiet: bool, workers: int = 1
 ) -> list[MatrixResult]:
-    """Measure each matrix in turn, printing its summary line and matrix as it comes."""
+    """Measure each matrix in turn, printing its summary line and matrix as it comes; its
+    batches in ``workers`` processes (spawned) when more than one."""
     out: list[MatrixResult] = []
     if not matrices:
         return out
+    pool = None
+    if workers > 1:
+        import concurrent.futures as cf
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     bar: Any = None
     if not quiet:
         from tqdm import tqdm
@@ -206,7 +215,8 @@ def _measure_all(
         for m in matrices:
             if bar is not None:
                 bar.set_description(m.name)
-            r = search_matrix(m, per_cell, seed, progress=None if bar is None else bar.update)
+            tick = None if bar is None else bar.update
+            r = search_matrix(m, per_cell, seed, progress=tick, pool=pool)
             out.append(r)
             if bar is not None:
                 bar.clear()
@@ -214,6 +224,8 @@ def _measure_all(
     finally:
         if bar is not None:
             bar.close()
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     return out
 
 

@@ -144,6 +144,12 @@ def _parser() -> argparse.ArgumentParser:
         help="runs per cell of the two-fail-operative matrices (default 2; 75 with --thorough)",
     )
     cl.add_argument(
+        "--workers",
+        type=_workers,
+        default=1,
+        help="processes measuring the matrices (default 1; the same results with any number)",
+    )
+    cl.add_argument(
         "--shrink-rounds",
         type=_nonnegative,
         default=20,
@@ -316,6 +322,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             shrink_rounds=args.shrink_rounds,
             quiet=args.quiet,
             per_cell=args.per_cell,
+            workers=args.workers,
         )
     if args.command == "demo":
         from triplex.apps.demo import run_demo

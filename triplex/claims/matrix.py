@@ -34,9 +34,10 @@ run. Unclaimed cells are measured and shown: they are the limits the README name
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -410,6 +411,13 @@ def draw_matrix(claim: MatrixClaim, per_cell: int, seed: int) -> list[list[Examp
     ]  # fmt: skip
 
 
+def _run_batch(
+    batch: list[Example], system: SystemConfig, duration: float
+) -> list[tuple[dict[str, float], str | None]]:
+    """One batch's runs (a pool worker's task)."""
+    return run_examples(batch, system, duration)
+
+
 def search_matrix(
     claim: MatrixClaim,
     per_cell: int,
@@ -418,17 +426,26 @@ def search_matrix(
     system: SystemConfig | None = None,
     duration: float = 3.0,
     progress: Callable[[int], None] | None = None,
+    pool: cf.Executor | None = None,
 ) -> MatrixResult:
     """Measure every cell of ``claim`` over ``per_cell`` examples (see the module docstring);
-    one batch per disturbance (:data:`GROUP` examples of every cell)."""
+    one batch per disturbance (:data:`GROUP` examples of every cell), run in ``pool`` when one
+    is given (the same results: a run's bits do not depend on where it runs)."""
     system = reference_system() if system is None else system
     t0 = time.perf_counter()
     cells = claim.cells()
     res = MatrixResult(claim, per_cell, [CellResult(c, claim.claimed(c)) for c in cells])
     rows = draw_matrix(claim, per_cell, seed)
-    for lo in range(0, per_cell, GROUP):
-        batch = [ex for row in rows[lo : lo + GROUP] for ex in row]
-        runs = run_examples(batch, system, duration)
+    batches = [
+        [ex for row in rows[lo : lo + GROUP] for ex in row] for lo in range(0, per_cell, GROUP)
+    ]
+    if pool is None:
+        done: Iterable[list[tuple[dict[str, float], str | None]]] = (
+            _run_batch(b, system, duration) for b in batches
+        )
+    else:
+        done = pool.map(_run_batch, batches, [system] * len(batches), [duration] * len(batches))
+    for batch, runs in zip(batches, done, strict=True):
         for i, (ex, (m, v)) in enumerate(zip(batch, runs, strict=True)):
             res.cells[i % len(cells)].add(*classify(m, v, ex, claim.plane, duration), ex)
         if progress is not None:
