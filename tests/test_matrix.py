@@ -13,6 +13,7 @@ import pytest
 
 from faults import PLANES
 from triplex.apps.cli import main
+from triplex.campaign.summary import clopper_pearson
 from triplex.claims.claims import MANOEUVRE_DB, MIN_ISOLATION_DB, failed_code
 from triplex.claims.matrix import (
     GAPS,
@@ -22,6 +23,7 @@ from triplex.claims.matrix import (
     ONSETS,
     Cell,
     CellResult,
+    MatrixResult,
     classify,
     draw_cell_example,
     draw_matrix,
@@ -121,14 +123,44 @@ def test_a_dead_channel_is_not_fail_passive() -> None:
 
 
 @pytest.mark.parametrize(
-    ("runs", "operative", "held"), [(72, 72, True), (71, 71, False), (73, 72, False)]
+    ("runs", "operative", "state"),
+    [(72, 72, "shown"), (71, 71, "open"), (73, 72, "open"), (8, 8, "open"), (8, 0, "refuted")],
 )
-def test_a_claimed_cell_holds_from_72_of_72(runs: int, operative: int, held: bool) -> None:
+def test_a_claimed_cell_is_shown_from_72_of_72(runs: int, operative: int, state: str) -> None:
     c = CellResult(Cell("zero", "zero", 0), claimed=True)
     for i in range(runs):
         c.add("operative" if i < operative else "explicit", "why", _example())
-    assert c.held is held
-    assert (c.interval()[0] >= MIN_P_OPERATIVE) is held
+    assert c.state == state
+    assert c.held is (state == "shown")
+    assert (c.interval()[0] >= MIN_P_OPERATIVE) is (state == "shown")
+
+
+def test_refuted_is_the_upper_bound_below_095_to_the_run() -> None:
+    n = 75
+    states = []
+    for k in range(n + 1):
+        c = CellResult(Cell("zero", "zero", 0), claimed=True)
+        for i in range(n):
+            c.add("operative" if i < k else "explicit", "why", _example())
+        states.append(c.state)
+        assert (c.state == "refuted") is (clopper_pearson(k, n)[1] < MIN_P_OPERATIVE)
+    # the three states in order, each boundary one run wide
+    first_open, first_shown = states.index("open"), states.index("shown")
+    assert set(states[:first_open]) == {"refuted"} and set(states[first_shown:]) == {"shown"}
+    assert first_shown == n  # only 75 of 75 reaches 0.95 at 75 runs
+
+
+def test_the_verdict_of_a_matrix() -> None:
+    claim = get_matrix_claim("two-fail-operative-actuator")
+    res = MatrixResult(claim, 1, [CellResult(c, claim.claimed(c)) for c in claim.cells()])
+    for c in res.cells:
+        for _ in range(72):
+            c.add("operative", "", _example())
+    assert res.verdict == "held" and res.held
+    res.cells[0].add("explicit", "one more", _example())
+    assert res.verdict == "open" and not res.held
+    res.cells[1].add("silent", "quiet", _example())
+    assert res.verdict == "FAILED"
 
 
 def test_one_silent_run_breaks_any_cell_and_an_unclaimed_cell_holds_otherwise() -> None:

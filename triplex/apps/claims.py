@@ -6,9 +6,10 @@ matrices (:mod:`triplex.claims.matrix`): ``--per-cell`` runs of every cell (2 by
 ``--thorough``: 72 is the fewest whose 95 % lower bound can reach 0.95), each printed as a matrix
 and kept in ``claims.json`` under ``matrices`` (and as Markdown tables in ``claims.md``:
 :mod:`triplex.claims.tables`), with a replay YAML of the first silent run of each
-cell and of the first failure of each claimed cell below its bound (``--out/replay/CLAIM/``).
-Exit status 0 when every claim held or failed only as the limit it states and every matrix
-held, 1 otherwise.
+cell and of the first failure of each claimed cell refuted (``--out/replay/CLAIM/``).
+Exit status 0 when every claim held or failed only as the limit it states and no matrix
+failed (a silent run, or a claimed cell refuted; a matrix still ``open`` at the runs asked for
+is not a failure), 1 otherwise.
 """
 
 from __future__ import annotations
@@ -208,7 +209,7 @@ def _measure_all(
     print(
         "\ntwo-fail-operative matrices: runs operative of "
         f"{per_cell} per cell, same sample / 0-50 ms / 50-500 ms "
-        "(* a claimed cell below its bound, ! a silent run, - not claimed)",
+        "(! a silent run, * a claimed cell refuted, ? open, - not claimed)",
         flush=True,
     )
     try:
@@ -234,7 +235,7 @@ def _write_matrix_replays(out: Path, r: MatrixResult, d: dict[str, Any]) -> None
     where the cell is below its bound; their paths into the cells of ``d``."""
     for c, cd in zip(r.cells, d["cells"], strict=True):
         picks = [("silent", c.first_silent)]
-        if c.claimed and not c.held:
+        if c.state == "refuted":
             picks.append(("failure", c.first_failure))
         for what, val in picks:
             if val is None:
@@ -281,7 +282,7 @@ def _status(results: Sequence[ClaimResult], matrices: Sequence[MatrixResult] = (
     """0 when every claim held or failed only as the limit it states and every matrix held,
     else 1 (named)."""
     broken = [r.claim.name for r in results if not r.held and not r.claim.limit]
-    broken += [m.claim.name for m in matrices if not m.held]
+    broken += [m.claim.name for m in matrices if m.verdict == "FAILED"]
     if broken:
         print(f"claims that failed: {', '.join(broken)}", file=sys.stderr)
         return 1

@@ -29,7 +29,9 @@ Each run is classified (:func:`classify`):
 The claim holds when every **claimed** cell (both kinds declared locatable) has P(operative)
 at least :data:`MIN_P_OPERATIVE` at the lower end of its exact two-sided 95 % interval (so at
 least 72 runs per cell: 60 of 60 reads only 0.940) and no cell, claimed or not, has a silent
-run. Unclaimed cells are measured and shown: they are the limits the README names.
+run; it fails on a silent run or a claimed cell whose interval lies below the bound, and is
+``open`` while some claimed cell has too few runs to say (:attr:`CellResult.state`). Unclaimed
+cells are measured and shown: they are the limits the README names.
 """
 
 from __future__ import annotations
@@ -272,12 +274,24 @@ class CellResult:
         return clopper_pearson(self.operative, self.runs)
 
     @property
-    def held(self) -> bool:
-        """No silent run, and (claimed) P(operative) at least :data:`MIN_P_OPERATIVE` at the
-        lower end of its interval."""
+    def state(self) -> str:
+        """``silent`` (a silent run), ``unclaimed`` (otherwise, for a cell not claimed), and for
+        a claimed cell ``shown`` (P(operative) >= :data:`MIN_P_OPERATIVE` at the lower end of
+        its interval), ``refuted`` (below it at the upper end) or ``open`` (not enough runs to
+        say: 8 of 8 reads [0.631, 1])."""
         if self.silent:
-            return False
-        return not self.claimed or self.interval()[0] >= MIN_P_OPERATIVE
+            return "silent"
+        if not self.claimed:
+            return "unclaimed"
+        lo, hi = self.interval()
+        if lo >= MIN_P_OPERATIVE:
+            return "shown"
+        return "refuted" if hi < MIN_P_OPERATIVE else "open"
+
+    @property
+    def held(self) -> bool:
+        """No silent run and, claimed, shown (see :attr:`state`)."""
+        return self.state in ("shown", "unclaimed")
 
     def add(self, verdict: str, why: str, ex: Example) -> None:
         self.runs += 1
@@ -306,6 +320,7 @@ class CellResult:
             "silent": self.silent,
             "p_operative_95": [lo, hi],
             "held": self.held,
+            "state": self.state,
         }
         for key, val in (("first_failure", self.first_failure),
                          ("first_silent", self.first_silent)):  # fmt: skip
@@ -336,11 +351,16 @@ class MatrixResult:
 
     @property
     def held(self) -> bool:
-        return all(c.held for c in self.cells)
+        return self.verdict == "held"
 
     @property
     def verdict(self) -> str:
-        return "held" if self.held else "FAILED"
+        """``FAILED`` (a silent run, or a claimed cell refuted), ``held`` (every claimed cell
+        shown) or ``open`` (some claimed cell needs more runs to say)."""
+        states = {c.state for c in self.cells}
+        if states & {"silent", "refuted"}:
+            return "FAILED"
+        return "open" if "open" in states else "held"
 
     def min_claimed_lower(self) -> float:
         """The smallest lower bound of P(operative) over the claimed cells (NaN if none)."""
@@ -357,7 +377,10 @@ class MatrixResult:
             "examples": self.tried,
             "silent": sum(c.silent for c in self.cells),
             "claimed_cells": sum(c.claimed for c in self.cells),
-            "claimed_cells_held": sum(c.held for c in self.cells if c.claimed),
+            **{
+                f"claimed_cells_{st}": sum(c.state == st for c in self.cells if c.claimed)
+                for st in ("shown", "open", "refuted")
+            },
             "min_claimed_p_operative_lower": self.min_claimed_lower(),
             "seconds": round(self.seconds, 2),
             "cells": [c.as_dict() for c in self.cells],
@@ -454,11 +477,14 @@ def search_matrix(
     return res
 
 
+_MARKS = {"silent": "!", "refuted": "*", "open": "?", "unclaimed": "-", "shown": ""}
+
+
 def format_matrix(res: MatrixResult) -> str:
     """The matrix as text: a row per first kind, a column per second kind, each cell the runs
-    operative per gap class (same sample / 0-50 ms / 50-500 ms) out of ``per_cell``; ``*``
-    marks a claimed cell below its bound, ``!`` a cell with a silent run, ``-`` an unclaimed
-    cell."""
+    operative per gap class (same sample / 0-50 ms / 50-500 ms) out of ``per_cell``; ``!``
+    marks a silent run, ``*`` a claimed cell refuted, ``?`` one still open, ``-`` an unclaimed
+    cell (see :attr:`CellResult.state`)."""
     kinds = res.claim.kinds
     by = {(c.cell.first, c.cell.second, c.cell.gap): c for c in res.cells}
     w = max(12, 4 * len(GAPS) + 2)
@@ -470,7 +496,7 @@ def format_matrix(res: MatrixResult) -> str:
             parts = []
             for g in range(len(GAPS)):
                 c = by[(a, b, g)]
-                mark = "!" if c.silent else ("*" if not c.held else ("" if c.claimed else "-"))
+                mark = _MARKS[c.state]
                 parts.append(f"{c.operative}{mark}")
             row += f"{'/'.join(parts):>{w}s}"
         lines.append(row)
@@ -478,13 +504,15 @@ def format_matrix(res: MatrixResult) -> str:
 
 
 def summary_line(res: MatrixResult) -> str:
-    """One line: claimed cells held, the smallest lower bound, silent runs, time."""
+    """One line: the verdict, claimed cells shown / open / refuted, the smallest lower bound,
+    silent runs, time."""
     claimed = [c for c in res.cells if c.claimed]
-    held = sum(c.held for c in claimed)
+    n = {s: sum(c.state == s for c in claimed) for s in ("shown", "open", "refuted")}
     silent = sum(c.silent for c in res.cells)
     lo = res.min_claimed_lower()
     low = "no claimed cell" if math.isnan(lo) else f"P(operative) >= {lo:.3f} (95 % lower)"
     return (
-        f"{res.claim.name}: {res.verdict}; {held} of {len(claimed)} claimed cells held, {low}; "
-        f"{silent} silent of {res.tried} runs ({res.per_cell} per cell, {res.seconds:.0f} s)"
+        f"{res.claim.name}: {res.verdict}; of {len(claimed)} claimed cells {n['shown']} shown, "
+        f"{n['open']} open, {n['refuted']} refuted, {low}; {silent} silent of {res.tried} "
+        f"runs ({res.per_cell} per cell, {res.seconds:.0f} s)"
     )

@@ -5,7 +5,8 @@ the documentation's tables are regenerated from the command's output, never type
 One table per plane: a row per first fault's kind, a column per second fault's kind, each cell
 the runs operative per gap class (the same sample / 0-50 ms / 50-500 ms) of the runs per cell;
 a cell in italics is not claimed (a kind declared not locatable as a second fault), ``!`` marks a
-gap class with a silent run, ``*`` a claimed gap class below its bound.
+gap class with a silent run, ``*`` a claimed gap class refuted (below the bound at the upper end
+of its interval), ``?`` one still open (too few runs to say).
 """
 
 from __future__ import annotations
@@ -26,10 +27,11 @@ def _kinds(cells: Sequence[Mapping[str, Any]]) -> list[str]:
     return out
 
 
+_MARKS = {"silent": "!", "refuted": "*", "open": "?", "unclaimed": "", "shown": ""}
+
+
 def _mark(c: Mapping[str, Any]) -> str:
-    if c["silent"]:
-        return "!"
-    return "*" if not c["held"] else ""
+    return _MARKS[c["state"]]
 
 
 def matrix_markdown(m: Mapping[str, Any]) -> str:
@@ -41,9 +43,10 @@ def matrix_markdown(m: Mapping[str, Any]) -> str:
     lo = m["min_claimed_p_operative_lower"]
     low = "no claimed cell" if lo is None or lo != lo else f"P(operative) >= {lo:.3f}"
     lines = [
-        f"**`{m['claim']}`**: {m['verdict']}; {m['claimed_cells_held']} of "
-        f"{m['claimed_cells']} claimed cells held, {low} (95 % lower bound, the smallest over "
-        f"the claimed cells); {m['silent']} silent of {m['examples']} runs, {n} per cell.",
+        f"**`{m['claim']}`**: {m['verdict']}; of {m['claimed_cells']} claimed cells "
+        f"{m['claimed_cells_shown']} shown, {m['claimed_cells_open']} open, "
+        f"{m['claimed_cells_refuted']} refuted, {low} (95 % lower bound, the smallest over the "
+        f"claimed cells); {m['silent']} silent of {m['examples']} runs, {n} per cell.",
         "",
         "| first \\ second | " + " | ".join(kinds) + " |",
         "| --- |" + " --- |" * len(kinds),
@@ -64,6 +67,6 @@ def matrices_markdown(doc: Mapping[str, Any]) -> str:
     head = (
         f"`{doc['command']}`: {sum(m['examples'] for m in ms)} runs; each cell: runs operative "
         f"of {doc.get('runs_per_cell', '?')} (same sample / 0-50 ms / 50-500 ms); italics: not "
-        "claimed; `!` a silent run; `*` a claimed cell below its bound."
+        "claimed; `!` a silent run; `*` a claimed cell refuted; `?` one still open."
     )
     return "\n\n".join([head, *(matrix_markdown(m) for m in ms)])
