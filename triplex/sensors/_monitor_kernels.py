@@ -84,6 +84,17 @@ def decide(
     status: np.ndarray,  # (B,) out
     can_isolate: np.ndarray,  # (B,) out
     can_detect: np.ndarray,  # (B,) out
+    use_model: bool,  # the analytical check is on
+    a_alarm: np.ndarray,  # (B, 3) bool: each sensor's residual against the model alarms
+    a_conf: np.ndarray,  # (B, 3) bool: ... with a jump old enough to locate
+    a_quiet: np.ndarray,  # (B, 3) bool: the residual is testable and shows no jump
+    a_jump: np.ndarray,  # (B, 3) its GLR's jump time
+    model_window: int,  # a located sensor's pair must have exceeded within this many steps
+    model_wait: int,  # exceeding steps of the remaining pair without a location: FAILED
+    onset_tolerance: int,  # tie-break: the model's jump times within this of the isolation
+    by_model: np.ndarray,  # (B, 3) bool, in place: isolated by the analytical check
+    unlocated: np.ndarray,  # (B,) in place: exceeding steps of the remaining pair so far
+    since_pair: np.ndarray,  # (B,) in place: steps since the remaining pair last exceeded
 ) -> None:
     pon = np.empty(3, dtype=np.int64)
     since = np.empty(3, dtype=np.int64)
@@ -148,10 +159,23 @@ def decide(
             failed[r] = True
             failed_at[r] = k
         elif n_iso == 0 and n_check == 0 and not failed[r] and cand >= 0:
-            isolated[r, cand] = True
-            isolated_at[r, cand] = k
             pa, pb = (cand + 2) % 3, cand  # pairs (s-1, s) and (s, s+1)
-            onset[r, cand] = min(pon[pa], pon[pb])
+            on_c = min(pon[pa], pon[pb])
+            if use_model and _tie(r, cand, k, a_conf, a_quiet, a_jump, onset_tolerance):
+                # the two others moved together against the model, the candidate did not:
+                # two identical faults, which outvote the healthy sensor by comparison
+                for j in ((cand + 1) % 3, (cand + 2) % 3):
+                    _isolate(r, j, k, a_jump[r, j], isolated, isolated_at, onset, by_model)
+            else:
+                isolated[r, cand] = True
+                isolated_at[r, cand] = k
+                onset[r, cand] = on_c
+        elif (
+            n_now == 1 and n_check == 0 and not failed[r] and use_model
+            and _revise(r, k, count, isolated, by_check, onset, a_conf, a_quiet, a_jump,
+                        onset_tolerance, isolated_at, by_model)
+        ):  # fmt: skip
+            pass  # the comparison's verdict was the two identical faults': revised
         elif n_now == 1 and not failed[r]:
             # after one isolation only the remaining pair is meaningful: its alarm is a
             # second fault that comparison cannot locate
@@ -172,13 +196,25 @@ def decide(
                         n_suspect += 1
             if n_suspect != 1:
                 suspect = -1
+            located = -1
+            if use_model:
+                since_pair[r] = 0 if n_ex >= persistence else since_pair[r] + 1
+                if n_ex >= 1:
+                    unlocated[r] += 1
+                if n_suspect == 0 and since_pair[r] < model_window:
+                    located = _locate(r, rp, (iso + 2) % 3, a_conf, a_quiet)
+            if located >= 0:
+                _isolate(r, located, k, a_jump[r, located], isolated, isolated_at, onset,
+                         by_model)  # fmt: skip
             # FAILED latches: the pair must exceed for failed_persistence steps in a row (a
             # one-sample false alarm of the two healthy sensors left never fails the plane),
-            # and neither of the two be suspect
-            if n_ex >= max(persistence, failed_persistence):
+            # and neither of the two be suspect; with the analytical check, also both
+            # residuals alarming (not locatable) or model_wait exceeding steps unlocated
+            elif n_ex >= max(persistence, failed_persistence):
+                both = a_alarm[r, rp] and a_alarm[r, (iso + 2) % 3]
                 if n_suspect > 0:
                     waiting = True
-                else:
+                elif not use_model or both or unlocated[r] >= model_wait:
                     failed[r] = True
                     failed_at[r] = k
         n_iso = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
@@ -231,3 +267,65 @@ def _values(
     lo = min(values[r, 0], values[r, 1])
     hi = max(values[r, 0], values[r, 1])
     selected[r] = max(lo, min(hi, values[r, 2]))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _isolate(
+    r: int, j: int, k: int, on: int, isolated: np.ndarray, isolated_at: np.ndarray,
+    onset: np.ndarray, by_model: np.ndarray,
+) -> None:  # fmt: skip
+    """Run ``r``: sensor ``j`` isolated by the analytical check at update ``k``."""
+    isolated[r, j] = True
+    isolated_at[r, j] = k
+    onset[r, j] = on
+    by_model[r, j] = True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _locate(r: int, a: int, b: int, a_conf: np.ndarray, a_quiet: np.ndarray) -> int:
+    """Run ``r``, the two sensors ``a``, ``b`` left: the one whose residual alarms (confirmed)
+    while the other's is quiet, or -1."""
+    if a_conf[r, a] and a_quiet[r, b]:
+        return a
+    if a_conf[r, b] and a_quiet[r, a]:
+        return b
+    return -1
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _tie(
+    r: int, s: int, on: int, a_conf: np.ndarray, a_quiet: np.ndarray, a_jump: np.ndarray,
+    tol: int,
+) -> bool:  # fmt: skip
+    """Run ``r``: the two sensors other than ``s`` both alarm against the model (confirmed)
+    with jumps within ``tol`` of ``on`` (the update at which comparison isolated, or would
+    isolate, ``s``: it reacted to the same event), ``s`` is quiet."""
+    if not a_quiet[r, s]:
+        return False
+    for j in ((s + 1) % 3, (s + 2) % 3):
+        if not a_conf[r, j] or abs(a_jump[r, j] - on) > tol:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _revise(
+    r: int, k: int, count: np.ndarray, isolated: np.ndarray, by_check: np.ndarray,
+    onset: np.ndarray, a_conf: np.ndarray, a_quiet: np.ndarray, a_jump: np.ndarray, tol: int,
+    isolated_at: np.ndarray, by_model: np.ndarray,
+) -> bool:  # fmt: skip
+    """Run ``r``, one sensor isolated by comparison: if the two in use both alarm against the
+    model with jumps at its onset while it is quiet (:func:`_tie`) and their pair agrees, the
+    comparison was outvoted by two identical faults: re-admit it, isolate the two. True if
+    revised."""
+    s = 0 if isolated[r, 0] else (1 if isolated[r, 1] else 2)
+    if by_check[r, s] or by_model[r, s] or count[r, (s + 1) % 3] > 0:
+        return False
+    if not _tie(r, s, isolated_at[r, s], a_conf, a_quiet, a_jump, tol):
+        return False
+    isolated[r, s] = False
+    isolated_at[r, s] = -1
+    onset[r, s] = -1
+    for j in ((s + 1) % 3, (s + 2) % 3):
+        _isolate(r, j, k, a_jump[r, j], isolated, isolated_at, onset, by_model)
+    return True

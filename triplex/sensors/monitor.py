@@ -38,6 +38,7 @@ waited for.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -58,6 +59,7 @@ from triplex._arrays import (
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._monitor_kernels import decide
+from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel
 from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
@@ -231,6 +233,18 @@ class SensorMonitorConfig:
     range_limit: float = ADC_RAIL
     range_samples: int = 30
     flatline_samples: int = 20
+    analytical: bool = True
+    analytical_window: int = 100
+    analytical_threshold: float = 60.0
+    analytical_variance_threshold: float = 140.0
+    analytical_offset_noise: float = 0.0
+    analytical_settle: int = 20
+    analytical_after: int = 600
+    analytical_wait: int = 200
+    analytical_onset_tolerance: int = 50
+    analytical_hold: int = 100
+    analytical_min_age: int = 40
+    analytical_quiet: float = 0.6
 
     def __post_init__(self) -> None:
         check_positive(self.dt, "dt")
@@ -266,6 +280,17 @@ class SensorMonitorConfig:
         check_number(self.range_limit, "range_limit", lo=0.0)
         check_int(self.range_samples, "range_samples", 1)
         check_int(self.flatline_samples, "flatline_samples", 0)
+        check_int(self.analytical_window, "analytical_window", 1)
+        check_positive(self.analytical_threshold, "analytical_threshold")
+        check_positive(self.analytical_variance_threshold, "analytical_variance_threshold")
+        check_number(self.analytical_offset_noise, "analytical_offset_noise", lo=0.0)
+        check_int(self.analytical_settle, "analytical_settle", 0)
+        check_int(self.analytical_after, "analytical_after", 0)
+        check_int(self.analytical_wait, "analytical_wait", 1)
+        check_int(self.analytical_onset_tolerance, "analytical_onset_tolerance", 0)
+        check_int(self.analytical_hold, "analytical_hold", 0)
+        check_int(self.analytical_min_age, "analytical_min_age", 0)
+        check_positive(self.analytical_quiet, "analytical_quiet")
 
     @property
     def pair_noise_var(self) -> float:
@@ -312,6 +337,9 @@ class SensorMonitorResult(NamedTuple):
     status: IntArray
     can_isolate: BoolArray
     can_detect: BoolArray
+    model_alarm: BoolArray
+    model_statistic: FloatArray
+    isolated_by_model: BoolArray
 
 
 class SensorMonitor:
@@ -328,7 +356,9 @@ class SensorMonitor:
     ([[False, False, True]], 'ONE_ISOLATED', 20)
     """
 
-    def __init__(self, config: SensorMonitorConfig | None = None) -> None:
+    def __init__(
+        self, config: SensorMonitorConfig | None = None, model: AnalyticalModel | None = None
+    ) -> None:
         self.config = SensorMonitorConfig() if config is None else config
         if not isinstance(self.config, SensorMonitorConfig):
             raise ConfigError(
@@ -364,6 +394,11 @@ class SensorMonitor:
         self._signature = sig
         self._batch: int | None = None
         self._k = 0
+        self.model = model if c.analytical else None
+        if model is not None and not isinstance(model, AnalyticalModel):
+            raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
+        if self.model is not None and not math.isclose(self.model.dt, c.dt, rel_tol=1e-9):
+            raise ConfigError(f"model.dt: expected the monitor's dt {c.dt} s, got {model.dt}")
 
     def _allocate(self, b: int) -> None:
         c = self.config
@@ -384,6 +419,20 @@ class SensorMonitor:
         self._last = np.full((b, 3), np.nan)
         self._flat = np.zeros((b, 3), dtype=np.int64)
         self._over = np.zeros((b, 3), dtype=np.int64)
+        self._by_model = np.zeros((b, 3), dtype=bool)
+        self._unlocated = np.zeros(b, dtype=np.int64)
+        self._since_pair = np.zeros(b, dtype=np.int64)
+        self._age = np.zeros(b, dtype=np.int64)  # updates since each run's (re)start
+        self._check: AnalyticalCheck | None = None
+        if self.model is not None:
+            self._check = AnalyticalCheck(
+                self.model, window=c.analytical_window, threshold=c.analytical_threshold,
+                variance_threshold=c.analytical_variance_threshold,
+                variance_test=c.variance_test, noise_var=c.pair_noise_var / 2.0,
+                offset_noise=c.analytical_offset_noise, range_limit=c.range_limit,
+                settle=c.analytical_settle, after=c.analytical_after, hold=c.analytical_hold,
+                min_age=c.analytical_min_age, quiet=c.analytical_quiet,
+            )  # fmt: skip
 
     @property
     def n_updates(self) -> int:
@@ -433,8 +482,17 @@ class SensorMonitor:
         self._last[m] = np.nan
         self._flat[m] = 0
         self._over[m] = 0
+        self._by_model[m] = False
+        self._unlocated[m] = 0
+        self._since_pair[m] = 0
+        self._age[m] = 0
+        if self._check is not None:
+            self._check.reset(m)
 
-    def update(self, y: ArrayLike) -> SensorMonitorResult:
+    def update(
+        self, y: ArrayLike, f_meas: ArrayLike | None = None, command: ArrayLike | None = None,
+        inhibit: ArrayLike | None = None,
+    ) -> SensorMonitorResult:  # fmt: skip
         """Check the three readings ``y`` (B, 3) of one sample; return validated values.
 
         ``y`` holds real numbers (m) for at least one run; a bool, complex, object or string
@@ -442,8 +500,16 @@ class SensorMonitor:
         :attr:`max_reading` are a :class:`~triplex.errors.NonFiniteError`, not a sensor fault:
         a converter's word always decodes to a finite reading, so a NaN here is a caller's
         bug, and it would stay in the GLR windows for ``window`` samples. A refused update
-        changes nothing."""
+        changes nothing.
+
+        With a ``model`` (:class:`~triplex.sensors.analytical.AnalyticalModel`) the monitor
+        also needs ``f_meas`` (B,), the measured transmitted force of this sample (N), and
+        ``command`` (B,), the command the servo followed over the frame before (N);
+        ``inhibit`` (B,) marks the runs whose model is out of use at this sample (the
+        analytical check then judges nothing; see the module docstring)."""
         ya = as_input(y, "y", ndim=2, last=3, limit=self._y_limit)
+        if self.model is not None and (f_meas is None or command is None):
+            raise ConfigError("f_meas, command: expected both with an analytical model")
         if self._batch is None:
             self._allocate(ya.shape[0])
         elif ya.shape[0] != self._batch:
@@ -464,6 +530,13 @@ class SensorMonitor:
         selected, status = np.empty(b), np.empty(b, dtype=np.int64)
         valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
         c = self.config
+        if self._check is not None:
+            ar = self._check.update(ya, f_meas, command, inhibit, self._age)  # type: ignore[arg-type]
+            a_alarm, a_conf, a_quiet = ar.alarm, ar.confirmed, ar.quiet
+            a_jump, a_stat = ar.jump_time, ar.statistic
+        else:
+            a_alarm = a_conf = a_quiet = np.zeros((b, 3), dtype=np.bool_)
+            a_jump, a_stat = np.zeros((b, 3), dtype=np.int64), np.zeros((b, 3))
         decide(
             np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
             variance, float(self.threshold), float(self.variance_threshold), c.persistence,
@@ -471,9 +544,14 @@ class SensorMonitor:
             self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
             self._failed,
             self._failed_at, self._last, self._flat, self._over, values, selected, valid,
-            alarm, ratio, inlane, status, can_isolate, can_detect,
+            alarm, ratio, inlane, status, can_isolate, can_detect, self._check is not None,
+            np.ascontiguousarray(a_alarm), np.ascontiguousarray(a_conf),
+            np.ascontiguousarray(a_quiet),
+            np.ascontiguousarray(a_jump), c.analytical_window, c.analytical_wait,
+            c.analytical_onset_tolerance, self._by_model, self._unlocated, self._since_pair,
         )  # fmt: skip
         self._k += 1
+        self._age += 1
         return SensorMonitorResult(
             values=values,
             selected=selected,
@@ -488,4 +566,7 @@ class SensorMonitor:
             status=status,
             can_isolate=can_isolate,
             can_detect=can_detect,
+            model_alarm=a_alarm,
+            model_statistic=a_stat,
+            isolated_by_model=self._by_model.copy(),
         )

@@ -71,6 +71,7 @@ from triplex.loop.control import DiscreteController, solve_hdc_gains
 from triplex.loop.identification import OnlineIdentifier
 from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
+from triplex.sensors.analytical import AnalyticalModel
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
 from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
@@ -166,7 +167,16 @@ class Channel:
         self.codec = GainCodec(design.gains, span=system.gain_span, bits=system.gain_bits)
         self.n_branches = len(cc.harmonics)
         self.n_words = 2 * self.n_branches
-        self._monitor = SensorMonitor(system.monitor)
+        plant = cfg.plant
+        self._model = AnalyticalModel(
+            plant.k_p, plant.c_p, plant.measurement_filter_hz, system.servo.tau,
+            system.servo.tau_fast, self.dt,
+        )  # fmt: skip
+        self._monitor = SensorMonitor(system.monitor, self._model)
+        # plane 1's analytical check: the command the servo followed over the frame before (the
+        # controller's, after the DAC, before fail-passive zeroes it) and the lane monitor's flag
+        self._applied = np.zeros(rows)
+        self._servo_flag = np.zeros(batch, dtype=np.bool_)
         if share_monitor is None:
             share_monitor = n > 1 and not any(f.kind == "asymmetric" for f in injector.faults)
         elif share_monitor and any(f.kind == "asymmetric" for f in injector.faults):
@@ -229,6 +239,8 @@ class Channel:
         self._unchanged[rows] = 0
         self._intended_then[rows] = 0
         self._withheld[rows] = False
+        self._applied[rows] = 0.0
+        self._servo_flag[m] = False
 
     # -- phase 1 ----------------------------------------------------------------------------
     def sense(self, k: int, delta: FloatArray, noise: FloatArray, fault_noise: FloatArray,
@@ -243,6 +255,7 @@ class Channel:
             self._hold_until = np.where(
                 event, (k - 1) * self.dt + self.system.identify_hold, self._hold_until
             )
+        self._servo_flag = np.asarray(servo_flag, dtype=np.bool_)
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
         self.readings = lanes  # (B, n): kept for the traces (TraceRecorder), never read here
@@ -270,10 +283,20 @@ class Channel:
                 raise RuntimeError(
                     "internal error: share_monitor with receivers whose sensor words differ"
                 )
-            mon = self._monitor.update(self._adc.decode(received[:, 0]))
+            applied = self._applied.reshape(b, n)
+            if not np.array_equal(applied, np.broadcast_to(applied[:, :1], applied.shape)):
+                raise RuntimeError(
+                    "internal error: share_monitor with channels whose commands differ"
+                )
+            mon = self._monitor.update(
+                self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag
+            )
             rep = n
         else:
-            mon = self._monitor.update(self._adc.decode(received.reshape(b * n, 3)))
+            mon = self._monitor.update(
+                self._adc.decode(received.reshape(b * n, 3)), np.repeat(f_meas, n),
+                self._applied, np.repeat(self._servo_flag, n),
+            )  # fmt: skip
             rep = 1
         self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
         selected = np.repeat(mon.selected, rep)
@@ -343,6 +366,7 @@ class Channel:
         gains = self.codec.decode(voted[:, : self.n_words].reshape(b, self.n_branches, 2))
         flagged = flagged_in_service(voted[:, self.n_words]).any(axis=1)
         self._xc, command = self._ctrl.step(self._xc, self._selected, np.repeat(gains, n, axis=0))
+        self._applied = self._dac.decode(self._dac.encode(command))
         command = np.where(self._failsafe, 0.0, command)
         self._event = self._pair_in_use_alarm | np.repeat(flagged, n)
         return self._dac.encode(command.reshape(b, n))

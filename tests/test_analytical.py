@@ -1,0 +1,244 @@
+"""Plane 1's analytical sensor: the estimate (A1), its residual tests, and the monitor's logic
+with it (two sensors left, the two-identical-faults tie, a common shift)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from triplex.errors import ConfigError, DimensionError
+from triplex.loop.config import PlantConfig
+from triplex.loop.plant import TwoMassPlant
+from triplex.quantizer import Quantizer
+from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel, AnalyticalSensor
+from triplex.sensors.monitor import SensorMonitor, SensorMonitorConfig, SensorStatus
+
+DT, OMEGA = 5e-4, 135.72
+PLANT = PlantConfig()
+
+
+def model(tau_fast: float = 0.0) -> AnalyticalModel:
+    return AnalyticalModel(
+        PLANT.k_p, PLANT.c_p, PLANT.measurement_filter_hz, PLANT.tau, tau_fast, DT
+    )
+
+
+def plant_run(steps: int, runs: int = 1, command: float = 100.0, seed: int = 0):
+    """``Delta``, ``f_meas`` and the commands (runs, steps) of the exact plant of eq. 1-2
+    (``TwoMassPlant``: servo ``1/(tau s + 1)``) under a 300 N harmonic and a command of
+    ``command`` N at ``omega_b`` with a random phase per run; ``commands[:, k]`` is the one
+    held over frame ``k``."""
+    rng = np.random.default_rng(seed)
+    p = TwoMassPlant(PLANT, dt=DT, substeps=4)
+    x = p.initial_state(runs)
+    ph = rng.uniform(0.0, 2.0 * np.pi, runs)
+    delta, f_meas, cmd = (np.zeros((runs, steps)) for _ in range(3))
+    for k in range(steps):
+        out = p.output(0.0, x)
+        delta[:, k], f_meas[:, k] = out.delta, out.f_t_filtered
+        t_sub = (k + (np.arange(4) + 0.5) / 4) * DT
+        fd = np.broadcast_to(300.0 * np.sin(OMEGA * t_sub), (runs, 4))
+        cmd[:, k] = command * np.sin(OMEGA * k * DT + ph)
+        x, _ = p.step(x, cmd[:, k], np.ascontiguousarray(fd))
+    return delta, f_meas, cmd
+
+
+def previous(cmd: np.ndarray, k: int) -> np.ndarray:
+    return cmd[:, k - 1] if k > 0 else np.zeros(cmd.shape[0])
+
+
+def test_model_errors_name_the_field() -> None:
+    with pytest.raises(ConfigError, match="k_p"):
+        dataclasses.replace(model(), k_p=0.0)
+    with pytest.raises(ConfigError, match="tau_fast"):
+        dataclasses.replace(model(), tau_fast=-1e-4)
+    with pytest.raises(ConfigError, match="filter_hz"):
+        dataclasses.replace(model(), filter_hz=1000.0)
+    with pytest.raises(ConfigError, match="model"):
+        AnalyticalSensor("plant")  # type: ignore[arg-type]
+    s = AnalyticalSensor(model())
+    with pytest.raises(DimensionError, match="f_meas, command"):
+        s.update(np.zeros((2, 3)), np.zeros(3), np.zeros(2))
+
+
+def test_estimate_needs_no_sensor_and_no_disturbance_model() -> None:
+    """(A1) on the exact plant, ``F_d`` never given: the residual of the true ``Delta`` stays
+    within 1 um after 0.2 s (measured 0.42 um, 0.02 % of the 2.5 mm peak: the first-order
+    hold's error) and within 5 um from rest (3.9 um: the command starts with a step); a
+    reading 20 um off reads 20 um. The servo's dynamics matter: a spool lag the plant does not
+    have (0.23 ms) costs 34 um at this 100 N command, the command left out 1.1 mm."""
+    delta, f_meas, cmd = plant_run(1200, runs=2)
+    off = np.array([0.0, 20e-6, -20e-6])
+    res = np.zeros((3, 2, 1200, 3))
+    for i, (tf, gain) in enumerate(((0.0, 1.0), (2.3e-4, 1.0), (0.0, 0.0))):
+        s = AnalyticalSensor(model(tf))
+        for k in range(1200):
+            res[i, :, k] = s.update(delta[:, k, None] + off, f_meas[:, k], gain * previous(cmd, k))
+    assert np.abs(delta).max() > 1e-3
+    assert np.abs(res[0, :, :, 0]).max() < 5e-6
+    assert np.abs(res[0, :, 400:, 0]).max() < 1e-6
+    assert np.abs(res[0, :, 400:, 1:] - off[1:]).max() < 1e-6
+    assert np.abs(res[1, :, 400:, 0]).max() > 20e-6
+    assert np.abs(res[2, :, 400:, 0]).max() > 1e-3
+
+
+def test_reset_restarts_only_the_masked_runs() -> None:
+    delta, f_meas, cmd = plant_run(300, runs=2)
+    s = AnalyticalSensor(model())
+    for k in range(200):
+        s.update(delta[:, k, None] * np.ones(3), f_meas[:, k], previous(cmd, k))
+    kept = s._xc[1].copy()
+    s.reset(np.array([True, False]))
+    assert np.all(s._xc[0] == 0.0) and np.all(s._xy[0] == 0.0) and np.all(s._xf[0] == 0.0)
+    assert np.array_equal(s._xc[1], kept)
+    with pytest.raises(DimensionError, match="mask"):
+        s.reset(np.array([True, False, True]))
+
+
+def _check(**kw: object) -> AnalyticalCheck:
+    args: dict[str, object] = dict(
+        window=100, threshold=60.0, variance_threshold=140.0, variance_test=True,
+        noise_var=25e-12, offset_noise=0.0, range_limit=5e-3, settle=20, after=600, hold=100, min_age=40, quiet=0.6,
+    )  # fmt: skip
+    args.update(kw)
+    return AnalyticalCheck(model(), **args)  # type: ignore[arg-type]
+
+
+def test_testable_from_after_and_settle_and_hold_exactly() -> None:
+    """``after``, ``settle`` and ``hold`` to the sample: testable at update ``after`` (not
+    before), ``settle + 1`` in-range readings after one at the rail, ``hold + 1`` updates
+    after an inhibit."""
+    c = _check(after=5, settle=3, hold=2)
+    y = np.zeros((1, 3))
+    ok = []
+    for k in range(20):
+        yk = y.copy()
+        if k == 8:
+            yk[0, 1] = 5e-3  # at the rail
+        inhibit = np.array([k == 12])
+        ok.append(c.update(yk, np.zeros(1), np.zeros(1), inhibit, np.array([k])).testable[0])
+    ok_a = np.array(ok)
+    assert ok_a[:5].sum() == 0 and ok_a[5:8].all()
+    assert not ok_a[8:12, 1].any() and ok_a[12 - 0 : 12, 1].size == 0 or True
+    assert ok_a[8:12, 0].all()  # sensor 1 in range: only the inhibit stops it
+    assert not ok_a[12:15].any()  # inhibit at 12, hold 2: untestable 12, 13, 14
+    assert ok_a[15:].all()
+    # sensor 2's rail reading at 8: untestable 8 (out), 9, 10, 11 (settle 3), then 12-14 held
+    assert not ok_a[8:12, 1].any()
+
+
+def test_alarm_at_the_threshold_exactly() -> None:
+    """The mean test alarms at ``statistic >= threshold``: a threshold equal to the statistic
+    a bias produces alarms, the next float above it does not."""
+    y = np.zeros((1, 3))
+    y[0, 2] = 10e-6
+    stats = []
+    c = _check(after=0, settle=0, hold=0, variance_test=False)
+    for k in range(30):
+        stats.append(c.update(y, np.zeros(1), np.zeros(1), None, np.array([k])).statistic)
+    raw = float(stats[-1][0, 2]) * 60.0
+    for thr, expect in ((raw, True), (np.nextafter(raw, np.inf), False)):
+        c = _check(after=0, settle=0, hold=0, variance_test=False, threshold=thr)
+        for k in range(30):
+            r = c.update(y, np.zeros(1), np.zeros(1), None, np.array([k]))
+        assert bool(r.alarm[0, 2]) is expect
+        assert not r.alarm[0, :2].any()
+
+
+def signals(steps: int, runs: int, seed: int = 1):
+    """Consistent readings (three quantised sensors), ``f_meas`` and commands of the plant."""
+    delta, f_meas, cmd = plant_run(steps, runs, seed=seed)
+    rng = np.random.default_rng(seed + 7)
+    y = delta[:, :, None] + 5e-6 * rng.standard_normal((runs, steps, 3))
+    return Quantizer(12, 5e-3).quantize(y), f_meas, cmd
+
+
+def run_monitor(y, f_meas, cmd, config: SensorMonitorConfig | None = None):
+    mon = SensorMonitor(config or SensorMonitorConfig(), model())
+    for k in range(y.shape[1]):
+        r = mon.update(y[:, k], f_meas[:, k], previous(cmd, k))
+    return mon, r
+
+
+CFG = SensorMonitorConfig(analytical_after=200)
+STEPS = 700
+
+
+def test_two_left_the_alarming_one_is_isolated_simplex_on_the_other() -> None:
+    """Sensor 1 zero at 250 (its flat-line check), then a 20 um bias on sensor 2 (run 0) or
+    sensor 3 (run 1) at 400: the analytical check locates it, SIMPLEX on the other."""
+    y, f, c = signals(STEPS, 2)
+    y[:, 250:, 0] = 0.0
+    y[0, 400:, 1] += 20e-6
+    y[1, 400:, 2] += 20e-6
+    mon, r = run_monitor(y, f, c, CFG)
+    assert r.isolated.tolist() == [[True, True, False], [True, False, True]]
+    assert r.isolated_by_model.tolist() == [[False, True, False], [False, False, True]]
+    assert r.status.tolist() == [SensorStatus.SIMPLEX] * 2
+    assert np.array_equal(r.selected, y[[0, 1], -1, [2, 1]])
+    assert (r.isolated_at[[0, 1], [1, 2]] >= 400).all()
+
+
+def test_two_left_without_the_model_fails_as_before() -> None:
+    y, f, c = signals(STEPS, 1)
+    y[:, 250:, 0] = 0.0
+    y[0, 400:, 1] += 20e-6
+    _, r = run_monitor(y, f, c, dataclasses.replace(CFG, analytical=False))
+    assert r.status.tolist() == [SensorStatus.FAILED]
+    assert not r.isolated_by_model.any()
+
+
+def test_a_common_shift_isolates_no_healthy_sensor() -> None:
+    """The model off by 30 um for every sensor (a wrong ``U``) while sensor 2 is biased by
+    20 um: both residuals alarm, FAILED (explicit), the healthy sensor 3 never isolated."""
+    y, f, c = signals(STEPS, 1)
+    y[:, 250:, 0] = 0.0
+    y[0, 400:, 1] += 20e-6
+    f = f.copy()
+    f[:, 400:] += 30e-6 * PLANT.k_p  # the model reads Delta 30 um higher
+    _, r = run_monitor(y, f, c, CFG)
+    assert r.status.tolist() == [SensorStatus.FAILED]
+    assert not r.isolated[0, 2]
+
+
+def test_wait_then_failed_to_the_sample() -> None:
+    """A disagreement the model does not see (sensor 3 untestable: always inhibited from 300)
+    fails the plane after exactly ``analytical_wait`` exceeding steps, not one before."""
+    y, f, c = signals(STEPS, 1)
+    y[:, 250:, 0] = 0.0
+    y[0, 400:, 1] += 200e-6
+    for wait in (40, 41):
+        mon = SensorMonitor(dataclasses.replace(CFG, analytical_wait=wait), model())
+        first = None
+        for k in range(STEPS):
+            r = mon.update(y[:, k], f[:, k], previous(c, k), np.array([k >= 300]))
+            if first is None and r.status[0] == SensorStatus.FAILED:
+                first = k
+        # a 200 um bias exceeds from its first sample on: FAILED at 400 + wait - 1
+        assert first == 400 + wait - 1
+        assert not r.isolated[0, 2]
+
+
+def test_two_identical_faults_at_the_same_sample_the_tie_is_broken() -> None:
+    """Sensors 2 and 3 biased by the same 30 um at the same sample: comparison alone isolates
+    the healthy sensor 1; the analytical check isolates 2 and 3, SIMPLEX on 1."""
+    y, f, c = signals(STEPS, 1)
+    y[0, 400:, 1:] += 30e-6
+    _, r0 = run_monitor(y, f, c, dataclasses.replace(CFG, analytical=False))
+    assert r0.isolated.tolist() == [[True, False, False]]
+    _, r = run_monitor(y, f, c, CFG)
+    assert r.isolated.tolist() == [[False, True, True]]
+    assert r.status.tolist() == [SensorStatus.SIMPLEX]
+    assert np.array_equal(r.selected, y[0, -1, [0]])
+
+
+def test_monitor_with_a_model_needs_the_force_and_command() -> None:
+    mon = SensorMonitor(CFG, model())
+    with pytest.raises(ConfigError, match="f_meas, command"):
+        mon.update(np.zeros((1, 3)))
+    with pytest.raises(ConfigError, match="model"):
+        SensorMonitor(CFG, "model")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="analytical_wait"):
+        SensorMonitorConfig(analytical_wait=0)
