@@ -14,10 +14,11 @@ the largest mean and variance GLR statistics, over their thresholds and in absol
 the numbers ``SensorMonitorConfig.analytical_threshold`` and
 ``analytical_variance_threshold`` are set from.
 
-``sweep``: two-fault runs of 0.8 s under the paper's 1000 N harmonic: sensor 1 reads zero from
-0.36 s (its flat-line check isolates it), the second fault on sensor 2 or 3 (alternating) from
-0.45 s; a run is located when, at the end, the second sensor is isolated, no healthy one is,
-and the status is ``SIMPLEX``. Prints, per size, the located count and the exact
+``sweep``: two-fault runs of 0.55 s under the paper's 1000 N harmonic: sensor 1 reads zero
+from 0.31 s (its flat-line check isolates it), the second fault on sensor 2 or 3 (alternating)
+from 0.35 s (an intermittent one with period 20 ms, duty 0.5); a run is located when, at the
+end, the second sensor is isolated, no healthy one is, the status is ``SIMPLEX`` and no channel
+is fail-passive. Prints, per size, the located count and the exact
 Clopper-Pearson two-sided 95 % interval (``scipy.stats.beta``).
 """
 
@@ -64,7 +65,7 @@ class _Tap:
             tap.alarms += int(r.alarm.sum())
             return r
 
-        A.AnalyticalCheck.update = update  # type: ignore[method-assign]
+        A.AnalyticalCheck.update = update  # type: ignore[method-assign, assignment]
 
 
 def _cases(n: int) -> dict[str, DisturbanceCase]:
@@ -92,15 +93,22 @@ def free(cases: int, runs: int) -> None:
     for name, d in _cases(cases).items():
         tap = _Tap()
         tap.install()
-        triplex.simulate(system, [], 3.0, range(runs), disturbance=d.disturbance().harmonics
-                         + ((d.disturbance().manoeuvre,) if d.disturbance().manoeuvre else ()))
+        triplex.simulate(
+            system,
+            [],
+            3.0,
+            range(runs),
+            disturbance=d.disturbance().harmonics
+            + ((d.disturbance().manoeuvre,) if d.disturbance().manoeuvre else ()),
+        )
         A.AnalyticalCheck.update = tap._orig  # type: ignore[method-assign]
         m = tap.s1 / max(tap.n, 1)
         sd = np.sqrt(max(tap.s2 / max(tap.n, 1) - m * m, 0.0))
+        mean_abs = tap.mean_max * c.analytical_threshold
+        var_abs = tap.var_max * c.analytical_variance_threshold
         print(f"{name}: residual mean {m * 1e6:+.3f} um std {sd * 1e6:.3f} um; max mean GLR "
-              f"{tap.mean_max:.3f} x threshold ({tap.mean_max * c.analytical_threshold:.1f}), max "
-              f"variance GLR {tap.var_max:.3f} x ({tap.var_max * c.analytical_variance_threshold:.1f}); "
-              f"alarms {tap.alarms}", flush=True)  # fmt: skip
+              f"{tap.mean_max:.3f} x threshold ({mean_abs:.1f}), max variance GLR "
+              f"{tap.var_max:.3f} x ({var_abs:.1f}); alarms {tap.alarms}", flush=True)  # fmt: skip
         total.n += tap.n
         total.s1 += tap.s1
         total.s2 += tap.s2
@@ -154,8 +162,11 @@ def sweep(kind: str, runs: int, sizes: list[float]) -> None:
         hi = scipy.stats.beta.ppf(0.975, k + 1, runs - k) if k < runs else 1.0
         wrong = int((iso[rows, 4 - ch]).sum())
         failed = int((rec.status == 4).sum())
-        print(f"{kind} {size:g}: located {k} of {runs} (95 % CI {lo:.4f}-{hi:.4f}); healthy "
-              f"isolated {wrong}, FAILED {failed}; {time.perf_counter() - t0:.0f} s", flush=True)
+        print(
+            f"{kind} {size:g}: located {k} of {runs} (95 % CI {lo:.4f}-{hi:.4f}); healthy "
+            f"isolated {wrong}, FAILED {failed}; {time.perf_counter() - t0:.0f} s",
+            flush=True,
+        )
 
 
 def main() -> None:

@@ -13,7 +13,12 @@ from triplex.loop.config import PlantConfig
 from triplex.loop.plant import TwoMassPlant
 from triplex.quantizer import Quantizer
 from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel, AnalyticalSensor
-from triplex.sensors.monitor import SensorMonitor, SensorMonitorConfig, SensorStatus
+from triplex.sensors.monitor import (
+    SensorMonitor,
+    SensorMonitorConfig,
+    SensorMonitorResult,
+    SensorStatus,
+)
 
 DT, OMEGA = 5e-4, 135.72
 PLANT = PlantConfig()
@@ -25,7 +30,10 @@ def model(tau_fast: float = 0.0) -> AnalyticalModel:
     )
 
 
-def plant_run(steps: int, runs: int = 1, command: float = 100.0, seed: int = 0):
+Arrays = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def plant_run(steps: int, runs: int = 1, command: float = 100.0, seed: int = 0) -> Arrays:
     """``Delta``, ``f_meas`` and the commands (runs, steps) of the exact plant of eq. 1-2
     (``TwoMassPlant``: servo ``1/(tau s + 1)``) under a 300 N harmonic and a command of
     ``command`` N at ``omega_b`` with a random phase per run; ``commands[:, k]`` is the one
@@ -100,7 +108,8 @@ def test_reset_restarts_only_the_masked_runs() -> None:
 def _check(**kw: object) -> AnalyticalCheck:
     args: dict[str, object] = dict(
         window=100, threshold=60.0, variance_threshold=140.0, variance_test=True,
-        noise_var=25e-12, offset_noise=0.0, range_limit=5e-3, settle=20, after=600, hold=100, min_age=40, quiet=0.6,
+        noise_var=25e-12, offset_noise=0.0, range_limit=5e-3, settle=20, after=600, hold=100,
+        min_age=40, quiet=0.6,
     )  # fmt: skip
     args.update(kw)
     return AnalyticalCheck(model(), **args)  # type: ignore[arg-type]
@@ -121,7 +130,6 @@ def test_testable_from_after_and_settle_and_hold_exactly() -> None:
         ok.append(c.update(yk, np.zeros(1), np.zeros(1), inhibit, np.array([k])).testable[0])
     ok_a = np.array(ok)
     assert ok_a[:5].sum() == 0 and ok_a[5:8].all()
-    assert not ok_a[8:12, 1].any() and ok_a[12 - 0 : 12, 1].size == 0 or True
     assert ok_a[8:12, 0].all()  # sensor 1 in range: only the inhibit stops it
     assert not ok_a[12:15].any()  # inhibit at 12, hold 2: untestable 12, 13, 14
     assert ok_a[15:].all()
@@ -147,7 +155,7 @@ def test_alarm_at_the_threshold_exactly() -> None:
         assert not r.alarm[0, :2].any()
 
 
-def signals(steps: int, runs: int, seed: int = 1):
+def signals(steps: int, runs: int, seed: int = 1) -> Arrays:
     """Consistent readings (three quantised sensors), ``f_meas`` and commands of the plant."""
     delta, f_meas, cmd = plant_run(steps, runs, seed=seed)
     rng = np.random.default_rng(seed + 7)
@@ -155,7 +163,9 @@ def signals(steps: int, runs: int, seed: int = 1):
     return Quantizer(12, 5e-3).quantize(y), f_meas, cmd
 
 
-def run_monitor(y, f_meas, cmd, config: SensorMonitorConfig | None = None):
+def run_monitor(
+    y: np.ndarray, f_meas: np.ndarray, cmd: np.ndarray, config: SensorMonitorConfig | None = None
+) -> tuple[SensorMonitor, SensorMonitorResult]:
     mon = SensorMonitor(config or SensorMonitorConfig(), model())
     for k in range(y.shape[1]):
         r = mon.update(y[:, k], f_meas[:, k], previous(cmd, k))
@@ -173,7 +183,7 @@ def test_two_left_the_alarming_one_is_isolated_simplex_on_the_other() -> None:
     y[:, 250:, 0] = 0.0
     y[0, 400:, 1] += 20e-6
     y[1, 400:, 2] += 20e-6
-    mon, r = run_monitor(y, f, c, CFG)
+    _, r = run_monitor(y, f, c, CFG)
     assert r.isolated.tolist() == [[True, True, False], [True, False, True]]
     assert r.isolated_by_model.tolist() == [[False, True, False], [False, False, True]]
     assert r.status.tolist() == [SensorStatus.SIMPLEX] * 2
@@ -242,3 +252,37 @@ def test_monitor_with_a_model_needs_the_force_and_command() -> None:
         SensorMonitor(CFG, "model")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="analytical_wait"):
         SensorMonitorConfig(analytical_wait=0)
+
+
+def test_confirmed_from_min_age_and_quiet_below_its_level_exactly() -> None:
+    """``confirmed`` needs the alarm's jump at least ``min_age`` updates old (not one fewer);
+    ``quiet`` needs both statistics strictly below ``quiet`` times their thresholds."""
+    y = np.zeros((1, 3))
+    runs = {}
+    for min_age in (7, 8):
+        c = _check(after=0, settle=0, hold=0, variance_test=False, threshold=1.0,
+                   min_age=min_age)  # fmt: skip
+        rows = []
+        for k in range(12):
+            yk = y.copy()
+            yk[0, 2] = 50e-6 if k >= 3 else 0.0
+            r = c.update(yk, np.zeros(1), np.zeros(1), None, np.array([k]))
+            rows.append((bool(r.alarm[0, 2]), bool(r.confirmed[0, 2]), int(r.jump_time[0, 2])))
+        runs[min_age] = rows
+    # the jump is found at 3 once it alarms; confirmed from update 3 + min_age on
+    for min_age, rows in runs.items():
+        confirmed = [k for k, (_, conf, _) in enumerate(rows) if conf]
+        assert confirmed[0] == 3 + min_age
+        assert all(rows[k][2] == 3 for k in confirmed)
+    c = _check(after=0, settle=0, hold=0, variance_test=False)
+    yq = np.zeros((1, 3))
+    yq[0, 1] = 3e-6
+    for k in range(20):
+        r = c.update(yq, np.zeros(1), np.zeros(1), None, np.array([k]))
+    level = float(r.statistic[0, 1])
+    assert level > 0.0
+    for quiet, expect in ((level, False), (np.nextafter(level, np.inf), True)):
+        c = _check(after=0, settle=0, hold=0, variance_test=False, quiet=quiet)
+        for k in range(20):
+            r = c.update(yq, np.zeros(1), np.zeros(1), None, np.array([k]))
+        assert bool(r.quiet[0, 1]) is expect

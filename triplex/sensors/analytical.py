@@ -107,7 +107,9 @@ class AnalyticalModel:
             s_den = np.array([self.tau, 1.0])
         reading = self._discrete(np.array([wf * wf]), b_den, "foh")
         force = self._discrete(np.array([1.0]), d_den, "foh")
-        command = self._discrete(np.array([wf * wf]), np.polymul(np.polymul(b_den, s_den), d_den), "zoh")
+        command = self._discrete(
+            np.array([wf * wf]), np.polymul(np.polymul(b_den, s_den), d_den), "zoh"
+        )
         return reading, force, command
 
 
@@ -238,7 +240,9 @@ class AnalyticalCheck:
         self.short_var = float(noise_var * np.sum(h * h))
         self.long_var = float(noise_var * np.sum(h) ** 2)
         self.threshold = check_positive(threshold, "analytical_threshold")
-        self.variance_threshold = check_positive(variance_threshold, "analytical_variance_threshold")
+        self.variance_threshold = check_positive(
+            variance_threshold, "analytical_variance_threshold"
+        )
         self.variance_test = bool(variance_test)
         self.range_limit = float(range_limit)
         self.settle = check_int(settle, "analytical_settle", 0)

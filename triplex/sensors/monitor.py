@@ -33,6 +33,40 @@ isolation a disagreement of the remaining pair is a second fault comparison cann
 (``FAILED``), unless one of the two has been flat or out of range since the pair began to
 exceed: that one is suspect, the other is used, and its own check, which will locate it, is
 waited for.
+
+Analytical fourth sensor. Comparison cannot say which of two sensors is wrong, and two sensors
+failing alike at the same sample outvote the third. Given an
+:class:`~triplex.sensors.analytical.AnalyticalModel`, the monitor also tests each reading against
+an estimate of ``Delta`` that uses no sensor word (the measured force and the command, eq. 1-2:
+:mod:`triplex.sensors.analytical`), each residual through a mean and a variance GLR
+(:class:`~triplex.sensors.analytical.AnalyticalCheck`). A residual is *confirmed* when it alarms
+with a jump at least ``analytical_min_age`` samples old, *quiet* when both its statistics are
+below ``analytical_quiet`` times their thresholds. Then:
+
+- two sensors left, their pair exceeding (now or within ``analytical_window`` samples): the one
+  confirmed while the other is quiet is isolated (``isolated_by_model``), ``SIMPLEX`` on the
+  other; both alarming is a shift common to the residuals (a wrong ``U``, a fault the model
+  cannot see): not locatable, ``FAILED`` as without the check; neither located within
+  ``analytical_wait`` exceeding samples: ``FAILED``. While it locates, the mean of the two is
+  used and vouched for, as during ``failed_persistence``;
+- three sensors, eq. 11 singling one out: if the two others are confirmed with jumps within
+  ``analytical_onset_tolerance`` of now and it is quiet, they are the faulty ones (the
+  two-identical-faults tie): both isolated, ``SIMPLEX`` on it. If the model confirms them only
+  later (it is slower than comparison for small faults), the same test on the one isolated by
+  comparison (jumps within the tolerance of its isolation, the remaining pair agreeing)
+  re-admits it and isolates the two: the cross-check of the mid value.
+
+Never a healthy sensor: a healthy sensor's residual is its noise plus the model error ``e``,
+common to the three; a faulty one's ``d - e``. Isolating the healthy one needs it confirmed
+(``|e|`` beyond anything measured fault-free, which sets the thresholds) while the faulty one is
+quiet (``d ~ e``, for ``analytical_min_age`` samples: the same size, sign and onset as the fault).
+A ``U`` the model does not follow is what makes ``e`` large: a servo lane failing (the channel
+inhibits the check while its lane monitor miscompares and ``analytical_hold`` samples after: a
+lane shut down, the others follow the model again), two channels fail-passive (``U = 0`` while the
+last channel models its command: ``e`` is the whole vibration, every residual alarms and none is
+quiet, so neither locating nor the tie-break can isolate anything).
+``tests/test_analytical.py`` pins a common 30 um shift with a 20 um fault: ``FAILED``, the
+healthy sensor kept.
 """
 
 from __future__ import annotations
@@ -215,6 +249,32 @@ class SensorMonitorConfig:
     run of identical in-range words measured is 6 samples, under the 200 N harmonic (its smaller
     ``Delta`` turns slowly at its peaks; 3-5 under the others); 20 samples (10 ms) keep a wide
     margin. With the range check off, saturated words count as flat.
+
+    Analytical check (used only with a ``model``, see the module docstring; ``analytical``
+    False turns it off), measured with ``python benchmarks/analytical_residual.py free``
+    (healthy runs of 3 s, 4 seeds each, under the extremes of the claims' disturbances and 24
+    drawn from them as the claims draw them): the residual (``B y - B Delta_hat``) judged
+    fault-free has mean -0.01 um and std 2.8 um (2.77 at 200 N, 3.00 at 2000 N with a 1000 N
+    second harmonic): the sensor noise through the force filter ``B``, the model error is
+    below it. The largest statistics measured, over every judged sample: mean GLR 29.0, variance
+    GLR 71.3 (both at the 2000 N extremes or a manoeuvre). ``analytical_threshold`` = 60 and
+    ``analytical_variance_threshold`` = 140 are twice those (a chi-square-like tail: 31 more in
+    the statistic is a factor e^-15 in the rate); ``analytical_quiet`` = 0.6 puts "quiet" at 36
+    and 84, above the largest fault-free values, so a healthy sensor reads quiet.
+    ``analytical_window`` = 100 samples as the pairs'; ``analytical_min_age`` = 40 samples
+    (20 ms): a common shift of 30 um with a 20 um fault shows in both residuals by then
+    (``tests/test_analytical.py``; at 2 samples the smaller one still read quiet).
+    ``analytical_after`` = 600 samples (0.3 s): the start-up from rest, when ``Delta`` leaves
+    the sensors' range and the model's transient is largest, is not judged; the first fault of
+    the claims is at 0.35 s or later. ``analytical_settle`` = 20 samples (10 ms; ``B``'s poles
+    decay with 0.75 ms) after a reading at the rail: a clipped reading is not ``Delta``, and
+    ``B`` remembers it. ``analytical_wait`` = 200 samples (0.1 s) of the remaining pair exceeding
+    before a disagreement the check has not located is ``FAILED``; ``analytical_hold`` = 100
+    samples (50 ms) after a lane monitor miscompare (the lane is shut down within its 10 ms
+    confirmation); ``analytical_onset_tolerance`` = 50 samples (25 ms): how far the model's jump
+    may lie from the comparison's isolation in the tie-break (the pair test takes up to about
+    20 samples for a 10 um fault). ``analytical_offset_noise`` is the process noise of each
+    residual's offset state (0: none, the fault-free mean is 0.01 um).
     """
 
     dt: float = 5e-4
@@ -322,6 +382,11 @@ class SensorMonitorResult(NamedTuple):
     isolation, while the remaining pair alarms and exactly one of the two is suspect (flat or
     out of range since the pair began to), that one is out of use too: ``values`` and
     ``selected`` are the other's reading until its own check decides.
+
+    With an analytical model: ``model_alarm`` (B, 3) each sensor's residual against the model
+    alarms at this step; ``model_statistic`` (B, 3) its mean GLR statistic over its threshold;
+    ``isolated_by_model`` (B, 3) the sensors the analytical check isolated (latched). Without
+    one, all false and zero.
     """
 
     values: FloatArray
@@ -398,7 +463,7 @@ class SensorMonitor:
         if model is not None and not isinstance(model, AnalyticalModel):
             raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
         if self.model is not None and not math.isclose(self.model.dt, c.dt, rel_tol=1e-9):
-            raise ConfigError(f"model.dt: expected the monitor's dt {c.dt} s, got {model.dt}")
+            raise ConfigError(f"model.dt: expected the monitor's dt {c.dt} s, got {self.model.dt}")
 
     def _allocate(self, b: int) -> None:
         c = self.config
