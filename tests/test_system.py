@@ -26,7 +26,7 @@ from triplex.actuators.servovalve import ServoStatus
 from triplex.errors import ConfigError, ScenarioError
 from triplex.loop.closed_loop import Harmonic, Manoeuvre
 from triplex.processors.voting import VoterStatus
-from triplex.sensors.monitor import SensorStatus
+from triplex.sensors.monitor import SensorMonitorConfig, SensorStatus
 from triplex.system import GainCodec, SimulationResult, reference_system, simulate
 from triplex.system.channel import Channel
 from triplex.system.words import OMITTED
@@ -225,15 +225,37 @@ def second_faults() -> SimulationResult:
     return simulate(reference_system(), faults, duration=3.0, seeds=range(n))
 
 
-def test_second_sensor_fault_fails_passive_explicitly(second_faults: SimulationResult) -> None:
+def test_second_sensor_fault_is_located_by_the_analytical_sensor(
+    second_faults: SimulationResult,
+) -> None:
+    # Sensor 1 zero (its flat-line check), then a 50 um bias on sensor 2: comparison alone
+    # cannot say which of 2 and 3 is wrong (it was FAILED and fail-passive, 13.6 dB); the
+    # analytical sensor locates sensor 2 once its residual's jump is analytical_min_age
+    # (40 samples) old, and plane 1 goes SIMPLEX on sensor 3: still operative.
     m = second_faults.run(0)
-    assert m["sensor.1.isolated"] == 1 and m["sensor.2.isolated"] == 0  # cannot be located
-    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.FAILED
-    assert 1.5 <= m["sensor.failed_at"] <= 1.505
-    assert m["system.failsafe_at"] == m["sensor.failed_at"]
-    # Fail-passive: zero force commanded, the elastomer isolates alone (passive: 13.6 dB).
-    assert 10.0 < m["isolation_db"] < 20.0
+    assert m["sensor.1.isolated"] == 1 and m["sensor.2.isolated"] == 1
+    assert m["sensor.3.isolated"] == 0
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.SIMPLEX
+    assert 1.5 + 40 * 5e-4 <= m["sensor.2.isolated_at"] <= 1.5 + 45 * 5e-4
+    assert math.isnan(m["sensor.failed_at"]) and math.isnan(m["system.failsafe_at"])
+    assert m["isolation_db"] > 75.0
     assert all(m[f"{p}.{c}.isolated"] == 0 for p in ("controller", "actuator") for c in (1, 2, 3))
+
+
+def test_second_sensor_fault_without_the_analytical_sensor_fails_passive() -> None:
+    # The same second fault with the analytical check off: not locatable, FAILED, fail-passive.
+    system = dataclasses.replace(reference_system(), monitor=SensorMonitorConfig(analytical=False))
+    r = simulate(
+        system,
+        [Fault("sensor", 1, "zero", at=0.4), Fault("sensor", 2, "bias", at=0.6, size=5e-5)],
+        duration=1.0,
+        seeds=[0],
+    )
+    m = r.run(0)
+    assert m["sensor.1.isolated"] == 1 and m["sensor.2.isolated"] == 0
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.FAILED
+    assert 0.6 <= m["sensor.failed_at"] <= 0.605
+    assert m["system.failsafe_at"] == m["sensor.failed_at"]
 
 
 def test_second_processor_fault_freezes_the_voted_gains(second_faults: SimulationResult) -> None:
@@ -288,7 +310,8 @@ def test_a_zero_sensor_among_two_at_once_is_located_by_its_flat_line() -> None:
     # Sensor 1 reads zero and sensor 2 is biased 1 mm at the same sample: comparison cannot
     # locate either; sensor 1's word stops changing and fails its flat-line check 20 samples
     # on (isolated at 0.5 s + 19 samples); the remaining pair disagrees with neither sensor
-    # flat: FAILED at that sample, fail-passive at once (not failsafe_after later).
+    # flat: the analytical sensor locates sensor 2 once its jump is 40 samples old (0.52 s),
+    # SIMPLEX on sensor 3, never fail-passive (it was FAILED at 0.5 s + 19 samples).
     r = simulate(
         reference_system(),
         [Fault("sensor", 1, "zero", at=0.5), Fault("sensor", 2, "bias", at=0.5, size=1e-3)],
@@ -298,10 +321,11 @@ def test_a_zero_sensor_among_two_at_once_is_located_by_its_flat_line() -> None:
     m = r.run(0)
     at = pytest.approx(0.5 + 19 * 5e-4)
     assert m["sensor.1.isolated"] == 1 and m["sensor.1.isolated_at"] == at
-    assert m["sensor.2.isolated"] == 0 and m["sensor.3.isolated"] == 0
-    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.FAILED
-    assert m["sensor.failed_at"] == at and m["system.failsafe_at"] == at
-    assert 10.0 < m["isolation_db"] < 20.0  # passive
+    assert m["sensor.2.isolated"] == 1 and m["sensor.3.isolated"] == 0
+    assert m["sensor.2.isolated_at"] == pytest.approx(0.5 + 40 * 5e-4)
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.SIMPLEX
+    assert math.isnan(m["sensor.failed_at"]) and math.isnan(m["system.failsafe_at"])
+    assert m["isolation_db"] > 40.0
 
 
 def test_repeated_fault_names_get_their_own_metrics() -> None:
