@@ -33,11 +33,46 @@ isolation a disagreement of the remaining pair is a second fault comparison cann
 (``FAILED``), unless one of the two has been flat or out of range since the pair began to
 exceed: that one is suspect, the other is used, and its own check, which will locate it, is
 waited for.
+
+Analytical fourth sensor. Comparison cannot say which of two sensors is wrong, and two sensors
+failing alike at the same sample outvote the third. Given an
+:class:`~triplex.sensors.analytical.AnalyticalModel`, the monitor also tests each reading against
+an estimate of ``Delta`` that uses no sensor word (the measured force and the command, eq. 1-2:
+:mod:`triplex.sensors.analytical`), each residual through a mean and a variance GLR
+(:class:`~triplex.sensors.analytical.AnalyticalCheck`). A residual is *confirmed* when it alarms
+with a jump at least ``analytical_min_age`` samples old, *quiet* when both its statistics are
+below ``analytical_quiet`` times their thresholds. Then:
+
+- two sensors left, their pair exceeding (now or within ``analytical_window`` samples): the one
+  confirmed while the other is quiet is isolated (``isolated_by_model``), ``SIMPLEX`` on the
+  other; both alarming is a shift common to the residuals (a wrong ``U``, a fault the model
+  cannot see): not locatable, ``FAILED`` as without the check; neither located within
+  ``analytical_wait`` exceeding samples: ``FAILED``. While it locates, the mean of the two is
+  used and vouched for, as during ``failed_persistence``;
+- three sensors, eq. 11 singling one out: if the two others are confirmed with jumps within
+  ``analytical_onset_tolerance`` of now and it is quiet, they are the faulty ones (the
+  two-identical-faults tie): both isolated, ``SIMPLEX`` on it. If the model confirms them only
+  later (it is slower than comparison for small faults), the same test on the one isolated by
+  comparison (jumps within the tolerance of its isolation, the remaining pair agreeing)
+  re-admits it and isolates the two: the cross-check of the mid value.
+
+Never a healthy sensor: a healthy sensor's residual is its noise plus the model error ``e``,
+common to the three; a faulty one's ``d - e``. Isolating the healthy one needs it confirmed
+(``|e|`` beyond anything measured fault-free, which sets the thresholds) while the faulty one is
+quiet (``d ~ e``, for ``analytical_min_age`` samples: the same size, sign and onset as the fault).
+A ``U`` the model does not follow is what makes ``e`` large: a servo lane failing (the channel
+inhibits the check while its lane monitor miscompares and ``analytical_hold`` samples after: a
+lane shut down, the others follow the model again), two channels fail-passive (``U = 0`` while the
+last channel models its command: ``e`` is the whole vibration, every residual alarms and none is
+quiet, so neither locating nor the tie-break can isolate anything).
+``tests/test_analytical.py`` pins a common 30 um shift with a 20 um fault: ``FAILED``, the
+healthy sensor kept.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -58,6 +93,7 @@ from triplex._arrays import (
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._monitor_kernels import decide
+from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel
 from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
@@ -213,6 +249,32 @@ class SensorMonitorConfig:
     run of identical in-range words measured is 6 samples, under the 200 N harmonic (its smaller
     ``Delta`` turns slowly at its peaks; 3-5 under the others); 20 samples (10 ms) keep a wide
     margin. With the range check off, saturated words count as flat.
+
+    Analytical check (used only with a ``model``, see the module docstring; ``analytical``
+    False turns it off), measured with ``python benchmarks/analytical_residual.py free``
+    (healthy runs of 3 s, 4 seeds each, under the extremes of the claims' disturbances and 24
+    drawn from them as the claims draw them): the residual (``B y - B Delta_hat``) judged
+    fault-free has mean -0.01 um and std 2.8 um (2.77 at 200 N, 3.00 at 2000 N with a 1000 N
+    second harmonic): the sensor noise through the force filter ``B``, the model error is
+    below it. The largest statistics measured, over every judged sample: mean GLR 29.0, variance
+    GLR 71.3 (both at the 2000 N extremes or a manoeuvre). ``analytical_threshold`` = 60 and
+    ``analytical_variance_threshold`` = 140 are twice those (a chi-square-like tail: 31 more in
+    the statistic is a factor e^-15 in the rate); ``analytical_quiet`` = 0.6 puts "quiet" at 36
+    and 84, above the largest fault-free values, so a healthy sensor reads quiet.
+    ``analytical_window`` = 100 samples as the pairs'; ``analytical_min_age`` = 40 samples
+    (20 ms): a common shift of 30 um with a 20 um fault shows in both residuals by then
+    (``tests/test_analytical.py``; at 2 samples the smaller one still read quiet).
+    ``analytical_after`` = 600 samples (0.3 s): the start-up from rest, when ``Delta`` leaves
+    the sensors' range and the model's transient is largest, is not judged; the first fault of
+    the claims is at 0.35 s or later. ``analytical_settle`` = 20 samples (10 ms; ``B``'s poles
+    decay with 0.75 ms) after a reading at the rail: a clipped reading is not ``Delta``, and
+    ``B`` remembers it. ``analytical_wait`` = 200 samples (0.1 s) of the remaining pair exceeding
+    before a disagreement the check has not located is ``FAILED``; ``analytical_hold`` = 100
+    samples (50 ms) after a lane monitor miscompare (the lane is shut down within its 10 ms
+    confirmation); ``analytical_onset_tolerance`` = 50 samples (25 ms): how far the model's jump
+    may lie from the comparison's isolation in the tie-break (the pair test takes up to about
+    20 samples for a 10 um fault). ``analytical_offset_noise`` is the process noise of each
+    residual's offset state (0: none, the fault-free mean is 0.01 um).
     """
 
     dt: float = 5e-4
@@ -231,6 +293,18 @@ class SensorMonitorConfig:
     range_limit: float = ADC_RAIL
     range_samples: int = 30
     flatline_samples: int = 20
+    analytical: bool = True
+    analytical_window: int = 100
+    analytical_threshold: float = 60.0
+    analytical_variance_threshold: float = 140.0
+    analytical_offset_noise: float = 0.0
+    analytical_settle: int = 20
+    analytical_after: int = 600
+    analytical_wait: int = 200
+    analytical_onset_tolerance: int = 50
+    analytical_hold: int = 100
+    analytical_min_age: int = 40
+    analytical_quiet: float = 0.6
 
     def __post_init__(self) -> None:
         check_positive(self.dt, "dt")
@@ -266,6 +340,17 @@ class SensorMonitorConfig:
         check_number(self.range_limit, "range_limit", lo=0.0)
         check_int(self.range_samples, "range_samples", 1)
         check_int(self.flatline_samples, "flatline_samples", 0)
+        check_int(self.analytical_window, "analytical_window", 1)
+        check_positive(self.analytical_threshold, "analytical_threshold")
+        check_positive(self.analytical_variance_threshold, "analytical_variance_threshold")
+        check_number(self.analytical_offset_noise, "analytical_offset_noise", lo=0.0)
+        check_int(self.analytical_settle, "analytical_settle", 0)
+        check_int(self.analytical_after, "analytical_after", 0)
+        check_int(self.analytical_wait, "analytical_wait", 1)
+        check_int(self.analytical_onset_tolerance, "analytical_onset_tolerance", 0)
+        check_int(self.analytical_hold, "analytical_hold", 0)
+        check_int(self.analytical_min_age, "analytical_min_age", 0)
+        check_positive(self.analytical_quiet, "analytical_quiet")
 
     @property
     def pair_noise_var(self) -> float:
@@ -297,6 +382,11 @@ class SensorMonitorResult(NamedTuple):
     isolation, while the remaining pair alarms and exactly one of the two is suspect (flat or
     out of range since the pair began to), that one is out of use too: ``values`` and
     ``selected`` are the other's reading until its own check decides.
+
+    With an analytical model: ``model_alarm`` (B, 3) each sensor's residual against the model
+    alarms at this step; ``model_statistic`` (B, 3) its mean GLR statistic over its threshold;
+    ``isolated_by_model`` (B, 3) the sensors the analytical check isolated (latched). Without
+    one, all false and zero.
     """
 
     values: FloatArray
@@ -312,6 +402,9 @@ class SensorMonitorResult(NamedTuple):
     status: IntArray
     can_isolate: BoolArray
     can_detect: BoolArray
+    model_alarm: BoolArray
+    model_statistic: FloatArray
+    isolated_by_model: BoolArray
 
 
 class SensorMonitor:
@@ -328,7 +421,9 @@ class SensorMonitor:
     ([[False, False, True]], 'ONE_ISOLATED', 20)
     """
 
-    def __init__(self, config: SensorMonitorConfig | None = None) -> None:
+    def __init__(
+        self, config: SensorMonitorConfig | None = None, model: AnalyticalModel | None = None
+    ) -> None:
         self.config = SensorMonitorConfig() if config is None else config
         if not isinstance(self.config, SensorMonitorConfig):
             raise ConfigError(
@@ -364,6 +459,11 @@ class SensorMonitor:
         self._signature = sig
         self._batch: int | None = None
         self._k = 0
+        self.model = model if c.analytical else None
+        if model is not None and not isinstance(model, AnalyticalModel):
+            raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
+        if self.model is not None and not math.isclose(self.model.dt, c.dt, rel_tol=1e-9):
+            raise ConfigError(f"model.dt: expected the monitor's dt {c.dt} s, got {self.model.dt}")
 
     def _allocate(self, b: int) -> None:
         c = self.config
@@ -384,6 +484,20 @@ class SensorMonitor:
         self._last = np.full((b, 3), np.nan)
         self._flat = np.zeros((b, 3), dtype=np.int64)
         self._over = np.zeros((b, 3), dtype=np.int64)
+        self._by_model = np.zeros((b, 3), dtype=bool)
+        self._unlocated = np.zeros(b, dtype=np.int64)
+        self._since_pair = np.zeros(b, dtype=np.int64)
+        self._age = np.zeros(b, dtype=np.int64)  # updates since each run's (re)start
+        self._check: AnalyticalCheck | None = None
+        if self.model is not None:
+            self._check = AnalyticalCheck(
+                self.model, window=c.analytical_window, threshold=c.analytical_threshold,
+                variance_threshold=c.analytical_variance_threshold,
+                variance_test=c.variance_test, noise_var=c.pair_noise_var / 2.0,
+                offset_noise=c.analytical_offset_noise, range_limit=c.range_limit,
+                settle=c.analytical_settle, after=c.analytical_after, hold=c.analytical_hold,
+                min_age=c.analytical_min_age, quiet=c.analytical_quiet,
+            )  # fmt: skip
 
     @property
     def n_updates(self) -> int:
@@ -433,8 +547,17 @@ class SensorMonitor:
         self._last[m] = np.nan
         self._flat[m] = 0
         self._over[m] = 0
+        self._by_model[m] = False
+        self._unlocated[m] = 0
+        self._since_pair[m] = 0
+        self._age[m] = 0
+        if self._check is not None:
+            self._check.reset(m)
 
-    def update(self, y: ArrayLike) -> SensorMonitorResult:
+    def update(
+        self, y: ArrayLike, f_meas: ArrayLike | None = None, command: ArrayLike | None = None,
+        inhibit: ArrayLike | None = None,
+    ) -> SensorMonitorResult:  # fmt: skip
         """Check the three readings ``y`` (B, 3) of one sample; return validated values.
 
         ``y`` holds real numbers (m) for at least one run; a bool, complex, object or string
@@ -442,8 +565,16 @@ class SensorMonitor:
         :attr:`max_reading` are a :class:`~triplex.errors.NonFiniteError`, not a sensor fault:
         a converter's word always decodes to a finite reading, so a NaN here is a caller's
         bug, and it would stay in the GLR windows for ``window`` samples. A refused update
-        changes nothing."""
+        changes nothing.
+
+        With a ``model`` (:class:`~triplex.sensors.analytical.AnalyticalModel`) the monitor
+        also needs ``f_meas`` (B,), the measured transmitted force of this sample (N), and
+        ``command`` (B,), the command the servo followed over the frame before (N);
+        ``inhibit`` (B,) marks the runs whose model is out of use at this sample (the
+        analytical check then judges nothing; see the module docstring)."""
         ya = as_input(y, "y", ndim=2, last=3, limit=self._y_limit)
+        if self.model is not None and (f_meas is None or command is None):
+            raise ConfigError("f_meas, command: expected both with an analytical model")
         if self._batch is None:
             self._allocate(ya.shape[0])
         elif ya.shape[0] != self._batch:
@@ -464,6 +595,13 @@ class SensorMonitor:
         selected, status = np.empty(b), np.empty(b, dtype=np.int64)
         valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
         c = self.config
+        if self._check is not None:
+            ar = self._check.update(ya, f_meas, command, inhibit, self._age)  # type: ignore[arg-type]
+            a_alarm, a_conf, a_quiet = ar.alarm, ar.confirmed, ar.quiet
+            a_jump, a_stat = ar.jump_time, ar.statistic
+        else:
+            a_alarm = a_conf = a_quiet = np.zeros((b, 3), dtype=np.bool_)
+            a_jump, a_stat = np.zeros((b, 3), dtype=np.int64), np.zeros((b, 3))
         decide(
             np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
             variance, float(self.threshold), float(self.variance_threshold), c.persistence,
@@ -471,9 +609,14 @@ class SensorMonitor:
             self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
             self._failed,
             self._failed_at, self._last, self._flat, self._over, values, selected, valid,
-            alarm, ratio, inlane, status, can_isolate, can_detect,
+            alarm, ratio, inlane, status, can_isolate, can_detect, self._check is not None,
+            np.ascontiguousarray(a_alarm), np.ascontiguousarray(a_conf),
+            np.ascontiguousarray(a_quiet),
+            np.ascontiguousarray(a_jump), c.analytical_window, c.analytical_wait,
+            c.analytical_onset_tolerance, self._by_model, self._unlocated, self._since_pair,
         )  # fmt: skip
         self._k += 1
+        self._age += 1
         return SensorMonitorResult(
             values=values,
             selected=selected,
@@ -488,4 +631,7 @@ class SensorMonitor:
             status=status,
             can_isolate=can_isolate,
             can_detect=can_detect,
+            model_alarm=a_alarm,
+            model_statistic=a_stat,
+            isolated_by_model=self._by_model.copy(),
         )
