@@ -31,6 +31,7 @@ REFERENCE_SIZES: Mapping[tuple[str, str], Mapping[str, float]] = {
     ("controller", "stuck"): {},
     ("controller", "bitflip"): {"bit": 10},
     ("controller", "omission"): {},
+    ("controller", "compute"): {"size": 0.05},  # design gain: 5 %, about 205 LSB per word
     ("actuator", "hardover"): {"polarity": 1},
     ("actuator", "drift"): {"rate": 100.0},  # mA/s
     ("actuator", "loss_of_command"): {},

@@ -7,6 +7,8 @@ part of the system that owns the port:
 - :meth:`FaultInjector.sensor` on a channel's displacement readings before its ADC;
 - :meth:`FaultInjector.asymmetric` on the sensor words a channel sends, per receiver;
 - :meth:`FaultInjector.controller` on the 12-bit gain words a processor sends;
+- :meth:`FaultInjector.compute` on the gains a processor's identification computed, before its
+  words are formed (the ``compute`` controller fault);
 - :meth:`FaultInjector.actuator` giving the servo lanes' fault arrays for this step;
 - :meth:`FaultInjector.silent` and :meth:`FaultInjector.garbled`: the channel faults (a killed
   or hung channel sends nothing; a garbled frame fails its CRC), as masks over runs and channels.
@@ -228,6 +230,33 @@ class FaultInjector:
             elif f.kind == "omission":
                 w[..., c] = np.where(a, 0, col)
         return w
+
+    def compute(
+        self,
+        t: float,
+        gains: FloatArray,
+        design: FloatArray,
+        channels: Sequence[int] = ALL_CHANNELS,
+    ) -> FloatArray:
+        """Gains ``(B, n, 2, len(channels))`` as the processors' identification computed them,
+        with the ``compute`` faults at ``t``: every gain ``g`` of the channel becomes ``g + size
+        |g_design|`` (``design`` (n, 2), the design gains).
+
+        Why additive in units of the design gain: the gain words code ``g / g_design - 1``
+        (:class:`triplex.system.words.GainCodec`), so a size is the same shift of every word,
+        ``size / span`` of the full scale, whatever the gain has adapted to; and the same size
+        means the same error in each gain, the unit the plausibility check and the voter's
+        threshold are read in. A multiplicative error ``g (1 + e)`` is the same fault within the
+        few per cent the identification moves the gains (``size = -e`` for the negative
+        design gains).
+        """
+        g = np.array(gains, dtype=np.float64, copy=True)
+        ref = np.abs(np.asarray(design, dtype=np.float64))[None, :, :]
+        for _, f, c in self._ports("controller", channels, ("compute",)):
+            a = f.active(t)[:, None, None]
+            size = f.params["size"][:, None, None]
+            g[..., c] = np.where(a, g[..., c] + size * ref, g[..., c])
+        return g
 
     def omitting(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
         """Processors ``(B, len(channels))`` whose controller ``omission`` is active at ``t``:

@@ -65,6 +65,7 @@ KINDS: Mapping[str, Mapping[str, Mapping[str, ParamSpec]]] = {
         "stuck": {},
         "bitflip": {"bit": ParamSpec("bit", lo=0, hi=11, integer=True)},
         "omission": {},
+        "compute": {"size": ParamSpec("design gain", lo=-0.5, hi=0.5, nonzero=True)},
     },
     "actuator": {
         "hardover": {"polarity": ParamSpec("+1/-1", lo=-1, hi=1, integer=True, nonzero=True)},
@@ -124,7 +125,11 @@ class Fault:
     (``size`` m, ``period`` s, ``duty`` 0..1: a bias present for the first ``duty`` of each
     period). Controller kinds (on the 12-bit gain words the processor sends): ``offset``
     (``size``, LSB), ``stuck`` (sends its word at onset), ``bitflip`` (``bit`` 0-11 inverted),
-    ``omission`` (sends nothing; the receivers read 0x000). Sensor kind ``asymmetric`` (a
+    ``omission`` (sends nothing; the receivers read 0x000), ``compute`` (``size``, in units of
+    the design gains, -0.5..0.5: the identification's result corrupted inside the processor
+    before its words are formed, every gain ``g`` becoming ``g + size |g_design|``; the words
+    are then what the processor intends, so a read-back of its own output cannot see it).
+    Sensor kind ``asymmetric`` (a
     Byzantine sensor interface: ``to1``, ``to2``, ``to3`` LSB added to the sensor word as channel
     1, 2, 3 receives it; each channel runs its own monitor, so they may disagree). Actuator kinds
     (on the servo lane):

@@ -214,8 +214,9 @@ def test_a_stuck_word_is_judged_once_the_intended_one_moved_stuck_lsb() -> None:
     sent word took its value is stuck; a word at a rail (0 or 4095) is not judged. Fed directly
     to the check (stuck_frames 4, stuck_lsb 3): every sent word 2000 from frame 0, the intended
     2000 at frame 0 then 2000 + d. d = 3 (run 0): withheld from frame 4 exactly (4 frames
-    unchanged), not at 3; d = 2 (run 1): never; run 2 sends 0 (the rail) with d = 3: never."""
-    system = dataclasses.replace(reference_system(), stuck_frames=4, stuck_lsb=3)
+    unchanged), not at 3; d = 2 (run 1): never; run 2 sends 0 (the rail) with d = 3: never.
+    The wrap-around (``wrap_frames``) is off: it would withhold every run at frame 1."""
+    system = dataclasses.replace(reference_system(), stuck_frames=4, stuck_lsb=3, wrap_frames=0)
     ch = Channel(system, 3, FaultInjector([], 3))
     shape = (3, ch.n_words, ch.n)
     sent = np.full(shape, 2000, dtype=np.int64)

@@ -352,7 +352,7 @@ def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() ->
         for c in (1, 2, 3)
     ]
     ok = triplex.reference_system()
-    off = dataclasses.replace(ok, stuck_frames=0)  # the node's comparison alone
+    off = dataclasses.replace(ok, stuck_frames=0, wrap_frames=0)  # the node's comparison alone
     for system, inlane_check in ((ok, True), (off, False)):
         m = triplex.simulate(system, faults, duration=1.5, seeds=range(n)).metrics
         iso = np.stack([m[f"controller.{c}.isolated"] == 1 for c in (1, 2, 3)], axis=1)

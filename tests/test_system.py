@@ -236,13 +236,20 @@ def test_second_sensor_fault_fails_passive_explicitly(second_faults: SimulationR
     assert all(m[f"{p}.{c}.isolated"] == 0 for p in ("controller", "actuator") for c in (1, 2, 3))
 
 
-def test_second_processor_fault_freezes_the_voted_gains(second_faults: SimulationResult) -> None:
+def test_second_processor_fault_is_withheld_and_the_third_runs_alone(
+    second_faults: SimulationResult,
+) -> None:
+    """Two offsets (200 LSB at 1.0 s, -300 LSB at 1.5 s): each processor's wrap-around sees
+    its sent words differ from the intended ones at the onset frame and withholds its frame;
+    the node isolates each by omission after its persistence (4 frames, 2 ms) and the third
+    runs alone (SIMPLEX), the notch kept. (Before the wrap-around the second offset left the
+    node FAILED with the last gains held.)"""
     m = second_faults.run(1)
-    assert m["controller.1.isolated"] == 1 and m["controller.2.isolated"] == 0
-    assert VoterStatus(int(m["controller.status"])) is VoterStatus.FAILED
-    assert 1.5 <= m["controller.failed_at"] <= 1.505
+    assert m["controller.1.isolated"] == 1 and m["controller.2.isolated"] == 1
+    assert m["controller.3.isolated"] == 0
+    assert VoterStatus(int(m["controller.status"])) is VoterStatus.SIMPLEX
+    assert math.isnan(m["controller.failed_at"])
     assert math.isnan(m["system.failsafe_at"])
-    # Still operative: the last vouched gains keep the notch.
     assert m["isolation_db"] > 75.0
 
 
@@ -470,8 +477,12 @@ def test_a_stuck_gain_word_is_withheld_at_exactly_the_frame_the_rule_gives(
     has moved ``stuck_lsb`` since the sent word took its value, and from then on; one frame
     earlier it still sends the stuck word. The identifier updates once per blade period (93
     frames): with 4 frames that is its next update; with 100 frames, exactly 100 frames after a
-    sent word that moves last changed. Offset, bit flip and omission never trip the check."""
-    system = dataclasses.replace(reference_system(), identify_after=0.02, stuck_frames=stuck_frames)
+    sent word that moves last changed. Offset, bit flip and omission never trip the check. The
+    wrap-around is off (``wrap_frames=0``): this is the stuck rule alone
+    (``tests/test_output_check.py`` has the wrap-around)."""
+    system = dataclasses.replace(
+        reference_system(), identify_after=0.02, stuck_frames=stuck_frames, wrap_frames=0
+    )
     dt, frames = system.loop.controller.dt, 700
     healthy = Channel(system, 3, FaultInjector([], 3))
     intended, none = _gain_frames(healthy, frames)
@@ -520,10 +531,11 @@ def test_a_stuck_gain_word_is_withheld_at_exactly_the_frame_the_rule_gives(
     np.testing.assert_array_equal(sent[:, 1, :, :2], intended[:, 1, :, :2])
 
 
-def test_offsets_and_bit_flips_never_trip_the_gain_output_check() -> None:
+def test_offsets_and_bit_flips_never_trip_the_stuck_check() -> None:
     """Offsets (200 LSB, and +/-2000 LSB: past a rail, where the word saturates) and bit flips
-    (bits 0, 10, 11) move with the intended word or sit at a rail, which the check does not
-    judge: the same bits as with the check off, run for run."""
+    (bits 0, 10, 11) move with the intended word or sit at a rail, which the stuck check does
+    not judge: the same bits as with the check off, run for run (the wrap-around off in both:
+    it withholds every one of them at its onset, ``tests/test_output_check.py``)."""
     specs: list[tuple[str, dict[str, float]]] = [
         ("offset", {"size": 200}), ("offset", {"size": 2000}), ("offset", {"size": -2000}),
         ("bitflip", {"bit": 0}), ("bitflip", {"bit": 10}), ("bitflip", {"bit": 11}),
@@ -534,8 +546,9 @@ def test_offsets_and_bit_flips_never_trip_the_gain_output_check() -> None:
         at = np.full(n, np.inf)
         at[i] = 0.4 + 0.05 * i
         faults.append(Fault("controller", 1 + i % 3, kind, at=at, **params))
-    on = simulate(reference_system(), faults, duration=1.0, seeds=range(n)).metrics
-    off = dataclasses.replace(reference_system(), stuck_frames=0)
+    stuck_only = dataclasses.replace(reference_system(), wrap_frames=0)
+    on = simulate(stuck_only, faults, duration=1.0, seeds=range(n)).metrics
+    off = dataclasses.replace(stuck_only, stuck_frames=0)
     ref = simulate(off, faults, duration=1.0, seeds=range(n)).metrics
     for k, v in on.items():
         assert np.array_equal(v, ref[k], equal_nan=True), k

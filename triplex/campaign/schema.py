@@ -450,6 +450,9 @@ SystemFile: type[BaseModel] = _create(
     failsafe_after=(float | None, Field(default=None, description="s")),
     stuck_frames=(int | None, Field(default=None, description="frames (0: no check)")),
     stuck_lsb=(int | None, Field(default=None, description="LSB")),
+    wrap_frames=(int | None, Field(default=None, description="frames (0: no check)")),
+    plausibility_limit=(float | None, Field(default=None, description="ratio (inf: no check)")),
+    identified_limit=(float | None, Field(default=None, description="ratio (inf: no check)")),
     **{
         name: (
             _section_model(kind, name.capitalize() + "Overrides", _SKIP.get(name, ())) | None,

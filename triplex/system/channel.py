@@ -37,18 +37,20 @@ sensor fault it detects but cannot locate, status ``FAILED``, or all three pairs
 force from then on. With two channels fail-passive the servo lanes' mid value is zero: the
 actuator holds ``U = 0`` and the elastomeric mount isolates passively.
 
-**Fail-silent gain output** (per processor): the processor reads back every gain word it sent
-(after the controller faults: its own output) and compares it with the word its identifier
-intends (before them). A sent word that has not changed for ``stuck_frames`` frames while the
-intended one moved ``stuck_lsb`` LSB or more since the sent word took its value is stuck: the
-processor declares its gain output bad and withholds its gain frame from that frame on (latched
-until :meth:`Channel.reset`). The node sees exactly an omission (``0x000`` words, marked
-missing, ``ChannelReport.gain_withheld``) and isolates it by omission after its persistence; with
-two processors withheld, the third runs alone (``SIMPLEX``). The node's comparison would need the
-true gains to drift ``voter_threshold`` from the stuck word first, and two words stuck at once
-agree with each other. A healthy processor sends what it intends, so the check cannot trip on
-one; an offset or a bit flip still moves with the intended word; a word at a rail is saturated
-(an offset past it, or a healthy gain beyond the codec's span) and is not judged.
+**Fail-silent gain output** (per processor, :mod:`triplex.processors.output_check`): before
+it sends its gain words the processor checks the gains they code against the loop it designed
+for (the small-gain ratio ``sup_w |Delta G| / |1 + G_0|`` above ``plausibility_limit``: gains
+that might destabilise it), then reads back every word it sent (after the controller faults:
+its own output) against the word it intended: a word that differs (``wrap_frames``, one frame)
+or, with the wrap-around off, one stuck while the intended one moves (``stuck_frames``,
+``stuck_lsb``). A processor that fails any check withholds its gain frame from that frame on
+(latched until :meth:`Channel.reset`). The node sees exactly an omission (``0x000`` words,
+marked missing, ``ChannelReport.gain_withheld``) and isolates it by omission after its
+persistence; with two processors withheld, the third runs alone (``SIMPLEX``). So an offset,
+a bit flip or a stuck word is located by the processor that makes it, whatever the other two
+do; a ``compute`` fault (the identification's result corrupted before the words are formed)
+sends what it intends and is located by the plausibility check only when it is large enough,
+else by the node's comparison while three processors are in service.
 
 **Adaptation hold**: anything the planes flag (an alarm of a pair of sensors still in use, the
 node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
@@ -59,7 +61,7 @@ send the gains the wrong way.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -69,6 +71,7 @@ from triplex.errors import ConfigError, DimensionError
 from triplex.loop.closed_loop import identification_config
 from triplex.loop.control import DiscreteController, solve_hdc_gains
 from triplex.loop.identification import OnlineIdentifier
+from triplex.processors.output_check import GainOutputCheck, IdentifiedPlant, small_gain_bound
 from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
@@ -97,8 +100,9 @@ class ChannelReport(NamedTuple):
     failsafe: BoolArray
     """The channel has gone fail-passive (B, n)."""
     gain_withheld: BoolArray
-    """The processor withholds its gain frame: a sent gain word stuck while its identifier
-    moves (latched) (B, n); the node receives an omission."""
+    """The processor withholds its gain frame: its intended gains implausible, a sent word not
+    the intended one, or stuck while its identifier moves (latched) (B, n); the node receives
+    an omission."""
 
     @staticmethod
     def fields() -> tuple[tuple[str, int], ...]:
@@ -195,14 +199,30 @@ class Channel:
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
         self._selected = np.zeros(rows)
         self._pair_in_use_alarm = np.zeros(rows, dtype=np.bool_)
-        # the gain output check: per row and gain word, the word sent in the frame before, the
-        # frames it has stayed unchanged, the intended word when it took its value
-        self._stuck_frames = system.stuck_frames
-        self._stuck_lsb = system.stuck_lsb
-        self._sent = np.full((rows, self.n_words), -1, dtype=np.int64)
-        self._unchanged = np.zeros((rows, self.n_words), dtype=np.int64)
-        self._intended_then = np.zeros((rows, self.n_words), dtype=np.int64)
-        self._withheld = np.zeros(rows, dtype=np.bool_)
+        # plane 2's own checks of the gain words it sends (fail-silent processor)
+        self._check = GainOutputCheck(
+            rows,
+            self.n_words,
+            bits=system.gain_bits,
+            stuck_frames=system.stuck_frames,
+            stuck_lsb=system.stuck_lsb,
+            wrap_frames=system.wrap_frames,
+            bound=small_gain_bound(cfg, design.gains, self.codec.decode, actuator),
+            limit=system.plausibility_limit,
+            plant=None if self._ident is None else IdentifiedPlant(
+                self._ident.config.secondary_path, np.asarray(cc.omegas),
+                self._ident.config.min_excitation, self._ident.config.mu, design.gains,
+                self.codec.decode,
+            ),
+            plant_limit=system.identified_limit,
+        )  # fmt: skip
+        self._voted_words = self.codec.encode(self._own).reshape(rows, self.n_words)
+        self._phasors: tuple[Any, Any] | None = None  # the identifier's E_n, D_n (rows, n)
+
+    @property
+    def _withheld(self) -> BoolArray:
+        """Rows whose processor withholds its gain frame (latched) (rows,)."""
+        return self._check.withheld
 
     def reset(self, mask: BoolArray, k: int) -> None:
         """Restart the runs in ``mask`` (B,) from frame ``k`` on, as at the start: every
@@ -225,10 +245,8 @@ class Channel:
         self._invalid_for[rows] = 0
         self._selected[rows] = 0.0
         self._pair_in_use_alarm[rows] = False
-        self._sent[rows] = -1
-        self._unchanged[rows] = 0
-        self._intended_then[rows] = 0
-        self._withheld[rows] = False
+        self._check.reset(rows)
+        self._voted_words[rows] = self.codec.encode(self._design.gains).reshape(-1)
 
     # -- phase 1 ----------------------------------------------------------------------------
     def sense(self, k: int, delta: FloatArray, noise: FloatArray, fault_noise: FloatArray,
@@ -290,7 +308,8 @@ class Channel:
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
-        intended = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)
+            self._phasors = (r.ft_phasor, r.delta_phasor)
+        intended = self._intended(tk)  # (B, n_words, n)
         words = self._injector.controller(
             tk, intended, bits=self.system.gain_bits, channels=self.ids
         )
@@ -310,30 +329,27 @@ class Channel:
         )
         return words, report
 
+    def _intended(self, tk: float) -> IntArray:
+        """The gain words ``(B, n_words, n)`` the processors intend: their identification's
+        gains (after a ``compute`` fault corrupts them inside the processor) coded as words."""
+        b, n = self.batch, self.n
+        own = self._own.reshape(b, n, self.n_branches, 2).transpose(0, 2, 3, 1)
+        own = self._injector.compute(tk, own, self._design.gains, channels=self.ids)
+        gains = own.transpose(0, 3, 1, 2).reshape(b * n, self.n_branches, 2)
+        return self.codec.encode(gains).reshape(b, n, self.n_words).transpose(0, 2, 1)
+
     def _check_gain_output(self, intended: IntArray, sent: IntArray, omitted: BoolArray) -> None:
-        """The in-lane check of the gain words ``(B, n_words, n)`` sent against those intended
-        (see the module docstring): latches ``_withheld`` for the rows whose output is stuck.
-        A frame that a controller ``omission`` keeps off the bus (``omitted`` (B, n)) was not
-        sent: there is nothing to read back, and the check skips it. A word at a rail (0 or
-        ``2**gain_bits - 1``) is saturated, not stuck: the codec saturates healthy words too, and
-        so does an offset that runs past the rail."""
+        """Plane 2's own checks (:mod:`triplex.processors.output_check`) of the gain words
+        ``(B, n_words, n)``: the intended words' plausibility before they are sent, then the
+        words sent read back against them (a frame an ``omission`` keeps off the bus, ``omitted``
+        (B, n), is skipped); latches the rows that withhold their frame."""
         rows = self.batch * self.n
-        now = sent.transpose(0, 2, 1).reshape(rows, self.n_words)
         meant = intended.transpose(0, 2, 1).reshape(rows, self.n_words)
-        skip = np.asarray(omitted).reshape(rows, 1)
-        changed = now != self._sent
-        self._unchanged = np.where(skip, self._unchanged, np.where(changed, 0, self._unchanged + 1))
-        self._intended_then = np.where(changed & ~skip, meant, self._intended_then)
-        self._sent = np.where(skip, self._sent, now)
-        if self._stuck_frames > 0:
-            top = 2**self.system.gain_bits - 1
-            stuck = (
-                (self._unchanged >= self._stuck_frames)
-                & (np.abs(meant - self._intended_then) >= self._stuck_lsb)
-                & (now > 0)
-                & (now < top)
-            )
-            self._withheld |= (stuck & ~skip).any(axis=1)
+        self._check.plausible(meant)
+        e, d = (None, None) if self._phasors is None else self._phasors
+        self._check.identified(meant, self._voted_words, e, d)
+        now = sent.transpose(0, 2, 1).reshape(rows, self.n_words)
+        self._check.read_back(meant, now, np.asarray(omitted).reshape(rows))
 
     # -- phase 3 ----------------------------------------------------------------------------
     def command(self, k: int, voted: IntArray) -> IntArray:
@@ -341,6 +357,7 @@ class Channel:
         voted gain words, then the node's status word."""
         b, n = self.batch, self.n
         gains = self.codec.decode(voted[:, : self.n_words].reshape(b, self.n_branches, 2))
+        self._voted_words = np.repeat(voted[:, : self.n_words], n, axis=0)
         flagged = flagged_in_service(voted[:, self.n_words]).any(axis=1)
         self._xc, command = self._ctrl.step(self._xc, self._selected, np.repeat(gains, n, axis=0))
         command = np.where(self._failsafe, 0.0, command)

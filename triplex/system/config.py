@@ -46,28 +46,39 @@ class SystemConfig:
     ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
     to vouch for ``Delta`` (all three pairs alarming) before the system goes fail-passive.
 
-    ``stuck_frames`` and ``stuck_lsb``: plane 2's in-lane check in each processor
-    (:class:`~triplex.system.channel.Channel`): it reads back every gain word it sent and
-    compares it with the word its identifier intends; a sent word unchanged for
-    ``stuck_frames`` frames in a row while the intended one moved ``stuck_lsb`` LSB or more since
-    the sent word took its value is stuck, and the processor withholds its gain frame from then
-    on (fail-silent: the node sees an omission). A healthy processor sends what it intends, so
-    the check cannot trip on one, whatever the values; an offset or a bit flip still moves with
-    the intended word and does not trip it either (a word at a rail, 0 or the top word, is
-    saturated and not judged: an offset past the rail, a healthy gain beyond the codec's span).
-    So the defaults are the most sensitive that make sense: 1 LSB (any move), and 4 frames (2 ms,
-    the voter's persistence), which costs nothing: the identifier moves the gains in steps once
-    per blade period (93 frames), so a healthy word stays unchanged for about 92 frames between
-    two updates anyway, and a stuck word shows at the first update that moves its gain
-    (``python benchmarks/stuck_words.py``: stuck words at random onsets in 0.35-1.2 s, 96 runs:
-    all detected and isolated, none wrongly, delay p50 20.4 ms and p99 48.6 ms, about one
-    update period; comparison alone, whose 24 LSB threshold misses the small late moves,
-    detected 40 %, p99 206.5 ms; 2 LSB detected 97 %, 4 LSB 68 %). At the reference onset of
-    ``scenarios/controller-faults.yaml`` (0.35 s, the update after it 42.5 ms later) the node's
-    comparison and the check see the stuck word at the same frame: 42.5 ms either way; what
-    the check adds is the small moves, and two words stuck at once, which agree with each
-    other and outvote the healthy one by comparison. ``stuck_frames = 0`` turns the check
-    off.
+    ``wrap_frames``, ``plausibility_limit``, ``stuck_frames`` and ``stuck_lsb``: plane 2's
+    fail-silent processor (:mod:`triplex.processors.output_check`, called by
+    :class:`~triplex.system.channel.Channel`): a processor that fails a check withholds its gain
+    frame from then on (the node sees an omission).
+
+    - ``wrap_frames`` (frames, 0: off): the wrap-around, every gain word sent read back against
+      the word intended; this many frames in a row with a difference withhold. 1 (the default):
+      a healthy output stage sends exactly the intended word (the codec saturates the intended
+      word itself, the read-back is digital), so there is no noise to wait out, and an offset or
+      a bit flip of any size, even 1 LSB, is withheld at its onset frame.
+    - ``plausibility_limit`` (inf: off): the intended gains' small-gain ratio ``sup_w |Delta
+      G| / |1 + G_0|`` against the design loop on the processor's model; above it, withheld.
+      Below 1 the loop is stable whatever the ratio's direction (the small-gain theorem;
+      ``tests/test_output_check.py`` checks it with the exact closed-loop poles, and finds the
+      bound nearly tight: lowering ``K_op,1`` or ``K_op,2`` alone goes unstable at a ratio of
+      1.05). Fault-free, the identification moves the gains off the design (the second
+      harmonic's words go to their rail when that harmonic is absent), and the ratio reaches
+      0.2306 at most over the claims' disturbance space (``python benchmarks/fail_silent.py
+      ff``: 48 disturbances x 8 runs x 3 processors, the maximum over every frame of 3 s).
+      0.5 is twice that and half the stability bound: no fault-free trip, and no processor
+      ever sends gains within a factor 2 of destabilising the loop it models.
+    - ``stuck_frames`` and ``stuck_lsb``: with the wrap-around off, a sent word unchanged for
+      ``stuck_frames`` frames in a row while the intended one moved ``stuck_lsb`` LSB or more
+      since the sent word took its value is stuck (a word at a rail, 0 or the top word, is
+      saturated and not judged). With the wrap-around on, it sees every such word first (at
+      the first frame the intended word leaves it). The defaults are the most sensitive that
+      make sense: 1 LSB, and 4 frames (2 ms, the voter's persistence), which costs nothing: the
+      identifier moves the gains in steps once per blade period (93 frames), so a stuck word
+      shows at the first update that moves its gain (``python benchmarks/stuck_words.py``:
+      stuck words at random onsets in 0.35-1.2 s, 96 runs: all detected and isolated, none
+      wrongly, delay p50 20.4 ms and p99 48.6 ms, about one update period; comparison alone,
+      whose 24 LSB threshold misses the small late moves, detected 40 %, p99 206.5 ms).
+      ``stuck_frames = 0`` turns the check off.
     """
 
     loop: LoopConfig = field(default_factory=lambda: reference_config().replace(plant_substeps=4))
@@ -84,6 +95,9 @@ class SystemConfig:
     identification: IdentificationConfig | None = None
     stuck_frames: int = 4
     stuck_lsb: int = 1
+    wrap_frames: int = 1
+    plausibility_limit: float = 0.5
+    identified_limit: float = 1e-3
 
     def __post_init__(self) -> None:
         for name, kind in (
@@ -131,6 +145,11 @@ class SystemConfig:
         check_positive(self.failsafe_after, "failsafe_after")
         check_int(self.stuck_frames, "stuck_frames", 0)
         check_int(self.stuck_lsb, "stuck_lsb", 1, 2**self.gain_bits - 1)
+        check_int(self.wrap_frames, "wrap_frames", 0)
+        for name in ("plausibility_limit", "identified_limit"):
+            lim = getattr(self, name)
+            if isinstance(lim, bool) or not isinstance(lim, int | float) or not lim > 0.0:
+                raise ConfigError(f"{name}: expected a ratio > 0 (inf: no check), got {lim!r}")
         if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
             raise ConfigError(
                 f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"

@@ -1,0 +1,306 @@
+"""Plane 2's fail-silent processor: the checks a processor runs on its own gain words.
+
+A processor must say itself that its output is wrong: with two processors left, the voting
+node's comparison sees only that they disagree, not which one is faulty. So every processor
+checks, every frame, the gain words of its frame (``2 n`` words: ``K_op``, ``C_op`` per
+harmonic) and withholds its frame from the first frame a check trips (latched until
+:meth:`GainOutputCheck.reset`). The node takes a withheld frame as an omission and isolates the
+processor by omission; the last one then runs alone (``SIMPLEX``).
+
+Three checks (:class:`GainOutputCheck`, state in plain arrays over rows):
+
+1. **Wrap-around** (``wrap_frames``): every word it sent, read back after the output stage
+   (where the controller faults of :mod:`faults` act), against the word it intended. A healthy
+   output stage sends exactly the intended word: the codec saturates the intended word itself,
+   so a word at a rail is sent as intended; the digital read-back has no noise. So any
+   difference is a fault, and the default persistence is one frame. The only legitimate
+   difference is a frame an ``omission`` keeps off the bus: nothing was sent, nothing is read
+   back, the frame is skipped. An offset that runs into a rail the intended word is already at
+   (a word at 4095 plus a positive offset) sends the intended word: not an error, not judged.
+   Why no persistence longer than a frame: a word that differs once was wrong once on the bus
+   (a transient upset too); a processor whose output stage corrupts its words is not trusted
+   again, as the stuck check latches.
+2. **Stuck** (``stuck_frames``, ``stuck_lsb``, the earlier check moved here): a sent word
+   unchanged for ``stuck_frames`` frames while the intended one moved ``stuck_lsb`` LSB or more
+   since the sent word took its value (a word at a rail is not judged). The wrap-around sees
+   every stuck word that matters first (at the first frame the intended word leaves it); the
+   stuck check stays for a system run with ``wrap_frames = 0``.
+3. **Plausibility** (``limit``, :class:`SmallGainBound`): before its words are sent, the gains
+   they code, against the loop the processor designed for: the small-gain ratio
+   ``sup_w |Delta G(jw)| / |1 + G_0(jw)|`` (eq. 6, the additive bound on the loop gain), where
+   ``G_0`` is the loop with the design gains on the processor's plant and servo model (a
+   stable loop) and ``Delta G`` what the intended gains change in it. Below 1 the loop with the
+   intended gains is stable (small-gain theorem: ``Delta G`` is stable, the band-pass filters
+   and the plant are), so a processor whose limit is below 1 never sends gains that would
+   destabilise the loop it models. It catches a corrupted identification (the ``compute``
+   controller fault), which the wrap-around cannot see: the corrupted word is the intended one.
+   The limit is set from the fault-free gains (see :class:`triplex.system.config.SystemConfig`).
+
+Where the paper is silent: it asks for fail-silent processors by comparison of three; these
+self-checks are what makes the last two locatable.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.errors import ConfigError, DimensionError
+from triplex.loop.config import LoopConfig
+from triplex.loop.control import ActuatorModel, numerator_parts
+
+__all__ = [
+    "GainOutputCheck",
+    "IdentifiedPlant",
+    "SmallGainBound",
+    "small_gain_bound",
+    "small_gain_grid",
+]
+
+
+def small_gain_grid(dt: float, omegas: FloatArray, points: int = 400) -> FloatArray:
+    """Frequencies (rad/s) the small-gain ratio is evaluated at: ``points`` log-spaced from
+    1 rad/s to just below the Nyquist frequency ``pi / dt`` and the harmonics themselves.
+
+    The sampled-data loop's response is periodic beyond Nyquist, so the grid covers every
+    frequency once; 400 points space it by 1.6 %, and the ratio's peak (near 67 rad/s for the
+    reference design, where ``|1 + G_0|`` is smallest) is a smooth hump several grid steps wide.
+    """
+    nyquist = math.pi / dt
+    grid = np.geomspace(1.0, 0.999 * nyquist, points)
+    return np.unique(np.concatenate([grid, np.asarray(omegas, dtype=np.float64)]))
+
+
+class SmallGainBound:
+    """``sup_w |Delta G(jw) / (1 + G_0(jw))|`` for words against the design words.
+
+    ``a0`` (W,) and ``b`` (W, n, 2) are the affine parts of the numerator of eq. 2 on the grid
+    ``omega`` (:func:`triplex.loop.control.numerator_parts`), ``m_eff`` the plant's effective
+    mass, ``design`` (n, 2) the design gains, ``decode`` the codec's word-to-gain map. With the
+    loop gain broken at the command, ``1 + G = (m_eff s^2 + N(s)) / den(s)`` and
+    ``Delta G = b . Delta theta / den``, so the ratio is ``|b . Delta theta| / |m_eff s^2 +
+    N_0|``: no plant denominator left, and at a harmonic (``N_0 = 0``) it is the transmissibility
+    the gain error leaves. The sum over the ``2 n`` gains runs in a fixed order, element-wise,
+    so a row gives the same bits in any batch.
+    """
+
+    def __init__(
+        self, a0: Any, b: Any, omega: FloatArray, m_eff: float, design: FloatArray, decode: Any
+    ) -> None:
+        w = np.asarray(omega, dtype=np.float64)
+        s = 1j * w
+        g = np.asarray(design, dtype=np.float64)
+        n0 = np.asarray(a0) + np.einsum("nk,wnk->w", g, np.asarray(b))
+        char = m_eff * s * s + n0
+        if np.any(np.abs(char) == 0.0):
+            raise ConfigError("design: the reference loop is singular on the small-gain grid")
+        self.omega = w
+        self._q = np.asarray(b).reshape(len(w), -1) / char[:, None]  # (W, 2n) per unit gain
+        self._design = g.reshape(-1)
+        self._decode = decode
+
+    def ratio(self, words: Any) -> FloatArray:
+        """The ratio ``(R,)`` for words ``(R, 2 n)`` (order ``K_1, C_1, K_2, ...``)."""
+        w = np.asarray(words)
+        n = w.shape[1]
+        d = np.asarray(self._decode(w.reshape(w.shape[0], n // 2, 2))).reshape(w.shape[0], n)
+        d = d - self._design
+        acc = np.zeros((w.shape[0], self._q.shape[0]), dtype=np.complex128)
+        for p in range(n):
+            acc += d[:, p : p + 1] * self._q[None, :, p]
+        return np.asarray(np.abs(acc).max(axis=1), dtype=np.float64)
+
+
+class IdentifiedPlant:
+    """The plant at the harmonics as the processor's identification sees it, and how far the
+    intended gains moved on it.
+
+    Per harmonic ``n`` the demodulated phasors of the measured force ``E_n`` and of ``Delta``,
+    ``D_n``, give the numerator of eq. 2 the loop runs with, ``q_n = E_n / D_n`` (the measured
+    ``F_t`` per unit ``Delta``), and the plant without the HDC, ``A_n = q_n - H_n g_v`` (``H_n``
+    the identifier's secondary-path model, ``g_v`` the voted gains the loop runs with). A change
+    ``Delta g`` of the gains moves that numerator, and ``|1 + G|`` with it, by ``H_n Delta g``.
+    The identification's law (normalised LMS, :mod:`triplex.loop.identification`) moves it, at
+    an update, by exactly ``mu |q_n|`` (its step is ``-mu E_n / (H_n D_n)``), and not at all
+    between updates or while its branch is not excited (``|D_n|`` at most ``min_excitation``).
+    So the ratio
+
+        ``(|H_n Delta g_n| - mu |q_n|) / |A_n|``   (excited harmonics),
+        ``|Delta g_n| / |g_design,n|``              (the others),
+
+    with ``Delta g`` the change of the intended gains since the frame before, is at most the
+    words' rounding for a healthy processor (1 LSB of ``K_op`` and of ``C_op``: 3.5e-4 at the
+    first harmonic, 2.9e-4 at the second), whatever the other processors send; a corruption
+    ``c`` of the gains appearing adds about ``|c| / |g|`` at its onset frame, less the
+    identified residual ``mu |q_n| / |A_n|`` (a few 1e-4 once converged, several per cent
+    during the first half second of convergence). Why the change, not the gains against the
+    voted ones: after a corruption entered the vote (two processors left, the voted value
+    their mean) a healthy processor's gains differ from the voted ones as much as the faulty
+    one's, and would be withheld with it.
+    """
+
+    def __init__(
+        self, h: Any, omegas: FloatArray, min_excitation: float, mu: float, design: FloatArray,
+        decode: Any,
+    ) -> None:  # fmt: skip
+        self._h = np.asarray(h, dtype=np.complex128)
+        self._w = np.asarray(omegas, dtype=np.float64)
+        self._min = float(min_excitation)
+        self._mu = float(mu)
+        g = np.asarray(design, dtype=np.float64)
+        self._ref = np.abs(g[:, 0] + 1j * self._w * g[:, 1])
+        self._decode = decode
+
+    def gains(self, words: IntArray) -> Any:
+        """Complex gains ``K + j w C`` ``(R, n)`` of words ``(R, 2 n)``."""
+        r, n = words.shape
+        g = np.asarray(self._decode(words.reshape(r, n // 2, 2)))
+        return g[..., 0] + 1j * self._w * g[..., 1]
+
+    def ratio(
+        self, intended: IntArray, previous: IntArray, voted: IntArray, e: Any, d: Any
+    ) -> FloatArray:
+        """The ratio ``(R,)``, the largest over the harmonics."""
+        dg = self.gains(intended) - self.gains(previous)
+        ok = np.isfinite(e) & np.isfinite(d) & (np.abs(d) > self._min)
+        q = np.where(ok, e, 0.0) / np.where(ok, d, 1.0)
+        a = np.abs(q - self._h * self.gains(voted))
+        ok &= a > 0.0
+        moved = (np.abs(self._h * dg) - self._mu * np.abs(q)) / np.where(ok, a, 1.0)
+        r = np.where(ok, moved, np.abs(dg) / self._ref)
+        return np.asarray(r.max(axis=1), dtype=np.float64)
+
+
+def small_gain_bound(
+    cfg: LoopConfig, design: FloatArray, decode: Any, actuator: ActuatorModel | None = None
+) -> SmallGainBound:
+    """The :class:`SmallGainBound` of the loop ``cfg`` with the design gains ``design`` (n, 2)
+    and the servo model ``actuator`` (what the processor designs with), on
+    :func:`small_gain_grid`; ``decode`` turns words into gains."""
+    cc = cfg.controller
+    w = small_gain_grid(cc.dt, np.asarray(cc.omegas))
+    a0, b = numerator_parts(cfg, w, actuator)
+    return SmallGainBound(a0, b, w, cfg.plant.m_eff, design, decode)
+
+
+class GainOutputCheck:
+    """The three checks of the module docstring for ``rows`` processors of ``n_words`` words.
+
+    ``bits`` the word length; ``stuck_frames`` (0: off), ``stuck_lsb``; ``wrap_frames``
+    (frames in a row a sent word must differ from the intended one, 0: off); ``bound`` and
+    ``limit`` the plausibility check (``bound=None`` or ``limit=inf``: off; a processor whose
+    intended words give a ratio above ``limit`` withholds).
+    """
+
+    def __init__(
+        self,
+        rows: int,
+        n_words: int,
+        *,
+        bits: int,
+        stuck_frames: int,
+        stuck_lsb: int,
+        wrap_frames: int,
+        bound: SmallGainBound | None = None,
+        limit: float = math.inf,
+        plant: IdentifiedPlant | None = None,
+        plant_limit: float = math.inf,
+    ) -> None:
+        self.rows, self.n_words, self.bits = rows, n_words, bits
+        self.stuck_frames, self.stuck_lsb, self.wrap_frames = stuck_frames, stuck_lsb, wrap_frames
+        self.bound = bound if math.isfinite(limit) else None
+        self.limit = float(limit)
+        self.plant = plant if math.isfinite(plant_limit) else None
+        self.plant_limit = float(plant_limit)
+        self.predicted = np.zeros(rows)
+        self.previous = np.zeros((rows, n_words), dtype=np.int64)  # intended, frame before
+        self.has_previous = np.zeros(rows, dtype=np.bool_)
+        self.sent = np.full((rows, n_words), -1, dtype=np.int64)
+        self.unchanged = np.zeros((rows, n_words), dtype=np.int64)
+        self.intended_then = np.zeros((rows, n_words), dtype=np.int64)
+        self.differs_for = np.zeros(rows, dtype=np.int64)
+        self.checked = np.full((rows, n_words), -1, dtype=np.int64)  # words the ratio is of
+        self.ratio = np.zeros(rows)
+        self.stuck = np.zeros(rows, dtype=np.bool_)
+        self.wrapped = np.zeros(rows, dtype=np.bool_)
+        self.implausible = np.zeros(rows, dtype=np.bool_)
+
+    @property
+    def withheld(self) -> BoolArray:
+        """Rows whose processor withholds its frame (latched) (R,)."""
+        return np.asarray(self.stuck | self.wrapped | self.implausible)
+
+    def reset(self, rows: BoolArray) -> None:
+        """Forget everything of the rows in ``rows`` (R,): a restarted processor."""
+        self.sent[rows] = -1
+        self.unchanged[rows] = 0
+        self.intended_then[rows] = 0
+        self.differs_for[rows] = 0
+        self.checked[rows] = -1
+        self.ratio[rows] = 0.0
+        self.predicted[rows] = 0.0
+        self.has_previous[rows] = False
+        self.stuck[rows] = False
+        self.wrapped[rows] = False
+        self.implausible[rows] = False
+
+    def plausible(self, intended: IntArray) -> BoolArray:
+        """Check the words ``(R, n_words)`` a processor is about to send; latch ``implausible``
+        for rows above ``limit``; return the rows that withhold. The ratio is recomputed only
+        for rows whose words changed (the identifier moves them once per update)."""
+        w = np.asarray(intended, dtype=np.int64)
+        if w.shape != (self.rows, self.n_words):
+            raise DimensionError(f"intended: expected {(self.rows, self.n_words)}, got {w.shape}")
+        if self.bound is not None:
+            moved = (w != self.checked).any(axis=1)
+            if moved.any():
+                self.ratio[moved] = self.bound.ratio(w[moved])
+                self.checked[moved] = w[moved]
+            self.implausible |= self.ratio > self.limit
+        return self.withheld
+
+    def identified(self, intended: IntArray, voted: IntArray, e: Any, d: Any) -> BoolArray:
+        """The change of the intended words ``(R, n_words)`` since the frame before at the
+        identified plant (:class:`IdentifiedPlant`), with ``voted`` ``(R, n_words)`` the voted
+        words the loop runs with and ``e``, ``d`` ``(R, n)`` the identifier's demodulated
+        phasors of this frame; latch ``implausible`` above ``plant_limit``; return the rows
+        that withhold. (The first frame, and a frame after :meth:`reset`, has no change.)"""
+        w = np.asarray(intended, dtype=np.int64)
+        if self.plant is not None and e is not None:
+            prev = np.where(self.has_previous[:, None], self.previous, w)
+            self.predicted = self.plant.ratio(w, prev, np.asarray(voted, dtype=np.int64), e, d)
+            self.implausible |= self.predicted > self.plant_limit
+        self.previous = w.copy()
+        self.has_previous[:] = True
+        return self.withheld
+
+    def read_back(self, intended: IntArray, sent: IntArray, omitted: BoolArray) -> BoolArray:
+        """The words ``(R, n_words)`` sent against those intended; ``omitted`` (R,): frames a
+        controller ``omission`` kept off the bus (skipped). Latches ``wrapped`` and ``stuck``;
+        returns the rows that withhold."""
+        meant = np.asarray(intended, dtype=np.int64)
+        now = np.asarray(sent, dtype=np.int64)
+        skip = np.asarray(omitted, dtype=np.bool_)[:, None]
+        if self.wrap_frames > 0:
+            differs = (now != meant).any(axis=1)
+            self.differs_for = np.where(
+                skip[:, 0], self.differs_for, np.where(differs, self.differs_for + 1, 0)
+            )
+            self.wrapped |= self.differs_for >= self.wrap_frames
+        changed = now != self.sent
+        self.unchanged = np.where(skip, self.unchanged, np.where(changed, 0, self.unchanged + 1))
+        self.intended_then = np.where(changed & ~skip, meant, self.intended_then)
+        self.sent = np.where(skip, self.sent, now)
+        if self.stuck_frames > 0:
+            top = 2**self.bits - 1
+            stuck = (
+                (self.unchanged >= self.stuck_frames)
+                & (np.abs(meant - self.intended_then) >= self.stuck_lsb)
+                & (now > 0)
+                & (now < top)
+            )
+            self.stuck |= (stuck & ~skip).any(axis=1)
+        return self.withheld
