@@ -366,3 +366,20 @@ def test_per_run_kill_times_work_in_the_batched_engine() -> None:
     assert r.metrics["channel.3.down_at"][0] == 0.05
     assert np.isnan(r.metrics["channel.3.down_at"][1])
     assert r.metrics["channel.3.omitted_frames"].tolist() == [100.0, 0.0]
+
+
+def test_two_channels_lost_give_the_same_bits_and_the_third_drives_the_actuator() -> None:
+    """Channel 1 killed (its process really dies) and channel 2 garbled 20 ms later: the same
+    bits in both engines, and channel 3's command word alone drives the actuator (the lanes'
+    select over the words that arrived; before, the mid value of two ``0x000`` words and
+    channel 3's made the actuator output zero)."""
+    faults = [Fault("channel", 1, "kill", at=ONSET), Fault("channel", 2, "garble", at=ONSET + 0.02)]
+    batched, procs = _both(faults, 2)
+    _same(batched, procs)
+    assert [p.reason for p in procs.processes] == ["killed", "ok", "ok"]
+    m = batched.metrics
+    assert m["actuator.1.isolated"].tolist() == m["actuator.2.isolated"].tolist() == [1.0, 1.0]
+    assert m["actuator.3.isolated"].tolist() == [0.0, 0.0]
+    last = batched.traces["t"] >= DURATION - 0.1
+    u = batched.traces["u"][:, last]
+    assert np.abs(u).max(axis=1).min() > 50.0, np.abs(u).max(axis=1)

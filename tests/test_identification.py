@@ -555,3 +555,67 @@ def test_adapt_mask_freezes_only_the_masked_runs() -> None:
     assert abs(g[0, 0] - (-a / h)) < 0.05 * abs(a / h)  # the other one converged
     with pytest.raises(DimensionError, match="adapt"):
         ident.update(np.zeros(2), np.zeros(2), np.array([True]))
+
+
+# -- the steady-state gate (max_misfit) ------------------------------------------------------
+
+
+def test_misfit_is_the_rms_of_what_the_fit_leaves(rng: np.random.Generator) -> None:
+    """``misfit``: the RMS over the window of the signal minus its offset-plus-harmonics fit,
+    after many ring-buffer wraps (a 10 Hz component is what the fit cannot explain)."""
+    dem = HarmonicDemodulator(DT, tuple(W), window=93)
+    dem.reset(2, 1)
+    t = np.arange(700) * DT
+    x = 3.0 + np.cos(W[0] * t) + 0.4 * np.sin(2 * np.pi * 10.0 * t) * np.array([[1.0], [0.0]])
+    x = x + 1e-3 * rng.standard_normal((2, t.size))
+    for k in range(t.size):
+        est = dem.update(x[:, k : k + 1])
+    idx = np.arange(t.size - 93, t.size)
+    basis = np.stack([np.ones(93)] + [f(w * t[idx]) for w in W for f in (np.cos, np.sin)], 1)
+    for b in range(2):
+        coef, *_ = np.linalg.lstsq(basis, x[b, idx], rcond=None)
+        want = np.sqrt(np.mean((x[b, idx] - basis @ coef) ** 2))
+        assert est.misfit[b, 0] == pytest.approx(want, rel=1e-6)
+    # the 10 Hz component of 0.4 leaves 0.0165 (the rest of it the fit takes for its offset and
+    # harmonics: the leak the gate is for); the 1e-3 noise about 1e-3
+    assert est.misfit[0, 0] > 0.01 > 0.002 > est.misfit[1, 0]
+
+
+def _gated_run(max_misfit: float, steady_only: bool | None = None) -> list[IdentificationResult]:
+    """A static plant whose ``Delta`` carries a decaying 10 Hz transient: every result."""
+    cfg = IdentificationConfig(secondary_path=(H[0],), omegas=(OMEGA_B,), max_misfit=max_misfit)
+    ident = OnlineIdentifier(cfg)
+    ident.reset(1)
+    out = []
+    for k in range(cfg.update_samples + 1):
+        t = k * DT
+        d = 1e-3 * np.cos(OMEGA_B * t) + 2e-4 * np.sin(2 * np.pi * 10.0 * t) * np.exp(-t / 0.1)
+        ft = np.real((A[0] + H[0] * ident.gains[0, 0]) * 1e-3 * np.exp(1j * OMEGA_B * t))
+        only = None if steady_only is None else np.array([steady_only])
+        out.append(ident.update(np.array([ft]), np.array([d]), steady_only=only))
+    return out
+
+
+def test_no_update_while_the_delta_window_is_no_steady_state() -> None:
+    """The gate at its threshold exactly: a misfit ratio equal to ``max_misfit`` adapts, one
+    just above it (the threshold one ulp below) does not; ``inf`` never gates."""
+    free = _gated_run(np.inf)
+    k = next(i for i, r in enumerate(free) if r.updated)  # the first update
+    ratio = float(free[k].misfit_ratio[0])
+    assert 0.001 < ratio < 0.05, ratio
+    at = _gated_run(ratio)
+    above = _gated_run(float(np.nextafter(ratio, 0.0)))
+    assert at[k].updated and above[k].updated  # an update sample either way
+    assert np.array_equal(at[k].gains, free[k].gains) and np.abs(free[k].gains).min() > 0.0
+    assert np.array_equal(above[k].gains, np.zeros((1, 1)))  # held: the initial gains
+    # the gate applies only to the runs ``steady_only`` names
+    assert np.array_equal(_gated_run(float(np.nextafter(ratio, 0.0)), True)[k].gains, [[0j]])
+    assert np.array_equal(
+        _gated_run(float(np.nextafter(ratio, 0.0)), False)[k].gains, free[k].gains
+    )
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_max_misfit_must_be_positive(bad: float) -> None:
+    with pytest.raises(ConfigError, match="max_misfit: expected a number > 0"):
+        IdentificationConfig(secondary_path=(H[0],), omegas=(OMEGA_B,), max_misfit=bad)

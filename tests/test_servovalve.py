@@ -18,6 +18,7 @@ from triplex.actuators.servovalve import (
     ServoStatus,
     ServovalveConfig,
     TriplexServovalve,
+    select_arrived,
     simulate_servovalve,
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
@@ -445,3 +446,38 @@ def test_substep_mean_force_matches_a_fine_integration() -> None:
     # 0.30 N measured for command steps of up to 1600 N (2e-4 of the step; the end value itself
     # differs by 0.14 N between the two integrations, the RK4 error at 4 substeps).
     assert worst < 0.5
+
+
+# -- the select over the command words that arrived ------------------------------------------
+
+
+@given(c=st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3))
+def test_select_is_the_mid_value_of_three_the_mean_of_two_the_one_of_one(c: list[float]) -> None:
+    cmd = np.array([c] * 8)
+    arrived = np.array([[(m >> j) & 1 for j in range(3)] for m in range(8)], dtype=bool)
+    got = select_arrived(cmd, arrived)
+    for m in range(8):
+        a = [c[j] for j in range(3) if arrived[m, j]]
+        want = sorted(a)[1] if len(a) == 3 else (a[0] + a[1]) / 2 if len(a) == 2 else sum(a)
+        assert got[m] == want, (m, a)
+
+
+def test_the_last_lane_follows_the_last_command_word() -> None:
+    """Two command words missing: the lanes' select is the third word (before: the mid value of
+    two 0x000 words and it, zero); with every word there, ``arrived`` changes no bit."""
+    sv = TriplexServovalve(CFG)
+    cmd = np.array([[0.0, 0.0, 300.0], [100.0, 120.0, 300.0]])
+    arrived = np.array([[False, False, True], [True, True, True]])
+    faults = LaneFaults.none(2, loss_of_command=[[True, True, False], [False] * 3])
+    state, ref = sv.initial_state(2), sv.initial_state(2)
+    for _ in range(40):  # 20 ms: 13 time constants of the actuator
+        state, out = sv.step(state, cmd, faults, arrived)
+        ref, ref_out = sv.step(ref, cmd, faults)
+    assert out.y[0] == pytest.approx(300.0, rel=1e-3) and abs(ref_out.y[0]) < 1.0
+    assert out.y[1] == ref_out.y[1] and np.array_equal(
+        state.active, [[False, False, True], [True] * 3]
+    )
+    with pytest.raises(DimensionError, match=r"arrived: expected shape \(2, 3\), got \(2, 2\)"):
+        sv.step(state, cmd, faults, np.ones((2, 2), dtype=bool))
+    with pytest.raises(DimensionError, match=r"arrived: expected 2 dimension\(s\), got shape"):
+        sv.step(state, cmd, faults, [True, True, True])

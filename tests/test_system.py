@@ -24,11 +24,12 @@ from faults import (
 )
 from triplex.actuators.servovalve import ServoStatus
 from triplex.errors import ConfigError, ScenarioError
-from triplex.loop.closed_loop import Harmonic, Manoeuvre
+from triplex.loop.closed_loop import Harmonic, Manoeuvre, identification_config
 from triplex.processors.voting import VoterStatus
 from triplex.sensors.monitor import SensorStatus
 from triplex.system import GainCodec, SimulationResult, reference_system, simulate
 from triplex.system.channel import Channel
+from triplex.system.config import servo_response
 from triplex.system.words import OMITTED
 
 PLANES = ("sensor", "controller", "actuator")
@@ -321,23 +322,30 @@ def test_repeated_fault_names_get_their_own_metrics() -> None:
 
 
 def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
+    """A hardover's transient in the identification's window: held off it by the adaptation
+    hold alone, by the steady-state gate alone (``IDENTIFY_MAX_MISFIT``), or by both (the
+    default), the residual 0.25 s after the hold is less than half of what adapting on it
+    leaves. (Before the gate this compared the hold with no hold; the gate now keeps a hold of
+    0 off this transient too, the same residual as the default's.)"""
     fault = [Fault("actuator", 3, "hardover", at=1.0, polarity=1)]
     base = reference_system()
+    ungated = identification_config(base.loop, servo_response(base.servo))  # max_misfit inf
+    systems = {
+        "unprotected": dataclasses.replace(base, identify_hold=0.0, identification=ungated),
+        "hold": dataclasses.replace(base, identification=ungated),
+        "gate": dataclasses.replace(base, identify_hold=0.0),
+        "default": base,
+    }
     res = {}
-    for hold in (0.0, base.identify_hold):
-        r = simulate(
-            dataclasses.replace(base, identify_hold=hold),
-            fault,
-            duration=1.6,
-            seeds=[1],
-            traces=True,
-        )
+    for name, system in systems.items():
+        r = simulate(system, fault, duration=1.6, seeds=[1], traces=True)
         t, ft = r.traces["t"], r.traces["f_t_filtered"][0]
         sel = (t >= 1.25) & (t < 1.25 + 10 * 2 * np.pi / 135.72)
         basis = np.stack([np.cos(135.72 * t[sel]), np.sin(135.72 * t[sel]), np.ones(sel.sum())])
         coef = np.linalg.lstsq(basis.T, ft[sel], rcond=None)[0]
-        res[hold] = float(np.hypot(coef[0], coef[1]))
-    assert res[base.identify_hold] < 0.5 * res[0.0]
+        res[name] = float(np.hypot(coef[0], coef[1]))
+    for name in ("hold", "gate", "default"):
+        assert res[name] < 0.5 * res["unprotected"], res
 
 
 def test_design_gains_for_the_servovalve_null_the_system_without_identification() -> None:
@@ -541,3 +549,19 @@ def test_offsets_and_bit_flips_never_trip_the_gain_output_check() -> None:
         assert np.array_equal(v, ref[k], equal_nan=True), k
     # they acted: the node isolates all but the flip of bit 0 (1 LSB, under its threshold)
     assert [on[f"controller.{1 + i % 3}.isolated"][i] for i in range(n)] == [1, 1, 1, 0, 1, 1]
+
+
+def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() -> None:
+    """Lanes 1 and 2 hardover +1 2 ms apart at 200 N (issue 18, point 4): both shut down, the
+    isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
+    window is no steady state (``IDENTIFY_MAX_MISFIT``), so the last lane is back above 40 dB
+    within 1 s of the second shutdown (49.7-50.1 dB over seeds 100-102; adapting on the ring,
+    17.9 dB: the ``2 omega_b`` gain ran to its rail)."""
+    dist = [Harmonic(200.0, reference_system().loop.controller.omega_b)]
+    faults = [
+        Fault("actuator", 1, "hardover", at=0.5, polarity=1.0),
+        Fault("actuator", 2, "hardover", at=0.502, polarity=1.0),
+    ]
+    m = simulate(reference_system(), faults, 1.6, seeds=[100], disturbance=dist).run(0)
+    assert m["actuator.status"] == ServoStatus.TWO_LANES_DOWN
+    assert m["isolation_db_recovered"] >= 40.0, m["isolation_db_recovered"]

@@ -90,6 +90,7 @@ __all__ = [
     "ServovalveOutput",
     "ServovalveState",
     "TriplexServovalve",
+    "select_arrived",
     "simulate_servovalve",
 ]
 
@@ -630,12 +631,19 @@ class TriplexServovalve:
         )
 
     def step(
-        self, state: ServovalveState, commands: ArrayLike, faults: LaneFaults | None = None
+        self,
+        state: ServovalveState,
+        commands: ArrayLike,
+        faults: LaneFaults | None = None,
+        arrived: ArrayLike | None = None,
     ) -> tuple[ServovalveState, ServovalveOutput]:
         """Advance one sample ``dt`` with the three lane commands held (zero-order hold).
 
         ``commands`` (B, 3) are the lane commands in N (the band-pass filter outputs, e.g.
         decoded 12-bit DAC words); ``faults`` acts during this step (``None``: no fault).
+        ``arrived`` (B, 3) bool (``None``: all of them) says which command words arrived: the
+        lanes' select is :func:`select_arrived` of those (a missing word is no command, not a
+        zero one).
 
         Every finite command is legal: the coil currents saturate at ``i_max`` (a 1e300 N
         command drives the lanes at their rated current, and every output stays finite). NaN
@@ -651,6 +659,12 @@ class TriplexServovalve:
         f = LaneFaults.none(batch) if faults is None else faults
         if f.batch != batch:
             raise DimensionError(f"faults: expected a batch of {batch}, got {f.batch}")
+        if arrived is not None:
+            got = as_flags(arrived, "arrived", ndim=2)
+            if got.shape != (batch, 3):
+                raise DimensionError(f"arrived: expected shape ({batch}, 3), got {got.shape}")
+            # The kernel takes the mid value of three: three copies of the select are that.
+            c = np.where(np.all(got, axis=1)[:, None], c, select_arrived(c, got)[:, None])
         # The step inputs, RK4 substeps, coil currents and the lane monitor: one compiled
         # kernel, row by row (triplex.actuators._servovalve_kernels).
         a = np.ascontiguousarray
@@ -689,6 +703,28 @@ class TriplexServovalve:
             y_substeps=y_sub,
         )
         return new_state, out
+
+
+def select_arrived(commands: FloatArray, arrived: BoolArray) -> FloatArray:
+    """Each lane's command select ``(B,)`` over the command words that arrived (``commands``,
+    ``arrived`` ``(B, 3)``): of three the mid value, of two their mean, of one that one, of
+    none 0.
+
+    A missing word is no information: read as ``0x000`` it took part in the mid value, and two
+    missing words made it zero whatever the last channel commanded (the last channel could not
+    drive the actuator). Of two the mean, not the lane's own word: with two words nothing says
+    which is right; the mean halves the error of a wrong one and keeps every lane on the same
+    command (the lanes' own words would differ by the channels' disagreement and fight, and the
+    lane monitor would take that for a lane fault), as the mid value of three does.
+
+    >>> c = np.array([[10.0, 20.0, 60.0]] * 4)
+    >>> select_arrived(c, np.array([[1, 1, 1], [1, 0, 1], [0, 0, 1], [0, 0, 0]], bool)).tolist()
+    [20.0, 35.0, 60.0, 0.0]
+    """
+    n = np.sum(arrived, axis=1)
+    total = np.sum(np.where(arrived, commands, 0.0), axis=1)
+    out = np.where(n == 2, 0.5 * total, np.where(n == 1, total, 0.0))
+    return np.asarray(np.where(n == 3, mid_value_select(commands), out), dtype=np.float64)
 
 
 class ServoRun(NamedTuple):

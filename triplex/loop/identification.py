@@ -161,11 +161,15 @@ class PhasorEstimate:
     ``phasors`` has shape ``(B, C, n)`` (complex), ``offsets`` ``(B, C)``; both are NaN until the
     window is full (``ready`` False). ``t`` is the time of the newest sample, ``n_samples * dt``
     minus ``dt``; the phase reference is ``t = 0`` at the first sample after :meth:`reset`.
+    ``misfit`` ``(B, C)`` is the root mean square of what the fit leaves unexplained over the
+    window (NaN until ready): a transient in the window (a decaying mode at another frequency)
+    shows there, a steady offset plus the listed harmonics does not.
     """
 
     phasors: ComplexArray
     offsets: FloatArray
     ready: bool
+    misfit: FloatArray
 
 
 class HarmonicDemodulator:
@@ -210,6 +214,7 @@ class HarmonicDemodulator:
                 )
         self._buf: FloatArray = np.zeros((self.window, 0, 0))
         self._sums: FloatArray = np.zeros((0, 0, self._p))
+        self._sq: FloatArray = np.zeros((0, 0))  # running sum of squares, per run and channel
         self._gram: FloatArray = np.zeros((self._p, self._p))
         self._start: NDArray[np.int64] = np.zeros(0, dtype=np.int64)  # per run, since reset
         self._k = 0
@@ -236,6 +241,7 @@ class HarmonicDemodulator:
                 raise DimensionError(f"mask: expected shape ({self.shape[0]},), got {m.shape}")
             self._buf[:, m] = 0.0
             self._sums[m] = 0.0
+            self._sq[m] = 0.0
             self._start[m] = self._k
             return
         if batch is None:
@@ -244,6 +250,7 @@ class HarmonicDemodulator:
         c = check_int(channels, "channels", 1)
         self._buf = np.zeros((self.window, b, c))
         self._sums = np.zeros((b, c, self._p))
+        self._sq = np.zeros((b, c))
         self._gram = np.zeros((self._p, self._p))
         self._start = np.zeros(b, dtype=np.int64)
         self._k = 0
@@ -264,10 +271,12 @@ class HarmonicDemodulator:
             bb = _basis(idx, self.dt, self._w, self.fit_offset)
             old = self._buf[slot]
             self._sums += a[:, :, None] * bb[0] - old[:, :, None] * bb[1]
+            self._sq += a * a - old * old
             self._gram += np.outer(bb[0], bb[0]) - np.outer(bb[1], bb[1])
         else:
             bb = _basis(np.array([k], dtype=np.int64), self.dt, self._w, self.fit_offset)
             self._sums += a[:, :, None] * bb[0]
+            self._sq += a * a
             self._gram += np.outer(bb[0], bb[0])
         self._buf[slot] = a
         self._k = k + 1
@@ -277,6 +286,7 @@ class HarmonicDemodulator:
             if not self.fit_offset:
                 bw = bw[:, 1:]
             self._sums = np.einsum("jbc,jp->bcp", self._buf, bw)
+            self._sq = np.einsum("jbc,jbc->bc", self._buf, self._buf)
             self._gram = bw.T @ bw
         return self.estimate()
 
@@ -289,17 +299,22 @@ class HarmonicDemodulator:
                 phasors=np.full((b, c, nh), np.nan + 0j),
                 offsets=np.full((b, c), np.nan),
                 ready=False,
+                misfit=np.full((b, c), np.nan),
             )
         coef = self._sums @ np.linalg.inv(self._gram)  # Gram is symmetric
         off = 1 if self.fit_offset else 0
         ab = coef[:, :, off:].reshape(b, c, nh, 2)
         ph = np.asarray(ab[..., 0] - 1j * ab[..., 1], dtype=np.complex128)
         offsets = coef[:, :, 0].copy() if self.fit_offset else np.zeros((b, c))
+        # least squares: what is left is sum x^2 - coef . sums (clipped: rounding near zero)
+        left = self._sq - np.einsum("bcp,bcp->bc", coef, self._sums)
+        misfit = np.sqrt(np.maximum(left, 0.0) / self.window)
         fresh = self._k - self._start < self.window  # runs reset less than a window ago
         if fresh.any():
             ph[fresh] = np.nan
             offsets[fresh] = np.nan
-        return PhasorEstimate(phasors=ph, offsets=offsets, ready=True)
+            misfit[fresh] = np.nan
+        return PhasorEstimate(phasors=ph, offsets=offsets, ready=True, misfit=misfit)
 
 
 # --------------------------------------------------------------------------------------------
@@ -431,6 +446,14 @@ class IdentificationConfig:
         Saturation of ``|K_op|`` and ``|C_op|``, scalar or per harmonic (default no limit).
     min_excitation:
         A branch adapts only while the demodulated ``|Delta_n|`` exceeds this (default 0).
+    max_misfit:
+        No branch adapts while the fit leaves more of the ``Delta`` window unexplained than
+        this: the misfit (the RMS of ``Delta`` minus its offset-plus-harmonics fit over the
+        window, :attr:`PhasorEstimate.misfit`) over the largest demodulated ``|Delta_n|``
+        (default ``inf``: never). The model ``F_t,n = (A_n + H_n g_n) Delta_n`` is of a steady
+        state; a transient in the window (the isolator mode ringing after a fault, which one
+        period of ``omega_b`` does not separate from ``omega_b``) is not one, and an update
+        on it sends the gains the wrong way.
     converged_tol, converged_hold:
         ``converged`` is set when the residual ratio ``|F_t,n| / |F_t,n - Hm g D|`` (the relative
         gain error ``|g - g*| / |g*|`` if ``Hm`` is exact) has been at most ``converged_tol`` at
@@ -449,6 +472,7 @@ class IdentificationConfig:
     k_limit: float | tuple[float, ...] = math.inf
     c_limit: float | tuple[float, ...] = math.inf
     min_excitation: float = 0.0
+    max_misfit: float = math.inf
     converged_tol: float = 0.01
     converged_hold: int = 3
 
@@ -497,6 +521,9 @@ class IdentificationConfig:
         me = float(self.min_excitation)
         if not np.isfinite(me) or me < 0.0:
             raise ConfigError(f"min_excitation: expected a finite number >= 0, got {me!r}")
+        mm = float(self.max_misfit)
+        if math.isnan(mm) or mm <= 0.0:
+            raise ConfigError(f"max_misfit: expected a number > 0 (inf for none), got {mm!r}")
         check_positive(self.converged_tol, "converged_tol")
         check_int(self.converged_hold, "converged_hold", 1)
 
@@ -550,7 +577,8 @@ class IdentificationResult:
     (B, n) is ``|F_t,n| / |F_t,n - Hm g D|`` at the last update (NaN before the first one),
     ``converged`` (B, n) its latched-over-``converged_hold``-updates test against
     ``converged_tol``. ``ready`` says the window is full, ``updated`` that the gains changed at
-    this sample.
+    this sample. ``misfit_ratio`` (B,) is the ``Delta`` window's misfit over its largest
+    harmonic (:attr:`IdentificationConfig.max_misfit`; NaN until ready).
     """
 
     k_op: FloatArray
@@ -564,6 +592,7 @@ class IdentificationResult:
     converged: BoolArray
     ready: bool
     updated: bool
+    misfit_ratio: FloatArray
 
 
 class OnlineIdentifier:
@@ -671,7 +700,11 @@ class OnlineIdentifier:
         return np.asarray(k + 1j * (c * self._omega), dtype=np.complex128)
 
     def update(
-        self, ft: ArrayLike, delta: ArrayLike, adapt: ArrayLike | None = None
+        self,
+        ft: ArrayLike,
+        delta: ArrayLike,
+        adapt: ArrayLike | None = None,
+        steady_only: ArrayLike | None = None,
     ) -> IdentificationResult:
         """Process one sample of ``ft`` (transmitted force) and ``delta`` (relative
         displacement), each of shape ``(B,)``; return the gains for the next sample.
@@ -679,6 +712,8 @@ class OnlineIdentifier:
         ``adapt`` (B,) bool, optional: runs where it is False keep demodulating but do not change
         their gains at this sample (a caller freezes adaptation while a fault transient is in
         the window, so that a transient does not send the gains the wrong way).
+        ``steady_only`` (B,) bool, optional: the runs to which ``max_misfit`` applies (default
+        all); the others adapt whatever their window's misfit.
 
         ``ft`` and ``delta`` are real numbers for at least one run (bool, complex, object or
         string arrays are a :class:`DimensionError`); NaN, infinity and magnitudes above 1e100
@@ -698,6 +733,11 @@ class OnlineIdentifier:
             mask = as_flags(adapt, "adapt", ndim=1)
             if mask.shape != f.shape:
                 raise DimensionError(f"adapt: expected shape {f.shape}, got {mask.shape}")
+        only = None
+        if steady_only is not None:
+            only = as_flags(steady_only, "steady_only", ndim=1)
+            if only.shape != f.shape:
+                raise DimensionError(f"steady_only: expected shape {f.shape}, got {only.shape}")
         if self._batch == 0:
             self.reset(f.shape[0])
         est = self._demod.update(np.stack([f, d], axis=1))
@@ -705,8 +745,15 @@ class OnlineIdentifier:
         dd = est.phasors[:, 1, :]
         self._since += 1
         updated = est.ready and self._since >= self._n_update
+        with np.errstate(divide="ignore", invalid="ignore"):
+            misfit = est.misfit[:, 1] / np.max(np.abs(dd), axis=1)
         if updated:
             self._since = 0
+            if math.isfinite(self.config.max_misfit):
+                steady = misfit <= self.config.max_misfit  # NaN (no window yet): not steady
+                if only is not None:
+                    steady = steady | ~only
+                mask = steady if mask is None else mask & steady
             self._adapt(e, dd, mask)
         return IdentificationResult(
             k_op=self.k_op,
@@ -720,6 +767,7 @@ class OnlineIdentifier:
             converged=self._hold >= self.config.converged_hold,
             ready=est.ready,
             updated=bool(updated),
+            misfit_ratio=misfit,
         )
 
     def _adapt(self, e: ComplexArray, d: ComplexArray, mask: BoolArray | None = None) -> None:

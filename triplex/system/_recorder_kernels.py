@@ -75,8 +75,9 @@ def record_frame(
     iso = np.empty(3, dtype=np.bool_)
     st = np.empty(3, dtype=np.int64)
     for r in range(up.shape[0]):
-        # Plane 1: the majority of the channels that are up.
+        # Plane 1: the majority of the channels that are up (2 of 3, 2 of 2, 1 of 1).
         n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
+        need = 2 if n_up >= 2 else 1
         for s in range(3):
             nf = 0
             ni = 0
@@ -84,8 +85,8 @@ def record_frame(
                 if up[r, c]:
                     nf += int(sensor_flag[r, c, s])
                     ni += int(sensor_isolated[r, c, s])
-            flag[s] = nf >= 2
-            iso[s] = ni >= 2
+            flag[s] = nf >= need
+            iso[s] = ni >= need
             isolated_by[r, s] = ni
         _flags(0, r, k, tk, flag, iso, first, prev, false_alarms, onset, iso_at)
         for c in range(3):
@@ -131,17 +132,22 @@ def record_frame(
         status[2, r] = servo_status[r]
         if servo_status[r] == _SERVO_FAILED and failed_at[2, r] < 0:
             failed_at[2, r] = k
-        # The channels.
+        # The channels. The system is fail-passive when the command words that arrived make
+        # the lanes' select zero by the channels' choice: a majority of them fail-passive (2 of
+        # 3: the mid value; 2 of 2: the mean; 1 of 1).
         n_fs = 0
+        n_arrived = 0
         for c in range(3):
             fs = failsafe[r, c] and up[r, c]
-            n_fs += int(fs)
+            arrived = up[r, c] and not omitted[r, c]
+            n_arrived += int(arrived)
+            n_fs += int(fs and arrived)
             if fs and failsafe_at[r, c] < 0:
                 failsafe_at[r, c] = k
             if not up[r, c] and down_at[r, c] < 0:
                 down_at[r, c] = k
             omitted_frames[r, c] += int(omitted[r, c])
-        if n_fs >= 2 and system_failsafe_at[r] < 0:
+        if 2 * n_fs > n_arrived and system_failsafe_at[r] < 0:
             system_failsafe_at[r] = k
         # Peaks.
         af = abs(f_t[r])

@@ -53,7 +53,10 @@ one; an offset or a bit flip still moves with the intended word; a word at a rai
 **Adaptation hold**: anything the planes flag (an alarm of a pair of sensors still in use, the
 node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
 processor's adaptation for ``identify_hold``: a fault transient in the demodulation window would
-send the gains the wrong way.
+send the gains the wrong way. The hold ends at the first update after that whose ``Delta``
+window is a steady state (:data:`IDENTIFY_MAX_MISFIT`): a transient can outlast the fixed hold
+(the isolator mode rings for about 0.5 s after two hardovers). Fault-free, nothing flags, and
+nothing is gated: the runs are the same bits as without the gate.
 """
 
 from __future__ import annotations
@@ -76,7 +79,20 @@ from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
 from triplex.system.words import OMITTED, GainCodec, flagged_in_service
 
-__all__ = ["Channel", "ChannelReport"]
+__all__ = ["IDENTIFY_MAX_MISFIT", "Channel", "ChannelReport"]
+
+IDENTIFY_MAX_MISFIT = 0.05
+"""The processors' identification adapts only while its ``Delta`` window is a steady state:
+the fit's misfit at most 5 % of the largest harmonic
+(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`). Fault-free, steady,
+the misfit is the sensors' noise: at most 0.0103 at 200 N (it falls as the demand grows),
+0.0054 with a second harmonic and the rotor 0.5 % fast (``python benchmarks/misfit.py``).
+Two hardovers within one confirmation window ring the isolator mode (8-12 Hz, 200-340 N of
+``F_t``), which one period of ``omega_b`` does not tell from an offset plus ``omega_b``: the
+misfit 0.2-0.54 at 200 N, under 0.05 about 0.5 s later; adapting on it ran the ``2 omega_b``
+gain to its rail and left 18-31 dB for 1.5 s. A manoeuvre's ramp is no offset either (0.064
+at 650 N and 2.8 g, 0.89 at 200 N and 3 g): the gains are held through it, as they should be,
+since the ramp leaks into the phasors too."""
 
 
 class ChannelReport(NamedTuple):
@@ -177,7 +193,9 @@ class Channel:
         self._ctrl = DiscreteController(cc)
         self._ident: OnlineIdentifier | None = None
         if system.identify:
-            icfg = system.identification or identification_config(cfg, actuator)
+            icfg = system.identification or identification_config(
+                cfg, actuator, max_misfit=IDENTIFY_MAX_MISFIT
+            )
             self._ident = OnlineIdentifier(icfg)
             self._ident.reset(
                 rows,
@@ -189,6 +207,7 @@ class Channel:
         self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
         self._k0 = np.zeros(rows, dtype=np.int64)  # the frame each row (re)started at
         self._hold_until = np.zeros(rows)
+        self._await_steady = np.zeros(rows, dtype=np.bool_)  # held: resume on a steady window
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
         self._failsafe = np.zeros(rows, dtype=np.bool_)
         self._invalid_for = np.zeros(rows, dtype=np.int64)
@@ -220,6 +239,7 @@ class Channel:
         self._own[rows] = self._design.gains
         self._k0[rows] = k
         self._hold_until[rows] = 0.0
+        self._await_steady[rows] = False
         self._event[rows] = False
         self._failsafe[rows] = False
         self._invalid_for[rows] = 0
@@ -243,6 +263,7 @@ class Channel:
             self._hold_until = np.where(
                 event, (k - 1) * self.dt + self.system.identify_hold, self._hold_until
             )
+            self._await_steady |= event
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
         self.readings = lanes  # (B, n): kept for the traces (TraceRecorder), never read here
@@ -288,7 +309,10 @@ class Channel:
             adapt = (tk >= self._hold_until) & ~self._failsafe
             # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
-            r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
+            r = self._ident.update(np.repeat(f_meas, n), selected, adapt, self._await_steady)
+            if r.updated:  # the hold is over once the identifier adapted on a steady window
+                steady = r.misfit_ratio <= self._ident.config.max_misfit
+                self._await_steady &= ~(adapt & steady)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
         intended = self.codec.encode(self._own).reshape(b, n, self.n_words).transpose(0, 2, 1)
         words = self._injector.controller(

@@ -14,8 +14,9 @@ two), so the lane monitor shuts a lane that keeps missing down like any other fa
 its confirmation time (its command wrap-around sees the zero input whenever the mid-value command
 exceeds ``command_threshold``, whatever the demand). (A de-energised coil, ``open_coil``, would
 be the other choice; it is latent at the reference operating point, ``tests/test_system.py``, so a
-dead channel's lane would stay in service unseen.) The other lanes' mid-value select reads the
-missing word as ``0x000`` and masks it.
+dead channel's lane would stay in service unseen.) The lanes' select takes only the words that
+arrived (:func:`~triplex.actuators.servovalve.select_arrived`: of three the mid value, of two
+their mean, of one that one), so the last channel drives the actuator alone.
 
 Noise: every run has its own generator, a child of ``numpy.random.SeedSequence(seed)`` (or of
 the run's own ``SeedSequence``, e.g. a campaign's ``SeedSequence(entropy, spawn_key=(case, run))``)
@@ -238,7 +239,7 @@ class Physics:
             self.batch,
         )
         self.servo_state, out = self._servo.step(
-            self.servo_state, self.decode_commands(command_words), faults
+            self.servo_state, self.decode_commands(command_words), faults, ~missing
         )
         self._flag = np.asarray(out.miscompare.any(axis=1))
         x = self.x

@@ -6,8 +6,9 @@ which channels are up); nothing is measured inside a step. :class:`MetricsRecord
 metrics of :func:`triplex.simulate`, :class:`TraceRecorder` the time traces.
 
 **Plane 1 with three monitors.** Each channel runs its own sensor monitor, so plane 1's decisions
-are the channels' majority: a sensor is flagged (isolated) when at least two channels that are up
-flag (have isolated) it; ``sensor.status`` is the status of the majority (the median of three
+are the channels' majority: a sensor is flagged (isolated) when a majority of the channels that
+are up flag (have isolated) it (two of three, both of two, the one of one: the last channel's
+monitor is plane 1's); ``sensor.status`` is the status of the majority (the median of three
 channels that are up, the worse of two, the one of one, ``FAILED`` with none) and
 ``sensor.failed_at`` when it first was ``FAILED``. This is how the recorder reports the plane; in
 the system each channel acts on its own monitor. What a minority saw is kept too:

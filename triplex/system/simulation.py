@@ -367,7 +367,8 @@ def simulate(
 
     - ``p.c.detected_at`` (s, NaN if never): first sample at which the plane's monitor flagged
       channel ``c`` (sensor: exactly the two pairs containing it alarmed, in the monitors of a
-      majority of the channels, :mod:`triplex.system.recorders`; controller: a
+      majority of the channels that are up, the last one's alone,
+      :mod:`triplex.system.recorders`; controller: a
       miscompare of one of its gain words, ``L_c``; actuator: the lane monitor's miscompare);
     - ``p.c.isolated`` (0/1) and ``p.c.isolated_at`` (s, NaN): latched isolation / shutdown;
     - ``p.c.false_alarms``: times the plane flagged channel ``c`` while no fault of that plane
@@ -393,11 +394,12 @@ def simulate(
       the 0.3 s after onset; ``f.detection_delay`` (s): ``p.c.detected_at - at`` (NaN if never
       detected or detected before ``at``); isolation figures are NaN for a fault that never
       happens in a run, and all of them are NaN if the disturbance has no harmonic;
-    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (two channels command
-      zero force, so the servo lanes' mid value is zero) because their monitors could no longer
-      vouch for ``Delta``: a second sensor fault detected but not located, or all three pairs
-      alarming for ``failsafe_after`` (two sensors failing at once; one pair alone alarming
-      leaves the mid value vouched for);
+    - ``system.failsafe_at`` (s, NaN): when the system went fail-passive (a majority of the
+      command words that arrive command zero force: two of three, so the servo lanes' mid value
+      is zero, both of two, so their mean is, or the last one) because those channels' monitors
+      could no longer vouch for ``Delta``: a second sensor fault detected but not located, or
+      all three pairs alarming for ``failsafe_after`` (two sensors failing at once; one pair
+      alone alarming leaves the mid value vouched for);
     - per channel ``c``: ``channel.c.failsafe_at`` (s, NaN) when it went fail-passive,
       ``channel.c.down_at`` (s, NaN) when it stopped sending (``kill``, ``hang``),
       ``channel.c.omitted_frames`` the frames in which a word of it was omitted (down or
