@@ -2,7 +2,9 @@
 and the smallest second sensor fault it locates.
 
 Run: ``python benchmarks/analytical_residual.py free [--cases 24] [--runs 4]`` or
-``python benchmarks/analytical_residual.py sweep --kind bias [--runs 367] [--sizes ...]``.
+``python benchmarks/analytical_residual.py sweep --kind bias [--runs 368] [--sizes ...]`` or
+``python benchmarks/analytical_residual.py cost [--batch 256] [--duration 0.5] [--repeat 3]``
+(run-steps/s of fault-free batches with the check on and off, alternating).
 
 ``free``: healthy runs of 3 s of :func:`triplex.simulate` under the extremes of the claims'
 disturbances (:data:`triplex.claims.space.DISTURBANCES`: 200 N, 2000 N with a 1000 N second
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -163,9 +166,27 @@ def sweep(kind: str, runs: int, sizes: list[float]) -> None:
         wrong = int((iso[rows, 4 - ch]).sum())
         failed = int((rec.status == 4).sum())
         print(
-            f"{kind} {size:g}: located {k} of {runs} (95 % CI {lo:.4f}-{hi:.4f}); healthy "
+            f"{kind} {size:g}: located {k} of {runs} (95 % CI {lo:.5f}-{hi:.5f}); healthy "
             f"isolated {wrong}, FAILED {failed}; {time.perf_counter() - t0:.0f} s",
             flush=True,
+        )
+
+
+def cost(batch: int, duration: float, repeat: int) -> None:
+    """Run-steps/s of fault-free batches with the analytical check on and off, alternating."""
+    on = triplex.reference_system()
+    off = replace(on, monitor=replace(on.monitor, analytical=False))
+    rates: dict[str, list[float]] = {"on": [], "off": []}
+    steps = batch * round(duration / on.loop.controller.dt)
+    for _ in range(repeat):
+        for name, system in (("on", on), ("off", off)):
+            t0 = time.perf_counter()
+            triplex.simulate(system, [], duration, range(batch))
+            rates[name].append(steps / (time.perf_counter() - t0))
+    for name, r in rates.items():
+        print(
+            f"analytical check {name}: {batch} runs x {duration} s, run-steps/s median "
+            f"{np.median(r):.0f} [{min(r):.0f}-{max(r):.0f}] over {repeat} (set-up included)"
         )
 
 
@@ -177,11 +198,17 @@ def main() -> None:
     f.add_argument("--runs", type=int, default=4)
     s = sub.add_parser("sweep")
     s.add_argument("--kind", choices=("bias", "drift", "noise", "intermittent"), required=True)
-    s.add_argument("--runs", type=int, default=367)
+    s.add_argument("--runs", type=int, default=368)
     s.add_argument("--sizes", type=float, nargs="+", required=True)
+    c = sub.add_parser("cost")
+    c.add_argument("--batch", type=int, default=256)
+    c.add_argument("--duration", type=float, default=0.5)
+    c.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     if a.cmd == "free":
         free(a.cases, a.runs)
+    elif a.cmd == "cost":
+        cost(a.batch, a.duration, a.repeat)
     else:
         sweep(a.kind, a.runs, a.sizes)
 

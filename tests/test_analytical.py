@@ -107,7 +107,7 @@ def test_reset_restarts_only_the_masked_runs() -> None:
 
 def _check(**kw: object) -> AnalyticalCheck:
     args: dict[str, object] = dict(
-        window=100, threshold=60.0, variance_threshold=140.0, variance_test=True,
+        window=100, threshold=60.0, variance_threshold=160.0, variance_test=True,
         noise_var=25e-12, offset_noise=0.0, range_limit=5e-3, settle=20, after=600, hold=100,
         min_age=40, quiet=0.6,
     )  # fmt: skip
@@ -211,6 +211,10 @@ def test_a_common_shift_isolates_no_healthy_sensor() -> None:
     _, r = run_monitor(y, f, c, CFG)
     assert r.status.tolist() == [SensorStatus.FAILED]
     assert not r.isolated[0, 2]
+    # what analytical_min_age is for: judged 2 samples after the jump, the larger residual
+    # (the healthy sensor's, 30 um) alarms while the faulty one's (10 um) still reads quiet
+    _, r2 = run_monitor(y, f, c, dataclasses.replace(CFG, analytical_min_age=2))
+    assert r2.isolated[0, 2] and r2.status.tolist() == [SensorStatus.SIMPLEX]
 
 
 def test_wait_then_failed_to_the_sample() -> None:
@@ -286,3 +290,30 @@ def test_confirmed_from_min_age_and_quiet_below_its_level_exactly() -> None:
         for k in range(20):
             r = c.update(yq, np.zeros(1), np.zeros(1), None, np.array([k]))
         assert bool(r.quiet[0, 1]) is expect
+
+
+@pytest.mark.slow
+def test_a_servo_fault_with_a_second_sensor_fault_isolates_no_healthy_sensor() -> None:
+    """Sensor 1 zero at 0.4 s, then at 0.6 s a lane hardover (plane 3: ``U`` leaves the
+    model) and a bias on sensor 2 of 10-200 um at the same sample: the healthy sensor 3 is
+    never isolated (the check is inhibited while the lane monitor miscompares and held after;
+    the bias is then located, or the plane says FAILED)."""
+    from faults import Fault
+    from triplex.system import reference_system, simulate
+
+    sizes = np.array([1e-5, 2e-5, 5e-5, 1e-4, 2e-4, -1e-5, -5e-5, -2e-4])
+    pol = np.where(np.arange(8) % 2 == 0, 1, -1)
+    r = simulate(
+        reference_system(),
+        [
+            Fault("sensor", 1, "zero", at=0.4),
+            Fault("actuator", 1, "hardover", at=0.6, polarity=pol),
+            Fault("sensor", 2, "bias", at=0.6, size=sizes),
+        ],
+        duration=1.2,
+        seeds=range(8),
+    )
+    for i in range(8):
+        m = r.run(i)
+        assert m["sensor.3.isolated"] == 0, (i, m["sensor.status"])
+        assert m["sensor.2.isolated"] == 1 or m["sensor.status"] == SensorStatus.FAILED

@@ -252,18 +252,19 @@ class SensorMonitorConfig:
 
     Analytical check (used only with a ``model``, see the module docstring; ``analytical``
     False turns it off), measured with ``python benchmarks/analytical_residual.py free``
-    (healthy runs of 3 s, 4 seeds each, under the extremes of the claims' disturbances and 24
-    drawn from them as the claims draw them): the residual (``B y - B Delta_hat``) judged
-    fault-free has mean -0.01 um and std 2.8 um (2.77 at 200 N, 3.00 at 2000 N with a 1000 N
-    second harmonic): the sensor noise through the force filter ``B``, the model error is
-    below it. The largest statistics measured, over every judged sample: mean GLR 29.0, variance
-    GLR 71.3 (both at the 2000 N extremes or a manoeuvre). ``analytical_threshold`` = 60 and
-    ``analytical_variance_threshold`` = 140 are twice those (a chi-square-like tail: 31 more in
-    the statistic is a factor e^-15 in the rate); ``analytical_quiet`` = 0.6 puts "quiet" at 36
-    and 84, above the largest fault-free values, so a healthy sensor reads quiet.
+    (healthy runs of 3 s, 4 seeds each, under 7 extremes of the claims' disturbances and 24
+    drawn from them as the claims draw them: 2,003,579 judged sensor-samples): the residual
+    (``B y - B Delta_hat``) has mean -0.011 um and std 2.823 um (2.77 at 200 N, 3.00 at 2000 N
+    with a 1000 N second harmonic): the sensor noise through the force filter ``B``; the model
+    error is below it. The largest statistics over every judged sample: mean GLR 29.0 (2000 N
+    with a 1000 N second harmonic), variance GLR 78.3 (1675 N with a 428 N second harmonic).
+    ``analytical_threshold`` = 60 and ``analytical_variance_threshold`` = 160 are about twice
+    those (a chi-square-like tail: 30 more in the statistic is a factor e^-15 in the rate);
+    ``analytical_quiet`` = 0.6 puts "quiet" at 36 and 96, above the largest fault-free values,
+    so a healthy sensor reads quiet.
     ``analytical_window`` = 100 samples as the pairs'; ``analytical_min_age`` = 40 samples
     (20 ms): a common shift of 30 um with a 20 um fault shows in both residuals by then
-    (``tests/test_analytical.py``; at 2 samples the smaller one still read quiet).
+    (``tests/test_analytical.py``; with 2 samples the healthy sensor was isolated).
     ``analytical_after`` = 600 samples (0.3 s): the start-up from rest, when ``Delta`` leaves
     the sensors' range and the model's transient is largest, is not judged; the first fault of
     the claims is at 0.35 s or later. ``analytical_settle`` = 20 samples (10 ms; ``B``'s poles
@@ -296,7 +297,7 @@ class SensorMonitorConfig:
     analytical: bool = True
     analytical_window: int = 100
     analytical_threshold: float = 60.0
-    analytical_variance_threshold: float = 140.0
+    analytical_variance_threshold: float = 160.0
     analytical_offset_noise: float = 0.0
     analytical_settle: int = 20
     analytical_after: int = 600
