@@ -317,3 +317,18 @@ def test_a_servo_fault_with_a_second_sensor_fault_isolates_no_healthy_sensor() -
         m = r.run(i)
         assert m["sensor.3.isolated"] == 0, (i, m["sensor.status"])
         assert m["sensor.2.isolated"] == 1 or m["sensor.status"] == SensorStatus.FAILED
+
+
+def test_an_offset_state_follows_a_slow_offset_the_default_does_not() -> None:
+    """``offset_noise`` > 0: each residual's Kalman filter follows a standing offset, so its
+    innovations, and the mean statistic, die away; with the default 0 the offset stays whole."""
+    y = np.zeros((1, 3))
+    y[0, 0] = 4e-6
+    last = {}
+    for q in (0.0, 1e-13):
+        c = _check(after=0, settle=0, hold=0, variance_test=False, offset_noise=q)
+        for k in range(3000):
+            r = c.update(y, np.zeros(1), np.zeros(1), None, np.array([k]))
+        last[q] = float(r.statistic[0, 0])
+    assert last[0.0] > 1.0  # 4 um over a 100-sample window: 63 > 60
+    assert last[1e-13] < 0.1 * last[0.0]

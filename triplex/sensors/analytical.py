@@ -256,6 +256,7 @@ class AnalyticalCheck:
             p0, sig = ss.P_post, measurement_fault_signature([[1.0]], [[1.0]], ss.K, raw)
         else:
             p0, sig = np.zeros((1, 1)), raw
+        self._offset = offset_noise > 0.0
         self._filter_args = ([[1.0]], [[1.0]], [[offset_noise]], [[self.short_var]], p0)
         self._make_filter = KalmanFilter
         self._glr = GLRDetector(window, self.threshold, self.long_var, sig)
@@ -264,8 +265,9 @@ class AnalyticalCheck:
         self._k = 0
 
     def _allocate(self, b: int) -> None:
-        f, h, q, r, p0 = self._filter_args
-        self._kf = self._make_filter(f, h, q, r, P0=p0, batch=3 * b)
+        if self._offset:
+            f, h, q, r, p0 = self._filter_args
+            self._kf = self._make_filter(f, h, q, r, P0=p0, batch=3 * b)
         self._clear = np.full((b, 3), self.settle, dtype=np.int64)  # in-range readings in a row
         self._calm = np.full(b, self.hold, dtype=np.int64)  # updates since the last inhibit
         self._batch = b
@@ -281,7 +283,8 @@ class AnalyticalCheck:
             return
         m = as_flags(mask, "mask", ndim=1)
         m3 = np.repeat(m, 3)
-        self._kf.reset(m3)
+        if self._offset:
+            self._kf.reset(m3)
         self._glr.reset(m3)
         self._var.reset(m3)
         self._clear[m] = self.settle
@@ -304,9 +307,11 @@ class AnalyticalCheck:
         else:
             self._calm = self._calm + 1
         ok = (self._clear > self.settle) & ((k >= self.after) & (self._calm > self.hold))[:, None]
-        self._kf.predict()
-        kr = self._kf.update(np.where(ok, r, self._kf.x.reshape(b, 3)).reshape(-1, 1))
-        e = kr.y
+        if self._offset:
+            self._kf.predict()
+            e = self._kf.update(np.where(ok, r, self._kf.x.reshape(b, 3)).reshape(-1, 1)).y
+        else:  # the filter with no offset to follow: x = 0, K = 0, innovations = r exactly
+            e = np.where(ok, r, 0.0).reshape(-1, 1)
         rm = self._glr.update(e)
         stat = rm.statistic.reshape(b, 3)
         alarm = stat >= self.threshold
