@@ -184,8 +184,10 @@ def test_the_draws_keep_the_gap_class_the_channels_and_the_sizes() -> None:
             assert a.channel != b.channel and a.until is None and b.until is None
             det_b, det_d = DETECTION[("sensor", "bias")], DETECTION[("sensor", "drift")]
             assert det_b is not None and det_d is not None
-            assert abs(a.param("size")) >= det_b.min_size
-            assert abs(b.param("rate")) >= det_d.min_size
+            loc_b, loc_d = LOCATABLE[("sensor", "bias")], LOCATABLE[("sensor", "drift")]
+            assert loc_b is not None and loc_d is not None
+            assert abs(a.param("size")) >= max(det_b.min_size, loc_b.min_size)
+            assert abs(b.param("rate")) >= max(det_d.min_size, loc_d.min_size)
 
 
 def test_the_gap_classes_reach_their_ends() -> None:

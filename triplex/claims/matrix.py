@@ -160,18 +160,17 @@ class MatrixClaim:
 
 
 def _min_size(plane: str, kind: str, param: str) -> float:
-    """The smallest size a matrix example draws for ``param`` of ``kind``: the declared
-    second-fault size, else the declared detectable size, else the search's own range."""
+    """The smallest size a matrix example draws for ``param`` of ``kind``: the larger of the
+    declared second-fault size and the declared detectable size (a first fault below
+    detection is the latent-then-second claim's), else the search's own range; an
+    intermittent sensor fault from the bias's declared size."""
     loc = LOCATABLE.get((plane, kind))
-    if loc is not None and loc.param == param:
-        return loc.min_size
     det = DETECTION.get((plane, kind))
-    if det is not None and det.param == param:
-        return det.min_size
+    sizes = [d.min_size for d in (loc, det) if d is not None and d.param == param]
     if plane == "sensor" and kind == "intermittent" and param == "size":
         bias = DETECTION[("sensor", "bias")]
-        return 0.0 if bias is None else bias.min_size
-    return 0.0
+        sizes.append(0.0 if bias is None else bias.min_size)
+    return max(sizes, default=0.0)
 
 
 def _draw_fault(rng: np.random.Generator, plane: str, channel: int, kind: str,

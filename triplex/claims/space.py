@@ -160,10 +160,16 @@ LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
     # a flat line fails its own check (the monitor's flat-line test), whatever is left
     ("sensor", "zero"): Locatable(),
     ("sensor", "stuck"): Locatable(),
-    # with two sensors left a miscompare cannot say which one is wrong: plane 1 FAILED
-    ("sensor", "bias"): None,
-    ("sensor", "drift"): None,
-    ("sensor", "noise"): None,
+    # the analytical sensor locates it (triplex.sensors.analytical), measured with
+    # `python benchmarks/analytical_residual.py sweep --kind K --sizes S` (368 runs per size,
+    # sensor 1 zero at 0.31 s, the second fault at 0.35 s, 1000 N): 368 of 368 located at
+    # 5 um, 0.05 mm/s and 15 um (next size down 62, 5 of 32 and 367 of 368); the matrix draws
+    # from the larger of this and the declared detectable size (DETECTION)
+    ("sensor", "bias"): Locatable("size", 5e-6),
+    ("sensor", "drift"): Locatable("rate", 5e-5),
+    ("sensor", "noise"): Locatable("std", 1.5e-5),
+    # located at 7 um with a 20 ms period and 50 % duty (368 of 368), not swept over the
+    # periods and duties drawn (5-300 ms, 10-90 %): not declared
     ("sensor", "intermittent"): None,
     # a frozen word fails the processor's own check; an omission is one
     ("controller", "stuck"): Locatable(),

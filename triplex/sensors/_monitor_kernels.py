@@ -133,7 +133,9 @@ def decide(
                     # a sensor isolated by comparison at or after this one began to fail its
                     # own check was outvoted with this one's help: that verdict cannot stand,
                     # and what is left cannot be vouched for (a zero and a reading that happens
-                    # to agree with it at the same sample outvote the healthy sensor)
+                    # to agree with it at the same sample outvote the healthy sensor), unless
+                    # the model vouches for the outvoted one (its residual quiet): it is then
+                    # re-admitted (two zeros at the same sample: SIMPLEX on the healthy one)
                     for s2 in range(3):
                         if (
                             s2 != j
@@ -142,8 +144,13 @@ def decide(
                             and (isolated_at[r, s2] >= onset[r, j])
                             and not inlane[r, s2]
                         ):
-                            failed[r] = True
-                            failed_at[r] = k
+                            if use_model and not by_model[r, s2] and a_quiet[r, s2]:
+                                isolated[r, s2] = False
+                                isolated_at[r, s2] = -1
+                                onset[r, s2] = -1
+                            else:
+                                failed[r] = True
+                                failed_at[r] = k
         n_now = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         # eq. 11: sensor s is isolated when exactly the two pairs containing it alarm
         cand = -1
@@ -154,6 +161,7 @@ def decide(
         elif code == 6:
             cand = 2
         waiting = False
+        locating = False  # all three pairs alarming, the model not yet confirmed
         suspect = -1  # the one waited for, if only one is
         if n_now == 3 and not failed[r]:
             failed[r] = True
@@ -170,6 +178,18 @@ def decide(
                 isolated[r, cand] = True
                 isolated_at[r, cand] = k
                 onset[r, cand] = on_c
+        elif n_iso == 0 and n_check == 0 and not failed[r] and use_model and code == 7:
+            # all three pairs: two sensors failing at once, differently (eq. 11 singles out
+            # none). The one residual quiet against the model while the two others are
+            # confirmed is the healthy sensor: the two are isolated; until then the mid value
+            # is used, vouched for while the model may still locate them (model_wait steps)
+            unlocated[r] += 1
+            q = _odd_one(r, a_conf, a_quiet)
+            if q >= 0:
+                for j in ((q + 1) % 3, (q + 2) % 3):
+                    _isolate(r, j, k, a_jump[r, j], isolated, isolated_at, onset, by_model)
+            else:
+                locating = unlocated[r] < model_wait
         elif (
             n_now == 1 and n_check == 0 and not failed[r] and use_model
             and _revise(r, k, count, isolated, by_check, onset, a_conf, a_quiet, a_jump,
@@ -236,7 +256,7 @@ def decide(
             s == _ALL_GOOD
             or (s == _ONE_ISOLATED and not waiting)
             or s == _SIMPLEX
-            or (s == _DISAGREEMENT and single_pair)
+            or (s == _DISAGREEMENT and (single_pair or locating))
         )
         can_isolate[r] = n_iso == 0
         can_detect[r] = n_iso <= 1 and not failed[r]
@@ -279,6 +299,16 @@ def _isolate(
     isolated_at[r, j] = k
     onset[r, j] = on
     by_model[r, j] = True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _odd_one(r: int, a_conf: np.ndarray, a_quiet: np.ndarray) -> int:
+    """Run ``r``, three sensors in use: the one whose residual is quiet while the two others'
+    are confirmed, or -1."""
+    for q in range(3):
+        if a_quiet[r, q] and a_conf[r, (q + 1) % 3] and a_conf[r, (q + 2) % 3]:
+            return q
+    return -1
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

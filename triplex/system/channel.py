@@ -109,7 +109,8 @@ class ChannelReport(NamedTuple):
     pair_alarm: BoolArray
     """The channel's monitor: pairs (1,2), (2,3), (3,1) alarming (B, n, 3)."""
     sensor_flag: BoolArray
-    """Sensors singled out by exactly the two pairs containing them (eq. 11) (B, n, 3)."""
+    """Sensors singled out by exactly the two pairs containing them (eq. 11), or isolated by
+    the analytical check (from its isolation on: its detection) (B, n, 3)."""
     sensor_isolated: BoolArray
     """Sensors the channel's monitor has isolated (latched) (B, n, 3)."""
     sensor_status: IntArray
@@ -368,7 +369,9 @@ class Channel:
         self._failsafe = self._failsafe | lost
         report = ChannelReport(
             pair_alarm=pa.reshape(b, n, 3),
-            sensor_flag=np.asarray(isolate(pa)).reshape(b, n, 3),
+            sensor_flag=(
+                np.asarray(isolate(pa)) | np.repeat(mon.isolated_by_model, rep, axis=0)
+            ).reshape(b, n, 3),
             sensor_isolated=iso_s.reshape(b, n, 3),
             sensor_status=status.reshape(b, n),
             failsafe=self._failsafe.reshape(b, n),
