@@ -332,3 +332,65 @@ def test_an_offset_state_follows_a_slow_offset_the_default_does_not() -> None:
         last[q] = float(r.statistic[0, 0])
     assert last[0.0] > 1.0  # 4 um over a 100-sample window: 63 > 60
     assert last[1e-13] < 0.1 * last[0.0]
+
+
+def test_two_different_faults_at_once_are_located_by_the_odd_quiet_residual() -> None:
+    """Sensors 2 and 3 biased +200 and -400 um at the same sample: every pair alarms at once and
+    eq. 11 singles out none (without the model: unresolved, not vouched for); the model's one
+    quiet residual is sensor 1's, so 2 and 3 are isolated, SIMPLEX on 1, vouched for
+    throughout. (Smaller, the pairs alarm one after the other and comparison isolates the
+    larger fault first, as with one fault.)"""
+    y, f, c = signals(STEPS, 1)
+    y[0, 400:, 1] += 200e-6
+    y[0, 400:, 2] -= 400e-6
+    _, r0 = run_monitor(y, f, c, dataclasses.replace(CFG, analytical=False))
+    assert r0.status.tolist() == [SensorStatus.DISAGREEMENT_UNRESOLVED] and not r0.valid[0]
+    mon = SensorMonitor(CFG, model())
+    invalid = 0
+    for k in range(STEPS):
+        r = mon.update(y[:, k], f[:, k], previous(c, k))
+        invalid += int(not r.valid[0])
+    assert r.isolated.tolist() == [[False, True, True]]
+    assert r.isolated_by_model.tolist() == [[False, True, True]]
+    assert r.status.tolist() == [SensorStatus.SIMPLEX] and invalid == 0
+
+
+def test_two_different_faults_the_model_cannot_see_are_vouched_for_model_wait_steps() -> None:
+    """The same two faults with every residual untestable from 300 on: the mid value is
+    vouched for while all three pairs have alarmed fewer than ``analytical_wait`` steps, from
+    the step they reach it on not (then the channel goes fail-passive), to the step."""
+    y, f, c = signals(STEPS, 1)
+    y[0, 400:, 1] += 200e-6
+    y[0, 400:, 2] -= 400e-6
+    for wait in (40, 41):
+        mon = SensorMonitor(dataclasses.replace(CFG, analytical_wait=wait), model())
+        valid, all_three = [], []
+        for k in range(STEPS):
+            r = mon.update(y[:, k], f[:, k], previous(c, k), np.array([k >= 300]))
+            valid.append(bool(r.valid[0]))
+            all_three.append(bool(r.pair_alarm[0].all()))
+        k7 = all_three.index(True)
+        assert all(all_three[k7:]) and all(valid[: k7 + wait - 1])
+        assert not any(valid[k7 + wait - 1 :])
+        assert not r.isolated.any()
+
+
+def test_two_zeros_at_the_same_sample_re_admit_the_outvoted_sensor() -> None:
+    """Sensors 2 and 3 read zero from the same sample: they agree, so comparison isolates the
+    healthy sensor 1; when they fail their flat-line check the verdict cannot stand. Without
+    the model the plane is FAILED (fail-passive); with it, sensor 1's quiet residual vouches
+    for it: re-admitted, SIMPLEX on it."""
+    y, f, c = signals(STEPS, 1)
+    y[0, 400:, 1:] = 0.0
+    _, r0 = run_monitor(y, f, c, dataclasses.replace(CFG, analytical=False))
+    assert r0.status.tolist() == [SensorStatus.FAILED]
+    mon = SensorMonitor(CFG, model())
+    first_iso = None
+    for k in range(STEPS):
+        r = mon.update(y[:, k], f[:, k], previous(c, k))
+        if first_iso is None and r.isolated[0, 0]:
+            first_iso = k
+    assert first_iso is not None and first_iso >= 400  # outvoted first, then re-admitted
+    assert r.isolated.tolist() == [[False, True, True]]
+    assert r.status.tolist() == [SensorStatus.SIMPLEX]
+    assert r.isolated_at[0, 0] == -1
