@@ -11,8 +11,9 @@ updates, the misfit of its ``Delta`` window over its largest harmonic
 disturbance, the largest ratio from 0.35 s (the start-up's tail is in it) and from 0.6 s (the
 first a gate is consulted: a hold ends ``identify_hold`` 0.25 s after a flag, and the claims'
 first faults begin at 0.35 s), and the largest from 0.6 s over the steady disturbances (no
-manoeuvre) and over all; then the same for lanes 1 and 2 hardover +1 2 ms apart at 1 s, 200 N,
-per update from 0.95 s to 2 s (the ring-down the gate is for). Writes nothing.
+manoeuvre) and over all; then, in the reference system (the gate on), the largest ratio per
+update from 0.95 s to 2 s with lanes 1 and 2 hardover +1 2 ms apart at 1 s, 200 N (the ring-down
+the gate is for). Writes nothing.
 """
 
 from __future__ import annotations
@@ -92,8 +93,14 @@ def main() -> None:
         Fault("actuator", 1, "hardover", at=1.0, polarity=1.0),
         Fault("actuator", 2, "hardover", at=1.002, polarity=1.0),
     ]
-    with _Log() as log:
-        simulate(system, faults, 2.0, seeds=[100], disturbance=DisturbanceCase(200.0).disturbance())
+    with _Log() as log:  # the reference system: its hold ends on the first steady window
+        simulate(
+            reference_system(),
+            faults,
+            2.0,
+            seeds=[100],
+            disturbance=DisturbanceCase(200.0).disturbance(),
+        )
     for k, r in log.rows:
         if 0.95 <= t0 + k * dt <= 2.0:
             tk = t0 + k * dt

@@ -82,17 +82,19 @@ from triplex.system.words import OMITTED, GainCodec, flagged_in_service
 __all__ = ["IDENTIFY_MAX_MISFIT", "Channel", "ChannelReport"]
 
 IDENTIFY_MAX_MISFIT = 0.05
-"""The processors' identification adapts only while its ``Delta`` window is a steady state:
-the fit's misfit at most 5 % of the largest harmonic
-(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`). Fault-free, steady,
-the misfit is the sensors' noise: at most 0.0103 at 200 N (it falls as the demand grows),
-0.0054 with a second harmonic and the rotor 0.5 % fast (``python benchmarks/misfit.py``).
-Two hardovers within one confirmation window ring the isolator mode (8-12 Hz, 200-340 N of
-``F_t``), which one period of ``omega_b`` does not tell from an offset plus ``omega_b``: the
-misfit 0.2-0.54 at 200 N, under 0.05 about 0.5 s later; adapting on it ran the ``2 omega_b``
-gain to its rail and left 18-31 dB for 1.5 s. A manoeuvre's ramp is no offset either (0.064
-at 650 N and 2.8 g, 0.89 at 200 N and 3 g): the gains are held through it, as they should be,
-since the ramp leaks into the phasors too."""
+"""A processor whose adaptation a flag has held resumes only on a steady ``Delta`` window: the
+fit's misfit at most 5 % of the largest harmonic
+(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`, applied to the held
+rows only). Fault-free from 0.6 s (the earliest a hold can end: first faults from 0.35 s plus
+``identify_hold``) the misfit is the sensors' noise: at most 0.0077 over 12 steady
+disturbances drawn as the claims draw them, up to 0.0508 during a manoeuvre's ramp (242 N,
+1.9 g), which is no offset either and leaks into the phasors too (``python
+benchmarks/misfit.py --disturbances 12``). Two hardovers within one confirmation window ring
+the isolator mode (8-12 Hz, about 300 N of ``F_t`` at 200 N), which one period of ``omega_b``
+does not tell from an offset plus ``omega_b``: the misfit is 0.19-0.55 at 200 N and under 0.05
+only 0.9 s later. Adapting on it when the fixed hold ended ran the ``2 omega_b`` gain to its
+rail and left 17.6-20.2 dB 1 s after the second shutdown at 200 N (``isolation_db_recovered``);
+held, 41.7-49.7 dB."""
 
 
 class ChannelReport(NamedTuple):
