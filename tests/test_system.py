@@ -555,7 +555,7 @@ def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() ->
     """Lanes 1 and 2 hardover +1 2 ms apart at 200 N (issue 18, point 4): both shut down, the
     isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
     window is no steady state (``IDENTIFY_MAX_MISFIT``), so the last lane is back above 40 dB
-    within 1 s of the second shutdown (49.7-50.1 dB over seeds 100-102; adapting on the ring,
+    within 1 s of the second shutdown (45.4-45.5 dB over seeds 100-102; adapting on the ring,
     17.9 dB: the ``2 omega_b`` gain ran to its rail)."""
     dist = [Harmonic(200.0, reference_system().loop.controller.omega_b)]
     faults = [
