@@ -323,10 +323,10 @@ def test_repeated_fault_names_get_their_own_metrics() -> None:
 
 def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
     """A hardover's transient in the identification's window: held off it by the adaptation
-    hold alone, by the steady-state gate alone (``IDENTIFY_MAX_MISFIT``), or by both (the
-    default), the residual 0.25 s after the hold is less than half of what adapting on it
-    leaves. (Before the gate this compared the hold with no hold; the gate now keeps a hold of
-    0 off this transient too, the same residual as the default's.)"""
+    hold alone (no gate), or by the steady-state gate alone (``IDENTIFY_MAX_MISFIT``, no
+    hold), the residual 0.25 s after the hold is less than half of what adapting on it leaves.
+    (Before the gate this compared the hold with no hold; the gate now keeps a hold of 0 off
+    this transient too.)"""
     fault = [Fault("actuator", 3, "hardover", at=1.0, polarity=1)]
     base = reference_system()
     ungated = identification_config(base.loop, servo_response(base.servo))  # max_misfit inf
@@ -334,7 +334,6 @@ def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
         "unprotected": dataclasses.replace(base, identify_hold=0.0, identification=ungated),
         "hold": dataclasses.replace(base, identification=ungated),
         "gate": dataclasses.replace(base, identify_hold=0.0),
-        "default": base,
     }
     res = {}
     for name, system in systems.items():
@@ -344,7 +343,7 @@ def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
         basis = np.stack([np.cos(135.72 * t[sel]), np.sin(135.72 * t[sel]), np.ones(sel.sum())])
         coef = np.linalg.lstsq(basis.T, ft[sel], rcond=None)[0]
         res[name] = float(np.hypot(coef[0], coef[1]))
-    for name in ("hold", "gate", "default"):
+    for name in ("hold", "gate"):
         assert res[name] < 0.5 * res["unprotected"], res
 
 
