@@ -304,7 +304,9 @@ def test_a_killed_channel_is_isolated_in_every_plane_and_the_others_carry_on(
     assert VoterStatus(int(m["controller.status"])) is VoterStatus.DEGRADED
     assert ServoStatus(int(m["actuator.status"])) is ServoStatus.ONE_LANE_DOWN
     assert np.isnan(m["system.failsafe_at"])
-    # The other two keep active isolation (75.3-75.7 dB measured, 82.4-83.6 dB before).
+    # The other two keep active isolation (71.4-72.1 dB measured with the lanes selecting among
+    # the words that arrived, issue 18; this comment said 75.3-75.7 dB before that change, and
+    # 82.4-83.6 dB before an earlier one).
     assert m[f"channel.{c}.kill.isolation_db_after"] > 70.0
     assert m[f"channel.{c}.kill.peak_force_n"] < 100.0
 
