@@ -21,7 +21,8 @@ def _flags(
     iso_at: np.ndarray,
 ) -> None:  # fmt: skip
     """Plane ``i``, run ``r``: first flag, rising flags before the plane's fault onset (false
-    alarms), latched isolation."""
+    alarms), isolation (latched; in plane 1 the isolation standing: a sensor the analytical
+    check re-admits is no longer isolated, :mod:`triplex.sensors.monitor`)."""
     for c in range(3):
         f = flag[c]
         if f and first[i, r, c] < 0:
@@ -31,6 +32,8 @@ def _flags(
         prev[i, r, c] = f
         if isolated[c] and iso_at[i, r, c] < 0:
             iso_at[i, r, c] = k
+        elif i == 0 and not isolated[c]:
+            iso_at[i, r, c] = -1
 
 
 @numba.njit(cache=True, nogil=True)
