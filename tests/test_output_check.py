@@ -195,78 +195,109 @@ DESIGN = np.array([[-1.0e5, -800.0], [-5.0e4, -900.0]])
 
 
 def _plant(mu: float = 0.5) -> IdentifiedPlant:
-    """Gains passed as gains (``decode`` the identity on ``(R, n, 2)``)."""
-    return IdentifiedPlant(H, W, 2e-5, mu, DESIGN, lambda g: np.asarray(g, dtype=np.float64))
+    """Gains passed as gains (``encode`` and ``decode`` the identity on ``(R, n, 2)``)."""
+    same = lambda g: np.asarray(g, dtype=np.float64)  # noqa: E731
+    return IdentifiedPlant(H, W, 2e-5, mu, 0.0, DESIGN, same, same)
 
 
 def _words(g: np.ndarray) -> np.ndarray:
-    """Complex gains ``(R, 2)`` as the ``(R, 4)`` "words" of the identity decode."""
+    """Complex gains ``(R, 2)`` as the ``(R, 4)`` "words" of the identity codec."""
     return np.stack([g.real, g.imag / W], axis=-1).reshape(len(g), 4)
 
 
-def test_a_healthy_lms_step_scales_the_numerator_by_one_minus_mu_and_passes() -> None:
-    """The identifier's step ``-mu q / H`` from the voted gains: the numerator moves by exactly
-    ``mu |q|``, the ratio is 0 (to rounding); the same step from gains that are not the voted
-    ones (a healthy processor after a corruption entered the vote) is still 0."""
-    gv = np.array([[-1.0e5 - 1.0e5j, -5.0e4 - 2.4e5j]])
-    q = np.array([[300.0 + 400.0j, -20.0 + 10.0j]])
-    d = np.array([[1.8e-3, 1e-4]])
-    step = -0.5 * q / H
-    for prev in (gv, gv + 1234.0):
-        r = _plant().ratio(_words(prev + step), _words(prev), _words(gv), q * d, d)
+GV = np.array([[-1.0e5 - 1.0e5j, -5.0e4 - 2.4e5j]])
+Q = np.array([[300.0 + 400.0j, -20.0 + 10.0j]])
+D = np.array([[1.8e-3, 1e-4]])
+YES, NO = np.array([True]), np.array([False])
+
+
+def test_the_identifiers_step_at_an_update_is_plausible_and_nothing_else_is() -> None:
+    """From any gains (the voted ones, or 1234 off them: a healthy processor after a
+    corruption entered the vote), the identifier's step ``-mu q / H`` at an update is what the
+    law gives: ratio 0 (to rounding). The same step where none is due (between updates, or
+    with adaptation held) moves the numerator by ``mu |q|``: that share of ``|A|``."""
+    step = -0.5 * Q / H
+    for prev in (GV, GV + 1234.0):
+        r = _plant().ratio(_words(prev + step), _words(prev), _words(GV), Q * D, D, True, YES)
         assert abs(float(r[0])) < 1e-12
+    a = np.abs(Q[0] - H * GV[0])
+    expected = (0.5 * np.abs(Q[0]) / a).max()
+    for updated, adapt in ((False, YES), (True, NO)):
+        r = _plant().ratio(_words(GV + step), _words(GV), _words(GV), Q * D, D, updated, adapt)
+        assert float(r[0]) == pytest.approx(expected, rel=1e-12)
 
 
-def test_a_change_beyond_the_law_is_the_share_of_the_plant_it_moves() -> None:
-    """A jump ``c`` between updates (no step due): ratio ``|H c| / |A|`` at an excited
-    harmonic, ``A = q - H g_v``; at the unexcited one (``|D|`` at ``min_excitation`` exactly, not
-    above it) the jump relative to the design gain ``|c| / |g_design|``."""
-    gv = np.array([[-1.0e5 - 1.0e5j, -5.0e4 - 2.4e5j]])
-    q = np.array([[300.0 + 400.0j, 0.0]])
+def test_a_jump_is_the_share_of_the_plant_it_moves() -> None:
+    """A jump ``c`` between updates: ratio ``|H c| / |A|`` at an excited harmonic, ``A = q -
+    H g_v``; at an unexcited one (``|D|`` at ``min_excitation`` exactly, not above it) the jump
+    relative to the design gain, ``|c| / |g_design|``."""
     d = np.array([[1.8e-3, 2e-5]])
-    c = np.array([[3000.0 - 1600.0j, 0.0]])
-    r = float(_plant().ratio(_words(gv + c), _words(gv), _words(gv), q * d, d)[0])
-    a = abs(q[0, 0] - H[0] * gv[0, 0])
-    assert r == pytest.approx((abs(H[0] * c[0, 0]) - 0.5 * abs(q[0, 0])) / a, rel=1e-12)
+    c = np.array([[150.0 - 80.0j, 0.0]])
+    r = float(_plant().ratio(_words(GV + c), _words(GV), _words(GV), Q * d, d, False, YES)[0])
+    assert r == pytest.approx(abs(H[0] * c[0, 0]) / abs(Q[0, 0] - H[0] * GV[0, 0]), rel=1e-12)
     c2 = np.array([[0.0, 90.0 + 300.0j]])
-    r2 = float(_plant().ratio(_words(gv + c2), _words(gv), _words(gv), q * d, d)[0])
+    r2 = float(_plant().ratio(_words(GV + c2), _words(GV), _words(GV), Q * d, d, False, YES)[0])
     ref = abs(DESIGN[1, 0] + 1j * W[1] * DESIGN[1, 1])
     assert r2 == pytest.approx(abs(c2[0, 1]) / ref, rel=1e-12)
 
 
 def test_the_identified_limit_is_a_strict_bound_and_the_first_frame_has_no_change() -> None:
     """The jump's ratio ``r`` (integer "words": ``K_op`` 3000 up, ``C_op`` 12 down at the first
-    harmonic): a limit at ``r`` sends, one ulp below withholds; the first frame (no frame
-    before) sends whatever it intends."""
+    harmonic, between updates): a limit at ``r`` sends, one ulp below withholds; the first
+    frame (no frame before) sends whatever it intends."""
     gv = np.array([[-100000, -700, -50000, -900]], dtype=np.int64)
     jump = gv + np.array([[3000, -12, 0, 0]], dtype=np.int64)
-    q = np.array([[300.0 + 400.0j, 0.0]])
     d = np.array([[1.8e-3, 0.0]])
-    r = float(_plant().ratio(jump, gv, gv, q * d, d)[0])
+    r = float(_plant().ratio(jump, gv, gv, Q * d, d, False, YES)[0])
     assert 0.01 < r < 0.05
     out = []
     for limit in (np.nextafter(r, 0.0), r):
         chk = GainOutputCheck(1, 4, bits=12, stuck_frames=0, stuck_lsb=1, wrap_frames=0,
                               plant=_plant(), plant_limit=limit)  # fmt: skip
-        first = bool(chk.identified(gv, gv, q * d, d)[0])
-        second = bool(chk.identified(jump, gv, q * d, d)[0])
+        first = bool(chk.identified(gv, gv, Q * d, d)[0])
+        second = bool(chk.identified(jump, gv, Q * d, d)[0])
         out.append((first, second))
     assert out == [(False, True), (False, False)]
+
+
+def test_a_word_at_a_rail_may_stay_there_or_move_as_far_as_the_law_from_the_rail() -> None:
+    """The codec saturates, the identifier does not: ``K_op,1``'s word at the bottom rail (0)
+    the frame before, an update stepping ``K_op,1`` up by 200 N/m (8 LSB from the rail): the
+    intended word may stay at 0 or go to any word up to the law's (ratio 0); one LSB beyond it
+    is judged (ratio > 0)."""
+    s = reference_system()
+    ch = Channel(s, 1, FaultInjector([], 1), ids=(0,))
+    plant = ch._check.plant
+    assert plant is not None
+    prev = np.array([[0, 2048, 2048, 2048]], dtype=np.int64)
+    ident = ch._ident
+    assert ident is not None
+    h = np.asarray(ident.config.secondary_path)
+    q = np.array([[-200.0 * h[0] / ident.config.mu, 0.0]])
+    d = np.array([[1.8e-3, 0.0]])
+    law = plant._law(prev, np.array([[200.0 + 0j, 0.0]]))
+    assert law[0].tolist()[1:] == [2048, 2048, 2048] and 5 <= law[0, 0] <= 10
+    ratios = []
+    for k1 in (0, int(law[0, 0]) // 2, int(law[0, 0]), int(law[0, 0]) + 1):
+        w = prev.copy()
+        w[0, 0] = k1
+        ratios.append(float(plant.ratio(w, prev, prev, q * d, d, True, YES)[0]))
+    assert ratios[:3] == [0.0, 0.0, 0.0] and ratios[3] > 0.0
 
 
 @pytest.mark.slow
 def test_a_compute_fault_with_two_processors_left_is_withheld_or_masked() -> None:
     """Processor 1 omitted from 0.5 s; processor 2's identification corrupted at 1.2 s (the
-    gains converged). 2e-3 design gains and more (8 LSB): its own check withholds it at the
+    gains converged). 1.5e-3 design gains and more (6 LSB): its own check withholds it at the
     onset frame, the node isolates it by omission 1.5 ms later and processor 3 runs alone
     (SIMPLEX); 5e-4 and 1e-3 (2 and 4 LSB, far below the voter's 24 LSB): not withheld,
     masked (DEGRADED, the two words' mean). Processor 3 is never isolated; isolation stays
     above 80 dB."""
-    sizes = np.array([5e-4, -1e-3, 2e-3, -5e-3, 0.02, -0.1, 0.4])
+    sizes = np.array([5e-4, -1e-3, 1.5e-3, -5e-3, 0.02, -0.1, 0.4])
     f = [Fault("controller", 2, "compute", at=1.2, size=sizes),
          Fault("controller", 1, "omission", at=0.5)]  # fmt: skip
     m = simulate(reference_system(), f, duration=1.7, seeds=range(len(sizes))).metrics
-    caught = np.abs(sizes) >= 2e-3
+    caught = np.abs(sizes) >= 1.5e-3
     assert (m["controller.2.isolated"] == caught).all()
     np.testing.assert_array_equal(m["controller.2.isolated_at"][caught], 1.2015)
     assert not m["controller.3.isolated"].any()

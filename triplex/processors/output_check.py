@@ -25,7 +25,8 @@ Three checks (:class:`GainOutputCheck`, state in plain arrays over rows):
    since the sent word took its value (a word at a rail is not judged). The wrap-around sees
    every stuck word that matters first (at the first frame the intended word leaves it); the
    stuck check stays for a system run with ``wrap_frames = 0``.
-3. **Plausibility** (``limit``, :class:`SmallGainBound`): before its words are sent, the gains
+3. **Plausibility** (``limit``, :class:`SmallGainBound`; ``plant_limit``,
+   :class:`IdentifiedPlant`): before its words are sent, the gains
    they code, against the loop the processor designed for: the small-gain ratio
    ``sup_w |Delta G(jw)| / |1 + G_0(jw)|`` (eq. 6, the additive bound on the loop gain), where
    ``G_0`` is the loop with the design gains on the processor's plant and servo model (a
@@ -35,6 +36,11 @@ Three checks (:class:`GainOutputCheck`, state in plain arrays over rows):
    destabilise the loop it models. It catches a corrupted identification (the ``compute``
    controller fault), which the wrap-around cannot see: the corrupted word is the intended one.
    The limit is set from the fault-free gains (see :class:`triplex.system.config.SystemConfig`).
+   And the change of the intended gains since the frame before, at the plant the processor's
+   identification measured (:class:`IdentifiedPlant`, ``plant_limit``): the identification's
+   law says exactly how its gains move; a change beyond it, as a share of the plant's own
+   numerator of eq. 2 at the harmonic, is a corrupted result. This one sees a ``compute``
+   fault from about 6 LSB, whatever the residual being identified.
 
 Where the paper is silent: it asks for fail-silent processors by comparison of three; these
 self-checks are what makes the last two locatable.
@@ -115,44 +121,50 @@ class SmallGainBound:
 
 
 class IdentifiedPlant:
-    """The plant at the harmonics as the processor's identification sees it, and how far the
-    intended gains moved on it.
+    """The plant at the harmonics as the processor's identification sees it, and whether the
+    intended gains moved on it as the identification's law moves them.
 
     Per harmonic ``n`` the demodulated phasors of the measured force ``E_n`` and of ``Delta``,
     ``D_n``, give the numerator of eq. 2 the loop runs with, ``q_n = E_n / D_n`` (the measured
     ``F_t`` per unit ``Delta``), and the plant without the HDC, ``A_n = q_n - H_n g_v`` (``H_n``
     the identifier's secondary-path model, ``g_v`` the voted gains the loop runs with). A change
-    ``Delta g`` of the gains moves that numerator, and ``|1 + G|`` with it, by ``H_n Delta g``.
-    The identification's law (normalised LMS, :mod:`triplex.loop.identification`) moves it, at
-    an update, by exactly ``mu |q_n|`` (its step is ``-mu E_n / (H_n D_n)``), and not at all
-    between updates or while its branch is not excited (``|D_n|`` at most ``min_excitation``).
-    So the ratio
+    ``Delta g`` of the gains moves that numerator, and ``|1 + G|`` with it, by
+    ``H_n Delta g``. The identification's law (normalised LMS,
+    :mod:`triplex.loop.identification`) gives the change exactly: at an update of an active
+    branch ``g <- (1 - leakage) g - mu E_n / (H_n D_n)``, which scales the numerator by
+    ``1 - mu``; at every other frame, and for a branch not excited (``|D_n|`` at most
+    ``min_excitation``) or held (``adapt`` False), none. So the processor forms the words the
+    law gives from its words of the frame before (saturating as the codec does) and the ratio
 
-        ``(|H_n Delta g_n| - mu |q_n|) / |A_n|``   (excited harmonics),
-        ``|Delta g_n| / |g_design,n|``              (the others),
+        ``|H_n (g_intended,n - g_law,n)| / |A_n|``   (excited harmonics),
+        ``|g_intended,n - g_law,n| / |g_design,n|``  (the others),
 
-    with ``Delta g`` the change of the intended gains since the frame before, is at most the
-    words' rounding for a healthy processor (1 LSB of ``K_op`` and of ``C_op``: 3.5e-4 at the
-    first harmonic, 2.9e-4 at the second), whatever the other processors send; a corruption
-    ``c`` of the gains appearing adds about ``|c| / |g|`` at its onset frame, less the
-    identified residual ``mu |q_n| / |A_n|`` (a few 1e-4 once converged, several per cent
-    during the first half second of convergence). Why the change, not the gains against the
-    voted ones: after a corruption entered the vote (two processors left, the voted value
-    their mean) a healthy processor's gains differ from the voted ones as much as the faulty
-    one's, and would be withheld with it.
+    is the share of the plant's own numerator by which the intended gains move ``|1 + G|``
+    beyond what the identification at this plant justifies. Healthy, it is the words' rounding
+    (1 LSB of ``K_op`` and of ``C_op``: at most 3.5e-4 at the first harmonic, 2.9e-4 at the
+    second), whatever the other processors send; a corruption ``c`` of the gains appearing
+    adds ``|c| / |g|`` at its onset frame, however large the residual being identified. What
+    it cannot see: a corruption of the phasors themselves (the identified plant) and one that
+    is already there at the first frame; the small-gain ratio bounds those.
+
+    Why the change, not the gains against the voted ones: after a corruption entered the vote
+    (two processors left, the voted value their mean) a healthy processor's gains differ from
+    the voted ones as much as the faulty one's, and would be withheld with it.
     """
 
     def __init__(
-        self, h: Any, omegas: FloatArray, min_excitation: float, mu: float, design: FloatArray,
-        decode: Any,
+        self, h: Any, omegas: FloatArray, min_excitation: float, mu: float, leakage: float,
+        design: FloatArray, encode: Any, decode: Any, bits: int = 12,
     ) -> None:  # fmt: skip
         self._h = np.asarray(h, dtype=np.complex128)
         self._w = np.asarray(omegas, dtype=np.float64)
         self._min = float(min_excitation)
         self._mu = float(mu)
+        self._leak = float(leakage)
         g = np.asarray(design, dtype=np.float64)
         self._ref = np.abs(g[:, 0] + 1j * self._w * g[:, 1])
-        self._decode = decode
+        self._encode, self._decode = encode, decode
+        self._top = 2**bits - 1
 
     def gains(self, words: IntArray) -> Any:
         """Complex gains ``K + j w C`` ``(R, n)`` of words ``(R, 2 n)``."""
@@ -160,17 +172,37 @@ class IdentifiedPlant:
         g = np.asarray(self._decode(words.reshape(r, n // 2, 2)))
         return g[..., 0] + 1j * self._w * g[..., 1]
 
+    def _law(self, previous: IntArray, step: Any) -> IntArray:
+        """The words the law gives a stepped branch: ``(1 - leakage) g_prev + step``, coded as
+        the processor codes them (rounded, saturated)."""
+        g = (1.0 - self._leak) * self.gains(previous) + step
+        kc = np.stack([g.real, g.imag / self._w], axis=-1)
+        return np.asarray(self._encode(kc)).reshape(previous.shape)
+
     def ratio(
-        self, intended: IntArray, previous: IntArray, voted: IntArray, e: Any, d: Any
-    ) -> FloatArray:
-        """The ratio ``(R,)``, the largest over the harmonics."""
-        dg = self.gains(intended) - self.gains(previous)
+        self, intended: IntArray, previous: IntArray, voted: IntArray, e: Any, d: Any,
+        updated: bool, adapt: BoolArray,
+    ) -> FloatArray:  # fmt: skip
+        """The ratio ``(R,)``, the largest over the harmonics; ``updated``: the identifier
+        updated at this frame, ``adapt`` (R,) the rows it let adapt.
+
+        A word at a rail the frame before says only that its gain is at or beyond the rail
+        (the codec saturates, the identifier does not): the law then allows any word from the
+        rail to the one it gives from the rail."""
         ok = np.isfinite(e) & np.isfinite(d) & (np.abs(d) > self._min)
         q = np.where(ok, e, 0.0) / np.where(ok, d, 1.0)
+        law = np.asarray(previous)
+        if updated:
+            active = np.repeat(ok & np.asarray(adapt, dtype=np.bool_)[:, None], 2, axis=1)
+            if active.any():
+                law = np.where(active, self._law(law, -self._mu * q / self._h), law)
+        rail = (previous == 0) | (previous == self._top)
+        lo, hi = np.minimum(previous, law), np.maximum(previous, law)
+        expected = np.where(rail, np.clip(intended, lo, hi), law)
+        off = self.gains(intended) - self.gains(expected)
         a = np.abs(q - self._h * self.gains(voted))
         ok &= a > 0.0
-        moved = (np.abs(self._h * dg) - self._mu * np.abs(q)) / np.where(ok, a, 1.0)
-        r = np.where(ok, moved, np.abs(dg) / self._ref)
+        r = np.where(ok, np.abs(self._h * off) / np.where(ok, a, 1.0), np.abs(off) / self._ref)
         return np.asarray(r.max(axis=1), dtype=np.float64)
 
 
@@ -262,16 +294,23 @@ class GainOutputCheck:
             self.implausible |= self.ratio > self.limit
         return self.withheld
 
-    def identified(self, intended: IntArray, voted: IntArray, e: Any, d: Any) -> BoolArray:
+    def identified(
+        self, intended: IntArray, voted: IntArray, e: Any, d: Any, updated: bool = False,
+        adapt: BoolArray | None = None,
+    ) -> BoolArray:  # fmt: skip
         """The change of the intended words ``(R, n_words)`` since the frame before at the
         identified plant (:class:`IdentifiedPlant`), with ``voted`` ``(R, n_words)`` the voted
         words the loop runs with and ``e``, ``d`` ``(R, n)`` the identifier's demodulated
-        phasors of this frame; latch ``implausible`` above ``plant_limit``; return the rows
-        that withhold. (The first frame, and a frame after :meth:`reset`, has no change.)"""
+        phasors of this frame, ``updated`` whether it updated its gains at this frame and
+        ``adapt`` (R,) the rows it let adapt (``e`` None: the identifier has not run, no change
+        is due); latch ``implausible`` above ``plant_limit``; return the rows that withhold.
+        (The first frame, and a frame after :meth:`reset`, has nothing to compare with.)"""
         w = np.asarray(intended, dtype=np.int64)
         if self.plant is not None and e is not None:
             prev = np.where(self.has_previous[:, None], self.previous, w)
-            self.predicted = self.plant.ratio(w, prev, np.asarray(voted, dtype=np.int64), e, d)
+            mask = np.ones(self.rows, dtype=np.bool_) if adapt is None else adapt
+            v = np.asarray(voted, dtype=np.int64)
+            self.predicted = self.plant.ratio(w, prev, v, e, d, updated, mask)
             self.implausible |= self.predicted > self.plant_limit
         self.previous = w.copy()
         self.has_previous[:] = True

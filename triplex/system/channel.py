@@ -40,7 +40,9 @@ actuator holds ``U = 0`` and the elastomeric mount isolates passively.
 **Fail-silent gain output** (per processor, :mod:`triplex.processors.output_check`): before
 it sends its gain words the processor checks the gains they code against the loop it designed
 for (the small-gain ratio ``sup_w |Delta G| / |1 + G_0|`` above ``plausibility_limit``: gains
-that might destabilise it), then reads back every word it sent (after the controller faults:
+that might destabilise it) and their change since the frame before against the change its
+identification's law gives at the plant it measured (``identified_limit``), then reads back
+every word it sent (after the controller faults:
 its own output) against the word it intended: a word that differs (``wrap_frames``, one frame)
 or, with the wrap-around off, one stuck while the intended one moves (``stuck_frames``,
 ``stuck_lsb``). A processor that fails any check withholds its gain frame from that frame on
@@ -211,13 +213,15 @@ class Channel:
             limit=system.plausibility_limit,
             plant=None if self._ident is None else IdentifiedPlant(
                 self._ident.config.secondary_path, np.asarray(cc.omegas),
-                self._ident.config.min_excitation, self._ident.config.mu, design.gains,
-                self.codec.decode,
+                self._ident.config.min_excitation, self._ident.config.mu,
+                self._ident.config.leakage, design.gains, self.codec.encode, self.codec.decode,
+                system.gain_bits,
             ),
             plant_limit=system.identified_limit,
         )  # fmt: skip
         self._voted_words = self.codec.encode(self._own).reshape(rows, self.n_words)
-        self._phasors: tuple[Any, Any] | None = None  # the identifier's E_n, D_n (rows, n)
+        # the identifier's E_n, D_n (rows, n), whether it updated, the rows it let adapt
+        self._phasors: tuple[Any, Any, bool, BoolArray] | None = None
 
     @property
     def _withheld(self) -> BoolArray:
@@ -308,7 +312,7 @@ class Channel:
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
-            self._phasors = (r.ft_phasor, r.delta_phasor)
+            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, adapt)
         intended = self._intended(tk)  # (B, n_words, n)
         words = self._injector.controller(
             tk, intended, bits=self.system.gain_bits, channels=self.ids
@@ -346,8 +350,10 @@ class Channel:
         rows = self.batch * self.n
         meant = intended.transpose(0, 2, 1).reshape(rows, self.n_words)
         self._check.plausible(meant)
-        e, d = (None, None) if self._phasors is None else self._phasors
-        self._check.identified(meant, self._voted_words, e, d)
+        if self._phasors is None:
+            self._check.identified(meant, self._voted_words, None, None)
+        else:
+            self._check.identified(meant, self._voted_words, *self._phasors)
         now = sent.transpose(0, 2, 1).reshape(rows, self.n_words)
         self._check.read_back(meant, now, np.asarray(omitted).reshape(rows))
 

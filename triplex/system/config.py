@@ -66,7 +66,20 @@ class SystemConfig:
       0.2306 at most over the claims' disturbance space (``python benchmarks/fail_silent.py
       ff``: 48 disturbances x 8 runs x 3 processors, the maximum over every frame of 3 s).
       0.5 is twice that and half the stability bound: no fault-free trip, and no processor
-      ever sends gains within a factor 2 of destabilising the loop it models.
+      ever sends gains within a factor 2 of destabilising the loop it models. (At the
+      default ``gain_span`` of 0.5 no words reach a ratio of 1: the largest, ``K_op`` at the
+      bottom rail and ``C_op`` at the top on both harmonics, is 0.504; the limit matters for a
+      wider span.)
+    - ``identified_limit`` (inf: off): the change of the intended gains since the frame before
+      against the change the identification's law gives at the plant it measured
+      (:class:`~triplex.processors.output_check.IdentifiedPlant`), as a share of the plant's
+      own numerator of eq. 2 at the harmonic; above it, withheld. Healthy it is the words'
+      rounding, at most 3.5e-4 (1 LSB of ``K_op`` and of ``C_op``); measured fault-free
+      0.000229 at most (``python -m benchmarks.fail_silent ff 10 8 11`` before the law was
+      modelled exactly, see the report of issue 18). 1e-3 is three times the rounding bound and
+      a sixth of the voter's threshold (24 LSB, 5.9e-3 of the design gains): a ``compute``
+      fault the node's comparison would flag is withheld by its own processor at its onset
+      frame first.
     - ``stuck_frames`` and ``stuck_lsb``: with the wrap-around off, a sent word unchanged for
       ``stuck_frames`` frames in a row while the intended one moved ``stuck_lsb`` LSB or more
       since the sent word took its value is stuck (a word at a rail, 0 or the top word, is
