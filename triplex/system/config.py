@@ -63,8 +63,8 @@ class SystemConfig:
       bound nearly tight: lowering ``K_op,1`` or ``K_op,2`` alone goes unstable at a ratio of
       1.05). Fault-free, the identification moves the gains off the design (the second
       harmonic's words go to their rail when that harmonic is absent), and the ratio reaches
-      0.2306 at most over the claims' disturbance space (``python benchmarks/fail_silent.py
-      ff``: 48 disturbances x 8 runs x 3 processors, the maximum over every frame of 3 s).
+      0.2306 at most over the claims' disturbance space (``python -m benchmarks.fail_silent ff
+      48 8 1``: 48 disturbances x 8 runs x 3 processors, the maximum over every frame of 3 s).
       0.5 is twice that and half the stability bound: no fault-free trip, and no processor
       ever sends gains within a factor 2 of destabilising the loop it models. (At the
       default ``gain_span`` of 0.5 no words reach a ratio of 1: the largest, ``K_op`` at the
@@ -75,8 +75,9 @@ class SystemConfig:
       (:class:`~triplex.processors.output_check.IdentifiedPlant`), as a share of the plant's
       own numerator of eq. 2 at the harmonic; above it, withheld. Healthy it is the words'
       rounding, at most 3.5e-4 (1 LSB of ``K_op`` and of ``C_op``); measured fault-free
-      0.000229 at most (``python -m benchmarks.fail_silent ff 10 8 11`` before the law was
-      modelled exactly, see the report of issue 18). 1e-3 is three times the rounding bound and
+      0.000345 at most (``python -m benchmarks.fail_silent ff 6 8 11``: 6 disturbances x 8 runs
+      x 3 processors, every frame of 3 s; and no processor flagged in the 1000 runs of
+      ``scenarios/nominal.yaml``). 1e-3 is three times the rounding bound and
       a sixth of the voter's threshold (24 LSB, 5.9e-3 of the design gains): a ``compute``
       fault the node's comparison would flag is withheld by its own processor at its onset
       frame first.
