@@ -310,7 +310,14 @@ class GainOutputCheck:
             prev = np.where(self.has_previous[:, None], self.previous, w)
             mask = np.ones(self.rows, dtype=np.bool_) if adapt is None else adapt
             v = np.asarray(voted, dtype=np.int64)
-            self.predicted = self.plant.ratio(w, prev, v, e, d, updated, mask)
+            # between updates the law keeps the words: a row whose words did not change has
+            # ratio 0 exactly, so only the rows that changed are computed
+            rows = np.ones(self.rows, dtype=np.bool_) if updated else (w != prev).any(axis=1)
+            self.predicted = np.zeros(self.rows)
+            if rows.any():
+                self.predicted[rows] = self.plant.ratio(
+                    w[rows], prev[rows], v[rows], e[rows], d[rows], updated, mask[rows]
+                )
             self.implausible |= self.predicted > self.plant_limit
         self.previous = w.copy()
         self.has_previous[:] = True
