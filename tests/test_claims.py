@@ -16,13 +16,21 @@ import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis.stateful import run_state_machine_as_test
 
+from triplex.apps import claims as claims_app
 from triplex.apps.cli import main
 from triplex.campaign.plan import plan_from_text, run_inputs
 from triplex.claims import CLAIMS, INVARIANTS, InvariantRecorder, get_claim, run_examples
 from triplex.claims.claims import MIN_ISOLATION_DB, MIN_RINGDOWN_DB
 from triplex.claims.draw import draw_disturbance
 from triplex.claims.replay import campaign_yaml
-from triplex.claims.search import Outcome, check_example, draw_examples, search, shrink
+from triplex.claims.search import (
+    ClaimResult,
+    Outcome,
+    check_example,
+    draw_examples,
+    search,
+    shrink,
+)
 from triplex.claims.space import DURATION, NOMINAL, DisturbanceCase, Example, FaultCase
 from triplex.system.config import reference_system
 from triplex.system.simulation import simulate
@@ -304,7 +312,6 @@ def test_the_state_machine_finds_no_violation() -> None:
 
 
 HOLDS = [c.name for c in CLAIMS if not c.limit]
-LIMITS = [c.name for c in CLAIMS if c.limit]
 
 
 def test_a_small_search_of_each_claim_holds() -> None:
@@ -329,15 +336,24 @@ def test_a_small_search_of_each_claim_holds() -> None:
     assert Counter(c.name for c in owners) == dict.fromkeys(HOLDS, 16)
 
 
-@pytest.mark.parametrize("name", LIMITS)
-def test_each_limit_is_real(name: str) -> None:
-    """The limits the table lists do fail: every identical pair of offsets or biases outvotes
-    the healthy channel."""
-    claim = get_claim(name)
+def test_two_identical_faults_are_told_apart() -> None:
+    """What was the limit (every identical pair of offsets or biases at the same sample
+    outvoted the healthy channel) holds now: in each example both faulty units are isolated
+    and the healthy one is not (the analytical sensor breaks the sensors' tie, each processor's
+    wrap-around withholds its own offset words)."""
+    claim = get_claim("two-identical-faults")
+    assert claim.limit is None
     exs = [replace(e, disturbance=NOMINAL) for e in draw_examples(claim, 6, seed=7, group=6)]
     outs = run_examples(exs)
-    failures = [claim.check(m, e) or (v or "") for e, (m, v) in zip(exs, outs, strict=True)]
-    assert all(failures), failures
+    planes = set()
+    for e, (m, v) in zip(exs, outs, strict=True):
+        assert not v and not claim.check(m, e)
+        plane = e.faults[0].plane
+        planes.add(plane)
+        faulty = {f.channel for f in e.faults}
+        for c in (1, 2, 3):
+            assert m[f"{plane}.{c}.isolated"] == (1.0 if c in faulty else 0.0), (e, c)
+    assert planes == {"sensor", "controller"}
 
 
 def test_an_open_coil_near_the_monitor_threshold_is_confirmed() -> None:
@@ -357,20 +373,29 @@ def test_an_open_coil_near_the_monitor_threshold_is_confirmed() -> None:
 
 
 def test_the_command_writes_the_table_the_json_and_a_replay(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    rc = main(["claims", "--examples", "2", "--only", "fault-free", "--only",
-               "two-identical-faults", "--out", str(tmp_path), "--quiet",
-               "--shrink-rounds", "0"])  # fmt: skip
-    assert rc == 0  # a limit failing is what it states, not a broken claim
+    rc = main(["claims", "--examples", "2", "--only", "fault-free", "--out", str(tmp_path),
+               "--quiet", "--shrink-rounds", "0"])  # fmt: skip
+    assert rc == 0
     out = capsys.readouterr().out
-    assert "fault-free" in out and "two-identical-faults" in out and "limit" in out
+    assert "fault-free" in out and "held" in out
     doc = json.loads((tmp_path / "claims.json").read_text())
     by = {c["claim"]: c for c in doc["claims"]}
     assert by["fault-free"]["verdict"] == "held" and by["fault-free"]["examples"] == 2
-    lim = by["two-identical-faults"]
-    assert lim["verdict"] == "limit" and lim["failures"] == 2 and doc["shrink_rounds"] == 0
-    replay = tmp_path / lim["replay"]
+    assert doc["shrink_rounds"] == 0 and doc["matrices"] == []
+    # a failure (no claim fails today: one made up) is written with a replay that validates,
+    # and makes the status 1
+    claim = get_claim("one-sensor-fault")
+    ex = Example((FaultCase("sensor", 2, "bias", at=0.5, params=(("size", 1e-4),)),), NOMINAL, 9)
+    bad = ClaimResult(claim, tried=1, failures=1, first=Outcome(ex, {}, "made up"))
+    bad.shrunk = bad.first
+    claims_app._write(tmp_path, [bad], {"seed": 0})
+    doc = json.loads((tmp_path / "claims.json").read_text())
+    replay = tmp_path / doc["claims"][0]["replay"]
     assert main(["validate", str(replay)]) == 0
     assert plan_from_text(replay.read_text(), str(replay)).cases[0].duration == DURATION
+    assert claims_app._status([bad]) == 1
+    limited = ClaimResult(replace(claim, limit="stated"), tried=1, failures=1)
+    assert claims_app._status([limited]) == 0  # a limit failing is what it states
 
 
 def test_a_bad_claim_name_is_a_one_line_error(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -281,10 +281,12 @@ def test_two_sensors_failing_identically_are_never_outvoting_silently(
     """Two sensors that fail identically (zero or stuck) outvote the healthy one by comparison
     alone. With the in-lane checks every run ends with both faulty sensors isolated, and:
 
-    - at the same sample: ``FAILED``, explicitly (``sensor.failed_at`` finite, fail-passive):
-      the two agreeing faulty sensors single out the healthy one at once (eq. 11: both its
-      pairs alarm), which latches; ``flatline_samples`` (20) later both faulty ones fail their
-      flat-line check, no sensor is left, the plane says so;
+    - at the same sample: the two agreeing faulty sensors single out the healthy one at once
+      (eq. 11: both its pairs alarm); ``flatline_samples`` (20) later both faulty ones fail
+      their flat-line check and that verdict cannot stand: where the analytical sensor vouches
+      for the outvoted one (its residual quiet) it is re-admitted, ``SIMPLEX`` on it; where it
+      cannot yet (a residual not testable, or not quiet), ``FAILED``, explicitly
+      (``sensor.failed_at`` finite, fail-passive);
     - 0-50 ms apart (a frame or more): ``SIMPLEX`` on the healthy sensor: the first is isolated
       by comparison at its onset; when the second goes flat the remaining pair disagrees, the
       monitor waits for the flat-line check instead of declaring FAILED, and it isolates the
@@ -302,8 +304,9 @@ def test_two_sensors_failing_identically_are_never_outvoting_silently(
     # SIMPLEX: exactly the faulty two isolated, the healthy one in use, no fail-passive
     assert (d["iso"][p & simplex] == faulty[p & simplex]).all()
     assert np.isnan(d["failsafe_at"][p & simplex]).all()
-    # which of the two: the same sample FAILED (24 runs), a frame or more apart SIMPLEX (24)
-    assert failed[p & d["same"]].all()
+    # which of the two: the same sample re-admits the healthy one where the model vouches for
+    # it (both outcomes occur in these 24 runs), a frame or more apart SIMPLEX (24)
+    assert simplex[p & d["same"]].any() and failed[p & d["same"]].any()
     assert simplex[p & ~d["same"]].all()
     assert (d["gap"][p & ~d["same"]] == 1).any()  # one frame apart is enough
 

@@ -214,8 +214,13 @@ def test_the_draw_is_deterministic_and_cells_share_each_disturbance() -> None:
 def test_claimed_cells_follow_the_declarations() -> None:
     for m in MATRIX_CLAIMS:
         for cell in m.cells():
-            want = all(LOCATABLE[(m.plane, k)] is not None for k in (cell.first, cell.second))
+            locs = [LOCATABLE[(m.plane, k)] for k in (cell.first, cell.second)]
+            want = all(loc is not None for loc in locs)
+            if cell.gap == 0:
+                want = want and all(loc is not None and loc.same_sample for loc in locs)
             assert m.claimed(cell) is want
+    channel = get_matrix_claim("two-fail-operative-channel")
+    assert not channel.claimed(Cell("kill", "hang", 0)) and channel.claimed(Cell("kill", "hang", 1))
     with pytest.raises(ConfigError, match="two-fail-operative-sensor"):
         get_matrix_claim("two-fail")
 

@@ -265,12 +265,13 @@ def _different_planes(rng: np.random.Generator) -> tuple[FaultCase, ...]:
 
 LATENT = {
     "sensor": (("bias", "size", 1e-7, 2e-6), ("noise", "std", 1e-7, 3e-6)),
-    "controller": (("offset", "size", 1, 12), ("bitflip", "bit", 0, 3)),
+    "controller": (("stuck", "", 0, 0),),
     "actuator": (("open_coil", "", 0, 0),),
 }
 """The latent faults drawn first by ``latent-then-second``: far below detection (a sensor bias
-or extra noise under 2-3 um, a gain word a few LSB off), or invisible at the demand flown (an
-open coil)."""
+or extra noise under 2-3 um), or invisible where it is (a gain word stuck while the gains do not
+move, an open coil at the demand flown). A gain word a few LSB off is no longer latent: the
+processor's wrap-around withholds it at its onset (:mod:`triplex.processors.output_check`)."""
 
 
 def _latent(rng: np.random.Generator) -> tuple[FaultCase, ...]:
@@ -431,19 +432,15 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "two-identical-faults",
         "two identical faults at the same sample (two sensors with the same bias, two gain "
-        "words with the same offset): never silent",
+        "words with the same offset): never silent; comparison alone is outvoted (the two "
+        "agree, the healthy one is the odd one out), the analytical sensor and the "
+        "processors' wrap-around tell them apart",
         _identical,
         _latent_check,
         min_faults=2,
         tied=True,
         fixed_kinds=True,
         valid=_valid_identical,
-        limit=(
-            "comparison alone is outvoted: the two faulty channels agree, so the healthy one "
-            "is the odd one out and is isolated, and nothing in the words tells them apart "
-            "(a flat line or a frozen word does, see the in-lane checks; a common bias does "
-            "not)"
-        ),
     ),
 )
 """Every claim, in the order of the table."""

@@ -155,8 +155,12 @@ class MatrixClaim:
         return [Cell(a, b, g) for a in self.kinds for b in self.kinds for g in range(len(GAPS))]
 
     def claimed(self, cell: Cell) -> bool:
-        """Whether the claim covers ``cell``: both kinds declared locatable."""
-        return all(LOCATABLE.get((self.plane, k)) is not None for k in (cell.first, cell.second))
+        """Whether the claim covers ``cell``: both kinds declared locatable (at the same sample
+        too, for the same-sample class)."""
+        locs = [LOCATABLE.get((self.plane, k)) for k in (cell.first, cell.second)]
+        if any(loc is None for loc in locs):
+            return False
+        return cell.gap != 0 or all(loc is not None and loc.same_sample for loc in locs)
 
 
 def _min_size(plane: str, kind: str, param: str) -> float:

@@ -83,6 +83,7 @@ SIZES: Mapping[tuple[str, str], Mapping[str, Range]] = {
     ("controller", "stuck"): {},
     ("controller", "bitflip"): {"bit": Range(0, 11, log=False, integer=True)},
     ("controller", "omission"): {},
+    ("controller", "compute"): {"size": Range(1e-4, 0.5, signed=True)},
     ("actuator", "hardover"): {"polarity": Range(1, 1, log=False, signed=True, integer=True)},
     ("actuator", "drift"): {"rate": Range(0.1, 3000.0, signed=True)},
     ("actuator", "loss_of_command"): {},
@@ -128,6 +129,10 @@ DETECTION: Mapping[tuple[str, str], Detection | None] = {
     ("controller", "stuck"): None,  # latent while the gains do not move
     ("controller", "bitflip"): Detection("bit", 6, 0.01),
     ("controller", "omission"): Detection(delay=0.01),
+    # withheld by the processor's plausibility check at its onset from 1.5e-3 of the design
+    # gains (6 LSB): `python -m benchmarks.fail_silent sweep 6 2 7`, 24 of 24 at every size from
+    # 1.5e-3 to 0.4, 11 of 24 at 1e-3; the node isolates the omission after its persistence
+    ("controller", "compute"): Detection("size", 1.5e-3, 0.01),
     ("actuator", "hardover"): Detection(delay=0.01),
     ("actuator", "drift"): Detection("rate", 10.0, 0.02, scale=2.0),
     # the command wrap-around sees it at any demand: at 200 N the slowest of 64 was flagged
@@ -154,6 +159,8 @@ class Locatable:
 
     param: str | None = None
     min_size: float = 0.0
+    same_sample: bool = True
+    """Whether the declaration covers the second fault at the first's very sample."""
 
 
 LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
@@ -174,19 +181,26 @@ LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
     # a frozen word fails the processor's own check; an omission is one
     ("controller", "stuck"): Locatable(),
     ("controller", "omission"): Locatable(),
-    # two processors left disagree and neither says which is wrong: plane 2 FAILED
-    ("controller", "offset"): None,
-    ("controller", "bitflip"): None,
+    # the processor's wrap-around withholds its own frame at the onset (an offset or a bit
+    # flip), its plausibility check a corrupted computation (triplex.processors.output_check):
+    # `python -m benchmarks.fail_silent matrix 24 24 21 1.5e-3`, every cell (first fault any
+    # controller kind, second offset / bitflip / compute at these sizes) 24 of 24 operative
+    ("controller", "offset"): Locatable("size", 40),
+    ("controller", "bitflip"): Locatable("bit", 6),
+    ("controller", "compute"): Locatable("size", 1.5e-3),
     # the lane monitor compares each lane with its model of a healthy lane
     ("actuator", "hardover"): Locatable(),
     ("actuator", "drift"): Locatable("rate", 10.0),
     ("actuator", "loss_of_command"): Locatable(),
     ("actuator", "loss_of_supply"): Locatable(),
     ("actuator", "open_coil"): None,  # latent at low demand
-    # the last channel cannot fly alone: a lane's mid value of one word and two zeros is zero
-    ("channel", "kill"): None,
-    ("channel", "hang"): None,
-    ("channel", "garble"): None,
+    # the servo lanes select among the command words that arrived, so the last channel flies
+    # alone (operative 0.5 ms to 0.3 s apart, tests/test_channel_loss.py); two channels lost at
+    # the same sample are outvoted in plane 1 by their two missing sensor words (explicitly
+    # fail-passive): the matrix measures the rest
+    ("channel", "kill"): Locatable(same_sample=False),
+    ("channel", "hang"): Locatable(same_sample=False),
+    ("channel", "garble"): Locatable(same_sample=False),
 }
 """The declared second-fault location of every kind the search draws (see :class:`Locatable`)."""
 
