@@ -1,7 +1,8 @@
 # 12-bit bit flips: processor 2 inverts one bit of every gain word it sends, each of the 12
-# bits a case. What it shows: which bits the voting node catches (a flip larger than its
-# threshold of 24 LSB: bits 5 to 11) and which it cannot see (bits 0 to 4, flips of 1 to 16
-# LSB: within the threshold, so they are masked rather than isolated, and cost nothing).
+# bits a case. What it shows: the processor's own wrap-around (every word sent read back
+# against the word intended) withholds its frame at the flip's onset whatever the bit, and the
+# node isolates it by omission; by comparison alone the node would see only flips larger than
+# its threshold of 24 LSB (bits 5 to 11).
 name: bitflip
 duration: 1.5
 faults:
