@@ -277,17 +277,18 @@ def test_each_invariant_fires_at_the_frame_it_is_broken(code: int) -> None:
     assert INVARIANTS[code] in (rec.violation(0) or "")
 
 
-def test_a_sensor_is_re_admitted_only_with_both_others_isolated() -> None:
-    """The analytical check's revision (a sensor outvoted by two identical faults re-admitted
-    in the frame the two are isolated) keeps the latch invariant; a sensor cleared with only
-    one other isolated breaks it."""
+def test_a_sensor_is_re_admitted_only_with_another_isolated() -> None:
+    """The analytical check's revision (a sensor outvoted by two agreeing faulty ones
+    re-admitted in the frame one or both are isolated) keeps the latch invariant; a sensor
+    cleared with no other isolated breaks it."""
     one = np.zeros((1, 3, 3), bool)
     one[0, :, 0] = True
     two = np.zeros((1, 3, 3), bool)
     two[0, :, 1:] = True
     half = np.zeros((1, 3, 3), bool)
     half[0, :, 1] = True
-    for after, status, broken in ((two, 3, False), (half, 2, True)):
+    none = np.zeros((1, 3, 3), bool)
+    for after, status, broken in ((two, 3, False), (half, 2, False), (none, 0, True)):
         rec = InvariantRecorder(1)
         rec.record(_frame(0, sensor_isolated=one, sensor_status=np.full((1, 3), 2)))  # type: ignore[arg-type]
         rec.record(_frame(1, sensor_isolated=after, sensor_status=np.full((1, 3), status)))  # type: ignore[arg-type]

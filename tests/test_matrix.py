@@ -259,3 +259,23 @@ def test_a_pool_gives_the_same_cells(tmp_path: Path) -> None:
         there = search_matrix(claim, GROUP + 1, seed=4, duration=0.02, pool=pool)
     assert [c.as_dict() for c in here.cells] == [c.as_dict() for c in there.cells]
     assert here.tried == (GROUP + 1) * 27
+
+
+def test_two_channels_lost_at_once_outvoting_sensor_1_is_explicit_when_said() -> None:
+    """Channels 2 and 3 killed at one sample: their missing sensor words agree and outvote
+    healthy sensor 1; plane 1 FAILED and the system fail-passive say so: explicit, not silent
+    (each plane judged by its own rule); the same isolation unsaid is silent."""
+    ex = Example(
+        (FaultCase("channel", 2, "kill", at=0.98), FaultCase("channel", 3, "kill", at=0.98)),
+        DisturbanceCase(),
+        0,
+    )
+    m = _metrics(**{"sensor.1.isolated_at": 0.981, "isolation_db": 13.6})
+    for c in (2, 3):
+        for p in PLANES:
+            m[f"{p}.{c}.isolated"], m[f"{p}.{c}.isolated_at"] = 1.0, 0.99
+    said = dict(m, **{"sensor.status": float(failed_code("sensor")), "sensor.failed_at": 0.9955})
+    said["system.failsafe_at"] = 0.9955
+    assert classify(said, None, ex, "channel", 3.0)[0] == "explicit"
+    verdict, why = classify(m, None, ex, "channel", 3.0)
+    assert verdict == "silent" and "healthy sensor 1" in why

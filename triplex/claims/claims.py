@@ -153,12 +153,17 @@ def _handled_alone(m: Metrics, ex: Example) -> str:
     )
 
 
-def explicit_failure(m: Metrics, ex: Example, plane: str) -> str:
+def explicit_failure(
+    m: Metrics, ex: Example, plane: str, others: tuple[str, ...] | None = None
+) -> str:
     """Two faults in ``plane``: operative or an explicit status, never the healthy channel
-    isolated while a faulty one is in use, never a detectable fault left silent."""
+    isolated while a faulty one is in use, never a detectable fault left silent; and no
+    healthy channel isolated in the ``others`` planes (default: every other plane; two whole
+    channels lost judge each plane by its own rule, ``others=()``)."""
     faults = ex.faults
     faulty = faulty_units(faults)
-    others = tuple(p for p in PLANES if p != plane)
+    if others is None:
+        others = tuple(p for p in PLANES if p != plane)
     bad = healthy_isolated(m, faulty, others)
     if bad:
         return bad

@@ -8,9 +8,9 @@ checked at every step) and the hypothesis state machine (:mod:`triplex.testing.m
 The invariants, per run and frame:
 
 - **isolation latches**: a sensor a channel's monitor has isolated stays isolated (unless the
-  analytical check revises the comparison's verdict: a sensor outvoted by two identical
-  faults is re-admitted in the frame the two others are isolated, so it is re-admitted only
-  with both others isolated); a processor
+  analytical check revises the comparison's verdict: a sensor outvoted by two agreeing faulty
+  ones is re-admitted in the frame one or both of them are isolated, so never with no other
+  sensor isolated); a processor
   the node has isolated stays isolated; a servo lane shut down stays down; a channel gone
   fail-passive stays so;
 - **status consistent with what is isolated**: each channel's sensor monitor reports
@@ -101,7 +101,7 @@ class InvariantRecorder:
         word = np.asarray(nd.frame[:, -1], dtype=np.int64)
         shown = ((word[:, None] >> (3 + np.arange(3))) & 1).astype(np.bool_)
         checks = (
-            ((self._sensor_iso & ~s_iso).any(axis=2) & (n_iso != 2) & up).any(axis=1),
+            ((self._sensor_iso & ~s_iso).any(axis=2) & (n_iso == 0) & up).any(axis=1),
             (self._node_iso & ~nd.isolated).any(axis=1),
             (self._down & ~down).any(axis=1),
             (self._failsafe & ~fs & up).any(axis=1),

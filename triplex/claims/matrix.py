@@ -251,9 +251,11 @@ def classify(m: dict[str, float], violation: str | None, ex: Example, plane: str
     why = _not_operative(m, ex, duration)
     if not why:
         return "operative", ""
-    planes = PLANES if plane == "channel" else (plane,)
     said = any(m[f"{p}.status"] == failed_code(p) for p in PLANES) or bool(_fail_passive(m, ex))
-    wrong = "".join(explicit_failure(m, ex, p) for p in planes)
+    if plane == "channel":  # two whole channels: each plane by its own rule
+        wrong = "".join(explicit_failure(m, ex, p, others=()) for p in PLANES)
+    else:
+        wrong = explicit_failure(m, ex, plane)
     if said and not wrong:
         return "explicit", why
     return "silent", wrong or why

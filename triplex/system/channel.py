@@ -65,6 +65,7 @@ nothing is gated: the runs are the same bits as without the gate.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -357,12 +358,18 @@ class Channel:
             adapt = (tk >= self._hold_until) & ~self._failsafe
             # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
-            r = self._ident.update(np.repeat(f_meas, n), selected, adapt, self._await_steady)
+            only = self._await_steady.copy()
+            r = self._ident.update(np.repeat(f_meas, n), selected, adapt, only)
+            steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
             if r.updated:  # the hold is over once the identifier adapted on a steady window
-                steady = r.misfit_ratio <= self._ident.config.max_misfit
                 self._await_steady &= ~(adapt & steady)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
-            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, adapt)
+            # the rows the identifier really adapted: those it let adapt that passed its
+            # steady-window gate (a held row on an unsteady window keeps its gains, and the
+            # plausibility check must expect no change there, or a healthy processor withholds)
+            gated = math.isfinite(self._ident.config.max_misfit)
+            adapted = adapt & (steady | ~only) if gated else adapt
+            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, adapted)
         intended = self._intended(tk)  # (B, n_words, n)
         words = self._injector.controller(
             tk, intended, bits=self.system.gain_bits, channels=self.ids
