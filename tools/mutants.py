@@ -75,9 +75,9 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "stuck-lsb-gt",
-        "triplex/system/channel.py",
-        "np.abs(meant - self._intended_then) >= self._stuck_lsb",
-        "np.abs(meant - self._intended_then) > self._stuck_lsb",
+        "triplex/processors/output_check.py",
+        "np.abs(meant - self.intended_then) >= self.stuck_lsb",
+        "np.abs(meant - self.intended_then) > self.stuck_lsb",
         "stuck read-back: the intended word must move more than stuck_lsb (rule: >=)",
         (f"{B}::test_a_stuck_word_is_judged_once_the_intended_one_moved_stuck_lsb",),
     ),
@@ -362,15 +362,15 @@ MUTANTS: tuple[Mutant, ...] = (
     # -- the channels: the stuck read-back ----------------------------------------------------
     Mutant(
         "stuck-frames-gt",
-        "triplex/system/channel.py",
-        "(self._unchanged >= self._stuck_frames)",
-        "(self._unchanged > self._stuck_frames)",
+        "triplex/processors/output_check.py",
+        "(self.unchanged >= self.stuck_frames)",
+        "(self.unchanged > self.stuck_frames)",
         "stuck read-back: a word withheld one frame late",
         (f"{B}::test_a_stuck_word_is_judged_once_the_intended_one_moved_stuck_lsb",),
     ),
     Mutant(
         "stuck-rail-zero",
-        "triplex/system/channel.py",
+        "triplex/processors/output_check.py",
         "& (now > 0)",
         "& (now >= 0)",
         "stuck read-back: a word saturated at the bottom rail is judged stuck",
