@@ -96,7 +96,9 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     # bias: its word still moves, no in-lane check sees it) it has no good pair left: FAILED,
     # fail-passive, commands zero force from then on.
     assert _status(m, "channel.2.sensor_status") is SensorStatus.FAILED
-    assert m["channel.2.failsafe_at"] == 1.5015  # 1.5 s + 3 samples: failed_persistence = 4
+    # 1.5 s + 4 samples: failed_persistence = 4 exceeding samples of the remaining pair, and
+    # (the analytical check) both its residuals alarming, not locatable: one sample later
+    assert m["channel.2.failsafe_at"] == 1.502
     # Channels 1 and 3 isolate sensor 2 and carry on: the plane's majority.
     assert _status(m, "channel.1.sensor_status") is SensorStatus.ONE_ISOLATED
     assert _status(m, "channel.3.sensor_status") is SensorStatus.ONE_ISOLATED
@@ -124,11 +126,14 @@ def test_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     assert np.isnan(alone["system.failsafe_at"]) and alone["isolation_db"] > 65.0
     assert _status(after, "channel.1.sensor_status") is SensorStatus.SIMPLEX
     assert after["sensor.3.isolated_by"] == 1 and after["sensor.2.isolated_by"] == 1
-    assert np.isnan(after["channel.1.failsafe_at"]) and after["channel.2.failsafe_at"] == 1.5015
+    assert np.isnan(after["channel.1.failsafe_at"]) and after["channel.2.failsafe_at"] == 1.502
     assert np.isnan(after["system.failsafe_at"])
     assert _status(after, "sensor.status") is SensorStatus.FAILED
     assert after["sensor.failed_at"] == 1.8
-    assert 10.0 < after["isolation_db"] < 20.0  # passive isolation
+    # the lanes select among the two words that arrive: the mean of channel 1's command and
+    # channel 2's zero, half the force (it was passive, the mid value of 0, 0 and the command):
+    # still far below the 40 dB the claims ask for, and only plane 1's status says so
+    assert 10.0 < after["isolation_db"] < 30.0
 
 
 def test_a_zero_output_second_fault_is_located_by_the_flat_line_check(

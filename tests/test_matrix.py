@@ -236,7 +236,7 @@ def test_triplex_claims_measures_a_matrix_and_writes_it(tmp_path: Path) -> None:
     assert doc["claims"] == [] and doc["runs_per_cell"] == 1
     assert m["examples"] == len(claim.cells()) == len(m["cells"]) == 27
     assert sum(c["operative"] + c["explicit"] + c["silent"] for c in m["cells"]) == 27
-    assert rc == (0 if m["verdict"] == "held" else 1)
+    assert rc == (1 if m["verdict"] == "FAILED" else 0)  # open at 1 per cell is no failure
     assert (tmp_path / "claims.md").read_text() == matrices_markdown(doc) + "\n"
     for c in m["cells"]:
         assert ("replay_silent" in c) is (c["silent"] > 0)

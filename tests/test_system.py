@@ -293,20 +293,23 @@ def test_third_servo_lane_failure_goes_to_bypass(second_faults: SimulationResult
     assert 10.0 < m["isolation_db"] < 20.0  # bypass: passive isolation, and said so
 
 
-def test_two_sensors_failing_at_once_fail_passive() -> None:
+def test_two_sensors_failing_at_once_are_located_by_the_analytical_sensor() -> None:
     # Two sensors at once (opposite biases, both still moving: no in-lane check sees them):
-    # the pair alarms single out no sensor, plane 1 cannot vouch for Delta; after
-    # failsafe_after (20 ms) the system goes fail-passive, and says so.
-    r = simulate(
-        reference_system(),
-        [
-            Fault("sensor", 1, "bias", at=0.5, size=-1e-3),
-            Fault("sensor", 2, "bias", at=0.5, size=1e-3),
-        ],
-        duration=1.2,
-        seeds=[1],
-    )
-    m = r.run(0)
+    # every pair alarms and comparison singles out none. The analytical sensor's residuals of
+    # sensors 1 and 2 are confirmed (their jump 40 samples old, 0.52 s) while sensor 3's is
+    # quiet: both isolated, SIMPLEX on sensor 3, the mid value vouched for meanwhile, never
+    # fail-passive. With the check off: fail-passive after failsafe_after (20 ms), as before.
+    faults = [
+        Fault("sensor", 1, "bias", at=0.5, size=-1e-3),
+        Fault("sensor", 2, "bias", at=0.5, size=1e-3),
+    ]
+    m = simulate(reference_system(), faults, duration=1.2, seeds=[1]).run(0)
+    assert [m[f"sensor.{c}.isolated"] for c in (1, 2, 3)] == [1.0, 1.0, 0.0]
+    assert m["sensor.1.isolated_at"] == m["sensor.2.isolated_at"] == 0.5 + 40 * 5e-4
+    assert SensorStatus(int(m["sensor.status"])) is SensorStatus.SIMPLEX
+    assert math.isnan(m["system.failsafe_at"]) and m["isolation_db"] > 40.0
+    off = dataclasses.replace(reference_system(), monitor=SensorMonitorConfig(analytical=False))
+    m = simulate(off, faults, duration=1.2, seeds=[1]).run(0)
     assert all(m[f"sensor.{c}.isolated"] == 0 for c in (1, 2, 3))
     assert SensorStatus(int(m["sensor.status"])) is SensorStatus.DISAGREEMENT_UNRESOLVED
     assert 0.515 <= m["system.failsafe_at"] <= 0.525
