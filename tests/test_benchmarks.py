@@ -28,6 +28,7 @@ def _suite(tmp_path: Path, only: str) -> dict[str, object]:
     return data
 
 
+@pytest.mark.slow
 def test_the_suite_runs_and_its_baselines_agree(tmp_path: Path) -> None:
     data = _suite(tmp_path, "kalman,glr,system,campaign")
     kal, glr, system = data["kalman"], data["glr"], data["system"]

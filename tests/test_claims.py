@@ -47,6 +47,7 @@ def _same(a: dict[str, float], b: dict[str, float]) -> None:
         assert np.float64(a[k]).tobytes() == np.float64(b[k]).tobytes(), k
 
 
+@pytest.mark.slow
 def test_an_example_in_a_batch_gives_the_bits_it_gives_alone() -> None:
     """Examples with different faults share one batch (absent faults have their onset at
     infinity there): each gives, metric for metric and bit for bit, what it gives alone."""
@@ -63,6 +64,7 @@ def test_an_example_in_a_batch_gives_the_bits_it_gives_alone() -> None:
         assert v == va
 
 
+@pytest.mark.slow
 def test_the_replay_yaml_is_a_campaign_that_gives_the_search_its_bits() -> None:
     """The counterexample YAML loads as a campaign; its one run has the example's seed and
     faults, so simulating it gives exactly the metrics the search saw."""
@@ -297,6 +299,7 @@ def test_a_sensor_is_re_admitted_only_with_another_isolated() -> None:
             assert INVARIANTS[0] in (rec.violation(0) or "")
 
 
+@pytest.mark.slow
 def test_the_state_machine_finds_no_violation() -> None:
     """Hypothesis drives the system step: inject pending faults at chosen frames, advance, and
     check the invariants and the blame rules after every frame."""
@@ -357,6 +360,7 @@ def test_two_identical_faults_are_told_apart() -> None:
     assert planes == {"sensor", "controller"}
 
 
+@pytest.mark.slow
 def test_an_open_coil_near_the_monitor_threshold_is_confirmed() -> None:
     """At 1441 N an open coil's lane miscompares only at the peaks of each cycle (7.5 % of its
     samples): the up-down confirmation shuts it down and isolation stays active. With the old

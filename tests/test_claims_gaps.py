@@ -117,6 +117,7 @@ def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silen
     assert np.isfinite(m["controller.failed_at"][failed]).all()
 
 
+@pytest.mark.slow
 def test_isolation_is_measured_at_the_rotor_speed_actually_flown() -> None:
     """A rotor 0.3-0.5 % off its nominal speed excites at its own frequency: isolation_db is
     measured there (it was NaN: nothing at exactly omega_b). Slow and fast, 0.3 and 0.5 % off

@@ -134,6 +134,7 @@ def test_open_coil_is_latent_at_this_operating_point(table: SimulationResult, ch
     assert m["isolation_db"] >= _fault_free_median(table) - 15.0
 
 
+@pytest.mark.slow
 def test_two_hundred_fault_free_runs_with_a_3g_manoeuvre_isolate_nothing() -> None:
     r = simulate(
         reference_system(),
@@ -355,6 +356,7 @@ def test_repeated_fault_names_get_their_own_metrics() -> None:
     assert math.isnan(m["sensor.1.bias#2.detection_delay"])  # sensor 1 was already isolated
 
 
+@pytest.mark.slow
 def test_adaptation_hold_after_a_hardover_lowers_the_residual() -> None:
     """A hardover's transient in the identification's window: held off it by the adaptation
     hold alone (no gate), or by the steady-state gate alone (``IDENTIFY_MAX_MISFIT``, no
