@@ -117,24 +117,26 @@ def _check(**kw: object) -> AnalyticalCheck:
 
 def test_testable_from_after_and_settle_and_hold_exactly() -> None:
     """``after``, ``settle`` and ``hold`` to the sample: testable at update ``after`` (not
-    before), ``settle + 1`` in-range readings after one at the rail, ``hold + 1`` updates
-    after an inhibit."""
+    before), ``settle + 1`` in-range readings after two sensors at the rail together, ``hold +
+    1`` updates after an inhibit; one sensor at the rail alone stays testable."""
     c = _check(after=5, settle=3, hold=2)
     y = np.zeros((1, 3))
     ok = []
-    for k in range(20):
+    for k in range(24):
         yk = y.copy()
         if k == 8:
-            yk[0, 1] = 5e-3  # at the rail
+            yk[0, 1] = yk[0, 2] = 5e-3  # two at the rail
+        if k == 18:
+            yk[0, 1] = 5e-3  # one alone
         inhibit = np.array([k == 12])
         ok.append(c.update(yk, np.zeros(1), np.zeros(1), inhibit, np.array([k])).testable[0])
     ok_a = np.array(ok)
     assert ok_a[:5].sum() == 0 and ok_a[5:8].all()
     assert ok_a[8:12, 0].all()  # sensor 1 in range: only the inhibit stops it
     assert not ok_a[12:15].any()  # inhibit at 12, hold 2: untestable 12, 13, 14
-    assert ok_a[15:].all()
-    # sensor 2's rail reading at 8: untestable 8 (out), 9, 10, 11 (settle 3), then 12-14 held
-    assert not ok_a[8:12, 1].any()
+    assert ok_a[15:].all()  # sensor 2 alone at the rail at 18: still testable
+    # sensors 2 and 3 at the rail at 8: untestable 8 (out), 9, 10, 11 (settle 3), 12-14 held
+    assert not ok_a[8:12, 1:].any()
 
 
 def test_alarm_at_the_threshold_exactly() -> None:

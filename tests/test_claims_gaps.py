@@ -11,6 +11,7 @@ import pytest
 
 import triplex
 from triplex import Fault
+from triplex.sensors.monitor import SensorMonitorConfig
 
 # Each kind's size, log-uniform from far below to above its minimum detectable size
 # (scenarios/min-detectable.yaml: bias 5e-6 m, noise 1e-5 m, drift 1e-4 m/s).
@@ -283,32 +284,26 @@ def test_two_sensors_failing_identically_are_never_outvoting_silently(
     alone. With the in-lane checks every run ends with both faulty sensors isolated, and:
 
     - at the same sample: the two agreeing faulty sensors single out the healthy one at once
-      (eq. 11: both its pairs alarm); ``flatline_samples`` (20) later both faulty ones fail
-      their flat-line check and that verdict cannot stand: where the analytical sensor vouches
-      for the outvoted one (its residual quiet) it is re-admitted, ``SIMPLEX`` on it; where it
-      cannot yet (a residual not testable, or not quiet), ``FAILED``, explicitly
-      (``sensor.failed_at`` finite, fail-passive);
+      (eq. 11: both its pairs alarm); within a few samples both alarm against the analytical
+      sensor with jumps at that isolation while the outvoted one is quiet: comparison was
+      outvoted, it is re-admitted and the two isolated (``_revise``), ``SIMPLEX`` on it;
     - 0-50 ms apart (a frame or more): ``SIMPLEX`` on the healthy sensor: the first is isolated
       by comparison at its onset; when the second goes flat the remaining pair disagrees, the
       monitor waits for the flat-line check instead of declaring FAILED, and it isolates the
       second: the healthy one carries alone, active isolation kept.
+
+    So in all 48 runs: exactly the two faulty ones isolated, SIMPLEX, never fail-passive (before
+    the outvoted sensor was re-admitted on alarms, some same-sample runs were FAILED:
+    ``scenarios/limit-sensor-zero-zero-same-sample.yaml``).
     """
     d = inlane
     p = d["pair"]
     faulty = _column(d["first"]) | _column(d["other"])
-    assert (d["iso"][p] >= faulty[p]).all()  # both faulty ones isolated, in every run
     simplex = d["status"] == triplex.SensorStatus.SIMPLEX
-    failed = d["status"] == triplex.SensorStatus.FAILED
-    assert (simplex | failed)[p].all()
-    assert np.isfinite(d["failed_at"][p & failed]).all()
-    assert np.isfinite(d["failsafe_at"][p & failed]).all()
-    # SIMPLEX: exactly the faulty two isolated, the healthy one in use, no fail-passive
-    assert (d["iso"][p & simplex] == faulty[p & simplex]).all()
-    assert np.isnan(d["failsafe_at"][p & simplex]).all()
-    # which of the two: the same sample re-admits the healthy one where the model vouches for
-    # it (both outcomes occur in these 24 runs), a frame or more apart SIMPLEX (24)
-    assert simplex[p & d["same"]].any() and failed[p & d["same"]].any()
-    assert simplex[p & ~d["same"]].all()
+    assert p.sum() == 48 and (p & d["same"]).sum() == 24
+    assert simplex[p].all()
+    assert (d["iso"][p] == faulty[p]).all()  # exactly the faulty two
+    assert np.isnan(d["failsafe_at"][p]).all() and np.isnan(d["failed_at"][p]).all()
     assert (d["gap"][p & ~d["same"]] == 1).any()  # one frame apart is enough
 
 
@@ -372,10 +367,13 @@ def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() ->
 def test_a_zero_and_a_reading_that_agrees_with_it_never_leave_a_faulty_sensor_in_use() -> None:
     """Sensor A reads zero and sensor B, at the same sample, reads what A does (a bias of
     exactly -Delta at that instant): comparison sees A and B agree and outvotes the healthy
-    sensor; A then fails its flat-line check. That comparison counted on A, which was failing
-    its own check from the sample it was made: the verdict cannot stand, and plane 1 declares
-    FAILED (explicit) instead of running SIMPLEX on B, still faulty (what the claims search
-    found: a zero and a 0.4 mm intermittent at the same sample)."""
+    sensor (what the claims search found: a zero and a 0.4 mm intermittent at the same sample).
+
+    Without the analytical check that verdict cannot stand once A fails its flat-line check
+    (it counted on A): plane 1 declares FAILED (explicit) instead of running SIMPLEX on B,
+    still faulty. With it (the default), A and B alarm against the model with jumps at that
+    isolation while the healthy one is quiet: it is re-admitted and the two isolated, SIMPLEX
+    on the healthy sensor, in every run."""
     rng = np.random.default_rng(31)
     n = 24
     a, b, healthy = _two_of_three(rng, n)
@@ -387,12 +385,23 @@ def test_a_zero_and_a_reading_that_agrees_with_it_never_leave_a_faulty_sensor_in
     for c in (1, 2, 3):
         faults.append(Fault("sensor", c, "zero", at=np.where(a == c, t, np.inf)))
         faults.append(Fault("sensor", c, "bias", at=np.where(b == c, t, np.inf), size=-delta_at))
-    m = triplex.simulate(triplex.reference_system(), faults, 1.5, range(n)).metrics
-    status = m["sensor.status"]
-    h_iso = np.array([m[f"sensor.{healthy[i]}.isolated"][i] for i in range(n)])
-    b_iso = np.array([m[f"sensor.{b[i]}.isolated"][i] for i in range(n)])
-    outvoted = h_iso == 1
-    assert outvoted.sum() >= n // 2, outvoted.sum()  # the class happens: comparison is outvoted
-    wrong = outvoted & (b_iso == 0) & (status != triplex.SensorStatus.FAILED)
-    assert not wrong.any(), np.flatnonzero(wrong)
-    assert np.isfinite(m["sensor.failed_at"][outvoted & (b_iso == 0)]).all()
+    off = dataclasses.replace(
+        triplex.reference_system(), monitor=SensorMonitorConfig(analytical=False)
+    )
+    idx = np.arange(n)
+    for system, with_model in ((off, False), (triplex.reference_system(), True)):
+        m = triplex.simulate(system, faults, 1.5, range(n)).metrics
+        status = m["sensor.status"]
+        h_iso = np.array([m[f"sensor.{healthy[i]}.isolated"][i] for i in idx])
+        b_iso = np.array([m[f"sensor.{b[i]}.isolated"][i] for i in idx])
+        a_iso = np.array([m[f"sensor.{a[i]}.isolated"][i] for i in idx])
+        if not with_model:
+            outvoted = h_iso == 1
+            assert outvoted.sum() >= n // 2, outvoted.sum()  # the class happens
+            wrong = outvoted & (b_iso == 0) & (status != triplex.SensorStatus.FAILED)
+            assert not wrong.any(), np.flatnonzero(wrong)
+            assert np.isfinite(m["sensor.failed_at"][outvoted & (b_iso == 0)]).all()
+        else:
+            assert (h_iso == 0).all() and (a_iso == 1).all() and (b_iso == 1).all()
+            assert (status == triplex.SensorStatus.SIMPLEX).all()
+            assert np.isnan(m["system.failsafe_at"]).all()

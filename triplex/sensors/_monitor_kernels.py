@@ -86,6 +86,7 @@ def decide(
     can_detect: np.ndarray,  # (B,) out
     use_model: bool,  # the analytical check is on
     a_alarm: np.ndarray,  # (B, 3) bool: each sensor's residual against the model alarms
+    a_test: np.ndarray,  # (B, 3) bool: ... is testable (judged at this step)
     a_conf: np.ndarray,  # (B, 3) bool: ... with a jump old enough to locate
     a_quiet: np.ndarray,  # (B, 3) bool: the residual is testable and shows no jump
     a_jump: np.ndarray,  # (B, 3) its GLR's jump time
@@ -131,11 +132,10 @@ def decide(
                     onset[r, j] = k - since[j]
                     n_check += 1
                     # a sensor isolated by comparison at or after this one began to fail its
-                    # own check was outvoted with this one's help: that verdict cannot stand,
-                    # and what is left cannot be vouched for (a zero and a reading that happens
-                    # to agree with it at the same sample outvote the healthy sensor), unless
-                    # the model vouches for the outvoted one (its residual quiet): it is then
-                    # re-admitted (two zeros at the same sample: SIMPLEX on the healthy one)
+                    # own check was outvoted with this one's help: by comparison alone that
+                    # verdict cannot stand, and what is left cannot be vouched for (a zero and
+                    # a reading that happens to agree with it at the same sample outvote the
+                    # healthy sensor): FAILED. The model settles it (_outvoted)
                     for s2 in range(3):
                         if (
                             s2 != j
@@ -144,11 +144,13 @@ def decide(
                             and (isolated_at[r, s2] >= onset[r, j])
                             and not inlane[r, s2]
                         ):
-                            if use_model and not by_model[r, s2] and a_quiet[r, s2]:
+                            v = _outvoted(r, s2, 3 - j - s2, use_model, by_model, inlane,
+                                          a_test, a_alarm, a_quiet)  # fmt: skip
+                            if v == 0:
                                 isolated[r, s2] = False
                                 isolated_at[r, s2] = -1
                                 onset[r, s2] = -1
-                            else:
+                            elif v == 2:
                                 failed[r] = True
                                 failed_at[r] = k
         n_now = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
@@ -192,7 +194,7 @@ def decide(
                 locating = unlocated[r] < model_wait
         elif (
             n_now == 1 and n_check == 0 and not failed[r] and use_model
-            and _revise(r, k, count, isolated, by_check, onset, a_conf, a_quiet, a_jump,
+            and _revise(r, k, isolated, by_check, onset, a_alarm, a_quiet, a_jump,
                         onset_tolerance, isolated_at, by_model)
         ):  # fmt: skip
             pass  # the comparison's verdict was the two identical faults': revised
@@ -223,6 +225,14 @@ def decide(
                     unlocated[r] += 1
                 if n_suspect == 0 and since_pair[r] < model_window:
                     located = _locate(r, rp, (iso + 2) % 3, a_conf, a_quiet)
+                if n_suspect == 0 and n_ex >= persistence and located < 0:
+                    # while the model confirms, the one whose residual alarms while the
+                    # other's is quiet is out of use: the loop on the mean of the two would
+                    # carry the fault into the command, where the servo model follows it
+                    # less well, and the healthy residual would grow until it alarms too
+                    # (measured: a 0.45 mm noise second, the healthy residual from 0.03 to
+                    # 1.05 of its variance threshold in 25 ms, FAILED before confirmation)
+                    suspect = _locate(r, rp, (iso + 2) % 3, a_alarm, a_quiet)
             if located >= 0:
                 _isolate(r, located, k, a_jump[r, located], isolated, isolated_at, onset,
                          by_model)  # fmt: skip
@@ -338,21 +348,59 @@ def _tie(
     return True
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _outvoted(
+    r: int, s: int, t: int, use_model: bool, by_model: np.ndarray, inlane: np.ndarray,
+    a_test: np.ndarray, a_alarm: np.ndarray, a_quiet: np.ndarray,
+) -> int:  # fmt: skip
+    """Run ``r``: sensor ``s`` was isolated by comparison with the help of a sensor that has
+    since failed its own check (``t`` is the third). 0: re-admit ``s`` (its residual is
+    testable and does not alarm: the model does not see it off, so comparison was outvoted:
+    two zeros at the same sample, SIMPLEX on the healthy one); 1: the isolation stands (``s``
+    alarms against the model while ``t``, the one left, is quiet and passes its own checks: a
+    stuck sensor and a bias at the same sample, the bias located by comparison at onset and
+    the stuck one by its flat line ``flatline_samples`` later); 2: neither, FAILED (without
+    the model, always). Not ``quiet`` for re-admission: a healthy sensor outvoted by two
+    wrong readings leaves the loop on them, the command moves where the servo model follows
+    it less well, and its residual grows (measured: above ``analytical_quiet``, below the
+    alarm, within 2 ms of a two-zeros isolation)."""
+    if not use_model or by_model[r, s]:
+        return 2
+    if a_test[r, s] and not a_alarm[r, s]:
+        return 0
+    if a_alarm[r, s] and a_quiet[r, t] and not inlane[r, t]:
+        return 1
+    return 2
+
+
 @numba.njit(cache=True, nogil=True)
 def _revise(
-    r: int, k: int, count: np.ndarray, isolated: np.ndarray, by_check: np.ndarray,
-    onset: np.ndarray, a_conf: np.ndarray, a_quiet: np.ndarray, a_jump: np.ndarray, tol: int,
+    r: int, k: int, isolated: np.ndarray, by_check: np.ndarray, onset: np.ndarray,
+    a_alarm: np.ndarray, a_quiet: np.ndarray, a_jump: np.ndarray, tol: int,
     isolated_at: np.ndarray, by_model: np.ndarray,
 ) -> bool:  # fmt: skip
-    """Run ``r``, one sensor isolated by comparison: if the two in use both alarm against the
-    model with jumps at its onset while it is quiet (:func:`_tie`) and their pair agrees, the
-    comparison was outvoted by two identical faults: re-admit it, isolate the two. True if
-    revised."""
+    """Run ``r``, one sensor ``s`` isolated by comparison: if the two others both alarm
+    against the model with jumps within ``tol`` of ``s``'s isolation while ``s`` is quiet,
+    comparison was outvoted: re-admit ``s``, isolate the two. True if revised.
+
+    Their pair may agree (two identical faults, or two zeros at the same sample) or disagree
+    too (all three pairs: two different faults at about the same sample, one of them seen
+    first by the pairs with ``s``, e.g. a drift whose difference with a bias is still small
+    when the bias meets the healthy sensor). Alarming, not confirmed (``min_age``), is enough
+    here, and has to be: the loop runs on the two wrong readings meanwhile, the model error
+    grows with what the command then does, and within a few samples the healthy residual
+    alarms too (measured: 4 samples after the wrong isolation of
+    ``scenarios/limit-sensor-zero-zero-same-sample.yaml``, 3 ms after the drift and the bias of
+    ``scenarios/limit-sensor-drift-bias-same-sample.yaml``). What ``min_age`` guards against
+    elsewhere, a shift common to the three residuals, moves ``s``'s as much as the others':
+    ``s`` quiet (below ``analytical_quiet`` of both thresholds) while the two alarm is not one;
+    and a correctly isolated ``s`` with a fault at or above the locatable size is not quiet."""
     s = 0 if isolated[r, 0] else (1 if isolated[r, 1] else 2)
-    if by_check[r, s] or by_model[r, s] or count[r, (s + 1) % 3] > 0:
+    if by_check[r, s] or by_model[r, s] or not a_quiet[r, s]:
         return False
-    if not _tie(r, s, isolated_at[r, s], a_conf, a_quiet, a_jump, tol):
-        return False
+    for j in ((s + 1) % 3, (s + 2) % 3):
+        if not a_alarm[r, j] or abs(a_jump[r, j] - isolated_at[r, s]) > tol:
+            return False
     isolated[r, s] = False
     isolated_at[r, s] = -1
     onset[r, s] = -1

@@ -218,12 +218,15 @@ class AnalyticalCheck:
 
     A residual is ``testable`` from update ``after`` on (the start-up transient from rest, when
     ``Delta`` leaves the sensors' range, lies before it), while none of the sensor's last
-    ``settle`` readings was at or beyond ``range_limit`` (a clipped reading is not ``Delta``,
-    and ``B``'s memory carries it for a few samples), and while the caller does not say the
-    model is out of use (``inhibit``: a servo lane miscompares, :class:`~triplex.system.
-    channel.Channel`), nor for ``hold`` updates after (a lane shut down, the servo's remaining
-    lanes follow the model again). An untestable residual enters the tests as 0 and never
-    alarms.
+    ``settle`` readings was at or beyond ``range_limit`` together with another sensor's (a
+    clipped reading is not ``Delta``, and ``B``'s memory carries it for a few samples; a
+    reading at the rail while the two others are within range is the sensor's own fault, or
+    ``Delta`` within the noise of the rail, a clipping of a few LSB: it stays testable, else a
+    noisy sensor that reaches the rail every vibration period is never located), and while
+    the caller does not say the model is out of use (``inhibit``: a servo lane miscompares,
+    :class:`~triplex.system.channel.Channel`), nor for ``hold`` updates after (a lane shut
+    down, the servo's remaining lanes follow the model again). An untestable residual enters
+    the tests as 0 and never alarms.
     """
 
     def __init__(
@@ -301,7 +304,10 @@ class AnalyticalCheck:
         if self._batch is None:
             self._allocate(b)
         out = np.abs(y) >= self.range_limit if self.range_limit > 0.0 else np.zeros_like(y, bool)
-        self._clear = np.where(out, 0, self._clear + 1)
+        # a reading at the rail alone (the others within range) is the sensor's, not
+        # Delta's: it stays testable (its residual is what locates it)
+        clipped = out & (np.count_nonzero(out, axis=1) >= 2)[:, None]
+        self._clear = np.where(clipped, 0, self._clear + 1)
         if inhibit is not None:
             self._calm = np.where(as_flags(inhibit, "inhibit", ndim=1), 0, self._calm + 1)
         else:

@@ -598,10 +598,10 @@ class SensorMonitor:
         c = self.config
         if self._check is not None:
             ar = self._check.update(ya, f_meas, command, inhibit, self._age)  # type: ignore[arg-type]
-            a_alarm, a_conf, a_quiet = ar.alarm, ar.confirmed, ar.quiet
+            a_alarm, a_conf, a_quiet, a_test = ar.alarm, ar.confirmed, ar.quiet, ar.testable
             a_jump, a_stat = ar.jump_time, ar.statistic
         else:
-            a_alarm = a_conf = a_quiet = np.zeros((b, 3), dtype=np.bool_)
+            a_alarm = a_conf = a_quiet = a_test = np.zeros((b, 3), dtype=np.bool_)
             a_jump, a_stat = np.zeros((b, 3), dtype=np.int64), np.zeros((b, 3))
         decide(
             np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
@@ -611,7 +611,8 @@ class SensorMonitor:
             self._failed,
             self._failed_at, self._last, self._flat, self._over, values, selected, valid,
             alarm, ratio, inlane, status, can_isolate, can_detect, self._check is not None,
-            np.ascontiguousarray(a_alarm), np.ascontiguousarray(a_conf),
+            np.ascontiguousarray(a_alarm), np.ascontiguousarray(a_test),
+            np.ascontiguousarray(a_conf),
             np.ascontiguousarray(a_quiet),
             np.ascontiguousarray(a_jump), c.analytical_window, c.analytical_wait,
             c.analytical_onset_tolerance, self._by_model, self._unlocated, self._since_pair,
