@@ -396,3 +396,98 @@ def test_two_zeros_at_the_same_sample_re_admit_the_outvoted_sensor() -> None:
     assert r.isolated.tolist() == [[False, True, True]]
     assert r.status.tolist() == [SensorStatus.SIMPLEX]
     assert r.isolated_at[0, 0] == -1
+
+
+def _rows(*bits: tuple[int, int, int]) -> list[np.ndarray]:
+    return [np.array([b], dtype=np.bool_) for b in bits]
+
+
+@pytest.mark.parametrize("gap, revised", [(50, True), (51, False), (-50, True), (-51, False)])
+def test_revise_on_alarms_within_the_onset_tolerance_exactly(gap: int, revised: bool) -> None:
+    """``_revise``: sensor 1 isolated by comparison at update 100, quiet; sensors 2 and 3
+    alarming against the model (not confirmed) with jumps ``100 + gap``: revised (sensor 1
+    re-admitted, 2 and 3 isolated by the model) for ``|gap|`` up to the tolerance 50, not one
+    beyond; not with sensor 1 not quiet, nor with one of the two not alarming."""
+    from triplex.sensors._monitor_kernels import _revise
+
+    def run(quiet: tuple[int, int, int], alarm: tuple[int, int, int]) -> tuple[bool, list[bool]]:
+        iso = np.array([[True, False, False]])
+        iso_at = np.array([[100, -1, -1]])
+        onset = np.array([[99, -1, -1]])
+        by_check, by_model = np.zeros((1, 3), np.bool_), np.zeros((1, 3), np.bool_)
+        a_alarm, a_quiet = _rows(alarm)[0], _rows(quiet)[0]
+        jump = np.array([[0, 100 + gap, 100 - gap]])
+        done = _revise(0, 120, iso, by_check, onset, a_alarm, a_quiet, jump, 50, iso_at,
+                       by_model)  # fmt: skip
+        return bool(done), iso[0].tolist()
+
+    done, iso = run((1, 0, 0), (0, 1, 1))
+    assert done is revised
+    assert iso == ([False, True, True] if revised else [True, False, False])
+    assert run((0, 0, 0), (0, 1, 1))[0] is False  # the isolated one not quiet
+    assert run((1, 0, 0), (0, 1, 0))[0] is False  # only one of the two alarming
+
+
+def test_outvoted_re_admits_stands_or_fails() -> None:
+    """``_outvoted``, sensor 1 isolated with the help of sensor 2 (since failed its own
+    check), sensor 3 the one left: re-admitted when testable and not alarming; standing when
+    alarming and sensor 3 quiet and in lane; FAILED otherwise, and always without the model."""
+    from triplex.sensors._monitor_kernels import _outvoted
+
+    def v(test: int, alarm: int, quiet3: int, inlane3: int = 0, model: bool = True) -> int:
+        a_test, a_alarm, a_quiet, inl = _rows((test, 1, 1), (alarm, 1, 0), (0, 0, quiet3),
+                                              (0, 1, inlane3))  # fmt: skip
+        by_model = np.zeros((1, 3), np.bool_)
+        return int(_outvoted(0, 0, 2, model, by_model, inl, a_test, a_alarm, a_quiet))
+
+    assert v(test=1, alarm=0, quiet3=0) == 0
+    assert v(test=0, alarm=0, quiet3=1) == 2  # untestable: nothing vouches for it
+    assert v(test=1, alarm=1, quiet3=1) == 1
+    assert v(test=1, alarm=1, quiet3=0) == 2
+    assert v(test=1, alarm=1, quiet3=1, inlane3=1) == 2
+    assert v(test=1, alarm=0, quiet3=1, model=False) == 2
+
+
+def test_a_stuck_sensor_and_a_bias_at_the_same_sample_simplex_on_the_third() -> None:
+    """Sensor 3 stuck at its reading of sample 400 and a 300 um bias on sensor 2 from 400:
+    comparison isolates sensor 2 at once (both its pairs); sensor 3's flat line,
+    ``flatline_samples`` later, began at that sample, so by comparison alone that isolation
+    cannot stand (FAILED); the model sees sensor 2 off and sensor 1 quiet: the isolation
+    stands, sensor 3 joins it, SIMPLEX on 1."""
+    y, f, c = signals(STEPS, 1)
+    y[0, 400:, 1] += 300e-6
+    y[0, 401:, 2] = y[0, 400, 2]
+    _, r0 = run_monitor(y, f, c, dataclasses.replace(CFG, analytical=False))
+    assert r0.status.tolist() == [SensorStatus.FAILED]
+    _, r = run_monitor(y, f, c, CFG)
+    assert r.isolated.tolist() == [[False, True, True]]
+    assert r.status.tolist() == [SensorStatus.SIMPLEX]
+    assert r.isolated_at[0, 1] == 400 and not r.isolated_by_model[0, 1]
+    assert r.isolated_at[0, 2] == 400 + CFG.flatline_samples - 1
+
+
+def test_of_the_last_two_the_one_alarming_against_the_model_is_out_of_use() -> None:
+    """Sensor 1 zero at 250, a 200 um bias on sensor 2 at 400: from the first sample its
+    residual alarms (sensor 3's quiet) until the model confirms it (``analytical_min_age``
+    later), the value used is sensor 3's alone, not the mean of the two; then sensor 2 is
+    isolated by the model, SIMPLEX on 3. Without the model the mean is used until FAILED."""
+    y, f, c = signals(STEPS, 1)
+    y[:, 250:, 0] = 0.0
+    y[0, 400:, 1] += 200e-6
+    for cfg in (CFG, dataclasses.replace(CFG, analytical=False)):
+        mon = SensorMonitor(cfg, model())
+        alone, mean, iso_at = [], [], None
+        for k in range(STEPS):
+            r = mon.update(y[:, k], f[:, k], previous(c, k))
+            if 400 <= k and iso_at is None and r.status[0] == SensorStatus.ONE_ISOLATED:
+                alone.append(bool(r.selected[0] == y[0, k, 2]))
+                mean.append(bool(r.selected[0] == 0.5 * (y[0, k, 1] + y[0, k, 2])))
+            if r.isolated[0, 1] and iso_at is None:
+                iso_at = k
+        if cfg.analytical:
+            assert iso_at is not None and 400 + CFG.analytical_min_age <= iso_at < 460
+            assert len(alone) == iso_at - 400 and all(alone[1:])  # sample 400: the model's
+            assert r.status.tolist() == [SensorStatus.SIMPLEX]  # alarm may come one later
+        else:
+            assert iso_at is None and r.status.tolist() == [SensorStatus.FAILED]
+            assert all(mean) and len(mean) >= 1
