@@ -85,6 +85,15 @@ def test_the_recovery_window_is_not_judged_when_nothing_was_isolated() -> None:
     assert classify(m, None, _example(), "sensor", 3.0)[0] == "operative"
 
 
+def test_a_recovery_window_ending_after_the_run_is_not_judged_to_the_sample() -> None:
+    """The last isolation at ``duration - 1 s`` leaves the window inside the run (judged: a
+    NaN recovery, nothing measured, is silent); one frame later it ends after the run: only the
+    end-of-run isolation judges it."""
+    for at, verdict in ((2.0, "silent"), (2.0 + DT, "operative")):
+        m = _metrics(**{"sensor.1.isolated_at": at, "isolation_db_recovered": math.nan})
+        assert classify(m, None, _example(), "sensor", 3.0)[0] == verdict
+
+
 def test_a_ramping_manoeuvre_in_the_recovery_window_uses_its_own_bound() -> None:
     # the ramp runs 1.5-2.0 s; the window is 1.75-2.0 s after the isolation at 1.0 s
     m = _metrics(isolation_db_recovered=MANOEUVRE_DB)

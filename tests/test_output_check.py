@@ -195,9 +195,10 @@ DESIGN = np.array([[-1.0e5, -800.0], [-5.0e4, -900.0]])
 
 
 def _plant(mu: float = 0.5) -> IdentifiedPlant:
-    """Gains passed as gains (``encode`` and ``decode`` the identity on ``(R, n, 2)``)."""
+    """Gains passed as gains (``encode`` and ``decode`` the identity on ``(R, n, 2)``), no
+    rounding dead band (the real codec's is tested on a channel's own check)."""
     same = lambda g: np.asarray(g, dtype=np.float64)  # noqa: E731
-    return IdentifiedPlant(H, W, 2e-5, mu, 0.0, DESIGN, same, same)
+    return IdentifiedPlant(H, W, 2e-5, mu, 0.0, DESIGN, same, same, rounding=0)
 
 
 def _words(g: np.ndarray) -> np.ndarray:
@@ -264,7 +265,7 @@ def test_a_word_at_a_rail_may_stay_there_or_move_as_far_as_the_law_from_the_rail
     """The codec saturates, the identifier does not: ``K_op,1``'s word at the bottom rail (0)
     the frame before, an update stepping ``K_op,1`` up by 200 N/m (8 LSB from the rail): the
     intended word may stay at 0 or go to any word up to the law's (ratio 0); one LSB beyond it
-    is judged (ratio > 0)."""
+    is the rounding (ratio 0), two are judged (ratio > 0)."""
     s = reference_system()
     ch = Channel(s, 1, FaultInjector([], 1), ids=(0,))
     plant = ch._check.plant
@@ -278,11 +279,41 @@ def test_a_word_at_a_rail_may_stay_there_or_move_as_far_as_the_law_from_the_rail
     law = plant._law(prev, np.array([[200.0 + 0j, 0.0]]))
     assert law[0].tolist()[1:] == [2048, 2048, 2048] and 5 <= law[0, 0] <= 10
     ratios = []
-    for k1 in (0, int(law[0, 0]) // 2, int(law[0, 0]), int(law[0, 0]) + 1):
+    for k1 in (0, int(law[0, 0]) // 2, int(law[0, 0]), int(law[0, 0]) + 1, int(law[0, 0]) + 2):
         w = prev.copy()
         w[0, 0] = k1
         ratios.append(float(plant.ratio(w, prev, prev, q * d, d, True, YES)[0]))
-    assert ratios[:3] == [0.0, 0.0, 0.0] and ratios[3] > 0.0
+    assert ratios[:4] == [0.0, 0.0, 0.0, 0.0] and ratios[4] > 0.0
+
+
+def test_a_word_within_one_lsb_of_the_law_is_its_rounding_two_are_judged() -> None:
+    """The channel's own check (the real codec): between updates the law keeps every word;
+    an intended word 1 LSB off it (either way, any word) has ratio 0 exactly, 2 LSB off the
+    ratio of 1 LSB (the dead band is 1 LSB, not more)."""
+    s = reference_system()
+    ch = Channel(s, 1, FaultInjector([], 1), ids=(0,))
+    plant = ch._check.plant
+    assert plant is not None
+    prev = np.array([[1500, 2100, 1800, 2300]], dtype=np.int64)
+    q = np.array([[300.0 + 400.0j, -20.0 + 10.0j]])
+    d = np.array([[1.8e-3, 1e-4]])
+    for j in range(4):
+        for sign in (1, -1):
+            ratios = []
+            for lsb in (1, 2):
+                w = prev.copy()
+                w[0, j] += sign * lsb
+                ratios.append(float(plant.ratio(w, prev, prev, q * d, d, False, YES)[0]))
+            one = prev.copy()
+            one[0, j] += sign
+            assert ratios[0] == 0.0 and ratios[1] > 0.0
+            # 2 LSB off is judged as 1 LSB off would be without the band
+            bare = IdentifiedPlant(
+                plant._h, plant._w, plant._min, plant._mu, plant._leak, ch._design.gains,
+                plant._encode, plant._decode, rounding=0,
+            )  # fmt: skip
+            ref = float(bare.ratio(one, prev, prev, q * d, d, False, YES)[0])
+            assert ratios[1] == pytest.approx(ref, rel=1e-12)
 
 
 @pytest.mark.slow

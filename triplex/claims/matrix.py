@@ -100,7 +100,10 @@ last second onset (1.5 s) leaves the recovery window (0.75-1 s after its isolati
 end-of-run window (the last 0.5 s of 3 s) inside the run."""
 
 RECOVERY_WINDOW = (0.75, 1.0)
-"""The window (s after the last isolation) ``isolation_db_recovered`` is measured over."""
+"""The window (s after the last isolation) ``isolation_db_recovered`` is measured over. A
+last isolation so late that the window ends after the run (a latent fault isolated in its last
+second: an open coil found when the demand grows) leaves nothing to measure there: the run is
+judged by its end-of-run isolation alone."""
 
 DT = 5e-4  # s: the controller's frame (onsets and gaps on its grid)
 
@@ -234,7 +237,7 @@ def _not_operative(m: dict[str, float], ex: Example, duration: float) -> str:
         (m[f"{p}.{c}.isolated_at"] for p in PLANES for c in (1, 2, 3)),
         key=lambda v: -math.inf if math.isnan(v) else v,
     )
-    if not math.isnan(last):
+    if not math.isnan(last) and last + RECOVERY_WINDOW[1] <= duration:
         rec = m["isolation_db_recovered"]
         w0, w1 = last + RECOVERY_WINDOW[0], last + RECOVERY_WINDOW[1]
         bound = MANOEUVRE_DB if _ramping(d, w0, w1) else MIN_ISOLATION_DB

@@ -130,8 +130,9 @@ DETECTION: Mapping[tuple[str, str], Detection | None] = {
     ("controller", "bitflip"): Detection("bit", 6, 0.01),
     ("controller", "omission"): Detection(delay=0.01),
     # withheld by the processor's plausibility check at its onset from 1.5e-3 of the design
-    # gains (6 LSB): `python -m benchmarks.fail_silent sweep 6 2 7`, 24 of 24 at every size from
-    # 1.5e-3 to 0.4, 11 of 24 at 1e-3; the node isolates the omission after its persistence
+    # gains (6 LSB): `python -m benchmarks.fail_silent sweep 6 4 18`, 24 of 24 at every size
+    # from 1.5e-3 to 0.4, 0 of 24 at 1e-3 (the 1-LSB rounding dead band); the node isolates the
+    # omission after its persistence
     ("controller", "compute"): Detection("size", 1.5e-3, 0.01),
     ("actuator", "hardover"): Detection(delay=0.01),
     ("actuator", "drift"): Detection("rate", 10.0, 0.02, scale=2.0),

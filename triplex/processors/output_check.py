@@ -140,10 +140,17 @@ class IdentifiedPlant:
         ``|g_intended,n - g_law,n| / |g_design,n|``  (the others),
 
     is the share of the plant's own numerator by which the intended gains move ``|1 + G|``
-    beyond what the identification at this plant justifies. Healthy, it is the words' rounding
-    (1 LSB of ``K_op`` and of ``C_op``: at most 3.5e-4 at the first harmonic, 2.9e-4 at the
-    second), whatever the other processors send; a corruption ``c`` of the gains appearing
-    adds ``|c| / |g|`` at its onset frame, however large the residual being identified. What
+    beyond what the identification at this plant justifies, with every intended word within
+    ``rounding`` LSB of the law's counted as the law's: the law starts from the words of the
+    frame before, the identifier from its unrounded gains, half an LSB apart at most, and both
+    round, so a healthy processor's words are within 1 LSB of the law's and its ratio is 0
+    exactly, whatever the other processors send and whatever the plant. (Without the dead
+    band the rounding itself is judged: 1 LSB of ``K_op`` and ``C_op`` is 3.5e-4 of the
+    three-lane plant's numerator at the first harmonic, but 1.12e-3 of a one-lane plant's, two
+    lanes shut down, at the first update after a 0.43 s hold: every healthy processor
+    withheld at once, plane 2 FAILED, ``scenarios/limit-actuator-drift-hardover-same-sample-
+    silent.yaml`` before this.) A corruption ``c`` of the gains appearing adds ``|c| / |g|``
+    less the dead band at its onset frame, however large the residual being identified. What
     it cannot see: a corruption of the phasors themselves (the identified plant) and one that
     is already there at the first frame; the small-gain ratio bounds those.
 
@@ -154,9 +161,10 @@ class IdentifiedPlant:
 
     def __init__(
         self, h: Any, omegas: FloatArray, min_excitation: float, mu: float, leakage: float,
-        design: FloatArray, encode: Any, decode: Any, bits: int = 12,
+        design: FloatArray, encode: Any, decode: Any, bits: int = 12, rounding: int = 1,
     ) -> None:  # fmt: skip
         self._h = np.asarray(h, dtype=np.complex128)
+        self._rounding = rounding
         self._w = np.asarray(omegas, dtype=np.float64)
         self._min = float(min_excitation)
         self._mu = float(mu)
@@ -199,7 +207,9 @@ class IdentifiedPlant:
         rail = (previous == 0) | (previous == self._top)
         lo, hi = np.minimum(previous, law), np.maximum(previous, law)
         expected = np.where(rail, np.clip(intended, lo, hi), law)
-        off = self.gains(intended) - self.gains(expected)
+        band = self._rounding
+        near = np.clip(intended, expected - band, expected + band)  # the law's, to rounding
+        off = self.gains(intended) - self.gains(near)
         a = np.abs(q - self._h * self.gains(voted))
         ok &= a > 0.0
         r = np.where(ok, np.abs(self._h * off) / np.where(ok, a, 1.0), np.abs(off) / self._ref)

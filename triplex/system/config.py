@@ -73,11 +73,13 @@ class SystemConfig:
     - ``identified_limit`` (inf: off): the change of the intended gains since the frame before
       against the change the identification's law gives at the plant it measured
       (:class:`~triplex.processors.output_check.IdentifiedPlant`), as a share of the plant's
-      own numerator of eq. 2 at the harmonic; above it, withheld. Healthy it is the words'
-      rounding, at most 3.5e-4 (1 LSB of ``K_op`` and of ``C_op``); measured fault-free
-      0.000345 at most (``python -m benchmarks.fail_silent ff 6 8 11``: 6 disturbances x 8 runs
-      x 3 processors, every frame of 3 s; and no processor flagged in the 1000 runs of
-      ``scenarios/nominal.yaml``). 1e-3 is three times the rounding bound and
+      own numerator of eq. 2 at the harmonic, every word within 1 LSB of the law's counted as
+      the law's (its rounding); above it, withheld. Healthy it is 0 exactly: measured 0 at
+      every frame (``python -m benchmarks.fail_silent ff 6 4 18``: 6 disturbances x 4 runs x
+      3 processors, every frame of 3 s; and no processor flagged in the 1000 runs of
+      ``scenarios/nominal.yaml``); before the dead band the rounding was judged and reached
+      1.12e-3 of a one-lane plant's numerator. 1e-3 is about three times one LSB's share of the
+      three-lane plant's numerator and
       a sixth of the voter's threshold (24 LSB, 5.9e-3 of the design gains): a ``compute``
       fault the node's comparison would flag is withheld by its own processor at its onset
       frame first.
