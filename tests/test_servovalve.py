@@ -481,3 +481,41 @@ def test_the_last_lane_follows_the_last_command_word() -> None:
         sv.step(state, cmd, faults, np.ones((2, 2), dtype=bool))
     with pytest.raises(DimensionError, match=r"arrived: expected 2 dimension\(s\), got shape"):
         sv.step(state, cmd, faults, [True, True, True])
+
+
+def test_the_current_check_trips_strictly_above_its_threshold() -> None:
+    """The in-lane current check (``_lane_checks``): a lane's coil current ``current_threshold``
+    off its own demand passes, the next float beyond fails; the flows' threshold does not
+    enter it."""
+    from triplex.actuators._servovalve_kernels import _lane_checks
+
+    thr = CFG.current_threshold
+    assert thr < CFG.monitor_threshold
+    gain = np.full(3, CFG.k_e)
+    c_lane, y = np.full(3, 40.0), 10.0
+    demand = CFG.k_e * (40.0 - 10.0)
+    flags = []
+    for off in (thr, np.nextafter(thr, np.inf), -np.nextafter(thr, np.inf)):
+        current = np.full(3, demand)
+        current[1] = demand + off
+        in_lane = np.zeros(3, dtype=np.bool_)
+        _lane_checks(current, c_lane, 40.0, gain, np.zeros(3), current.copy(),
+                     np.ones(3, np.bool_), demand, y, CFG.i_max, CFG.monitor_threshold, True,
+                     True, CFG.command_threshold, thr, in_lane)  # fmt: skip
+        flags.append(in_lane.tolist())
+    assert flags == [[False, False, False], [False, True, False], [False, True, False]]
+
+
+def test_an_open_coil_at_a_small_demand_is_shut_down_with_the_current_check() -> None:
+    """An open coil in lane 2 under a 60 N harmonic command (its lane's demand well under the
+    flows' 1 mA threshold, above ``current_threshold``): shut down; with the current check at
+    the flows' threshold, as before, it stays latent."""
+    n = 4000
+    u = harmonic_command(n, 60.0, 0.0)
+    cmd = np.repeat(u[:, None, None], 3, axis=2)
+    sched = LaneFaultSchedule.single(1, 1, FaultKind.OPEN_COIL, onset=400)
+    run = simulate_servovalve(CFG, cmd, sched)
+    assert run.shut_down_at[0].tolist()[0] == -1 and run.shut_down_at[0, 2] == -1
+    assert run.shut_down_at[0, 1] > 400
+    old = dataclasses.replace(CFG, current_threshold=CFG.monitor_threshold)
+    assert np.all(simulate_servovalve(old, cmd, sched).shut_down_at == -1)

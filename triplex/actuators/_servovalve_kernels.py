@@ -114,7 +114,7 @@ def _lane_checks(
     current: np.ndarray, c_lane: np.ndarray, c_mid: float, gain: np.ndarray,
     lane_bias: np.ndarray, flow: np.ndarray, active: np.ndarray, qm: float, y: float,
     i_max: float, threshold: float, current_monitor: bool, command_monitor: bool,
-    command_threshold: float, in_lane: np.ndarray,
+    command_threshold: float, current_threshold: float, in_lane: np.ndarray,
 ) -> float:  # fmt: skip
     """One run's in-lane checks (written to ``in_lane`` (3,)) and the flow each lane is compared
     with: the mid value of the three flows, or the healthy-lane model's ``qm``."""
@@ -124,7 +124,7 @@ def _lane_checks(
         # commands, nominal bias included): a hardover, a drift or an open coil shows in its own
         # lane, whatever the other lanes do
         demand = min(max(gain[j] * (c_lane[j] - y) + lane_bias[j], -i_max), i_max)
-        in_lane[j] = current_monitor and active[j] and abs(current[j] - demand) > threshold
+        in_lane[j] = current_monitor and active[j] and abs(current[j] - demand) > current_threshold
         # a lane that delivers less than a quarter of what the model of a healthy lane would,
         # while that is beyond the threshold, is starved (an open coil the others hid: two of
         # them make the mid value of the flows zero)
@@ -154,6 +154,7 @@ def _servo_step(
     i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
     rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
     current_monitor: bool, leak: int, command_monitor: bool, command_threshold: float,
+    current_threshold: float,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
     """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
     substeps, the coil currents and the lane monitor (its logic, row by row)."""
@@ -218,7 +219,7 @@ def _servo_step(
         ref = _lane_checks(
             current[r], c_lane[r], c_mid[r], gain[r], lane_bias, flow[r], active[r], qm1[r], yy,
             i_max, monitor_threshold, current_monitor, command_monitor, command_threshold,
-            in_lane[r],
+            current_threshold, in_lane[r],
         )  # fmt: skip
         n_new = 0
         for j in range(3):

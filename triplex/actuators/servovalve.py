@@ -167,14 +167,24 @@ class ServovalveConfig:
     """Rescale the remaining lanes' gain by ``3 / n_active`` after a shutdown."""
     current_monitor: bool = True
     """The in-lane check: each lane compares its coil current with its own amplifier's demand
-    (``|i_k - sat(K_e g_k s (c_k - y) + b_k)| > monitor_threshold``, the same confirmation).
+    (``|i_k - sat(K_e g_k s (c_k - y) + b_k)| > current_threshold``, the same confirmation).
     It sees a hardover, a drift and an open coil in the lane itself, so two latent open coils
     cannot outvote the good lane; while a lane fails it, the flows are compared with the model
     of a healthy lane instead of their mid value. With it, a lane that delivers less than a
     quarter of the model's flow while that exceeds the threshold miscompares (starved: what two
     open coils leave the good lane to carry makes the model's flow large). (An open coil is seen
-    only while its lane's demand, or the model's flow, exceeds the threshold: a single open coil
-    at a small demand stays latent.)"""
+    only while its lane's demand exceeds ``current_threshold``, or the model's flow
+    ``monitor_threshold``.)"""
+    current_threshold: float = 0.1
+    """The in-lane current check's threshold (mA): 1 % of ``i_max``, the accuracy a coil
+    current monitor (sense resistor and amplifier tracking) is built to; the model's currents
+    have no sensing error, so a healthy lane's current equals its demand exactly and never
+    trips it. The flows' ``monitor_threshold`` (1 mA) left an open coil latent while its lane's
+    demand stayed under 1 mA (about 1441 N of command): with one lane shut down and an open coil
+    latent at 635 N, one lane carried the flow two were scaled for and isolation took over 1 s
+    to come back (31-39 dB 1 s after the shutdown, 20 of 270 open-coil runs of the matrix, seed
+    77, all under that disturbance); at 0.1 mA an open coil miscompares whenever its demand
+    exceeds 0.1 mA, half of every cycle at a 200 N command, and the lane is shut down."""
     command_monitor: bool = True
     """The command wrap-around, in-lane: each lane reads back its amplifier's input and compares
     it with its own mid-value select's output (``|c_k - c| > command_threshold`` miscompares,
@@ -206,6 +216,7 @@ class ServovalveConfig:
         check_positive(self.lane_rate, "lane_rate")
         check_positive(self.monitor_threshold, "monitor_threshold")
         check_positive(self.command_threshold, "command_threshold")
+        check_positive(self.current_threshold, "current_threshold")
         check_positive(self.confirmation_time, "confirmation_time")
         gains = _tuple3(self.lane_gain, "lane_gain")
         if any(not 0.5 <= g <= 1.5 for g in gains):
@@ -681,6 +692,7 @@ class TriplexServovalve:
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
             cfg.monitor_threshold, cfg.confirmation_steps, cfg.current_monitor,
             cfg.confirmation_leak, cfg.command_monitor, cfg.command_threshold,
+            cfg.current_threshold,
         )  # fmt: skip
         new_state = ServovalveState(
             y=y,

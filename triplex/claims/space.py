@@ -194,7 +194,11 @@ LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
     ("actuator", "drift"): Locatable("rate", 10.0),
     ("actuator", "loss_of_command"): Locatable(),
     ("actuator", "loss_of_supply"): Locatable(),
-    ("actuator", "open_coil"): None,  # latent at low demand
+    # the in-lane current check at 1 % of i_max (ServovalveConfig.current_threshold) shuts it
+    # down at every demand flown: `python benchmarks/open_coil.py 12 16 5`, 192 of 192 within
+    # 29 ms, no other lane (its detection delay is not declared in DETECTION: the one-fault
+    # claim has not been run against one)
+    ("actuator", "open_coil"): Locatable(),
     # the servo lanes select among the command words that arrived, so the last channel flies
     # alone (operative 0.5 ms to 0.3 s apart, tests/test_channel_loss.py); two channels lost at
     # the same sample are outvoted in plane 1 by their two missing sensor words (explicitly
