@@ -82,4 +82,4 @@ def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_
         assert np.array_equal(np.array([r.metrics[k][0] for r in ref]), v, equal_nan=True), k
     isolated = sum(bat.metrics[f"{p}.{c}.isolated"] for p in ("sensor", "controller", "actuator")
                    for c in (1, 2, 3))  # fmt: skip
-    assert isolated.sum() >= 12  # the faults were there to be caught (open coils are latent)
+    assert isolated.sum() >= 12  # the faults were there to be caught

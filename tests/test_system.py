@@ -77,7 +77,7 @@ def test_fault_free_runs_in_the_table_isolate_nothing(table: SimulationResult) -
     assert _fault_free_median(table) > 85.0
 
 
-@pytest.mark.parametrize(("plane", "kind", "ch"), [c for c in CASES if c[1] != "open_coil"])
+@pytest.mark.parametrize(("plane", "kind", "ch"), CASES)
 def test_every_fault_kind_in_every_channel(
     table: SimulationResult, plane: str, kind: str, ch: int
 ) -> None:
@@ -121,17 +121,6 @@ def test_every_fault_kind_in_every_channel(
     else:
         assert m[f"{label}.peak_force_n"] < 60.0
         assert m[f"{label}.isolation_db_after"] >= 65.0
-
-
-@pytest.mark.parametrize("ch", [1, 2, 3])
-def test_open_coil_is_latent_at_this_operating_point(table: SimulationResult, ch: int) -> None:
-    # An open coil removes one lane's share of a small current (the servo error at 21.6 Hz stays
-    # below the monitor's 1 mA threshold): the lane monitor cannot see it, the other two lanes
-    # carry the load, and nothing is isolated by mistake.
-    m = table.run(CASES.index(("actuator", "open_coil", ch)))
-    assert all(m[f"{p}.{c}.isolated"] == 0 for p in PLANES for c in (1, 2, 3))
-    assert m[f"actuator.{ch}.open_coil.peak_force_n"] < 40.0
-    assert m["isolation_db"] >= _fault_free_median(table) - 15.0
 
 
 @pytest.mark.slow

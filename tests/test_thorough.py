@@ -10,7 +10,7 @@ from triplex.loop.closed_loop import Harmonic, Manoeuvre
 from triplex.system import reference_system, simulate
 
 PLANES = ("sensor", "controller", "actuator")
-KINDS = [k for k in REFERENCE_SIZES if k != ("actuator", "open_coil")]  # open coil: latent
+KINDS = list(REFERENCE_SIZES)  # the open coil too: the current check sees it at any demand
 
 
 @pytest.mark.slow
