@@ -166,27 +166,28 @@ def _checks(
     """Lane 1's coil current ``current`` against a demand of exactly 0 (command and output 0,
     no bias), lanes 2 and 3 at their demand; every lane's command read back as ``0`` against a
     mid-value select of ``c_mid``; no flow (the starved-lane check is off: ``|qm| = 0``).
-    Threshold 1.0 mA, command threshold 5.0 N."""
+    Flow threshold 1.0 mA, current threshold 0.1 mA, command threshold 5.0 N."""
     in_lane = np.zeros(3, dtype=np.bool_)
     _lane_checks(
         np.array([current, 0.0, 0.0]), np.zeros(3), c_mid, np.ones(3), np.zeros(3), np.zeros(3),
         np.ones(3, dtype=np.bool_), 0.0, 0.0, 10.0, 1.0, current_monitor, command_monitor, 5.0,
-        in_lane,
+        0.1, in_lane,
     )  # fmt: skip
     return [bool(x) for x in in_lane]
 
 
 @pytest.mark.parametrize(
     ("current", "trips"),
-    [(1.0, False), (float(np.nextafter(1.0, DOWN)), False), (float(np.nextafter(1.0, UP)), True),
-     (1.5, True), (-1.5, True), (-1.0, False)],
+    [(0.1, False), (float(np.nextafter(0.1, DOWN)), False), (float(np.nextafter(0.1, UP)), True),
+     (0.15, True), (-0.15, True), (-0.1, False), (0.5, True)],
 )  # fmt: skip
 def test_the_coil_current_check_trips_just_beyond_its_threshold(
     current: float, trips: bool
 ) -> None:
-    """The in-lane check: ``|i_k - demand| > monitor_threshold`` (the servovalve's
+    """The in-lane check: ``|i_k - demand| > current_threshold`` (the servovalve's
     ``current_monitor`` docstring), so exactly the threshold passes, one float more and 1.5x
-    (between it and twice it) trip, of either sign; only lane 1 is judged."""
+    (between it and twice it) trip, of either sign, and half the flows' threshold too (it does
+    not enter); only lane 1 is judged."""
     assert _checks(current, 0.0, current_monitor=True, command_monitor=False) == [
         trips,
         False,
@@ -355,7 +356,7 @@ def test_a_starved_lane_delivers_less_than_a_quarter_of_the_model(
     in_lane = np.zeros(3, dtype=np.bool_)
     ref = _lane_checks(
         np.zeros(3), np.zeros(3), 0.0, np.ones(3), np.zeros(3), np.array([flow1, qm, qm]),
-        np.ones(3, dtype=np.bool_), qm, 0.0, 10.0, 1.0, True, False, 5.0, in_lane,
+        np.ones(3, dtype=np.bool_), qm, 0.0, 10.0, 1.0, True, False, 5.0, 0.1, in_lane,
     )  # fmt: skip
     assert in_lane.tolist() == [starved, False, False]
     assert ref == (qm if starved else float(np.median([flow1, qm, qm])))

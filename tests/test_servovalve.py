@@ -483,29 +483,6 @@ def test_the_last_lane_follows_the_last_command_word() -> None:
         sv.step(state, cmd, faults, [True, True, True])
 
 
-def test_the_current_check_trips_strictly_above_its_threshold() -> None:
-    """The in-lane current check (``_lane_checks``): a lane's coil current ``current_threshold``
-    off its own demand passes, the next float beyond fails; the flows' threshold does not
-    enter it."""
-    from triplex.actuators._servovalve_kernels import _lane_checks
-
-    thr = CFG.current_threshold
-    assert thr < CFG.monitor_threshold
-    gain = np.full(3, CFG.k_e)
-    c_lane, y = np.full(3, 40.0), 10.0
-    demand = CFG.k_e * (40.0 - 10.0)
-    flags = []
-    for off in (thr, np.nextafter(thr, np.inf), -np.nextafter(thr, np.inf)):
-        current = np.full(3, demand)
-        current[1] = demand + off
-        in_lane = np.zeros(3, dtype=np.bool_)
-        _lane_checks(current, c_lane, 40.0, gain, np.zeros(3), current.copy(),
-                     np.ones(3, np.bool_), demand, y, CFG.i_max, CFG.monitor_threshold, True,
-                     True, CFG.command_threshold, thr, in_lane)  # fmt: skip
-        flags.append(in_lane.tolist())
-    assert flags == [[False, False, False], [False, True, False], [False, True, False]]
-
-
 def test_an_open_coil_at_a_small_demand_is_shut_down_with_the_current_check() -> None:
     """An open coil in lane 2 under a 60 N harmonic command (its lane's demand well under the
     flows' 1 mA threshold, above ``current_threshold``): shut down; with the current check at

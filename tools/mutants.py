@@ -68,8 +68,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "coil-current-2x",
         SERVO_K,
-        "abs(current[j] - demand) > threshold",
-        "abs(current[j] - demand) > 2.0 * threshold",
+        "abs(current[j] - demand) > current_threshold",
+        "abs(current[j] - demand) > 2.0 * current_threshold",
         "servovalve: the in-lane coil-current check at twice its threshold",
         (f"{B}::test_the_coil_current_check_trips_just_beyond_its_threshold",),
     ),

@@ -47,14 +47,24 @@ below ``analytical_quiet`` times their thresholds. Then:
   confirmed while the other is quiet is isolated (``isolated_by_model``), ``SIMPLEX`` on the
   other; both alarming is a shift common to the residuals (a wrong ``U``, a fault the model
   cannot see): not locatable, ``FAILED`` as without the check; neither located within
-  ``analytical_wait`` exceeding samples: ``FAILED``. While it locates, the mean of the two is
-  used and vouched for, as during ``failed_persistence``;
+  ``analytical_wait`` exceeding samples: ``FAILED``. While it locates, the one whose residual
+  alarms while the other's is quiet is out of use (the other's reading is used alone: the mean
+  of the two would carry the fault into the command, where the servo model follows it less
+  well, and the healthy residual would grow until it alarms too); with neither alarming, the
+  mean of the two is used and vouched for, as during ``failed_persistence``;
 - three sensors, eq. 11 singling one out: if the two others are confirmed with jumps within
   ``analytical_onset_tolerance`` of now and it is quiet, they are the faulty ones (the
-  two-identical-faults tie): both isolated, ``SIMPLEX`` on it. If the model confirms them only
-  later (it is slower than comparison for small faults), the same test on the one isolated by
-  comparison (jumps within the tolerance of its isolation, the remaining pair agreeing)
-  re-admits it and isolates the two: the cross-check of the mid value.
+  two-identical-faults tie): both isolated, ``SIMPLEX`` on it. Once comparison has isolated
+  it, the two others alarming (not yet confirmed) with jumps within the tolerance of that
+  isolation while it is quiet re-admit it and isolate the two, whether their pair agrees (two
+  identical faults, two zeros) or not (two different faults at about the same sample): the
+  cross-check of the mid value. Alarming is enough there, and has to be: the loop runs on the
+  two wrong readings meanwhile and within a few samples the healthy residual alarms too;
+- a sensor isolated by comparison with the help of one that has since failed its own check
+  (a stuck sensor and a bias at the same sample: the bias isolated at onset, the flat line
+  ``flatline_samples`` later): re-admitted if its residual is testable and does not alarm;
+  kept isolated if it alarms while the one left is quiet and passes its own checks;
+  otherwise ``FAILED`` (without the check, always ``FAILED``).
 
 Never a healthy sensor: a healthy sensor's residual is its noise plus the model error ``e``,
 common to the three; a faulty one's ``d - e``. Isolating the healthy one needs it confirmed
