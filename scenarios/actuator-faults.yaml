@@ -1,9 +1,10 @@
 # Plane 3, single faults: every servo lane fault kind in lane 1 (hardover, a coil current
 # drifting 100 mA/s, loss of command, loss of supply, an open coil), onset drawn per run.
 # What it shows: mid-value select survives each one and the lane monitor shuts the bad lane
-# down. An open coil is latent (the other two lanes carry the flow and nothing miscompares):
-# it is never detected, and this campaign shows it (its detection probability is 0, with a
-# bound), so it expects no isolation of it, only that no healthy lane is shut down.
+# down. An open coil is shut down too: the in-lane current check (1 % of the rated current)
+# sees its lane's zero current against its demand (at the flows' 1 mA threshold it stayed
+# latent at this demand: detection probability 0 before). The expect asks that no healthy lane
+# is shut down.
 name: actuator-faults
 duration: 1.5
 faults:

@@ -65,3 +65,7 @@ def test_the_two_fail_operative_matrices_are_those_of_the_evidence() -> None:
     want = readme_tables.block(doc)
     for page in readme_tables.PAGES:
         assert want in page.read_text(), f"{page}: run tools/readme_tables.py"
+    # the claims page's claims table too, from the same run
+    assert len(doc["claims"]) >= 12
+    table = readme_tables.claims_block(doc)
+    assert table in readme_tables.CLAIMS_PAGE.read_text(), "run tools/readme_tables.py"

@@ -1,6 +1,6 @@
-"""The two-fail-operative matrices as Markdown, from ``claims.json`` alone (so the README's and
-the documentation's tables are regenerated from the command's output, never typed:
-``tools/readme_tables.py``).
+"""The claims table and the two-fail-operative matrices as Markdown, from ``claims.json`` alone
+(so the README's and the documentation's tables are regenerated from the command's output,
+never typed: ``tools/readme_tables.py``).
 
 One table per plane: a row per first fault's kind, a column per second fault's kind, each cell
 the runs operative per gap class (the same sample / 0-50 ms / 50-500 ms) of the runs per cell;
@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["matrices_markdown", "matrix_markdown"]
+__all__ = ["claims_markdown", "matrices_markdown", "matrix_markdown"]
 
 _GAPS = ("same sample", "0-50 ms", "50-500 ms")
 
@@ -70,3 +70,33 @@ def matrices_markdown(doc: Mapping[str, Any]) -> str:
         "claimed; `!` a silent run; `*` a claimed cell refuted; `?` one still open."
     )
     return "\n\n".join([head, *(matrix_markdown(m) for m in ms)])
+
+
+def _counterexample(c: Mapping[str, Any]) -> str:
+    ce = c.get("counterexample")
+    if not ce:
+        return ""
+    replay = f" (`{c['replay']}`)" if c.get("replay") else ""
+    return f"`{ce['text']}`: {ce['failure']}{replay}"
+
+
+def claims_markdown(doc: Mapping[str, Any]) -> str:
+    """The claims of a ``claims.json`` document (not the matrices) as the Markdown table the
+    claims page shows: what each says, its examples (disturbances), verdict, the exact 95 %
+    interval of its failure rate and its shrunk counterexample; then the run's size, time and
+    command."""
+    lines = [
+        "| claim | what it says | examples (disturbances) | verdict | P(fail), 95 % | shrunk "
+        "counterexample |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for c in doc.get("claims", []):
+        lo, hi = c["failure_rate_95"]
+        verdict = "limit (below)" if c.get("limit") and c["verdict"] != "held" else c["verdict"]
+        lines.append(
+            f"| `{c['claim']}` | {c['statement']} | {c['examples']} ({c['disturbances']}) | "
+            f"{verdict} | [{lo:.3f}, {hi:.3f}] | {_counterexample(c)} |"
+        )
+    n = sum(int(c["examples"]) for c in doc.get("claims", []))
+    lines += ["", f"{n} examples of {len(lines) - 2} claims; `{doc['command']}`"]
+    return "\n".join(lines)
