@@ -96,9 +96,11 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     # bias: its word still moves, no in-lane check sees it) it has no good pair left: FAILED,
     # fail-passive, commands zero force from then on.
     assert _status(m, "channel.2.sensor_status") is SensorStatus.FAILED
-    # 1.5 s + 4 samples: failed_persistence = 4 exceeding samples of the remaining pair, and
-    # (the analytical check) both its residuals alarming, not locatable: one sample later
-    assert m["channel.2.failsafe_at"] == 1.502
+    # not before 1.5 s + 4 samples (failed_persistence = 4 exceeding samples of the remaining
+    # pair, the fail-passive one sample later), and with the analytical check not before both
+    # residuals alarm (sensor 2's alone first: it is out of use meanwhile), so within
+    # analytical_wait (200 samples) of the onset at the latest
+    assert 1.502 <= m["channel.2.failsafe_at"] < 1.5 + 200 * 5e-4
     # Channels 1 and 3 isolate sensor 2 and carry on: the plane's majority.
     assert _status(m, "channel.1.sensor_status") is SensorStatus.ONE_ISOLATED
     assert _status(m, "channel.3.sensor_status") is SensorStatus.ONE_ISOLATED
@@ -126,7 +128,8 @@ def test_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     assert np.isnan(alone["system.failsafe_at"]) and alone["isolation_db"] > 65.0
     assert _status(after, "channel.1.sensor_status") is SensorStatus.SIMPLEX
     assert after["sensor.3.isolated_by"] == 1 and after["sensor.2.isolated_by"] == 1
-    assert np.isnan(after["channel.1.failsafe_at"]) and after["channel.2.failsafe_at"] == 1.502
+    assert np.isnan(after["channel.1.failsafe_at"])
+    assert 1.502 <= after["channel.2.failsafe_at"] < 1.5 + 200 * 5e-4  # as in run 2
     assert np.isnan(after["system.failsafe_at"])
     assert _status(after, "sensor.status") is SensorStatus.FAILED
     assert after["sensor.failed_at"] == 1.8
