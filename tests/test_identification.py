@@ -615,6 +615,48 @@ def test_no_update_while_the_delta_window_is_no_steady_state() -> None:
     )
 
 
+def _signal_run(min_signal: float, steady_only: bool = True) -> list[IdentificationResult]:
+    """Two harmonics, the second hardly excited, a decaying 10 Hz transient in ``Delta``."""
+    cfg = IdentificationConfig(
+        secondary_path=tuple(H), omegas=tuple(W), max_misfit=1.0, min_signal=min_signal
+    )
+    ident = OnlineIdentifier(cfg)
+    ident.reset(1)
+    out = []
+    for k in range(cfg.update_samples + 1):
+        t = k * DT
+        ph = np.array([1e-3, 2e-6]) * np.exp(1j * W * t)
+        d = np.real(ph.sum()) + 2e-4 * np.sin(2 * np.pi * 10.0 * t) * np.exp(-t / 0.1)
+        ft = np.real(((A + H * ident.gains[0]) * ph).sum())
+        out.append(ident.update(np.array([ft]), np.array([d]), steady_only=np.array([steady_only])))
+    return out
+
+
+def test_min_signal_freezes_a_branch_whose_harmonic_is_under_the_misfit() -> None:
+    """``min_signal``: a branch adapts while its ``|Delta_n|`` is at least ``min_signal`` times
+    the window's misfit (RMS): just under that ratio (1e-9 relative) it adapts, just over it
+    keeps its gain while the other branch adapts; a run the gate does not apply to adapts."""
+    free = _signal_run(0.0)
+    k = next(i for i, r in enumerate(free) if r.updated)
+    d = np.abs(free[k].delta_phasor[0])
+    ratio = float(d[1] / (free[k].misfit_ratio[0] * d[0]))  # |Delta_2| / misfit
+    assert 1.0 < ratio < 5.0, ratio  # the transient's leak: above the misfit, under the gate
+    assert np.abs(free[k].gains[0]).min() > 0.0 and free[k].allowed.all()
+    under = _signal_run(ratio * (1.0 - 1e-9))
+    assert np.array_equal(under[k].gains, free[k].gains) and under[k].allowed.all()
+    over = _signal_run(ratio * (1.0 + 1e-9))
+    assert over[k].gains[0, 1] == 0.0 and over[k].gains[0, 0] == free[k].gains[0, 0]
+    assert over[k].allowed.tolist() == [[True, False]]
+    assert np.array_equal(_signal_run(ratio * (1.0 + 1e-9), False)[k].gains, free[k].gains)
+    assert not free[k - 1].allowed.any()  # no update, nothing allowed
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf")])
+def test_min_signal_must_be_finite_and_not_negative(bad: float) -> None:
+    with pytest.raises(ConfigError, match="min_signal: expected a finite number >= 0"):
+        IdentificationConfig(secondary_path=(H[0],), omegas=(OMEGA_B,), min_signal=bad)
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
 def test_max_misfit_must_be_positive(bad: float) -> None:
     with pytest.raises(ConfigError, match="max_misfit: expected a number > 0"):

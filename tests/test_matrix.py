@@ -14,7 +14,13 @@ import pytest
 from faults import PLANES
 from triplex.apps.cli import main
 from triplex.campaign.summary import clopper_pearson
-from triplex.claims.claims import MANOEUVRE_DB, MIN_ISOLATION_DB, failed_code
+from triplex.claims.claims import (
+    MANOEUVRE_DB,
+    MANOEUVRE_SETTLE,
+    MIN_ISOLATION_DB,
+    failed_code,
+    isolation_bound,
+)
 from triplex.claims.matrix import (
     GAPS,
     GROUP,
@@ -33,6 +39,9 @@ from triplex.claims.matrix import (
 from triplex.claims.space import DETECTION, LOCATABLE, DisturbanceCase, Example, FaultCase
 from triplex.claims.tables import matrices_markdown, matrix_markdown
 from triplex.errors import ConfigError
+from triplex.loop.closed_loop import closed_loop_poles
+from triplex.loop.config import LoopConfig
+from triplex.loop.control import solve_hdc_gains
 
 DT = 5e-4
 
@@ -100,10 +109,38 @@ def test_a_ramping_manoeuvre_in_the_recovery_window_uses_its_own_bound() -> None
     assert classify(m, None, _example(g=3.0), "sensor", 3.0)[0] == "operative"
     m = _metrics(isolation_db_recovered=np.nextafter(MANOEUVRE_DB, 0.0))
     assert classify(m, None, _example(g=3.0), "sensor", 3.0)[0] == "silent"
-    # a ramp that ends before the window: the window's bound is 40 dB
-    early = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.5), 0)
+    # a ramp that ended more than MANOEUVRE_SETTLE before the window: its bound is 40 dB
+    early = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.2), 0)
     m = _metrics(isolation_db_recovered=MANOEUVRE_DB)
     assert classify(m, None, early, "sensor", 3.0)[0] == "silent"
+    # ... and less than that: the manoeuvre's bound
+    late = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.3), 0)
+    assert classify(m, None, late, "sensor", 3.0)[0] == "operative"
+
+
+def test_the_manoeuvre_bound_lasts_manoeuvre_settle_after_the_ramp_to_the_bit() -> None:
+    d = DisturbanceCase(g=3.0, ramp=0.5, start=1.0)
+    end = d.start + d.ramp + MANOEUVRE_SETTLE
+    assert isolation_bound(d, end, end + 0.25) == MIN_ISOLATION_DB
+    assert isolation_bound(d, np.nextafter(end, 0.0), end + 0.25) == MANOEUVRE_DB
+    assert isolation_bound(d, np.nextafter(end, 9.0), end + 0.25) == MIN_ISOLATION_DB
+    # a window ending at the ramp's start is not in it; one a bit later is
+    assert isolation_bound(d, 0.5, d.start) == MIN_ISOLATION_DB
+    assert isolation_bound(d, 0.5, np.nextafter(d.start, 9.0)) == MANOEUVRE_DB
+    # no manoeuvre (g = 0): 40 dB whatever the ramp's numbers
+    flat = DisturbanceCase(g=0.0, ramp=0.5, start=1.0)
+    assert isolation_bound(flat, 1.0, 1.25) == MIN_ISOLATION_DB
+
+
+def test_manoeuvre_settle_is_the_slowest_closed_loop_mode_taking_20_db_off() -> None:
+    """ln(10) / sigma of the slowest pole of the loop with the design gains (7.17 /s: 0.321 s),
+    rounded up to 10 ms."""
+    cfg = LoopConfig()
+    g = solve_hdc_gains(cfg)
+    s = closed_loop_poles(cfg, np.stack([g.k_op, g.c_op], axis=1)).s
+    sigma = float(-np.max(np.real(s)))
+    need = math.log(10.0 ** ((MIN_ISOLATION_DB - MANOEUVRE_DB) / 20.0)) / sigma
+    assert need <= MANOEUVRE_SETTLE < need + 0.01
 
 
 def test_a_failed_plane_is_explicit_and_a_healthy_isolation_is_not_operative() -> None:

@@ -584,9 +584,10 @@ def test_offsets_and_bit_flips_never_trip_the_stuck_check() -> None:
 def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() -> None:
     """Lanes 1 and 2 hardover +1 2 ms apart at 200 N (issue 18, point 4): both shut down, the
     isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
-    window is no steady state (``IDENTIFY_MAX_MISFIT``), so the last lane is back above 40 dB
-    within 1 s of the second shutdown (45.4-45.5 dB over seeds 100-102; adapting on the ring,
-    17.9 dB: the ``2 omega_b`` gain ran to its rail)."""
+    window is no steady state (``IDENTIFY_MAX_MISFIT``, two steady windows in a row:
+    ``IDENTIFY_STEADY_UPDATES``), so the last lane is back above 40 dB within 1 s of the second
+    shutdown (40.6, 45.2, 45.5 dB over seeds 100-102; adapting on the ring, 17.9 dB: the
+    ``2 omega_b`` gain ran to its rail)."""
     dist = [Harmonic(200.0, reference_system().loop.controller.omega_b)]
     faults = [
         Fault("actuator", 1, "hardover", at=0.5, polarity=1.0),

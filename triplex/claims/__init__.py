@@ -8,7 +8,15 @@
 :mod:`~triplex.claims.tables` (its matrices as Markdown). ``triplex claims`` runs them all.
 """
 
-from triplex.claims.claims import CLAIMS, MIN_ISOLATION_DB, Claim, get_claim
+from triplex.claims.claims import (
+    CLAIMS,
+    MANOEUVRE_DB,
+    MANOEUVRE_SETTLE,
+    MIN_ISOLATION_DB,
+    Claim,
+    get_claim,
+    isolation_bound,
+)
 from triplex.claims.invariants import INVARIANTS, InvariantRecorder
 from triplex.claims.matrix import MATRIX_CLAIMS, MatrixClaim, MatrixResult, search_matrix
 from triplex.claims.search import ClaimResult, Outcome, run_examples, search, shrink
@@ -28,6 +36,8 @@ __all__ = [
     "DETECTION",
     "INVARIANTS",
     "LOCATABLE",
+    "MANOEUVRE_DB",
+    "MANOEUVRE_SETTLE",
     "MATRIX_CLAIMS",
     "MIN_ISOLATION_DB",
     "SIZES",
@@ -43,6 +53,7 @@ __all__ = [
     "MatrixResult",
     "Outcome",
     "get_claim",
+    "isolation_bound",
     "run_examples",
     "search",
     "search_matrix",

@@ -43,12 +43,14 @@ from triplex.system.recorders import fault_labels
 __all__ = [
     "CLAIMS",
     "MANOEUVRE_DB",
+    "MANOEUVRE_SETTLE",
     "MIN_ISOLATION_DB",
     "MIN_RINGDOWN_DB",
     "Claim",
     "claim_names",
     "get_claim",
     "identical_class",
+    "isolation_bound",
 ]
 
 MIN_ISOLATION_DB = 40.0
@@ -62,9 +64,21 @@ included: well above passive (13.6 dB). A servo hardover at 260 N rings down for
 (29.7 dB over that window, 86-94 dB after it)."""
 
 MANOEUVRE_DB = 20.0
-"""The end-of-run bound instead of :data:`MIN_ISOLATION_DB` while a manoeuvre's load is still
-ramping in the last 0.5 s: the harmonic residual during a ramp is real (44 dB at 3 g and
-1000 N; it scales with the load, not with the harmonic)."""
+"""The bound instead of :data:`MIN_ISOLATION_DB` over a window in which a manoeuvre's load
+ramps or has just stopped ramping (:func:`isolation_bound`): the harmonic residual during a ramp
+is real (44 dB at 3 g and 1000 N; it scales with the load, not with the harmonic: 32 dB at
+322.6 N and 2.07 g, 22 dB at 369.9 N and 2.59 g, fault-free)."""
+
+MANOEUVRE_SETTLE = 0.33
+"""s: how long after a manoeuvre's ramp ends :data:`MANOEUVRE_DB` still applies. The ramp's
+end excites the loop's slowest closed-loop mode (the isolator mode, 10.4 Hz, ``sigma`` =
+7.17 /s with the design gains: :func:`triplex.loop.closed_loop.closed_loop_poles`); taking the
+20 dB between :data:`MANOEUVRE_DB` and :data:`MIN_ISOLATION_DB` off its residual needs
+``ln(10) / sigma`` = 0.321 s, rounded up to 10 ms. Fault-free, the first window after the ramp
+that reaches 40 dB starts 0.07-0.16 s after it in the thorough matrices' runs below 40 dB
+(every silent run of issue 18's first thorough run was inside it, its fault-free twin as low:
+39.5 dB at 322.6 N, 33.3 dB at 444.7 N, 27.7 dB at 369.9 N); over drawn manoeuvres:
+``python benchmarks/manoeuvre_settle.py``."""
 
 _MARGIN = 0.01  # s: a detection is claimed only if it fits in the run this much before its end
 
@@ -97,8 +111,18 @@ def healthy_isolated(m: Metrics, faulty: set[tuple[str, int]], planes: tuple[str
     return ""
 
 
-def _ramping_at_end(d: DisturbanceCase) -> bool:
-    return d.g != 0 and d.start < DURATION and d.start + d.ramp > DURATION - 0.5
+def isolation_bound(d: DisturbanceCase, t0: float, t1: float) -> float:
+    """The isolation a run must keep over the window ``[t0, t1]`` (s) in disturbance ``d``:
+    :data:`MANOEUVRE_DB` where a manoeuvre's load ramps in the window or stopped ramping less
+    than :data:`MANOEUVRE_SETTLE` before it starts, else :data:`MIN_ISOLATION_DB`.
+
+    >>> ramp = DisturbanceCase(g=3.0, ramp=0.5, start=1.0)  # ramps 1.0-1.5 s
+    >>> isolation_bound(ramp, 1.5 + MANOEUVRE_SETTLE - 0.01, 2.0), isolation_bound(ramp, 1.9, 2.2)
+    (20.0, 40.0)
+    """
+    if d.g != 0 and d.start < t1 and d.start + d.ramp + MANOEUVRE_SETTLE > t0:
+        return MANOEUVRE_DB
+    return MIN_ISOLATION_DB
 
 
 def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
@@ -113,7 +137,7 @@ def _active(m: Metrics, ex: Example, planes: tuple[str, ...]) -> str:
         if m[f"{p}.status"] == failed_code(p):
             return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
     db = m["isolation_db"]
-    bound = MANOEUVRE_DB if _ramping_at_end(ex.disturbance) else MIN_ISOLATION_DB
+    bound = isolation_bound(ex.disturbance, DURATION - 0.5, DURATION)
     if not db >= bound:
         return f"isolation {db:.1f} dB at the end (< {bound:g})"
     for label in fault_labels(faults):

@@ -20,7 +20,9 @@ Each run is classified (:func:`classify`):
   at least :data:`~triplex.claims.claims.MIN_ISOLATION_DB` at the end of the run and again over
   the window 0.75-1 s after the last isolation (``isolation_db_recovered``: "within 1 s after the
   second fault is isolated"; :data:`~triplex.claims.claims.MANOEUVRE_DB` where a manoeuvre's
-  load still ramps in the window);
+  load ramps in the window or stopped ramping less than
+  :data:`~triplex.claims.claims.MANOEUVRE_SETTLE` before it:
+  :func:`~triplex.claims.claims.isolation_bound`);
 - **explicit**: not operative, but the system says so: a plane ``FAILED``, a channel or the
   system fail-passive, and never a healthy unit isolated while a faulty one stays in use
   (:func:`~triplex.claims.claims.explicit_failure`);
@@ -48,12 +50,12 @@ import numpy as np
 from faults import PLANES
 from triplex.campaign.summary import clopper_pearson
 from triplex.claims.claims import (
-    MANOEUVRE_DB,
     MIN_ISOLATION_DB,
     explicit_failure,
     failed_code,
     faulty_units,
     healthy_isolated,
+    isolation_bound,
 )
 from triplex.claims.draw import draw_disturbance, draw_value, kinds_of
 from triplex.claims.search import run_examples
@@ -216,11 +218,6 @@ def _fail_passive(m: dict[str, float], ex: Example) -> str:
     return ""
 
 
-def _ramping(d: DisturbanceCase, t0: float, t1: float) -> bool:
-    """A manoeuvre's load ramps somewhere in ``[t0, t1]``."""
-    return d.g != 0 and d.start < t1 and d.start + d.ramp > t0
-
-
 def _not_operative(m: dict[str, float], ex: Example, duration: float) -> str:
     """Why the run is not operative ("" if it is)."""
     bad = healthy_isolated(m, faulty_units(ex.faults), PLANES) or _fail_passive(m, ex)
@@ -230,7 +227,7 @@ def _not_operative(m: dict[str, float], ex: Example, duration: float) -> str:
         if m[f"{p}.status"] == failed_code(p):
             return f"{p} plane FAILED at {m[f'{p}.failed_at']:.4f} s"
     d = ex.disturbance
-    bound = MANOEUVRE_DB if _ramping(d, duration - 0.5, duration) else MIN_ISOLATION_DB
+    bound = isolation_bound(d, duration - 0.5, duration)
     if not m["isolation_db"] >= bound:
         return f"isolation {m['isolation_db']:.1f} dB at the end (< {bound:g})"
     last = max(
@@ -240,7 +237,7 @@ def _not_operative(m: dict[str, float], ex: Example, duration: float) -> str:
     if not math.isnan(last) and last + RECOVERY_WINDOW[1] <= duration:
         rec = m["isolation_db_recovered"]
         w0, w1 = last + RECOVERY_WINDOW[0], last + RECOVERY_WINDOW[1]
-        bound = MANOEUVRE_DB if _ramping(d, w0, w1) else MIN_ISOLATION_DB
+        bound = isolation_bound(d, w0, w1)
         if not rec >= bound:
             return f"isolation {rec:.1f} dB 1 s after the last isolation at {last:.4f} s"
     return ""

@@ -454,6 +454,13 @@ class IdentificationConfig:
         state; a transient in the window (the isolator mode ringing after a fault, which one
         period of ``omega_b`` does not separate from ``omega_b``) is not one, and an update
         on it sends the gains the wrong way.
+    min_signal:
+        With ``max_misfit``: a branch of a run it applies to adapts only while its demodulated
+        ``|Delta_n|`` is at least this many times the window's misfit (its RMS, not the ratio;
+        default 0: every branch of a steady window). A harmonic the disturbance does not excite
+        demodulates to what the fit leaves unexplained: a transient's leak into ``2 omega_b``
+        after two hardovers was 2-2.4 times the misfit on windows that passed ``max_misfit``,
+        and ran that branch's gain to its rail.
     converged_tol, converged_hold:
         ``converged`` is set when the residual ratio ``|F_t,n| / |F_t,n - Hm g D|`` (the relative
         gain error ``|g - g*| / |g*|`` if ``Hm`` is exact) has been at most ``converged_tol`` at
@@ -473,6 +480,7 @@ class IdentificationConfig:
     c_limit: float | tuple[float, ...] = math.inf
     min_excitation: float = 0.0
     max_misfit: float = math.inf
+    min_signal: float = 0.0
     converged_tol: float = 0.01
     converged_hold: int = 3
 
@@ -524,6 +532,9 @@ class IdentificationConfig:
         mm = float(self.max_misfit)
         if math.isnan(mm) or mm <= 0.0:
             raise ConfigError(f"max_misfit: expected a number > 0 (inf for none), got {mm!r}")
+        ms = float(self.min_signal)
+        if not np.isfinite(ms) or ms < 0.0:
+            raise ConfigError(f"min_signal: expected a finite number >= 0, got {ms!r}")
         check_positive(self.converged_tol, "converged_tol")
         check_int(self.converged_hold, "converged_hold", 1)
 
@@ -578,7 +589,9 @@ class IdentificationResult:
     ``converged`` (B, n) its latched-over-``converged_hold``-updates test against
     ``converged_tol``. ``ready`` says the window is full, ``updated`` that the gains changed at
     this sample. ``misfit_ratio`` (B,) is the ``Delta`` window's misfit over its largest
-    harmonic (:attr:`IdentificationConfig.max_misfit`; NaN until ready).
+    harmonic (:attr:`IdentificationConfig.max_misfit`; NaN until ready). ``allowed`` (B, n):
+    the branches the caller's ``adapt`` and the steady-window gates let adapt at this update
+    (all False when it did not update); a branch also needs ``min_excitation`` to move.
     """
 
     k_op: FloatArray
@@ -593,6 +606,7 @@ class IdentificationResult:
     ready: bool
     updated: bool
     misfit_ratio: FloatArray
+    allowed: BoolArray
 
 
 class OnlineIdentifier:
@@ -747,14 +761,20 @@ class OnlineIdentifier:
         updated = est.ready and self._since >= self._n_update
         with np.errstate(divide="ignore", invalid="ignore"):
             misfit = est.misfit[:, 1] / np.max(np.abs(dd), axis=1)
+        n = dd.shape[1]
+        allowed = np.zeros((f.shape[0], n), dtype=np.bool_)
         if updated:
             self._since = 0
+            gate = np.ones((f.shape[0], n), dtype=np.bool_) if mask is None else mask[:, None]
             if math.isfinite(self.config.max_misfit):
-                steady = misfit <= self.config.max_misfit  # NaN (no window yet): not steady
+                steady = (misfit <= self.config.max_misfit)[:, None]  # NaN: not steady
+                if self.config.min_signal > 0.0:
+                    steady = steady & (np.abs(dd) >= self.config.min_signal * est.misfit[:, 1:2])
                 if only is not None:
-                    steady = steady | ~only
-                mask = steady if mask is None else mask & steady
-            self._adapt(e, dd, mask)
+                    steady = steady | ~only[:, None]
+                gate = gate & steady
+            allowed = np.broadcast_to(gate, allowed.shape).copy()
+            self._adapt(e, dd, allowed)
         return IdentificationResult(
             k_op=self.k_op,
             c_op=self.c_op,
@@ -768,6 +788,7 @@ class OnlineIdentifier:
             ready=est.ready,
             updated=bool(updated),
             misfit_ratio=misfit,
+            allowed=allowed,
         )
 
     def _adapt(self, e: ComplexArray, d: ComplexArray, mask: BoolArray | None = None) -> None:
@@ -776,7 +797,7 @@ class OnlineIdentifier:
         power = np.abs(y) ** 2
         active = (np.abs(d) > cfg.min_excitation) & (power > 0.0)
         if mask is not None:
-            active = active & mask[:, None]
+            active = active & (mask[:, None] if mask.ndim == 1 else mask)
         # residual ratio |E| / |E - Hm g D|: the relative gain error if the model is exact
         uncontrolled = np.abs(e - y * self._g)
         ratio = np.divide(

@@ -201,7 +201,9 @@ class IdentifiedPlant:
         q = np.where(ok, e, 0.0) / np.where(ok, d, 1.0)
         law = np.asarray(previous)
         if updated:
-            active = np.repeat(ok & np.asarray(adapt, dtype=np.bool_)[:, None], 2, axis=1)
+            allow = np.asarray(adapt, dtype=np.bool_)
+            allow = allow[:, None] if allow.ndim == 1 else allow  # rows, or rows x harmonics
+            active = np.repeat(ok & allow, 2, axis=1)
             if active.any():
                 law = np.where(active, self._law(law, -self._mu * q / self._h), law)
         rail = (previous == 0) | (previous == self._top)

@@ -58,14 +58,15 @@ else by the node's comparison while three processors are in service.
 node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
 processor's adaptation for ``identify_hold``: a fault transient in the demodulation window would
 send the gains the wrong way. The hold ends at the first update after that whose ``Delta``
-window is a steady state (:data:`IDENTIFY_MAX_MISFIT`): a transient can outlast the fixed hold
-(the isolator mode rings for about 0.5 s after two hardovers). Fault-free, nothing flags, and
+window is the second steady one in a row (:data:`IDENTIFY_MAX_MISFIT`,
+:data:`IDENTIFY_STEADY_UPDATES`), and at that update a branch adapts only on a harmonic well
+above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`): a transient can outlast the fixed hold
+(the isolator mode rings for about 1 s after two hardovers). Fault-free, nothing flags, and
 nothing is gated: the runs are the same bits as without the gate.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -86,7 +87,13 @@ from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
 from triplex.system.words import OMITTED, GainCodec, flagged_in_service
 
-__all__ = ["IDENTIFY_MAX_MISFIT", "Channel", "ChannelReport"]
+__all__ = [
+    "IDENTIFY_MAX_MISFIT",
+    "IDENTIFY_MIN_SIGNAL",
+    "IDENTIFY_STEADY_UPDATES",
+    "Channel",
+    "ChannelReport",
+]
 
 IDENTIFY_MAX_MISFIT = 0.05
 """A processor whose adaptation a flag has held resumes only on a steady ``Delta`` window: the
@@ -102,6 +109,27 @@ does not tell from an offset plus ``omega_b``: the misfit is 0.19-0.55 at 200 N 
 only 0.9 s later. Adapting on it when the fixed hold ended ran the ``2 omega_b`` gain to its
 rail and left 17.6-20.2 dB 1 s after the second shutdown at 200 N (``isolation_db_recovered``);
 held, 41.7-49.7 dB."""
+
+IDENTIFY_MIN_SIGNAL = 5.0
+"""At the update that ends a hold, a branch adapts only if its harmonic of ``Delta`` is at least
+5 times the window's misfit (RMS;
+:attr:`~triplex.loop.identification.IdentificationConfig.min_signal`). A harmonic the
+disturbance does not excite demodulates to the transient's leak: after two hardovers at
+448 N with no second harmonic, ``|Delta_2|`` was 1.9-2.4 times the misfit on the windows that
+passed :data:`IDENTIFY_MAX_MISFIT`, and updates on them ran the ``2 omega_b`` gain from -56e3
+to its rail (-7.1e5) in 0.9 s; an excited harmonic is tens of times the steady misfit (at most
+0.0077 of the largest harmonic)."""
+
+IDENTIFY_STEADY_UPDATES = 2
+"""A held processor resumes adapting only on the second steady window in a row
+(:data:`IDENTIFY_MAX_MISFIT`), 2 updates = 93 ms: after two lanes shut down, the one-lane
+loop's isolator mode (about 10 Hz, near ``omega_b / 2``) rings for about 1 s with a period of
+two windows, so the misfit alternates (0.04-0.05 and 0.09-0.39 at 448 N): the first steady
+window (the old rule) was half a ring period, its ``omega_b`` phasor twice the steady one, and
+the gains moved 35 % off (20.2 dB 1 s after the second shutdown; 43.9 dB with this rule and
+:data:`IDENTIFY_MIN_SIGNAL`). Three in a row held the adaptation so long that an identification
+held before it had converged (a first fault at 0.37 s) was still below 40 dB 1 s later."""
+
 
 
 class ChannelReport(NamedTuple):
@@ -214,7 +242,7 @@ class Channel:
         self._ident: OnlineIdentifier | None = None
         if system.identify:
             icfg = system.identification or identification_config(
-                cfg, actuator, max_misfit=IDENTIFY_MAX_MISFIT
+                cfg, actuator, max_misfit=IDENTIFY_MAX_MISFIT, min_signal=IDENTIFY_MIN_SIGNAL
             )
             self._ident = OnlineIdentifier(icfg)
             self._ident.reset(
@@ -227,7 +255,8 @@ class Channel:
         self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
         self._k0 = np.zeros(rows, dtype=np.int64)  # the frame each row (re)started at
         self._hold_until = np.zeros(rows)
-        self._await_steady = np.zeros(rows, dtype=np.bool_)  # held: resume on a steady window
+        self._await_steady = np.zeros(rows, dtype=np.bool_)  # held: resume on steady windows
+        self._steady_run = np.zeros(rows, dtype=np.int64)  # steady updates in a row, while held
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
         self._failsafe = np.zeros(rows, dtype=np.bool_)
         self._invalid_for = np.zeros(rows, dtype=np.int64)
@@ -278,6 +307,7 @@ class Channel:
         self._k0[rows] = k
         self._hold_until[rows] = 0.0
         self._await_steady[rows] = False
+        self._steady_run[rows] = 0
         self._event[rows] = False
         self._failsafe[rows] = False
         self._invalid_for[rows] = 0
@@ -302,6 +332,7 @@ class Channel:
                 event, (k - 1) * self.dt + self.system.identify_hold, self._hold_until
             )
             self._await_steady |= event
+            self._steady_run[event] = 0
         self._servo_flag = np.asarray(servo_flag, dtype=np.bool_)
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
@@ -359,17 +390,19 @@ class Channel:
             # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             only = self._await_steady.copy()
+            # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
+            # row (the identifier judges this update's window, the count the ones before it)
+            adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt, only)
             steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
             if r.updated:  # the hold is over once the identifier adapted on a steady window
+                self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
                 self._await_steady &= ~(adapt & steady)
             self._own = np.stack([r.k_op, r.c_op], axis=-1)
             # the rows the identifier really adapted: those it let adapt that passed its
             # steady-window gate (a held row on an unsteady window keeps its gains, and the
             # plausibility check must expect no change there, or a healthy processor withholds)
-            gated = math.isfinite(self._ident.config.max_misfit)
-            adapted = adapt & (steady | ~only) if gated else adapt
-            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, adapted)
+            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, r.allowed)
         intended = self._intended(tk)  # (B, n_words, n)
         words = self._injector.controller(
             tk, intended, bits=self.system.gain_bits, channels=self.ids
