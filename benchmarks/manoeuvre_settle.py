@@ -70,17 +70,20 @@ def main() -> None:
             for t in np.arange(d.start, end - WINDOW + 1e-9, 0.05)
         ) if d.ramp > WINDOW else math.nan  # fmt: skip
         offs = np.round(np.arange(0.0, 0.5 + 1e-9, 0.01), 2)
+        offs = offs[end + offs + WINDOW <= 3.0]  # windows inside the run
         iso = np.stack([_isolation(res, d, end + s, system) for s in offs])  # (S, runs)
         low = iso.min(axis=1)
         settle = offs <= MANOEUVRE_SETTLE
         bad = np.nonzero(low < MIN_ISOLATION_DB)[0]
         first_ok = float(offs[bad[-1] + 1]) if bad.size else 0.0
-        worst_after = min(worst_after, float(low[~settle].min()))
+        if (~settle).any():
+            worst_after = min(worst_after, float(low[~settle].min()))
         latest = max(latest, first_ok)
         print(
             f"{d.amplitude:7.1f} N {d.g:+.2f} g ramp {d.ramp:.2f} s from {d.start:.2f}: "
             f"during {during:5.1f} dB, within {MANOEUVRE_SETTLE} s after {low[settle].min():5.1f},"
-            f" later {low[~settle].min():5.1f}; >= {MIN_ISOLATION_DB:g} dB from {first_ok:.2f} s"
+            f" later {low[~settle].min() if (~settle).any() else math.nan:5.1f}; "
+            f">= {MIN_ISOLATION_DB:g} dB from {first_ok:.2f} s"
         )
     print(
         f"{shown} manoeuvres x {a.seeds} seeds: every window from {latest:.2f} s after the ramp "

@@ -165,6 +165,7 @@ def decide(
         waiting = False
         locating = False  # all three pairs alarming, the model not yet confirmed
         suspect = -1  # the one waited for, if only one is
+        only_one = -1  # three pairs alarming: the one the model vouches for, used alone
         if n_now == 3 and not failed[r]:
             failed[r] = True
             failed_at[r] = k
@@ -192,6 +193,11 @@ def decide(
                     _isolate(r, j, k, a_jump[r, j], isolated, isolated_at, onset, by_model)
             else:
                 locating = unlocated[r] < model_wait
+                # until the model confirms, the one quiet while the two others' residuals
+                # alarm is used alone: the mid value of a zero, a bias and the healthy
+                # reading was the zero (measured: 10 ms of the loop on it until the zero's
+                # flat line, then the healthy residual alarmed too and the plane FAILED)
+                only_one = _odd_one(r, a_alarm, a_quiet)
         elif (
             n_now == 1 and n_check == 0 and not failed[r] and use_model
             and _revise(r, k, isolated, by_check, onset, a_alarm, a_quiet, a_jump,
@@ -218,6 +224,16 @@ def decide(
                         n_suspect += 1
             if n_suspect != 1:
                 suspect = -1
+            if use_model and n_ex >= persistence and suspect >= 0 and not over[r, suspect]:
+                # a flat line of a few samples is weak evidence (a healthy reading at a peak
+                # of Delta repeats its ADC word: 3 samples at 639.7 N); the model's verdict
+                # outranks it: measured, the healthy sensor was waited for while a 1.37 mm
+                # bias drove the loop, the healthy residual alarmed 4 samples later, and
+                # both alarming failed the plane
+                by_model_now = _locate(r, rp, (iso + 2) % 3, a_alarm, a_quiet)
+                if by_model_now >= 0 and by_model_now != suspect:
+                    suspect = -1
+                    n_suspect = 0
             located = -1
             if use_model:
                 since_pair[r] = 0 if n_ex >= persistence else since_pair[r] + 1
@@ -271,8 +287,9 @@ def decide(
         can_isolate[r] = n_iso == 0
         can_detect[r] = n_iso <= 1 and not failed[r]
         for j in range(3):
-            out_of_use[j] = isolated[r, j] or j == suspect
-        _values(r, y, out_of_use, n_iso + int(suspect >= 0), values, selected)
+            out_of_use[j] = isolated[r, j] or j == suspect or (only_one >= 0 and j != only_one)
+        n_out = int(out_of_use[0]) + int(out_of_use[1]) + int(out_of_use[2])
+        _values(r, y, out_of_use, n_out, values, selected)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

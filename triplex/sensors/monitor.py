@@ -50,8 +50,14 @@ below ``analytical_quiet`` times their thresholds. Then:
   ``analytical_wait`` exceeding samples: ``FAILED``. While it locates, the one whose residual
   alarms while the other's is quiet is out of use (the other's reading is used alone: the mean
   of the two would carry the fault into the command, where the servo model follows it less
-  well, and the healthy residual would grow until it alarms too); with neither alarming, the
-  mean of the two is used and vouched for, as during ``failed_persistence``;
+  well, and the healthy residual would grow until it alarms too), whether or not the other
+  has been flat a few samples (a healthy reading at a peak of ``Delta`` repeats its word: the
+  model outranks a short flat line); with neither alarming, the mean of the two is used and
+  vouched for, as during ``failed_persistence``;
+- three sensors, all three pairs alarming (two faults at once, eq. 11 singles out none): the
+  one quiet while the two others are confirmed is the healthy one, the two isolated; until
+  the model confirms, the one quiet while the two others alarm is used alone (the mid value
+  of a zero, a bias and the healthy reading is the zero);
 - three sensors, eq. 11 singling one out: if the two others are confirmed with jumps within
   ``analytical_onset_tolerance`` of now and it is quiet, they are the faulty ones (the
   two-identical-faults tie): both isolated, ``SIMPLEX`` on it. Once comparison has isolated
