@@ -131,7 +131,6 @@ the gains moved 35 % off (20.2 dB 1 s after the second shutdown; 43.9 dB with th
 held before it had converged (a first fault at 0.37 s) was still below 40 dB 1 s later."""
 
 
-
 class ChannelReport(NamedTuple):
     """What a channel reports of one frame to the recorders (arrays ``(B, len(ids), ...)``).
 
