@@ -581,6 +581,30 @@ def test_offsets_and_bit_flips_never_trip_the_stuck_check() -> None:
     assert [on[f"controller.{1 + i % 3}.isolated"][i] for i in range(n)] == [1, 1, 1, 0, 1, 1]
 
 
+def test_two_hardovers_at_448_n_resume_adapting_only_on_two_steady_windows() -> None:
+    """Lanes 1 and 2 hardover -1 1 ms apart at 448 N (the thorough matrix's silent run, its
+    seed): the one-lane isolator mode rings at about ``omega_b / 2`` and the misfit alternates
+    between steady and unsteady windows. Resuming on the first steady one (half a ring period)
+    left 20.2 dB 1 s after the second shutdown; on the second in a row
+    (``IDENTIFY_STEADY_UPDATES``), 43.9 dB."""
+    from triplex.claims.search import run_examples
+    from triplex.claims.space import OMEGA_B, DisturbanceCase, Example, FaultCase
+
+    ex = Example(
+        (
+            FaultCase("actuator", 1, "hardover", at=0.974, params=(("polarity", -1.0),)),
+            FaultCase("actuator", 2, "hardover", at=0.975, params=(("polarity", -1.0),)),
+        ),
+        DisturbanceCase(
+            amplitude=448.27717312382146, speed=135.3882477427493 / OMEGA_B, phase=4.79876359190685
+        ),
+        4127556593216874598,
+    )
+    ((m, violation),) = run_examples([ex], duration=2.0)
+    assert violation is None and m["actuator.status"] == ServoStatus.TWO_LANES_DOWN
+    assert m["isolation_db_recovered"] >= 40.0, m["isolation_db_recovered"]
+
+
 def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() -> None:
     """Lanes 1 and 2 hardover +1 2 ms apart at 200 N (issue 18, point 4): both shut down, the
     isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
