@@ -325,3 +325,29 @@ def test_two_channels_lost_at_once_outvoting_sensor_1_is_explicit_when_said() ->
     assert classify(said, None, ex, "channel", 3.0)[0] == "explicit"
     verdict, why = classify(m, None, ex, "channel", 3.0)
     assert verdict == "silent" and "healthy sensor 1" in why
+
+
+def test_replay_cells_rebuilds_a_cells_first_failure_from_claims_json() -> None:
+    """``tools/replay_cells.py`` reruns what ``claims.json`` keeps of a run: the same faults,
+    entropy and disturbance (the rotor speed to its last bits, as ``omega / omega_b``)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    try:
+        import replay_cells
+    finally:
+        sys.path.pop(0)
+    faults = (
+        FaultCase("sensor", 2, "bias", at=0.399, params=(("size", -1.9e-05),)),
+        FaultCase("sensor", 1, "intermittent", at=0.6, params=(("size", 1e-4), ("period", 0.1))),
+    )
+    dist = DisturbanceCase(639.7, 0.9968, 1.39, second=233.3, g=-2.5, ramp=0.5, start=2.3)
+    ex = Example(faults, dist, 3135698509210327619)
+    cell = CellResult(Cell("bias", "intermittent", 2), True)
+    cell.add("explicit", "system fail-passive at 0.6080 s", ex)
+    back = replay_cells.example(json.loads(json.dumps(cell.as_dict()))["first_failure"])
+    assert back.faults == faults and back.entropy == ex.entropy
+    assert back.disturbance.speed == pytest.approx(dist.speed, rel=1e-15)
+    assert back == Example(
+        faults, DisturbanceCase(**{**vars(dist), "speed": back.disturbance.speed}), ex.entropy
+    )
