@@ -23,6 +23,7 @@ from faults import FaultInjector
 from triplex.actuators._servovalve_kernels import _lane_checks
 from triplex.actuators.servovalve import LaneFaults, ServovalveConfig, TriplexServovalve
 from triplex.campaign.plan import plan_from_text, run_inputs
+from triplex.errors import ConfigError
 from triplex.processors.parity import parity_flags
 from triplex.processors.voting import MajorityVoter, VoterStatus
 from triplex.sensors.glrt import GLRDetector
@@ -168,11 +169,14 @@ def _checks(
     mid-value select of ``c_mid``; no flow (the starved-lane check is off: ``|qm| = 0``).
     Flow threshold 1.0 mA, current threshold 0.1 mA, command threshold 5.0 N."""
     in_lane = np.zeros(3, dtype=np.bool_)
+    miss = np.zeros(3, dtype=np.bool_)
     _lane_checks(
         np.array([current, 0.0, 0.0]), np.zeros(3), c_mid, np.ones(3), np.zeros(3), np.zeros(3),
         np.ones(3, dtype=np.bool_), 0.0, 0.0, 10.0, 1.0, current_monitor, command_monitor, 5.0,
-        0.1, in_lane,
+        0.1, in_lane, miss,
     )  # fmt: skip
+    # the current check alone is flagged for its shorter confirmation
+    assert miss.tolist() == [current_monitor and abs(current) > 0.1, False, False]
     return [bool(x) for x in in_lane]
 
 
@@ -354,11 +358,13 @@ def test_a_starved_lane_delivers_less_than_a_quarter_of_the_model(
     it (``|q_k| < |qm| / 4``, strictly) fails its own check; lanes 2 and 3 deliver ``qm``. The
     flows are then compared with the model (a lane failing its own check), not the mid value."""
     in_lane = np.zeros(3, dtype=np.bool_)
+    miss = np.zeros(3, dtype=np.bool_)
     ref = _lane_checks(
         np.zeros(3), np.zeros(3), 0.0, np.ones(3), np.zeros(3), np.array([flow1, qm, qm]),
-        np.ones(3, dtype=np.bool_), qm, 0.0, 10.0, 1.0, True, False, 5.0, 0.1, in_lane,
+        np.ones(3, dtype=np.bool_), qm, 0.0, 10.0, 1.0, True, False, 5.0, 0.1, in_lane, miss,
     )  # fmt: skip
     assert in_lane.tolist() == [starved, False, False]
+    assert not miss.any()  # starved is not the current check: the flows' confirmation
     assert ref == (qm if starved else float(np.median([flow1, qm, qm])))
 
 
@@ -392,3 +398,57 @@ def test_a_scalar_filter_matches_filterpy() -> None:
             ref.update(z[t, i].reshape(1, 1))
             np.testing.assert_allclose(out.x[i], ref.x[:, 0], rtol=1e-12, atol=1e-15)
             np.testing.assert_allclose(out.P[i], ref.P, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("leak", "current_time", "shut"),
+    [(32, 2.5e-3, 4), (0, 2.5e-3, 4), (32, 2e-3, 3), (32, 10e-3, 19)],
+)
+def test_the_current_check_confirms_in_its_own_samples(
+    leak: int, current_time: float, shut: int
+) -> None:
+    """A hardover in lane 1 from sample 0 fails the in-lane current check in every sample, each
+    counting ``confirmation_steps / current_confirmation_steps`` miscompares
+    (``current_confirmation_time`` docstring): the count after each sample is exactly that many
+    times the flows' and the lane is shut down at sample ``current_confirmation_steps - 1``
+    (10 ms: the flows' 20 samples)."""
+    cfg = ServovalveConfig(confirmation_leak=leak, current_confirmation_time=current_time)
+    w = cfg.confirmation_steps // cfg.current_confirmation_steps
+    assert cfg.current_confirmation_steps == shut + 1
+    sv = TriplexServovalve(cfg)
+    state = sv.initial_state(batch=1)
+    got = []
+    for _ in range(shut + 2):
+        faults = LaneFaults.none(1, hardover=[[1, 0, 0]])
+        state, _out = sv.step(state, [[0.0, 0.0, 0.0]], faults)
+        got.append(int(state.miscompare_count[0, 0]))
+    up = (leak or 1) * w
+    assert got == [up * (k + 1) for k in range(shut)] + [0, 0]
+    assert state.shut_down_at[0].tolist() == [shut, -1, -1]
+
+
+@pytest.mark.parametrize(
+    ("current_time", "ok"),
+    [
+        (2.5e-3, True),  # 5 samples divide 20
+        (float(np.nextafter(2.5e-3, DOWN)), True),  # still 5
+        (float(np.nextafter(2.5e-3 + 1e-9 * 5e-4, UP)), False),  # 6 samples do not divide 20
+        (3e-3, False),
+        (10e-3, True),
+        (20e-3, False),  # 40 samples: longer than the flows' confirmation
+    ],
+)
+def test_the_current_confirmation_divides_the_flows(current_time: float, ok: bool) -> None:
+    """``current_confirmation_steps`` must divide ``confirmation_steps`` (so a lane failing only
+    the current check is shut down after exactly that many samples); otherwise a one-line
+    :class:`ConfigError` names the field."""
+    if ok:
+        assert (
+            20 % ServovalveConfig(current_confirmation_time=current_time).current_confirmation_steps
+            == 0
+        )
+    else:
+        with pytest.raises(
+            ConfigError, match="current_confirmation_time: expected a whole divisor"
+        ):
+            ServovalveConfig(current_confirmation_time=current_time)

@@ -205,21 +205,23 @@ def test_each_fault_in_each_lane_shuts_that_lane_only() -> None:
     u = harmonic_command(n, 500.0, 0.0, p1=-W1 * 0.02)
     run = simulate_servovalve(CFG, np.repeat(u[:, None], len(cases), axis=1), sched)
     tc = CFG.confirmation_steps * CFG.dt
-    slack = {
-        FaultKind.HARDOVER_POS: CFG.dt,
-        FaultKind.HARDOVER_NEG: CFG.dt,
-        FaultKind.LOSS_OF_SUPPLY: 0.0,
-        FaultKind.DRIFT: CFG.monitor_threshold / 2000.0 + CFG.dt,
-        # visible only while the servo error exceeds threshold / K_e: at worst the next half
-        # period of 21.6 Hz
-        FaultKind.OPEN_COIL: np.pi / W1,
+    tf = CFG.current_confirmation_steps * CFG.dt  # the in-lane current check's confirmation
+    first = {  # (earliest shutdown, slack)
+        FaultKind.HARDOVER_POS: (tf, CFG.dt),
+        FaultKind.HARDOVER_NEG: (tf, CFG.dt),
+        FaultKind.LOSS_OF_SUPPLY: (tc, 0.0),
+        FaultKind.DRIFT: (tf, CFG.current_threshold / 2000.0 + CFG.dt),
+        # visible only while the lane's demand exceeds the current threshold: at worst the next
+        # half period of 21.6 Hz
+        FaultKind.OPEN_COIL: (tf, np.pi / W1),
         # the command wrap-around sees it at once: 500 N near its peak is far beyond 5 N
-        FaultKind.LOSS_OF_COMMAND: 0.0,
+        FaultKind.LOSS_OF_COMMAND: (tc, 0.0),
     }
     for r, (kd, lane) in enumerate(cases):
         others = [j for j in range(3) if j != lane]
         assert np.all(run.shut_down_at[r, others] == -1), (kd.name, lane)
-        assert tc <= run.time_to_shutdown[r, lane] <= tc + slack[kd] + 1e-12, (kd.name, lane)
+        t0, slack = first[kd]
+        assert t0 <= run.time_to_shutdown[r, lane] <= t0 + slack + 1e-12, (kd.name, lane)
     assert np.all(run.status[-1] == ServoStatus.ONE_LANE_DOWN)
     assert np.all(run.false_shutdowns == 0)
 

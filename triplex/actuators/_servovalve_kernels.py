@@ -115,9 +115,11 @@ def _lane_checks(
     lane_bias: np.ndarray, flow: np.ndarray, active: np.ndarray, qm: float, y: float,
     i_max: float, threshold: float, current_monitor: bool, command_monitor: bool,
     command_threshold: float, current_threshold: float, in_lane: np.ndarray,
+    current_miss: np.ndarray,
 ) -> float:  # fmt: skip
-    """One run's in-lane checks (written to ``in_lane`` (3,)) and the flow each lane is compared
-    with: the mid value of the three flows, or the healthy-lane model's ``qm``."""
+    """One run's in-lane checks (written to ``in_lane`` (3,); the current check alone to
+    ``current_miss`` (3,)) and the flow each lane is compared with: the mid value of the three
+    flows, or the healthy-lane model's ``qm``."""
     n_suspect = 0
     for j in range(3):
         # in-lane check: the coil current against the lane's own demand (what its amplifier
@@ -125,6 +127,7 @@ def _lane_checks(
         # lane, whatever the other lanes do
         demand = min(max(gain[j] * (c_lane[j] - y) + lane_bias[j], -i_max), i_max)
         in_lane[j] = current_monitor and active[j] and abs(current[j] - demand) > current_threshold
+        current_miss[j] = in_lane[j]
         # a lane that delivers less than a quarter of what the model of a healthy lane would,
         # while that is beyond the threshold, is starved (an open coil the others hid: two of
         # them make the mid value of the flows zero)
@@ -154,7 +157,7 @@ def _servo_step(
     i_max: float, tau_v: float, tau: float, k_q: float, dt: float, substeps: int,
     rescale_gain: bool, supply_monitor: bool, monitor_threshold: float, confirmation: int,
     current_monitor: bool, leak: int, command_monitor: bool, command_threshold: float,
-    current_threshold: float,
+    current_threshold: float, current_weight: int,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
     """One sample of :meth:`TriplexServovalve.step` for every row: the step inputs, the RK4
     substeps, the coil currents and the lane monitor (its logic, row by row)."""
@@ -193,6 +196,7 @@ def _servo_step(
     )  # fmt: skip
     current = np.empty((b, 3))
     in_lane = np.empty((b, 3), dtype=np.bool_)
+    current_miss = np.empty((b, 3), dtype=np.bool_)
     flow = np.empty((b, 3))
     miscompare = np.empty((b, 3), dtype=np.bool_)
     new_active = np.empty((b, 3), dtype=np.bool_)
@@ -219,7 +223,7 @@ def _servo_step(
         ref = _lane_checks(
             current[r], c_lane[r], c_mid[r], gain[r], lane_bias, flow[r], active[r], qm1[r], yy,
             i_max, monitor_threshold, current_monitor, command_monitor, command_threshold,
-            current_threshold, in_lane[r],
+            current_threshold, in_lane[r], current_miss[r],
         )  # fmt: skip
         n_new = 0
         for j in range(3):
@@ -228,11 +232,13 @@ def _servo_step(
             if supply_monitor:
                 mc = mc or (active[r, j] and loss_of_supply[r, j])
             miscompare[r, j] = mc
+            # a current miss counts `current_weight` miscompares (its shorter confirmation)
+            w = current_weight if current_miss[r, j] else 1
             if leak > 0:  # up `leak` per miscompare, down 1 per pass
-                cnt = count0[r, j] + leak if mc else max(count0[r, j] - 1, 0)
+                cnt = count0[r, j] + leak * w if mc else max(count0[r, j] - 1, 0)
                 trip = cnt >= leak * confirmation
             else:
-                cnt = count0[r, j] + 1 if mc else 0
+                cnt = count0[r, j] + w if mc else 0
                 trip = cnt >= confirmation
             new_active[r, j] = active[r, j] and not trip
             shut[r, j] = k if (trip and active[r, j]) else shut0[r, j]

@@ -175,6 +175,19 @@ class ServovalveConfig:
     open coils leave the good lane to carry makes the model's flow large). (An open coil is seen
     only while its lane's demand exceeds ``current_threshold``, or the model's flow
     ``monitor_threshold``.)"""
+    current_confirmation_time: float = 2.5e-3
+    """Confirmation of the in-lane current check alone (s; its samples must divide
+    ``confirmation_steps``): a sample whose coil current misses its own demand counts
+    ``confirmation_steps / current_confirmation_steps`` miscompares, so a lane failing only
+    that check is shut down after ``current_confirmation_steps`` samples (5 at the defaults,
+    the flows' 20). The check compares two signals of the same lane, equal to the current
+    monitor's accuracy in health whatever the other lanes do, so there is no inter-lane
+    tolerance transient to wait out (what the flows' 10 ms are for); five samples still let
+    no single glitch trip it. Mechanism (the thorough matrix, code ad3eda5): two hardovers of
+    the same polarity at the same sample leave one good lane against two rated currents, the
+    output runs at ``lane_rate`` for the whole confirmation (1500 N in 10 ms) and the kick
+    rings in the loop's slowest mode (10.4 Hz, sigma 7.17 /s): 34.5 dB 1 s after at 283 N.
+    With 5 ms the same run recovers to 50.1 dB, with 2.5 ms to 71.6 dB."""
     current_threshold: float = 0.1
     """The in-lane current check's threshold (mA): 1 % of ``i_max``, the accuracy a coil
     current monitor (sense resistor and amplifier tracking) is built to; the model's currents
@@ -218,6 +231,13 @@ class ServovalveConfig:
         check_positive(self.command_threshold, "command_threshold")
         check_positive(self.current_threshold, "current_threshold")
         check_positive(self.confirmation_time, "confirmation_time")
+        check_positive(self.current_confirmation_time, "current_confirmation_time")
+        if self.confirmation_steps % self.current_confirmation_steps:
+            raise ConfigError(
+                f"current_confirmation_time: expected a whole divisor of confirmation_steps = "
+                f"{self.confirmation_steps} samples, got {self.current_confirmation_steps} "
+                f"samples ({self.current_confirmation_time!r} s)"
+            )
         gains = _tuple3(self.lane_gain, "lane_gain")
         if any(not 0.5 <= g <= 1.5 for g in gains):
             raise ConfigError(f"lane_gain: expected three values in 0.5..1.5, got {gains}")
@@ -262,6 +282,12 @@ class ServovalveConfig:
     def confirmation_steps(self) -> int:
         """Consecutive miscompare samples that shut a lane down, ``ceil(confirmation_time/dt)``."""
         return max(1, math.ceil(self.confirmation_time / self.dt - 1e-9))
+
+    @property
+    def current_confirmation_steps(self) -> int:
+        """Samples of the in-lane current check that shut a lane down,
+        ``ceil(current_confirmation_time / dt)``."""
+        return max(1, math.ceil(self.current_confirmation_time / self.dt - 1e-9))
 
     @property
     def force_fight_offset(self) -> float:
@@ -692,7 +718,7 @@ class TriplexServovalve:
             cfg.dt, cfg.substeps, cfg.rescale_gain, cfg.supply_monitor,
             cfg.monitor_threshold, cfg.confirmation_steps, cfg.current_monitor,
             cfg.confirmation_leak, cfg.command_monitor, cfg.command_threshold,
-            cfg.current_threshold,
+            cfg.current_threshold, cfg.confirmation_steps // cfg.current_confirmation_steps,
         )  # fmt: skip
         new_state = ServovalveState(
             y=y,

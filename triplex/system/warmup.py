@@ -112,7 +112,7 @@ def warm_up() -> float:
     servo_step(
         np.zeros(1), f33, np.zeros(1), f33, b33s, i33, i33, 0, f33, i33, f33, b33s, b33s, b33s,
         np.ones(3), np.zeros(3), 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1, True, True, 1.0, 1, True, 1,
-        True, 1.0, 1.0,
+        True, 1.0, 1.0, 1,
     )  # fmt: skip
     i3, b3i = np.zeros((1, 3), np.int64), np.zeros((1, 3), np.bool_)
     vote_step(
