@@ -32,7 +32,9 @@ def main() -> None:
     print(
         f"config: tau={cfg.tau * 1e3} ms tau_v={cfg.tau_v * 1e3} ms i_max={cfg.i_max} mA "
         f"lane_rate={cfg.lane_rate:.3g} N/s threshold={cfg.monitor_threshold} mA "
-        f"T_c={cfg.confirmation_time * 1e3} ms; force_fight_offset={cfg.force_fight_offset:.1f} N"
+        f"T_c={cfg.confirmation_time * 1e3} ms (current check "
+        f"{cfg.current_confirmation_time * 1e3} ms); "
+        f"force_fight_offset={cfg.force_fight_offset:.1f} N"
     )
     print("lanes  amplitude  polarity  peak_max  peak_median  bound   t_shut_min..max (ms)")
     for n_lanes in (3, 2):

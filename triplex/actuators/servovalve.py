@@ -51,8 +51,9 @@ to about 900 N at 21.6 Hz), the output stays within ``(i_max + u_max) / (2 K_e)`
 fault-free output (:meth:`ServovalveConfig.single_failure_bound`: 389 N at the defaults plus half
 the largest fault-free servo error); it holds for every single lane failure modelled here and is
 tested. A hardover of one of the last two lanes is opposed by one good lane only, which
-saturates: the transient is then larger (about 1300 N for 10 ms with a 1000 N, 21.6 Hz command,
-``benchmarks/bench_servovalve.py``).
+saturates: the transient is then larger, and lasts until the in-lane current check shuts the
+lane down (``current_confirmation_time``, 2.5 ms): at most 383 N with a 1000 N, 21.6 Hz command
+(1300 N with the flows' 10 ms; ``python benchmarks/bench_servovalve.py``).
 """
 
 from __future__ import annotations

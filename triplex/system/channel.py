@@ -96,19 +96,20 @@ __all__ = [
 ]
 
 IDENTIFY_MAX_MISFIT = 0.05
-"""A processor whose adaptation a flag has held resumes only on a steady ``Delta`` window: the
-fit's misfit at most 5 % of the largest harmonic
-(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`, applied to the held
-rows only). Fault-free from 0.6 s (the earliest a hold can end: first faults from 0.35 s plus
-``identify_hold``) the misfit is the sensors' noise: at most 0.0077 over 12 steady
-disturbances drawn as the claims draw them, up to 0.0508 during a manoeuvre's ramp (242 N,
-1.9 g), which is no offset either and leaks into the phasors too (``python
-benchmarks/misfit.py --disturbances 12``). Two hardovers within one confirmation window ring
-the isolator mode (8-12 Hz, about 300 N of ``F_t`` at 200 N), which one period of ``omega_b``
-does not tell from an offset plus ``omega_b``: the misfit is 0.19-0.55 at 200 N and under 0.05
-only 0.9 s later. Adapting on it when the fixed hold ended ran the ``2 omega_b`` gain to its
-rail and left 17.6-20.2 dB 1 s after the second shutdown at 200 N (``isolation_db_recovered``);
-held, 41.7-49.7 dB."""
+"""A processor whose adaptation a flag has held resumes only on a steady ``Delta`` window: the fit's
+misfit at most 5 % of the largest harmonic
+(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`, applied to the held rows
+only). Fault-free from 0.6 s (the earliest a hold can end: first faults from 0.35 s plus
+``identify_hold``) the misfit is the sensors' noise: at most 0.0077 over 12 steady disturbances
+drawn as the claims draw them, up to 0.0508 during a manoeuvre's ramp (242 N, 1.9 g), which is no
+offset either and leaks into the phasors too (``python benchmarks/misfit.py --disturbances 12``).
+Two hardovers within one confirmation window (measured when the current check took the flows' 10 ms;
+its own 2.5 ms now makes the kick four times smaller,
+``ServovalveConfig.current_confirmation_time``) ring the isolator mode (8-12 Hz, about 300 N of
+``F_t`` at 200 N), which one period of ``omega_b`` does not tell from an offset plus ``omega_b``:
+the misfit is 0.19-0.55 at 200 N and under 0.05 only 0.9 s later. Adapting on it when the fixed hold
+ended ran the ``2 omega_b`` gain to its rail and left 17.6-20.2 dB 1 s after the second shutdown at
+200 N (``isolation_db_recovered``); held, 41.7-49.7 dB."""
 
 IDENTIFY_MIN_SIGNAL = 5.0
 """At the update that ends a hold, a branch adapts only if its harmonic of ``Delta`` is at least
