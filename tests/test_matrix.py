@@ -42,6 +42,7 @@ from triplex.errors import ConfigError
 from triplex.loop.closed_loop import closed_loop_poles
 from triplex.loop.config import LoopConfig
 from triplex.loop.control import solve_hdc_gains
+from triplex.loop.plant import passive_transmissibility
 
 DT = 5e-4
 
@@ -110,12 +111,21 @@ def test_a_ramping_manoeuvre_in_the_recovery_window_uses_its_own_bound() -> None
     m = _metrics(isolation_db_recovered=np.nextafter(MANOEUVRE_DB, 0.0))
     assert classify(m, None, _example(g=3.0), "sensor", 3.0)[0] == "silent"
     # a ramp that ended more than MANOEUVRE_SETTLE before the window: its bound is 40 dB
-    early = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.2), 0)
+    early = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.1), 0)
     m = _metrics(isolation_db_recovered=MANOEUVRE_DB)
     assert classify(m, None, early, "sensor", 3.0)[0] == "silent"
     # ... and less than that: the manoeuvre's bound
-    late = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.3), 0)
+    late = Example(_example().faults, DisturbanceCase(g=3.0, ramp=0.2, start=1.2), 0)
     assert classify(m, None, late, "sensor", 3.0)[0] == "operative"
+
+
+def test_the_manoeuvre_bound_is_the_passive_isolation_rounded_up() -> None:
+    """MANOEUVRE_DB is the passive mount's isolation at omega_b (13.599 dB) rounded up to
+    0.1 dB: at least passive, and not 0.1 dB more."""
+    cfg = LoopConfig()
+    passive = -20.0 * math.log10(abs(passive_transmissibility(cfg.plant, cfg.controller.omega_b)))
+    assert passive <= MANOEUVRE_DB < passive + 0.1
+    assert math.ceil(passive * 10.0) / 10.0 == MANOEUVRE_DB
 
 
 def test_the_manoeuvre_bound_lasts_manoeuvre_settle_after_the_ramp_to_the_bit() -> None:
@@ -132,9 +142,9 @@ def test_the_manoeuvre_bound_lasts_manoeuvre_settle_after_the_ramp_to_the_bit() 
     assert isolation_bound(flat, 1.0, 1.25) == MIN_ISOLATION_DB
 
 
-def test_manoeuvre_settle_is_the_slowest_closed_loop_mode_taking_20_db_off() -> None:
-    """ln(10) / sigma of the slowest pole of the loop with the design gains (7.17 /s: 0.321 s),
-    rounded up to 10 ms."""
+def test_manoeuvre_settle_is_the_slowest_closed_loop_mode_taking_26_db_off() -> None:
+    """ln(10 ** (26.4 / 20)) / sigma of the slowest pole of the loop with the design gains
+    (7.17 /s: 0.424 s), rounded up to 10 ms."""
     cfg = LoopConfig()
     g = solve_hdc_gains(cfg)
     s = closed_loop_poles(cfg, np.stack([g.k_op, g.c_op], axis=1)).s

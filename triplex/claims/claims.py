@@ -63,24 +63,30 @@ MIN_RINGDOWN_DB = 20.0
 included: well above passive (13.6 dB). A servo hardover at 260 N rings down for about 1 s
 (29.7 dB over that window, 86-94 dB after it)."""
 
-MANOEUVRE_DB = 20.0
+MANOEUVRE_DB = 13.6
 """The bound instead of :data:`MIN_ISOLATION_DB` over a window in which a manoeuvre's load
-ramps or has just stopped ramping (:func:`isolation_bound`): the harmonic residual during a ramp
-is real (44 dB at 3 g and 1000 N; it scales with the load, not with the harmonic: 32 dB at
-322.6 N and 2.07 g, 22 dB at 369.9 N and 2.59 g, fault-free)."""
+ramps or has just stopped ramping (:func:`isolation_bound`): the passive mount's isolation at
+``omega_b`` (13.599 dB, :func:`triplex.loop.plant.passive_transmissibility`), rounded up to
+0.1 dB. While the load ramps the loop is no worse than its fail-passive state. The harmonic
+residual during a ramp and just after it is real and the system's own, not a fault's: the
+window's fit leaks the ramp's corner and the slow mode it rings (44 dB at 3 g and 1000 N, 22 dB
+at 369.9 N and 2.59 g over 0.23 s fault-free; 19.8 dB fault-free within 0.33 s after 2.65 g
+over 0.25 s at 227.3 N: ``python benchmarks/manoeuvre_settle.py --disturbances 24``). The
+former 20 dB was inside that fault-free spread, so a fault costing 0.1 dB there read as silent
+(two channels garbled, 19.9 dB in a 2.59 g ramp at 369.9 N whose fault-free twin had 22.2 dB)."""
 
-MANOEUVRE_SETTLE = 0.33
+MANOEUVRE_SETTLE = 0.43
 """s: how long after a manoeuvre's ramp ends :data:`MANOEUVRE_DB` still applies. The ramp's
 end excites the loop's slowest closed-loop mode (the isolator mode, 10.4 Hz, ``sigma`` =
-7.17 /s with the design gains: :func:`triplex.loop.closed_loop.closed_loop_poles`); taking the
-20 dB between :data:`MANOEUVRE_DB` and :data:`MIN_ISOLATION_DB` off its residual needs
-``ln(10) / sigma`` = 0.321 s, rounded up to 10 ms. Fault-free, the first window after the ramp
-that reaches 40 dB starts 0.07-0.16 s after it in the thorough matrices' runs below 40 dB
-(every silent run of issue 18's first thorough run was inside it, its fault-free twin as low:
-39.5 dB at 322.6 N, 33.3 dB at 444.7 N, 27.7 dB at 369.9 N). Over 24 drawn manoeuvres x 2
-seeds (``python benchmarks/manoeuvre_settle.py --disturbances 24``), every window starting 0.32 s
-or more after the ramp reached 40 dB (the slowest: 227 N, 2.65 g over 0.25 s), the lowest from
-0.33 s on 44.6 dB."""
+7.17 /s with the design gains: :func:`triplex.loop.closed_loop.closed_loop_poles`); taking its
+residual from :data:`MANOEUVRE_DB` to :data:`MIN_ISOLATION_DB` (26.4 dB) needs
+``ln(10 ** (26.4 / 20)) / sigma`` = 0.424 s, rounded up to 10 ms. Fault-free, the first window
+after the ramp that reaches 40 dB starts 0.07-0.16 s after it in the thorough matrices' runs
+below 40 dB (every silent run of issue 18's first thorough run was inside it, its fault-free
+twin as low: 39.5 dB at 322.6 N, 33.3 dB at 444.7 N, 27.7 dB at 369.9 N). Over 24 drawn
+manoeuvres x 2 seeds (``python benchmarks/manoeuvre_settle.py --disturbances 24``), every
+window starting 0.32 s or more after the ramp reached 40 dB (the slowest: 227 N, 2.65 g over
+0.25 s), the lowest from 0.33 s on 44.6 dB."""
 
 _MARGIN = 0.01  # s: a detection is claimed only if it fits in the run this much before its end
 
@@ -119,8 +125,8 @@ def isolation_bound(d: DisturbanceCase, t0: float, t1: float) -> float:
     than :data:`MANOEUVRE_SETTLE` before it starts, else :data:`MIN_ISOLATION_DB`.
 
     >>> ramp = DisturbanceCase(g=3.0, ramp=0.5, start=1.0)  # ramps 1.0-1.5 s
-    >>> isolation_bound(ramp, 1.5 + MANOEUVRE_SETTLE - 0.01, 2.0), isolation_bound(ramp, 1.9, 2.2)
-    (20.0, 40.0)
+    >>> isolation_bound(ramp, 1.5 + MANOEUVRE_SETTLE - 0.01, 2.0), isolation_bound(ramp, 2.0, 2.25)
+    (13.6, 40.0)
     """
     if d.g != 0 and d.start < t1 and d.start + d.ramp + MANOEUVRE_SETTLE > t0:
         return MANOEUVRE_DB
