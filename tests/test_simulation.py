@@ -128,7 +128,9 @@ def test_isolation_recovered_is_the_fit_one_second_after_the_last_isolation() ->
     run, 2500 frames: an isolation at frame 500 fits, one at 501 does not), NaN without any."""
     system = reference_system()
     dt = 1.0 / system.loop.controller.rate_hz
-    onsets = np.array([0.24, 0.24 + dt, 0.24 + 2 * dt, np.inf])
+    # a hardover is shut down by the in-lane current check after its own confirmation samples
+    k = system.servo.current_confirmation_steps
+    onsets = np.array([(500 - k) * dt, (501 - k) * dt, (502 - k) * dt, np.inf])
     fault = Fault("actuator", 1, "hardover", at=onsets, polarity=1.0)
     r = simulate(system, [fault], duration=1.25, seeds=[0, 1, 2, 3], traces=[0])
     m = r.metrics
