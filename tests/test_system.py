@@ -586,7 +586,8 @@ def test_two_hardovers_at_448_n_resume_adapting_only_on_two_steady_windows() -> 
     seed): the one-lane isolator mode rings at about ``omega_b / 2`` and the misfit alternates
     between steady and unsteady windows. Resuming on the first steady one (half a ring period)
     left 20.2 dB 1 s after the second shutdown; on the second in a row
-    (``IDENTIFY_STEADY_UPDATES``), 43.9 dB."""
+    (``IDENTIFY_STEADY_UPDATES``), 43.9 dB; with the current check's own 2.5 ms confirmation
+    (``ServovalveConfig.current_confirmation_time``, a kick four times smaller), 91.2 dB."""
     from triplex.claims.search import run_examples
     from triplex.claims.space import OMEGA_B, DisturbanceCase, Example, FaultCase
 
@@ -610,8 +611,9 @@ def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() ->
     isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
     window is no steady state (``IDENTIFY_MAX_MISFIT``, two steady windows in a row:
     ``IDENTIFY_STEADY_UPDATES``), so the last lane is back above 40 dB within 1 s of the second
-    shutdown (40.6, 45.2, 45.5 dB over seeds 100-102; adapting on the ring, 17.9 dB: the
-    ``2 omega_b`` gain ran to its rail)."""
+    shutdown (63.2, 65.5, 63.4 dB over seeds 100-102; 40.6, 45.2, 45.5 dB when the current
+    check took the flows' 10 ms to confirm; adapting on the ring, 17.9 dB: the ``2 omega_b``
+    gain ran to its rail)."""
     dist = [Harmonic(200.0, reference_system().loop.controller.omega_b)]
     faults = [
         Fault("actuator", 1, "hardover", at=0.5, polarity=1.0),
