@@ -37,11 +37,17 @@ def _single_sensor_faults(rng: np.random.Generator, n: int) -> tuple[list[Fault]
     return faults, channel
 
 
-def test_a_near_threshold_single_sensor_fault_never_costs_active_isolation() -> None:
+# Batch sizes of the Monte Carlo tests here: a small batch by default, the full one with -m slow
+# (the suite's time is mostly per frame and per run at these sizes).
+def _sizes(small: int, full: int) -> list[object]:
+    return [small, pytest.param(full, marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("n", _sizes(24, 96))
+def test_a_near_threshold_single_sensor_fault_never_costs_active_isolation(n: int) -> None:
     """While two sensors agree and the third is suspect (one pair alone alarming), the mid
     value is used: no fail-passive, no healthy sensor isolated, active isolation kept."""
     rng = np.random.default_rng(20261215)
-    n = 96
     faults, channel = _single_sensor_faults(rng, n)
     res = triplex.simulate(triplex.reference_system(), faults, duration=1.5, seeds=range(n))
     m = res.metrics
@@ -60,11 +66,11 @@ def _two_of_three(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndar
     return perm[:, 0], perm[:, 1], perm[:, 2]
 
 
-def test_two_processor_omissions_never_isolate_the_one_still_sending() -> None:
+@pytest.mark.parametrize("n", _sizes(12, 48))
+def test_two_processor_omissions_never_isolate_the_one_still_sending(n: int) -> None:
     """Omissions announce themselves: two processors that stop sending 0 to 50 ms apart are
     isolated as omitted, and the third runs alone (SIMPLEX), keeping active isolation."""
     rng = np.random.default_rng(7)
-    n = 48
     first, second, healthy = _two_of_three(rng, n)
     t1 = rng.uniform(0.5, 0.9, n)
     t2 = t1 + rng.choice([0.0, 0.0005, 0.003], n, p=[0.25, 0.25, 0.5]) * (rng.random(n) < 0.5)
@@ -83,13 +89,13 @@ def test_two_processor_omissions_never_isolate_the_one_still_sending() -> None:
     assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()
 
 
-def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silent() -> None:
+@pytest.mark.parametrize("n", _sizes(12, 48))
+def test_with_two_processors_left_a_second_fault_blames_neither_and_is_not_silent(n: int) -> None:
     """A second processor fault (offsets of 60-400 LSB, beyond the 24 LSB threshold, 0 to
     500 ms after the first, never the same word as the first): the healthy processor is never
     isolated; the faulty ones are both isolated or the plane says FAILED (holding the last
     vouched gains)."""
     rng = np.random.default_rng(11)
-    n = 48
     first, second, healthy = _two_of_three(rng, n)
     t1 = rng.uniform(0.5, 0.7, n)
     t2 = t1 + np.where(rng.random(n) < 0.25, 0.0, rng.uniform(0.0, 0.5, n))
@@ -222,22 +228,24 @@ def test_a_loss_of_command_at_a_small_demand_is_shut_down_with_a_processor_fault
 
 
 # Plane 1's in-lane checks (range, flat line): one batch, three classes of runs.
-N_PAIR, N_SINGLE, N_SECOND = 48, 12, 6
+N_SINGLE, N_SECOND = 12, 6
 
 
-@pytest.fixture(scope="module")
-def inlane() -> dict[str, np.ndarray]:
-    """One batch: ``N_PAIR`` runs with two sensors failing identically (zero or stuck, the same
-    kind), at the same sample in half of them and 1 frame to 50 ms apart in the others; ``N_SINGLE``
-    runs with one zero, stuck or +6 mm (beyond the ADC's rail) sensor; ``N_SECOND`` runs with a
-    10-sigma bias, isolated by comparison, then a zero-output sensor 150 ms later. Channels and
-    onsets at random. Returns the metrics and each run's truth."""
+@pytest.fixture(scope="module", params=_sizes(16, 48))
+def inlane(request: pytest.FixtureRequest) -> dict[str, np.ndarray]:
+    """One batch: ``n_pair`` runs (16 by default, 48 with ``-m slow``) with two sensors failing
+    identically (zero or stuck, the same kind), at the same sample in half of them and 1 frame
+    to 50 ms apart in the others; ``N_SINGLE`` runs with one zero, stuck or +6 mm (beyond the
+    ADC's rail) sensor; ``N_SECOND`` runs with a 10-sigma bias, isolated by comparison, then a
+    zero-output sensor 150 ms later. Channels and onsets at random. Returns the metrics and
+    each run's truth."""
+    n_pair = request.param
     rng = np.random.default_rng(2027)
-    n = N_PAIR + N_SINGLE + N_SECOND
+    n = n_pair + N_SINGLE + N_SECOND
     pair, single, second = (
-        np.arange(n) < N_PAIR,
-        (np.arange(n) >= N_PAIR) & (np.arange(n) < N_PAIR + N_SINGLE),
-        np.arange(n) >= N_PAIR + N_SINGLE,
+        np.arange(n) < n_pair,
+        (np.arange(n) >= n_pair) & (np.arange(n) < n_pair + N_SINGLE),
+        np.arange(n) >= n_pair + N_SINGLE,
     )
     first, other, healthy = _two_of_three(rng, n)
     kind = np.where(rng.random(n) < 0.5, "zero", "stuck")
@@ -268,7 +276,7 @@ def inlane() -> dict[str, np.ndarray]:
         "iso": iso, "status": m["sensor.status"], "failed_at": m["sensor.failed_at"],
         "failsafe_at": m["system.failsafe_at"], "db": m["isolation_db"], "pair": pair,
         "single": single, "second": second, "same": same, "first": first, "other": other,
-        "healthy": healthy, "gap": gap,
+        "healthy": healthy, "gap": gap, "n_pair": n_pair,
     }  # fmt: skip
 
 
@@ -292,15 +300,16 @@ def test_two_sensors_failing_identically_are_never_outvoting_silently(
       monitor waits for the flat-line check instead of declaring FAILED, and it isolates the
       second: the healthy one carries alone, active isolation kept.
 
-    So in all 48 runs: exactly the two faulty ones isolated, SIMPLEX, never fail-passive (before
-    the outvoted sensor was re-admitted on alarms, some same-sample runs were FAILED:
+    So in every one of the ``n_pair`` runs: exactly the two faulty ones isolated, SIMPLEX, never
+    fail-passive (before the outvoted sensor was re-admitted on alarms, some same-sample runs
+    were FAILED:
     ``scenarios/limit-sensor-zero-zero-same-sample.yaml``).
     """
     d = inlane
     p = d["pair"]
     faulty = _column(d["first"]) | _column(d["other"])
     simplex = d["status"] == triplex.SensorStatus.SIMPLEX
-    assert p.sum() == 48 and (p & d["same"]).sum() == 24
+    assert p.sum() == d["n_pair"] and (p & d["same"]).sum() == d["n_pair"] // 2
     assert simplex[p].all()
     assert (d["iso"][p] == faulty[p]).all()  # exactly the faulty two
     assert np.isnan(d["failsafe_at"][p]).all() and np.isnan(d["failed_at"][p]).all()

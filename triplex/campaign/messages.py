@@ -72,7 +72,7 @@ def _model_at(root: type[BaseModel], loc: Sequence[Any]) -> type[BaseModel] | No
     return model
 
 
-def _is_model(a: Any) -> bool:
+def _is_model(a: Any) -> typing.TypeGuard[type[BaseModel]]:
     return isinstance(a, type) and issubclass(a, BaseModel)
 
 
