@@ -318,12 +318,16 @@ def test_the_state_machine_finds_no_violation() -> None:
 HOLDS = [c.name for c in CLAIMS if not c.limit]
 
 
+@pytest.mark.slow
 def test_a_small_search_of_each_claim_holds() -> None:
     """16 examples of each claim that holds, as ``search`` draws them (seed 7), under one
     disturbance drawn from the claims' space for all the claims that vary it: no
     counterexample. One disturbance for all lets every claim's examples run in one batch (a
     batch costs mostly per frame: 11 claims in 11 batches took about 100 s, in one about a
-    quarter of that); each claim alone, at 256 examples, is ``-m slow``."""
+    quarter of that); each claim alone, at 256 examples, is ``-m slow`` too. Slow itself: a
+    batch of 3 s examples costs mostly per frame (about 60 s on 2 cores, a tenth of the default
+    suite); the default suite keeps the identical-faults search, the command's own test and the
+    state machine below, and issue 20's compiled frame should bring it back."""
     shared = draw_disturbance(np.random.default_rng(np.random.SeedSequence(7, spawn_key=(99,))))
     owners, examples = [], []
     for name in HOLDS:

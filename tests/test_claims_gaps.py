@@ -343,7 +343,8 @@ def test_a_second_zero_sensor_after_one_isolated_by_comparison_leaves_simplex(
     assert d["db"][s].min() > 60.0, d["db"][s]
 
 
-def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() -> None:
+@pytest.mark.parametrize("n", _sizes(8, 24))
+def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone(n: int) -> None:
     """Two processors whose gain words stick at the same frame (random pair, onsets 0.35-0.7 s
     while the identification still moves the gains): by comparison alone their two equal
     words outvote the healthy processor, which the node isolates (every run here, the
@@ -352,7 +353,6 @@ def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone() ->
     withhold their gain frames; the node isolates both by omission and the healthy one runs
     alone (SIMPLEX), active isolation kept."""
     rng = np.random.default_rng(13)
-    n = 24
     first, second, healthy = _two_of_three(rng, n)
     at = rng.integers(700, 1400, n) * 5e-4  # on the frame grid
     faults = [

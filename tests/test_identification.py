@@ -351,7 +351,10 @@ def test_settling_before_update_keeps_harmonics_apart() -> None:
     np.testing.assert_allclose(errs[1][1], errs[1][0], rtol=0.1)
 
 
+@pytest.mark.slow
 def test_per_sample_update_limit_is_approximate_but_bounds() -> None:
+    # Slow (four 1500-step single runs, about 17 s); the limit itself is checked by
+    # test_simulated_limit_matches_prediction in the default run.
     # step_size_limit docstring: for update_every < window the model is approximate; 10 % above
     # its limit the per-sample update diverges, half of it converges.
     for r in (1.0, np.exp(1j * np.pi / 4)):
