@@ -68,7 +68,8 @@ def test_triplex_bench_passes_its_arguments_to_the_suite(
 def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_kind() -> None:
     """The straightforward reference (filterpy filters, recomputing GLR tests, one run at a
     time) and the batched engine agree on every metric, one run per reference fault kind.
-    Slow (the reference is plain Python, about 25 s); ``python -m benchmarks`` makes the same
+    Slow (the reference is plain Python: 42.8 s with ``--durations`` on 2 cores shared with a
+    claims run); ``python -m benchmarks`` makes the same
     comparison on every run (its ``same_decisions``)."""
     import numpy as np
 

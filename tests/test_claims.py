@@ -325,9 +325,10 @@ def test_a_small_search_of_each_claim_holds() -> None:
     counterexample. One disturbance for all lets every claim's examples run in one batch (a
     batch costs mostly per frame: 11 claims in 11 batches took about 100 s, in one about a
     quarter of that); each claim alone, at 256 examples, is ``-m slow`` too. Slow itself: a
-    batch of 3 s examples costs mostly per frame (about 60 s on 2 cores, a tenth of the default
-    suite); the default suite keeps the identical-faults search, the command's own test and the
-    state machine below, and issue 20's compiled frame should bring it back."""
+    batch of 3 s examples costs mostly per frame (104 s at 16 per claim, 85 s at 6, measured with
+    ``--durations`` on 2 cores shared with a claims run); the default suite keeps the
+    identical-faults search, the command's own test and the state machine below, and issue 20's
+    compiled frame should bring it back."""
     shared = draw_disturbance(np.random.default_rng(np.random.SeedSequence(7, spawn_key=(99,))))
     owners, examples = [], []
     for name in HOLDS:

@@ -347,8 +347,8 @@ def test_a_second_zero_sensor_after_one_isolated_by_comparison_leaves_simplex(
 def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone(n: int) -> None:
     """Two processors whose gain words stick at the same frame (random pair, onsets 0.35-0.7 s
     while the identification still moves the gains): by comparison alone their two equal
-    words outvote the healthy processor, which the node isolates (every run here, the
-    isolation falling to 35-63 dB). Each processor reads back what it sent: at the
+    words outvote the healthy processor, which the node isolates (every run here; in the
+    24-run batch the isolation fell to 35-63 dB). Each processor reads back what it sent: at the
     identifier's next update both see their word stuck while their intended one moves and
     withhold their gain frames; the node isolates both by omission and the healthy one runs
     alone (SIMPLEX), active isolation kept."""

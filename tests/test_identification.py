@@ -353,8 +353,8 @@ def test_settling_before_update_keeps_harmonics_apart() -> None:
 
 @pytest.mark.slow
 def test_per_sample_update_limit_is_approximate_but_bounds() -> None:
-    # Slow (four 1500-step single runs, about 17 s); the limit itself is checked by
-    # test_simulated_limit_matches_prediction in the default run.
+    # Slow (four 1500-step single runs: 28.7 s with --durations on 2 shared cores); the limit is
+    # checked by test_simulated_limit_matches_prediction in the default run.
     # step_size_limit docstring: for update_every < window the model is approximate; 10 % above
     # its limit the per-sample update diverges, half of it converges.
     for r in (1.0, np.exp(1j * np.pi / 4)):
