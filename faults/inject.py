@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .model import Fault, FaultError
+from .model import BURST_TOLERANCE, Fault, FaultError
 
 __all__ = ["ALL_CHANNELS", "CompiledFault", "FaultInjector", "LaneFaultArrays"]
 
@@ -66,10 +66,19 @@ class CompiledFault:
     until: FloatArray
     params: dict[str, FloatArray]
     label: str
+    every: FloatArray | None = None
+    width: FloatArray | None = None
 
     def active(self, t: float) -> BoolArray:
-        """Runs in which the fault is present at time ``t``."""
-        return np.asarray((t >= self.at) & (t < self.until), dtype=np.bool_)
+        """Runs in which the fault is present at time ``t`` (within a burst, for a burst
+        fault: :class:`~faults.model.Fault`)."""
+        on = (t >= self.at) & (t < self.until)
+        if self.every is not None and self.width is not None and on.any():
+            with np.errstate(invalid="ignore"):
+                since = np.where(on, t - self.at, 0.0)
+                n = np.floor(since / self.every + BURST_TOLERANCE)
+                on &= since - n * self.every < self.width - BURST_TOLERANCE
+        return np.asarray(on, dtype=np.bool_)
 
 
 def _broadcast(a: np.ndarray, batch: int, name: str, label: str) -> FloatArray:
@@ -102,6 +111,8 @@ class FaultInjector:
                     until=_broadcast(np.asarray(until), batch, "until", f.label),
                     params={k: _broadcast(v, batch, k, f.label) for k, v in f.params.items()},
                     label=f.label,
+                    every=None if f.every is None else _broadcast(f.every, batch, "every", f.label),
+                    width=None if f.width is None else _broadcast(f.width, batch, "width", f.label),
                 )
             )
         self.faults: tuple[CompiledFault, ...] = tuple(compiled)

@@ -17,7 +17,16 @@ import numpy as np
 
 from .errors import FaultError  # re-exported: faults.model.FaultError stays importable
 
-__all__ = ["FAULT_PLANES", "KINDS", "PLANES", "PROCESS_KINDS", "Fault", "FaultError", "ParamSpec"]
+__all__ = [
+    "BURST_TOLERANCE",
+    "FAULT_PLANES",
+    "KINDS",
+    "PLANES",
+    "PROCESS_KINDS",
+    "Fault",
+    "FaultError",
+    "ParamSpec",
+]
 
 
 @dataclass(frozen=True)
@@ -108,6 +117,27 @@ def _check_value(
     return a
 
 
+BURST_TOLERANCE = 1e-9
+"""Times within 1 ns are the same instant when bursts are placed (``at + n every`` lands on a
+sample though ``n every`` is not exact in binary)."""
+
+
+def _bursts(every: Any, width: Any, where: str, process_kind: str) -> tuple[Any, Any]:
+    """``every`` and ``width`` checked: both None, or both > 0 with ``width < every``."""
+    if every is None and width is None:
+        return None, None
+    if process_kind in PROCESS_KINDS:
+        raise FaultError(f"{where}: every/width are not allowed: a {process_kind}ed process "
+                         "stays down")  # fmt: skip
+    if every is None or width is None:
+        raise FaultError(f"{where}: bursts need both every and width (s)")
+    e = _check_value("every", every, ParamSpec("s", lo=0.0, nonzero=True), where)
+    w = _check_value("width", width, ParamSpec("s", lo=0.0, nonzero=True), where)
+    if np.any(w >= e):
+        raise FaultError(f"{where}: width expected < every (a burst shorter than its period)")
+    return e, w
+
+
 class Fault:
     """A fault in one plane of one channel.
 
@@ -118,6 +148,15 @@ class Fault:
     for permanent). ``at``, ``until`` and every parameter may be scalars or arrays over runs; an
     ``at`` of ``inf`` means the fault never happens in that run (one list of faults can then give
     every run of a batch its own fault).
+
+    **Bursts** (any kind but ``kill`` and ``hang``): with ``every`` and ``width`` (s, both > 0,
+    ``width < every``) the fault is present only in bursts of ``width`` starting at ``at``,
+    ``at + every``, ``at + 2 every``, ... until ``until`` (None: for ever): a fault that comes
+    back, each burst as short as one sample (``width`` up to one sample period is one sample
+    at the sample times ``at + n every``; times are compared with a 1 ns tolerance, so a burst
+    meant to start at a sample does). Within a burst the kind acts as it does permanently
+    (a ``stuck`` value is the one frozen at the first burst's onset, a ``drift`` ramps from
+    ``at``). :attr:`bursts` counts them.
 
     Sensor kinds (on the channel's displacement reading, before its 12-bit ADC): ``bias``
     (``size``, m), ``zero`` (reads 0), ``stuck`` (reads its value at onset), ``drift`` (``rate``,
@@ -150,13 +189,15 @@ class Fault:
     faults.errors.FaultError: Fault(sensor, channel 4, bias): channel expected 1, 2 or 3, got 4
     """
 
-    __slots__ = ("at", "channel", "kind", "params", "plane", "until")
+    __slots__ = ("at", "channel", "every", "kind", "params", "plane", "until", "width")
 
     plane: str
     channel: int
     kind: str
     at: np.ndarray
     until: np.ndarray | None
+    every: np.ndarray | None
+    width: np.ndarray | None
     params: Mapping[str, np.ndarray]
 
     def __init__(
@@ -166,6 +207,9 @@ class Fault:
         kind: str,
         at: Any,
         until: Any = None,
+        *,
+        every: Any = None,
+        width: Any = None,
         **params: Any,
     ) -> None:
         where = f"Fault({plane}, channel {channel}, {kind})"
@@ -206,11 +250,14 @@ class Fault:
                 raise FaultError(f"{where}: until expected > at")
             if kind in PROCESS_KINDS and plane == "channel":
                 raise FaultError(f"{where}: until is not allowed: a {kind}ed process stays down")
+        every_a, width_a = _bursts(every, width, where, kind if plane == "channel" else "")
         object.__setattr__(self, "plane", plane)
         object.__setattr__(self, "channel", int(channel))
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "at", at_a)
         object.__setattr__(self, "until", until_a)
+        object.__setattr__(self, "every", every_a)
+        object.__setattr__(self, "width", width_a)
         object.__setattr__(self, "params", dict(checked))
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -223,8 +270,22 @@ class Fault:
         parts = [repr(self.plane), str(self.channel), repr(self.kind), f"at={fmt(self.at)}"]
         if self.until is not None:
             parts.append(f"until={fmt(self.until)}")
+        if self.every is not None and self.width is not None:
+            parts += [f"every={fmt(self.every)}", f"width={fmt(self.width)}"]
         parts += [f"{k}={fmt(v)}" for k, v in self.params.items()]
         return f"Fault({', '.join(parts)})"
+
+    @property
+    def bursts(self) -> np.ndarray | None:
+        """The number of bursts (``inf`` with no ``until``; None: not a burst fault), per run
+        if the times are arrays."""
+        if self.every is None:
+            return None
+        until = np.inf if self.until is None else self.until
+        span = np.asarray(until - self.at, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            n = np.ceil((span - BURST_TOLERANCE) / self.every)
+        return np.asarray(np.where(np.isfinite(self.at), n, 0.0))
 
     @property
     def label(self) -> str:

@@ -1,19 +1,29 @@
-"""Byzantine (asymmetric) sensor faults: what the paper's scheme catches and what it cannot.
+"""Byzantine (asymmetric) sensor faults: what signed messages settle, and what the paper's
+scheme alone could not.
 
 Each channel runs its own sensor monitor on the three sensor words it receives. An
 ``asymmetric`` fault makes one sensor's channel send a different word to each receiver (here
 20 LSB = 49 um, about 10 sigma of one sensor, to some receivers and the true word to the
-others). Plane 1 has no exchange of the monitors' decisions, so the channels can disagree on
-which sensor is isolated, and nothing downstream sees it: the controller plane votes gain words
-and the servo lanes take the mid value of the commands, both of which mask one channel that
-differs. With three channels, comparison alone cannot settle such a disagreement (agreement
-despite one arbitrarily faulty source needs four, Lamport-Shostak-Pease); these tests state what
-happens in each case, including the one where a later genuine fault leaves one channel
-fail-passive without any plane flagging it (a fault that moves with the signal: a zero-output
-sensor fails its own flat-line check, and the channel carries on, SIMPLEX).
+others).
+
+**With the agreement** (the default, ``SystemConfig.agreement``: signed messages, SM(1),
+:mod:`triplex.system.agreement`), every channel relays the signed words it received; the copies
+of a two-faced sender's word differ, and each channel holds the same copies, so all three prove
+it faulty in its onset frame and isolate its sensor: the same verdict, the same frame, even at
+2 LSB (about 1 sigma); downstream nothing is ever flagged. A genuine second sensor fault is then
+plane 1's second fault (the analytical sensor locates it), and a channel lost after that is the
+third fault of plane 1: the system says so (fail-passive, ``FAILED``), never silently.
+
+**Without it** (``agreement=False``, the paper's oral exchange), the channels can disagree on
+which sensor is isolated and nothing downstream sees it: with three channels, comparison alone
+cannot settle such a disagreement (agreement despite one arbitrarily faulty source needs four
+with oral messages, Lamport-Shostak-Pease); the ``oral`` tests state what happens then,
+including a later genuine fault leaving one channel fail-passive without any plane flagging it.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -36,8 +46,7 @@ SCENARIOS: list[list[tuple[int, str, float, dict[str, float]]]] = [
 ]
 
 
-@pytest.fixture(scope="module")
-def byz() -> SimulationResult:
+def _scenarios(agreement: bool) -> SimulationResult:
     n = len(SCENARIOS)
     faults = []
     for i, sc in enumerate(SCENARIOS):
@@ -46,7 +55,20 @@ def byz() -> SimulationResult:
             at[i] = t
             plane = "channel" if kind == "kill" else "sensor"
             faults.append(Fault(plane, ch, kind, at=at, **params))
-    return simulate(reference_system(), faults, duration=2.6, seeds=range(n))
+    system = dataclasses.replace(reference_system(), agreement=agreement)
+    return simulate(system, faults, duration=2.6, seeds=range(n))
+
+
+@pytest.fixture(scope="module")
+def byz() -> SimulationResult:
+    """The paper's oral exchange (no agreement)."""
+    return _scenarios(agreement=False)
+
+
+@pytest.fixture(scope="module")
+def signed() -> SimulationResult:
+    """The reference system: signed sensor words, SM(1)."""
+    return _scenarios(agreement=True)
 
 
 def _status(m: dict[str, float], key: str) -> SensorStatus:
@@ -60,7 +82,9 @@ def _nothing_flagged_downstream(m: dict[str, float]) -> None:
             assert m[f"{p}.{c}.isolated"] == 0
 
 
-def test_one_receiver_isolates_alone_and_nothing_downstream_sees_it(byz: SimulationResult) -> None:
+def test_oral_one_receiver_isolates_alone_and_nothing_downstream_sees_it(
+    byz: SimulationResult,
+) -> None:
     m = byz.run(0)
     # Channel 3 isolates sensor 1 at once; channels 1 and 2 keep it.
     assert _status(m, "channel.3.sensor_status") is SensorStatus.ONE_ISOLATED
@@ -78,7 +102,7 @@ def test_one_receiver_isolates_alone_and_nothing_downstream_sees_it(byz: Simulat
     assert m["isolation_db"] > 90.0  # over the last 0.5 s
 
 
-def test_two_receivers_isolate_and_the_majority_follows_them(byz: SimulationResult) -> None:
+def test_oral_two_receivers_isolate_and_the_majority_follows_them(byz: SimulationResult) -> None:
     m = byz.run(1)
     assert m["sensor.1.isolated_by"] == 2
     assert m["sensor.1.isolated"] == 1 and m["sensor.1.isolated_at"] == AT
@@ -88,7 +112,7 @@ def test_two_receivers_isolate_and_the_majority_follows_them(byz: SimulationResu
     assert m["isolation_db"] > 90.0  # over the last 0.5 s
 
 
-def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_unseen(
+def test_oral_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_unseen(
     byz: SimulationResult,
 ) -> None:
     m = byz.run(2)
@@ -112,7 +136,7 @@ def test_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_un
     _nothing_flagged_downstream(m)
 
 
-def test_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
+def test_oral_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     byz: SimulationResult,
 ) -> None:
     # The same kill of channel 3: alone, the other two carry on (70.6 dB measured). After the
@@ -139,7 +163,7 @@ def test_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     assert 10.0 < after["isolation_db"] < 30.0
 
 
-def test_a_zero_output_second_fault_is_located_by_the_flat_line_check(
+def test_oral_a_zero_output_second_fault_is_located_by_the_flat_line_check(
     byz: SimulationResult,
 ) -> None:
     # C with sensor 2 reading zero: channel 2's remaining pair disagrees, sensor 2's word stops
@@ -155,7 +179,7 @@ def test_a_zero_output_second_fault_is_located_by_the_flat_line_check(
     _nothing_flagged_downstream(m)
 
 
-def test_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(
+def test_oral_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(
     byz: SimulationResult,
 ) -> None:
     m = byz.run(3)
@@ -165,9 +189,65 @@ def test_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(
     _nothing_flagged_downstream(m)
 
 
-def test_the_same_offset_sent_to_everyone_is_isolated_by_everyone(byz: SimulationResult) -> None:
+def test_oral_the_same_offset_sent_to_everyone_is_isolated_by_everyone(
+    byz: SimulationResult,
+) -> None:
     m = byz.run(4)
     assert m["sensor.1.isolated_by"] == 3
     assert m["sensor.1.isolated_at"] == AT
     assert np.isnan(m["sensor.disagreement_at"])
     assert _status(m, "sensor.status") is SensorStatus.ONE_ISOLATED
+
+
+# -- with the agreement (signed messages, SM(1)) --------------------------------------------
+
+
+@pytest.mark.parametrize("run", [0, 1, 3])
+def test_every_channel_proves_the_sender_in_its_onset_frame_and_isolates_it(
+    signed: SimulationResult, run: int
+) -> None:
+    # one receiver, two receivers with opposite offsets, and 2 LSB (about 1 sigma) to one
+    m = signed.run(run)
+    assert m["sensor.1.proven_at"] == AT and m["sensor.1.proven_by"] == 3
+    assert m["sensor.proof_split_frames"] == 0
+    assert m["sensor.1.isolated_by"] == 3 and m["sensor.1.isolated_at"] == AT
+    assert np.isnan(m["sensor.disagreement_at"])  # the channels never disagree
+    for c in (1, 2, 3):
+        assert _status(m, f"channel.{c}.sensor_status") is SensorStatus.ONE_ISOLATED
+    _nothing_flagged_downstream(m)
+    assert m["isolation_db"] > 90.0
+
+
+def test_a_second_sensor_fault_after_a_proven_sender_is_plane_ones_second_fault(
+    signed: SimulationResult,
+) -> None:
+    # C and H: every channel isolated sensor 1 at 1.0 s; the bias (or the zero) of sensor 2
+    # at 1.5 s is then the second fault of plane 1, located by the analytical sensor (or the
+    # flat-line check): every channel SIMPLEX on sensor 3, none fail-passive
+    for run in (2, 7):
+        m = signed.run(run)
+        assert m["sensor.2.isolated_by"] == 3 and m["sensor.2.isolated_at"] >= 1.5
+        for c in (1, 2, 3):
+            assert _status(m, f"channel.{c}.sensor_status") is SensorStatus.SIMPLEX
+            assert np.isnan(m[f"channel.{c}.failsafe_at"])
+        _nothing_flagged_downstream(m)
+        assert m["isolation_db"] > 85.0
+
+
+def test_a_channel_lost_after_that_is_a_third_fault_and_says_so(
+    signed: SimulationResult,
+) -> None:
+    # F: sensor 1 proven, sensor 2 biased, then channel 3 killed: its sensor word reads 0x000,
+    # the third sensor lost. Plane 1 says FAILED and the system goes fail-passive: explicit
+    # (without the agreement the same run lost its isolation with the system flag down)
+    m = signed.run(5)
+    assert _status(m, "sensor.status") is SensorStatus.FAILED
+    assert m["system.failsafe_at"] >= 1.8
+    assert m["isolation_db"] < 20.0
+    assert m["sensor.1.proven_by"] == 3  # proven while channel 3 was still up
+
+
+def test_the_same_offset_sent_to_everyone_proves_nothing(signed: SimulationResult) -> None:
+    m = signed.run(4)  # E: a sensor fault, not a Byzantine one: the monitors locate it
+    assert np.isnan(m["sensor.1.proven_at"]) and m["sensor.1.proven_by"] == 0
+    assert m["sensor.1.isolated_by"] == 3 and m["sensor.1.isolated_at"] == AT

@@ -57,7 +57,7 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
         (
             "size: 5.0e-5}",
             "siz: 5.0e-5}",
-            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, "
+            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, every, width, "
             "size",
         ),
         # wrong type (a string for a number; true for an integer)
@@ -197,7 +197,8 @@ def test_the_schema_is_built_from_the_fault_catalogue(capsys: pytest.CaptureFixt
     """Every (plane, kind) of faults.KINDS is a model with exactly its parameters and ranges."""
     assert set(FAULT_MODELS) == {(p, k) for p, kinds in KINDS.items() for k in kinds}
     for (plane, kind), model in FAULT_MODELS.items():
-        params = set(model.model_fields) - {"plane", "channel", "kind", "at", "until"}
+        common = {"plane", "channel", "kind", "at", "until", "every", "width"}
+        params = set(model.model_fields) - common
         assert params == set(KINDS[plane][kind])
         for name, spec in KINDS[plane][kind].items():
             field = model.model_fields[name]

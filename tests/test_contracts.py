@@ -31,7 +31,7 @@ from __future__ import annotations
 import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -39,6 +39,7 @@ import pytest
 from triplex._arrays import MAX_MAGNITUDE
 from triplex.actuators.servovalve import TriplexServovalve
 from triplex.errors import ConfigError, DimensionError, NonFiniteError, TriplexError
+from triplex.health import EventCounter, HealthConfig
 from triplex.loop.config import OMEGA_B, ControllerConfig
 from triplex.loop.control import DiscreteController, controller_step
 from triplex.loop.identification import IdentificationConfig, OnlineIdentifier
@@ -264,6 +265,20 @@ def _monitor_limit(run: Runner) -> dict[str, float]:
     return {"y": float(run.obj.max_reading)}  # type: ignore[attr-defined]
 
 
+class _Tripped(NamedTuple):
+    tripped: np.ndarray
+    events: np.ndarray
+
+
+def _count(o: EventCounter, i: Inputs) -> _Tripped:
+    return _Tripped(o.update(**i), o.events)
+
+
+def _event_inputs(rng: np.random.Generator, b: int, k: int) -> Inputs:
+    flags = rng.random((b, 3)) < 0.4  # rising and falling: events chain within the window
+    return {"flags": flags, "in_service": rng.random((b, 3)) < 0.9}
+
+
 def _fixed(*names: str) -> Callable[[Runner], dict[str, float]]:
     return lambda run: dict.fromkeys(names, MAX_MAGNITUDE)
 
@@ -293,6 +308,9 @@ PARTS = [
     Part("identifier", lambda b: _Object(OnlineIdentifier(_IDENT), lambda o, i: o.update(**i), b),
          _ident_inputs, flags=frozenset({"adapt"}), steps=25, limits=_fixed("ft", "delta"),
          lazy=True),
+    Part("event_counter",
+         lambda b: _Object(EventCounter(HealthConfig(events=3, window=4e-3), 1e-3, b), _count),
+         _event_inputs, flags=frozenset({"flags", "in_service"})),
 ]  # fmt: skip
 
 

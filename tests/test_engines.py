@@ -104,7 +104,25 @@ def test_asymmetric_sensor_words_give_the_same_bits_in_both_engines() -> None:
     ]
     batched, procs = _both(_one_per_run(specs), len(specs) + 1)
     _same(batched, procs)
+    m = batched.metrics
+    # SM(1): every channel proves each two-faced sender at its onset frame and isolates it
+    for i in range(3):
+        assert m[f"sensor.{i + 1}.proven_at"][i] == ONSET
+        assert m[f"sensor.{i + 1}.proven_by"][i] == 3
+        assert m[f"sensor.{i + 1}.isolated_by"][i] == 3
+    assert np.isnan(m["sensor.1.proven_at"][3])  # the fault-free run proves nothing
+    assert m["sensor.proof_split_frames"].tolist() == [0, 0, 0, 0]
+
+
+def test_without_the_agreement_asymmetric_words_still_give_the_same_bits() -> None:
+    system = dataclasses.replace(SYSTEM, agreement=False)
+    faults = _one_per_run([("sensor", 1, "asymmetric", ONSET, {"to3": 20})])
+    args = {"duration": DURATION, "seeds": [100, 101]}
+    batched = simulate(system, faults, **args)  # type: ignore[arg-type]
+    procs = simulate(system, faults, engine="processes", **args)  # type: ignore[arg-type]
+    _same(batched, procs)
     assert batched.metrics["sensor.1.isolated_by"][0] == 1  # only channel 3 isolated it
+    assert np.isnan(batched.metrics["sensor.1.proven_at"][0])
 
 
 def test_a_processor_withholding_stuck_gain_words_gives_the_same_bits_in_both_engines() -> None:

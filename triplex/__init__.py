@@ -8,7 +8,8 @@ majority voting), plane 3 (:mod:`triplex.actuators`: the triplex servovalve), th
 (:mod:`triplex.system`: words, channels, voting node, physics, engines, recorders) and the
 applications (:mod:`triplex.apps`: command line, demo, paper figures; the library never imports
 matplotlib). Shared primitives: :mod:`~triplex.quantizer` (12-bit converters and words),
-:mod:`~triplex.midvalue`, :mod:`~triplex.errors`.
+:mod:`~triplex.midvalue`, :mod:`~triplex.health` (the count of transient events that
+isolates an intermittent unit), :mod:`~triplex.errors`.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from .errors import (
     ThresholdError,
     TriplexError,
 )
+from .health import EventCounter, HealthConfig
 from .loop.closed_loop import (
     Disturbance,
     Harmonic,
@@ -101,6 +103,7 @@ __all__ = [
     "DimensionError",
     "DiscreteController",
     "Disturbance",
+    "EventCounter",
     "Fault",
     "FaultError",
     "GLRDetector",
@@ -108,6 +111,7 @@ __all__ = [
     "GainCodec",
     "Harmonic",
     "HdcGains",
+    "HealthConfig",
     "IdentificationConfig",
     "IdentificationResult",
     "KalmanFilter",

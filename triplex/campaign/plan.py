@@ -878,7 +878,7 @@ def _random_fields(
             if p[1] >= len(c.faults):
                 raise _err(source, lines, where, f"case {c.index}: there is no faults.{p[1]}")
             kw = dict(c.faults[p[1]])
-            fields = {"at", "until", *KINDS[kw["plane"]][kw["kind"]]}
+            fields = {"at", "until", "every", "width", *KINDS[kw["plane"]][kw["kind"]]}
             if rf.field not in fields:
                 raise _err(
                     source,

@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 from faults.model import KINDS, PLANES, ParamSpec
 from triplex.actuators.servovalve import ServovalveConfig
 from triplex.campaign.options import SIDES
+from triplex.health import HealthConfig
 from triplex.loop.config import (
     MAX_RATE_HZ,
     OMEGA_B,
@@ -169,6 +170,14 @@ def _fault_model(plane: str, kind: str, specs: typing.Mapping[str, ParamSpec]) -
         "kind": (Literal[kind], Field(description="fault kind")),
         "at": (float, Field(ge=0.0, description="onset (s)")),
         "until": (float | None, Field(default=None, description="end (s); none: permanent")),
+        "every": (
+            float | None,
+            Field(default=None, gt=0.0, description="s: bursts, one every this long (with width)"),
+        ),
+        "width": (
+            float | None,
+            Field(default=None, gt=0.0, description="s: each burst's length (with every)"),
+        ),
     }
     for name, spec in specs.items():
         fields[name] = _param_field(plane, kind, name, spec)
@@ -208,7 +217,7 @@ else:
             "with plane one of " + ", ".join(KINDS),
         ),
     ]
-    """A fault: ``{plane, channel, kind, at, until?, <kind's parameters>}``."""
+    """A fault: ``{plane, channel, kind, at, until?, every?, width?, <kind's parameters>}``."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -434,6 +443,7 @@ SYSTEM_SECTIONS: dict[str, type[Any]] = {
     "sensors": SensorConfig,
     "monitor": SensorMonitorConfig,
     "servo": ServovalveConfig,
+    "health": HealthConfig,
 }
 """The system file's sections and the configuration each overrides."""
 
@@ -452,6 +462,7 @@ SystemFile: type[BaseModel] = _create(
     identify=(bool | None, None),
     identify_after=(float | None, Field(default=None, description="s")),
     identify_hold=(float | None, Field(default=None, description="s")),
+    identify_release=(float | None, Field(default=None, description="s")),
     failsafe_after=(float | None, Field(default=None, description="s")),
     stuck_frames=(int | None, Field(default=None, description="frames (0: no check)")),
     stuck_lsb=(int | None, Field(default=None, description="LSB")),

@@ -52,7 +52,7 @@ def system_from_text(text: str, source: str) -> SystemConfig:
                 continue
             over = {k: _tuples(v) for k, v in sec.model_dump().items() if v is not None}
             try:
-                if name in ("monitor", "servo"):
+                if name in ("monitor", "servo", "health"):
                     system = dataclasses.replace(
                         system, **{name: dataclasses.replace(getattr(system, name), **over)}
                     )

@@ -33,7 +33,13 @@ import numpy as np
 
 from faults import PLANES
 from triplex.actuators.servovalve import ServoStatus
-from triplex.claims.draw import draw_fault, draw_gap, draw_onset
+from triplex.claims.draw import (
+    draw_asymmetric,
+    draw_bursts,
+    draw_fault,
+    draw_gap,
+    draw_onset,
+)
 from triplex.claims.space import DURATION, DisturbanceCase, Example, FaultCase, declared_delay
 from triplex.errors import ConfigError
 from triplex.processors.voting import VoterStatus
@@ -401,6 +407,64 @@ def _latent_check(m: Metrics, ex: Example) -> str:
     return explicit_failure(m, ex, ex.faults[0].plane)
 
 
+def _bursts_draw(plane: str) -> Callable[[np.random.Generator], tuple[FaultCase, ...]]:
+    def draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+        (c,) = _channels(rng, 1)
+        return (draw_bursts(rng, plane, c, draw_onset(rng)),)
+
+    return draw
+
+
+def _valid_bursts(plane: str) -> Callable[[tuple[FaultCase, ...]], bool]:
+    return lambda fs: (
+        len(fs) == 1 and fs[0].plane == plane and fs[0].every is not None and fs[0].bursts != 1
+    )
+
+
+def _intermittent_check(m: Metrics, ex: Example) -> str:
+    """A unit in bursts: no healthy unit isolated in any plane, and operative (never
+    fail-passive or FAILED, active isolation kept): the unit isolated by its count, or its
+    bursts too rare or too small to cost the loop."""
+    return healthy_isolated(m, faulty_units(ex.faults), PLANES) or _active(m, ex, PLANES)
+
+
+def _byzantine_draw(rng: np.random.Generator) -> tuple[FaultCase, ...]:
+    c1, c2 = _channels(rng, 2)
+    first = draw_asymmetric(rng, c1, draw_onset(rng))
+    if rng.random() < 0.5:
+        return (first,)
+    # a genuine fault of another plane later: the one the Byzantine sender once set up
+    plane = ("controller", "actuator")[int(rng.integers(2))]
+    return (first, draw_fault(rng, plane, c2, round(first.at + draw_gap(rng), 4)))
+
+
+def _valid_byzantine(fs: tuple[FaultCase, ...]) -> bool:
+    return (
+        1 <= len(fs) <= 2
+        and fs[0].kind == "asymmetric"
+        and all(f.plane in ("controller", "actuator") for f in fs[1:])
+    )
+
+
+def _byzantine_check(m: Metrics, ex: Example) -> str:
+    """SM(1) settles a Byzantine sender: every channel up proves it two-faced at its onset
+    frame (the same frame for all, no split verdict) and isolates its sensor; then as if it
+    were a sensor fault alone (with any later fault of another plane handled alone too)."""
+    f = ex.faults[0]
+    c = f.channel
+    if any(f.param(f"to{j}") != 0 for j in (1, 2, 3)):
+        at = m[f"sensor.{c}.proven_at"]
+        if not abs(at - f.at) < 0.25e-3:  # its onset frame (times on the 0.5 ms grid)
+            return f"sender {c} proven at {at:.4f} s (onset {f.at:.4f} s)"
+        if m[f"sensor.{c}.proven_by"] != 3:
+            return f"sender {c} proven by {m[f'sensor.{c}.proven_by']:g} of 3 channels"
+        if m["sensor.proof_split_frames"] != 0:
+            return f"the channels' verdicts split in {m['sensor.proof_split_frames']:g} frames"
+        if m[f"sensor.{c}.isolated_by"] != 3:
+            return f"sensor {c} isolated by {m[f'sensor.{c}.isolated_by']:g} of 3 channels"
+    return _handled_alone(m, ex)
+
+
 CLAIMS: tuple[Claim, ...] = (
     Claim(
         "fault-free",
@@ -478,6 +542,32 @@ CLAIMS: tuple[Claim, ...] = (
         tied=True,
         fixed_kinds=True,
         valid=_valid_identical,
+    ),
+    *(
+        Claim(
+            f"intermittent-{plane}",
+            f"one {plane} unit faulty in bursts (any kind that can end, any size; 2-50 bursts "
+            "5 ms to 0.5 s apart, each one sample up to the plane's confirmation time long): "
+            "no healthy unit isolated in any plane, never fail-passive or FAILED, active "
+            "isolation kept (the unit isolated by its count of transient events)",
+            _bursts_draw(plane),
+            _intermittent_check,
+            min_faults=1,
+            valid=_valid_bursts(plane),
+        )
+        for plane in (*PLANES, "channel")
+    ),
+    Claim(
+        "byzantine-sensor",
+        "a sensor interface that sends different words to different receivers (1-1000 LSB to "
+        "one or two of them), alone or before a fault of another plane: every channel proves "
+        "the sender two-faced in the same frame (signed messages, SM(1)) and isolates its "
+        "sensor; no healthy unit isolated in any plane, never fail-passive",
+        _byzantine_draw,
+        _byzantine_check,
+        min_faults=1,
+        fixed_kinds=True,
+        valid=_valid_byzantine,
     ),
 )
 """Every claim, in the order of the table."""

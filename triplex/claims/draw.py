@@ -9,6 +9,9 @@ import math
 import numpy as np
 
 from triplex.claims.space import (
+    BURSTS,
+    BYZANTINE,
+    CONFIRMATION,
     DISTURBANCES,
     ONSETS,
     SIZES,
@@ -17,7 +20,14 @@ from triplex.claims.space import (
     Range,
 )
 
-__all__ = ["draw_disturbance", "draw_fault", "draw_value", "kinds_of"]
+__all__ = [
+    "draw_asymmetric",
+    "draw_bursts",
+    "draw_disturbance",
+    "draw_fault",
+    "draw_value",
+    "kinds_of",
+]
 
 PERMANENT = ("kill", "hang")
 """Kinds that cannot end (a killed or hung process stays down)."""
@@ -94,3 +104,43 @@ def draw_disturbance(rng: np.random.Generator) -> DisturbanceCase:
         ramp=draw_value(rng, d["ramp"]) if g else 1.0,
         start=draw_value(rng, d["start"]) if g else 0.0,
     )
+
+
+DT = 5e-4
+"""The controller's period: burst times are drawn on its grid."""
+
+
+def _grid(t: float) -> float:
+    return round(round(t / DT) * DT, 6)
+
+
+def draw_bursts(rng: np.random.Generator, plane: str, channel: int, at: float) -> FaultCase:
+    """A fault of ``plane`` that comes back in bursts (:data:`~triplex.claims.space.BURSTS`):
+    a kind that can end (not ``kill`` or ``hang``) with its parameters drawn as
+    :func:`draw_fault` draws them, 2-50 bursts 5 ms to 0.5 s apart, each one sample up to the
+    plane's confirmation time (:data:`~triplex.claims.space.CONFIRMATION`) long."""
+    kinds = tuple(k for k in kinds_of(plane) if k not in PERMANENT)
+    kind = kinds[int(rng.integers(len(kinds)))]
+    params = tuple((name, draw_value(rng, r)) for name, r in SIZES[(plane, kind)].items())
+    n = int(draw_value(rng, BURSTS["count"]))
+    every = max(_grid(draw_value(rng, BURSTS["every"])), 2 * DT)
+    longest = min(CONFIRMATION[plane], every - DT)
+    width = max(_grid(math.exp(rng.uniform(math.log(DT), math.log(max(longest, DT))))), DT)
+    until = _grid(at + (n - 1) * every + width)
+    return FaultCase(plane, channel, kind, at=at, until=until, params=params, every=every,
+                     width=width)  # fmt: skip
+
+
+def draw_asymmetric(rng: np.random.Generator, channel: int, at: float) -> FaultCase:
+    """A Byzantine sensor interface: sensor ``channel``'s word offset by
+    :data:`~triplex.claims.space.BYZANTINE` LSB to one or two receivers (the others get the
+    true word), permanent or, a fifth of the time, ending after 1 ms to 0.5 s."""
+    n = 1 + int(rng.random() < 0.5)
+    receivers = [int(j) + 1 for j in rng.permutation(3)[:n]]
+    params = tuple(
+        (f"to{j}", draw_value(rng, BYZANTINE) if j in receivers else 0.0) for j in (1, 2, 3)
+    )
+    until = None
+    if rng.random() < TRANSIENT:
+        until = _grid(at + math.exp(rng.uniform(math.log(1e-3), math.log(0.5))))
+    return FaultCase("sensor", channel, "asymmetric", at=at, until=until, params=params)

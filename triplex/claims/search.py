@@ -30,7 +30,15 @@ from triplex.campaign.summary import clopper_pearson
 from triplex.claims.claims import CLAIMS, Claim
 from triplex.claims.draw import PERMANENT, draw_disturbance, kinds_of
 from triplex.claims.invariants import InvariantRecorder
-from triplex.claims.space import DURATION, NOMINAL, SIZES, DisturbanceCase, Example, FaultCase
+from triplex.claims.space import (
+    BYZANTINE,
+    DURATION,
+    NOMINAL,
+    SIZES,
+    DisturbanceCase,
+    Example,
+    FaultCase,
+)
 from triplex.system.config import SystemConfig, reference_system
 from triplex.system.simulation import Simulation
 
@@ -55,9 +63,10 @@ def _slots(examples: Sequence[Example]) -> tuple[list[tuple[str, int, str, int]]
         seen: dict[str, int] = {}
         mine = []
         for f in ex.faults:
-            n = seen.get(f.label, 0)
-            seen[f.label] = n + 1
-            key = (f.plane, f.channel, f.kind, n)
+            label = f.label + ("~" if f.every is not None else "")  # bursts: slots of their own
+            n = seen.get(label, 0)
+            seen[label] = n + 1
+            key = (f.plane, f.channel, f.kind + ("~" if f.every is not None else ""), n)
             if key not in index:
                 index[key] = len(slots)
                 slots.append(key)
@@ -71,19 +80,26 @@ def _batch_faults(examples: Sequence[Example]) -> list[Fault]:
     slots, own = _slots(examples)
     b = len(examples)
     out = []
-    for s, (plane, channel, kind, _) in enumerate(slots):
+    for s, (plane, channel, slot_kind, _) in enumerate(slots):
+        kind = slot_kind.rstrip("~")
         users = [(i, ex.faults[own[i].index(s)]) for i, ex in enumerate(examples) if s in own[i]]
         first = users[0][1]
         at = np.full(b, np.inf)
         until = np.full(b, np.inf)
         params = {k: np.full(b, v) for k, v in first.params}
+        bursts = None
+        if first.every is not None:
+            bursts = {"every": np.full(b, first.every), "width": np.full(b, first.width)}
         for i, f in users:
             at[i] = f.at
             until[i] = np.inf if f.until is None else f.until
             for k, v in f.params:
                 params[k][i] = v
+            if bursts is not None:
+                bursts["every"][i], bursts["width"][i] = f.every, f.width
         any_until = bool(np.isfinite(until).any())
-        out.append(Fault(plane, channel, kind, at=at, until=until if any_until else None, **params))
+        end = until if any_until else None
+        out.append(Fault(plane, channel, kind, at=at, until=end, **(bursts or {}), **params))
     return out
 
 
@@ -158,7 +174,7 @@ def cost(ex: Example) -> tuple[float, ...]:
     fcost = 0.0
     digits = 0
     for f in ex.faults:
-        fcost += kinds_of(f.plane).index(f.kind) + f.channel + (f.until is not None)
+        fcost += list(KINDS[f.plane]).index(f.kind) + f.channel + (f.until is not None)
         digits += _sig(f.at) + sum(_sig(v) for _, v in f.params)
         digits += 0 if f.until is None else _sig(f.until)
     return (len(ex.faults), dcost, fcost, digits)
@@ -180,7 +196,8 @@ def _fault_variants(f: FaultCase, fixed_kind: bool) -> Iterator[FaultCase]:
         yield replace(f, until=None)
     for k, v in f.params:
         spec = KINDS[f.plane][f.kind][k]
-        rng = SIZES[(f.plane, f.kind)][k]  # candidates stay in the range the search draws
+        # candidates stay in the range the search draws
+        rng = BYZANTINE if f.kind == "asymmetric" else SIZES[(f.plane, f.kind)][k]
         for r in _rounded(v):
             if spec.integer:
                 r = float(round(r))
@@ -195,7 +212,27 @@ def _fault_variants(f: FaultCase, fixed_kind: bool) -> Iterator[FaultCase]:
             ref = REFERENCE_SIZES.get((f.plane, kind), {})
             until = None if kind in PERMANENT else f.until
             params = tuple((k, float(v)) for k, v in ref.items())
-            yield replace(f, kind=kind, params=params, until=until)
+            if kind in PERMANENT:  # a process stays down: no end, no bursts
+                yield replace(f, kind=kind, params=params, until=None, every=None, width=None)
+            else:
+                yield replace(f, kind=kind, params=params, until=until)
+    yield from _burst_variants(f)
+
+
+def _burst_variants(f: FaultCase) -> Iterator[FaultCase]:
+    """Simpler bursts: fewer of them (two, or half as many), a rounder period, one sample
+    wide."""
+    if f.every is None or f.width is None:
+        return
+    n = f.bursts
+    for m in sorted({2, n // 2} if n > 2 else set()):
+        if 2 <= m < n:
+            yield replace(f, until=round(f.at + (m - 1) * f.every + f.width, 6))
+    for e in _rounded(f.every):
+        if e != f.every and f.width < e <= 0.5:
+            yield replace(f, every=e)
+    if f.width != 5e-4:
+        yield replace(f, width=5e-4)
 
 
 def _snap(t: float, step: float) -> float:

@@ -32,6 +32,9 @@ from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.loop.config import OMEGA_B
 
 __all__ = [
+    "BURSTS",
+    "BYZANTINE",
+    "CONFIRMATION",
     "DETECTION",
     "DISTURBANCES",
     "DURATION",
@@ -94,8 +97,24 @@ SIZES: Mapping[tuple[str, str], Mapping[str, Range]] = {
     ("channel", "garble"): {},
 }
 """The parameter ranges the search draws each kind's faults from (every kind of
-:data:`faults.KINDS` but the sensor's ``asymmetric``, which ``tests/test_byzantine.py`` covers
-by its own rules)."""
+:data:`faults.KINDS` but the sensor's ``asymmetric``, which claim ``byzantine-sensor`` draws
+from :data:`BYZANTINE`)."""
+
+BYZANTINE = Range(1, 1000, signed=True, integer=True)
+"""The ``asymmetric`` offsets the search draws (LSB, to one or two receivers): from 1 LSB
+(2.4 um, half a sigma of one sensor) to 1000 (a quarter of the word's range)."""
+
+BURSTS = {
+    "count": Range(2, 50, integer=True),
+    "every": Range(0.005, 0.5),
+}
+"""Repeated bursts (claims ``intermittent-*``): 2 to 50 bursts, 5 ms to 0.5 s apart (onset to
+onset), each one sample up to its plane's confirmation (:data:`CONFIRMATION`) long."""
+
+CONFIRMATION = {"sensor": 0.05, "controller": 0.002, "actuator": 0.01, "channel": 0.002}
+"""The longest burst the search draws per plane (s): what the plane confirms a fault in (the
+sensor pairs' GLR window, 100 samples; the voter's persistence, 4 frames; the lane monitor's
+flows, 10 ms; a garbled channel's words are omissions, the voter's 4 frames)."""
 
 for _k in SIZES:
     if _k[1] not in KINDS[_k[0]] or set(SIZES[_k]) - set(KINDS[_k[0]][_k[1]]):
@@ -213,7 +232,8 @@ LOCATABLE: Mapping[tuple[str, str], Locatable | None] = {
 @dataclass(frozen=True)
 class FaultCase:
     """One fault of an example, in plain numbers: ``plane``, ``channel`` (1-3), ``kind``,
-    onset ``at`` and end ``until`` (s, None: permanent), and the kind's parameters."""
+    onset ``at`` and end ``until`` (s, None: permanent), the kind's parameters, and for a
+    fault that comes back in bursts ``every`` and ``width`` (s; :class:`faults.Fault`)."""
 
     plane: str
     channel: int
@@ -221,6 +241,8 @@ class FaultCase:
     at: float
     until: float | None = None
     params: tuple[tuple[str, float], ...] = ()
+    every: float | None = None
+    width: float | None = None
 
     @property
     def label(self) -> str:
@@ -232,7 +254,15 @@ class FaultCase:
     def fault(self) -> Fault:
         """This fault as a :class:`faults.Fault`."""
         return Fault(self.plane, self.channel, self.kind, at=self.at, until=self.until,
-                     **dict(self.params))  # fmt: skip
+                     every=self.every, width=self.width, **dict(self.params))  # fmt: skip
+
+    @property
+    def bursts(self) -> int:
+        """Bursts of a burst fault (0: not one)."""
+        if self.every is None:
+            return 0
+        n = self.fault().bursts
+        return int(n) if n is not None and np.isfinite(n) else -1
 
     def as_dict(self) -> dict[str, Any]:
         """The campaign YAML's fault mapping."""
@@ -240,6 +270,9 @@ class FaultCase:
         d["at"] = self.at
         if self.until is not None:
             d["until"] = self.until
+        if self.every is not None:
+            d["every"] = self.every
+            d["width"] = self.width
         for k, v in self.params:
             spec = KINDS[self.plane][self.kind][k]
             d[k] = int(v) if spec.integer else float(v)
@@ -248,6 +281,8 @@ class FaultCase:
     def __str__(self) -> str:
         ps = "".join(f", {k}={_fmt(v)}" for k, v in self.params)
         until = "" if self.until is None else f"-{_fmt(self.until)}"
+        if self.every is not None and self.width is not None:
+            until += f" every {_fmt(self.every)} for {_fmt(self.width)}"
         return f"{self.label}@{_fmt(self.at)}{until}{ps}"
 
 

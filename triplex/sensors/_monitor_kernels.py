@@ -96,6 +96,7 @@ def decide(
     by_model: np.ndarray,  # (B, 3) bool, in place: isolated by the analytical check
     unlocated: np.ndarray,  # (B,) in place: exceeding steps of the remaining pair so far
     since_pair: np.ndarray,  # (B,) in place: steps since the remaining pair last exceeded
+    proven: np.ndarray,  # (B, 3) bool: the sender proven two-faced (agreement): fails its check
 ) -> None:
     pon = np.empty(3, dtype=np.int64)
     since = np.empty(3, dtype=np.int64)
@@ -121,6 +122,10 @@ def decide(
                 code += 1 << p
         _inlane(r, y, range_limit, range_samples, flatline_samples, by_check, last, flat, over,
                 inlane, since, out)  # fmt: skip
+        for j in range(3):  # a sender proven to sign two words for one frame fails its check
+            if proven[r, j] and not inlane[r, j]:
+                inlane[r, j] = True
+                since[j] = 0
         # a sensor failing its own check is isolated as what it is, whatever came before
         n_check = 0
         if not failed[r]:

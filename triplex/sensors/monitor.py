@@ -573,7 +573,7 @@ class SensorMonitor:
 
     def update(
         self, y: ArrayLike, f_meas: ArrayLike | None = None, command: ArrayLike | None = None,
-        inhibit: ArrayLike | None = None,
+        inhibit: ArrayLike | None = None, proven: ArrayLike | None = None,
     ) -> SensorMonitorResult:  # fmt: skip
         """Check the three readings ``y`` (B, 3) of one sample; return validated values.
 
@@ -588,8 +588,15 @@ class SensorMonitor:
         also needs ``f_meas`` (B,), the measured transmitted force of this sample (N), and
         ``command`` (B,), the command the servo followed over the frame before (N);
         ``inhibit`` (B,) marks the runs whose model is out of use at this sample (the
-        analytical check then judges nothing; see the module docstring)."""
+        analytical check then judges nothing; see the module docstring).
+
+        ``proven`` (B, 3), default none: sensors whose words the channels' agreement proved
+        two-faced (:mod:`triplex.system.agreement`: the sender signed two words for one
+        frame); each is isolated as a sensor failing its own check, at this sample."""
         ya = as_input(y, "y", ndim=2, last=3, limit=self._y_limit)
+        pv = None if proven is None else as_flags(proven, "proven", ndim=2, last=3)
+        if pv is not None and pv.shape[0] != ya.shape[0]:
+            raise DimensionError(f"proven: expected shape ({ya.shape[0]}, 3), got {pv.shape}")
         if self.model is not None and (f_meas is None or command is None):
             raise ConfigError("f_meas, command: expected both with an analytical model")
         if self._batch is None:
@@ -632,6 +639,7 @@ class SensorMonitor:
             np.ascontiguousarray(a_quiet),
             np.ascontiguousarray(a_jump), c.analytical_window, c.analytical_wait,
             c.analytical_onset_tolerance, self._by_model, self._unlocated, self._since_pair,
+            np.zeros((b, 3), dtype=np.bool_) if pv is None else np.ascontiguousarray(pv),
         )  # fmt: skip
         self._k += 1
         self._age += 1

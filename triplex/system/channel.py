@@ -83,6 +83,7 @@ from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
 from triplex.sensors.analytical import AnalyticalModel
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
+from triplex.system.agreement import agree
 from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
 from triplex.system.words import OMITTED, GainCodec, flagged_in_service
@@ -154,6 +155,9 @@ class ChannelReport(NamedTuple):
     """The processor withholds its gain frame: its intended gains implausible, a sent word not
     the intended one, or stuck while its identifier moves (latched) (B, n); the node receives
     an omission."""
+    sender_proven: BoolArray
+    """Senders 1-3 the channel's agreement proved two-faced in this frame (they signed two
+    different sensor words for it: :mod:`triplex.system.agreement`) (B, n, 3)."""
 
     @staticmethod
     def fields() -> tuple[tuple[str, int], ...]:
@@ -165,6 +169,7 @@ class ChannelReport(NamedTuple):
             ("sensor_status", 1),
             ("failsafe", 1),
             ("gain_withheld", 1),
+            ("sender_proven", 3),
         )
 
     def pack(self) -> np.ndarray:
@@ -258,6 +263,7 @@ class Channel:
         self._await_steady = np.zeros(rows, dtype=np.bool_)  # held: resume on steady windows
         self._steady_run = np.zeros(rows, dtype=np.int64)  # steady updates in a row, while held
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
+        self._last_event = np.full(rows, -np.inf)  # when a plane last flagged (s)
         self._failsafe = np.zeros(rows, dtype=np.bool_)
         self._invalid_for = np.zeros(rows, dtype=np.int64)
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
@@ -309,6 +315,7 @@ class Channel:
         self._await_steady[rows] = False
         self._steady_run[rows] = 0
         self._event[rows] = False
+        self._last_event[rows] = -np.inf
         self._failsafe[rows] = False
         self._invalid_for[rows] = 0
         self._selected[rows] = 0.0
@@ -333,6 +340,7 @@ class Channel:
             )
             self._await_steady |= event
             self._steady_run[event] = 0
+            self._last_event = np.where(event, (k - 1) * self.dt, self._last_event)
         self._servo_flag = np.asarray(servo_flag, dtype=np.bool_)
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
@@ -350,12 +358,26 @@ class Channel:
 
     # -- phase 2 ----------------------------------------------------------------------------
     def process(
-        self, k: int, received: IntArray, f_meas: FloatArray
+        self,
+        k: int,
+        received: IntArray,
+        f_meas: FloatArray,
+        copies: tuple[IntArray, BoolArray] | None = None,
     ) -> tuple[IntArray, ChannelReport]:
         """Gain words ``(B, n_words, n)`` this frame, from the sensor words ``received``
-        ``(B, n, 3)`` (receiver ``ids[i]``'s words from senders 1-3) and ``f_meas`` (B,)."""
+        ``(B, n, 3)`` (receiver ``ids[i]``'s words from senders 1-3) and ``f_meas`` (B,).
+
+        ``copies``: with the agreement on (``SystemConfig.agreement``), the signed copies each
+        receiver holds after the relay, ``(B, n, 3, 3)`` (receiver, sender, addressee) and
+        their validity (:func:`~triplex.system.agreement.agree`); the agreed words replace
+        ``received`` and a sender proven two-faced is isolated by the monitor."""
         b, n = self.batch, self.n
         tk = k * self.dt
+        proven = np.zeros((b, n, 3), dtype=np.bool_)
+        if copies is not None:
+            ag = agree(*copies)
+            received, proven = ag.words, ag.proven
+        self._proven = proven
         if self.share_monitor:
             if not np.array_equal(received, np.broadcast_to(received[:, :1], received.shape)):
                 raise RuntimeError(
@@ -367,13 +389,14 @@ class Channel:
                     "internal error: share_monitor with channels whose commands differ"
                 )
             mon = self._monitor.update(
-                self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag
-            )
+                self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag,
+                proven[:, 0],
+            )  # fmt: skip
             rep = n
         else:
             mon = self._monitor.update(
                 self._adc.decode(received.reshape(b * n, 3)), np.repeat(f_meas, n),
-                self._applied, np.repeat(self._servo_flag, n),
+                self._applied, np.repeat(self._servo_flag, n), proven.reshape(b * n, 3),
             )  # fmt: skip
             rep = 1
         self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
@@ -389,6 +412,9 @@ class Channel:
             adapt = (tk >= self._hold_until) & ~self._failsafe
             # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
+            # no unbounded hold: identify_release after the last flag a held row adapts
+            # again whatever its windows (a flag that never confirms cannot freeze it)
+            self._await_steady &= tk < self._last_event + self.system.identify_release
             only = self._await_steady.copy()
             # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
             # row (the identifier judges this update's window, the count the ones before it)
@@ -422,6 +448,7 @@ class Channel:
             sensor_status=status.reshape(b, n),
             failsafe=self._failsafe.reshape(b, n),
             gain_withheld=self._withheld.reshape(b, n).copy(),
+            sender_proven=proven,
         )
         return words, report
 

@@ -17,6 +17,7 @@ import numpy as np
 from triplex._arrays import FloatArray, check_int, check_positive
 from triplex.actuators.servovalve import ServovalveConfig
 from triplex.errors import ConfigError
+from triplex.health import HealthConfig
 from triplex.loop.config import LoopConfig, reference_config
 from triplex.loop.identification import IdentificationConfig
 from triplex.sensors.monitor import SensorMonitorConfig
@@ -107,6 +108,7 @@ class SystemConfig:
     identify: bool = True
     identify_after: float = 0.3
     identify_hold: float = 0.25
+    identify_release: float = 1.0
     failsafe_after: float = 0.02
     identification: IdentificationConfig | None = None
     stuck_frames: int = 4
@@ -114,12 +116,15 @@ class SystemConfig:
     wrap_frames: int = 1
     plausibility_limit: float = 0.5
     identified_limit: float = 1e-3
+    health: HealthConfig = field(default_factory=HealthConfig)
+    agreement: bool = True
 
     def __post_init__(self) -> None:
         for name, kind in (
             ("loop", LoopConfig),
             ("monitor", SensorMonitorConfig),
             ("servo", ServovalveConfig),
+            ("health", HealthConfig),
         ):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: expected a {kind.__name__}")
@@ -169,6 +174,13 @@ class SystemConfig:
         if not (math.isfinite(self.identify_hold) and self.identify_hold >= 0.0):
             raise ConfigError(
                 f"identify_hold: expected a time >= 0 (s), got {self.identify_hold!r}"
+            )
+        if not (
+            math.isfinite(self.identify_release) and self.identify_release >= self.identify_hold
+        ):
+            raise ConfigError(
+                f"identify_release: expected a time >= identify_hold = {self.identify_hold!r} "
+                f"(s), got {self.identify_release!r}"
             )
         if not (math.isfinite(self.identify_after) and self.identify_after >= 0.0):
             raise ConfigError(

@@ -35,6 +35,7 @@ import numpy as np
 
 from faults import FaultInjector
 from triplex._arrays import BoolArray, FloatArray, IntArray
+from triplex.system.agreement import relayed_copies
 from triplex.system.channel import Channel, ChannelReport
 from triplex.system.config import SystemConfig
 from triplex.system.node import VotingNode
@@ -106,6 +107,7 @@ class BatchedChannels:
         self._received = np.zeros((batch, 3, 3), dtype=np.int64)
         self._withheld = np.zeros((batch, 3), dtype=np.bool_)
         self._gain_bits = system.gain_bits
+        self._agreement = system.agreement
 
     def sense(self, k: int, ph: PhysicsReport) -> None:
         t = k * self._dt
@@ -119,7 +121,10 @@ class BatchedChannels:
         self._received = words.transpose(0, 2, 1)
 
     def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
-        words, report = self.channel.process(k, self._received, ph.f_meas)
+        # SM(1)'s relay: every receiver's copies are what the others received (their relay
+        # frames arrive unless their channel is down or garbled this frame)
+        copies = relayed_copies(self._received, self._omit) if self._agreement else None
+        words, report = self.channel.process(k, self._received, ph.f_meas, copies)
         words = check_words(words, "gain words", self._gain_bits)
         self._withheld = report.gain_withheld  # a processor's own fail-silence
         return np.where(self._omit[:, None, :], OMITTED, words), report

@@ -11,10 +11,12 @@ The voter's output is the mid value of three words, or the mean of the two left 
 isolation, which may be half an LSB; the node sends a word, so that mean is rounded half up
 (half an LSB of a gain word is 0.012 % of the design gain at the default span).
 
-A processor isolated on one of its gain words is isolated on all of them from the next frame
-on (``force``): the processor is faulty, not the word, and every word then votes with the same
-channels in service (else a later fault could meet a word that still counts the first faulty
-processor in, and outvote the healthy one there).
+A processor isolated on one of its gain words, or by its count of transient events (a
+miscompare or an omission that keeps coming back without confirming: :mod:`triplex.health`,
+``SystemConfig.health``), is isolated on all of them from the next frame on (``force``): the
+processor is faulty, not the word, and every word then votes with the same channels in service
+(else a later fault could meet a word that still counts the first faulty processor in, and
+outvote the healthy one there).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 
 from triplex._arrays import BoolArray, IntArray
 from triplex.errors import DimensionError
+from triplex.health import EventCounter
 from triplex.processors.parity import isolate
 from triplex.processors.voting import MajorityVoter
 from triplex.system.config import SystemConfig
@@ -57,6 +60,7 @@ class VotingNode:
             system.voter_threshold, system.voter_persistence, bits=system.gain_bits
         )
         self._iso = np.zeros((batch, 3), dtype=np.bool_)
+        self._events = EventCounter(system.health, system.loop.controller.dt, batch)
 
     def reset(self, mask: BoolArray) -> None:
         """Forget the isolations and counts of the runs in ``mask`` (B,); the others go on."""
@@ -65,6 +69,7 @@ class VotingNode:
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         self._voter.reset(np.repeat(m, self.n_words))
         self._iso[m] = False
+        self._events.reset(m)
 
     def step(self, words: IntArray, missing: BoolArray | None = None) -> NodeReport:
         """Vote the gain words ``(B, n_words, 3)`` of one frame; ``missing`` (B, 3): the
@@ -79,7 +84,10 @@ class VotingNode:
         voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
         lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1)) | miss
         viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
-        self._iso = viso
+        # intermittent-fault accounting (triplex.health): a processor whose miscompares or
+        # omissions keep coming back without confirming is isolated at its events-th event,
+        # on every word from the next frame on (force), as an isolation on one word is
+        self._iso = viso | self._events.update(lk, ~viso)
         status = vote.status.reshape(b, n).max(axis=1)
         return NodeReport(
             frame=np.concatenate([voted, status_word(lk, viso)[:, None]], axis=1),

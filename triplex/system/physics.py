@@ -40,6 +40,7 @@ from triplex.actuators.servovalve import (
     TriplexServovalve,
 )
 from triplex.errors import DimensionError
+from triplex.health import EventCounter
 from triplex.loop.closed_loop import Disturbance
 from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
@@ -194,6 +195,7 @@ class Physics:
         self._fd_sub = disturbance.force(t_sub, cfg.plant.m_r)  # (T, m), the same in every run
         self.x: FloatArray = np.zeros((self.batch, N_STATES))
         self.servo_state: ServovalveState = self._servo.initial_state(self.batch)
+        self._lane_events = EventCounter(system.health, self.dt, self.batch)
         self._flag = np.zeros(self.batch, dtype=np.bool_)
         self._next = 0  # the next frame
 
@@ -205,6 +207,7 @@ class Physics:
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         self.x[m] = 0.0
         self.servo_state = self._servo.reset(self.servo_state, m)
+        self._lane_events.reset(m)
         self._flag = self._flag & ~m
         self._streams.restart(m, self._next)
 
@@ -220,6 +223,30 @@ class Physics:
             f_t=y[:, 2],
             f_meas=y[:, 3],
             servo_flag=self._flag,
+        )
+
+    def _count_events(self, out: ServovalveOutput) -> ServovalveOutput:
+        """Plane 3's intermittent-fault accounting (:mod:`triplex.health`): a lane whose
+        miscompares keep rising without confirming is shut down at its ``events``-th event,
+        as its confirmation would (flow cut, coil de-energised, latched)."""
+        trip = self._lane_events.update(out.miscompare, out.active)
+        if not trip.any():
+            return out
+        st = self.servo_state
+        active = out.active & ~trip
+        shut = np.where(trip, st.k - 1, out.shut_down_at)
+        self.servo_state = st._replace(
+            active=active,
+            shut_down_at=shut,
+            q=np.where(active, st.q, 0.0),
+            miscompare_count=np.where(trip, 0, st.miscompare_count),
+        )
+        status = 3 - active.sum(axis=1).astype(np.int64)
+        return out._replace(
+            active=active,
+            shut_down_at=shut,
+            status=status,
+            current=np.where(active, out.current, 0.0),
         )
 
     def decode_commands(self, words: IntArray) -> FloatArray:
@@ -241,6 +268,7 @@ class Physics:
         self.servo_state, out = self._servo.step(
             self.servo_state, self.decode_commands(command_words), faults, ~missing
         )
+        out = self._count_events(out)
         self._flag = np.asarray(out.miscompare.any(axis=1))
         x = self.x
         for j in range(self.substeps):

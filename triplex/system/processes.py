@@ -67,6 +67,7 @@ import numpy as np
 from faults import PROCESS_KINDS, Fault, FaultInjector
 from triplex._arrays import BoolArray, IntArray
 from triplex.errors import TriplexError
+from triplex.system.agreement import SIGNED_WIDTH, sign, verify
 from triplex.system.channel import Channel, ChannelReport
 from triplex.system.config import SystemConfig
 from triplex.system.physics import PhysicsReport
@@ -90,7 +91,7 @@ __all__ = [
 
 _HEAD = struct.Struct("<BI")  # phase, frame index
 _LEN = struct.Struct("<I")
-_SENSE, _PROCESS, _COMMAND, _STOP, _READY, _ERROR = range(1, 7)
+_SENSE, _PROCESS, _COMMAND, _STOP, _READY, _ERROR, _RELAY = range(1, 8)
 _REPORT_WIDTH = sum(w for _, w in ChannelReport.fields())
 _DIRECT_BYTES = 8192  # the smallest socket buffer of the supported OSes
 
@@ -177,7 +178,78 @@ def _parts(msg: bytes) -> tuple[int, int, list[bytes]]:
 
 def _fault_args(faults: Sequence[Fault]) -> list[tuple[Any, ...]]:
     """Faults as plain constructor arguments (a Fault is immutable and has no pickle state)."""
-    return [(f.plane, f.channel, f.kind, f.at, f.until, dict(f.params)) for f in faults]
+    return [
+        (
+            f.plane,
+            f.channel,
+            f.kind,
+            f.at,
+            f.until,
+            {**f.params, "every": f.every, "width": f.width},
+        )
+        for f in faults
+    ]
+
+
+RELAY_TO = 4
+"""Receiver index in a ``RELAY`` frame's header: every other channel (channels are 0-2, the
+node 3); the bus forwards the same bytes to both."""
+
+_RELAY_N = 3 * (1 + SIGNED_WIDTH)
+"""Words per run of a ``RELAY`` frame: per sender, arrived (0/1) and the signed word."""
+
+
+def _sensor_frame(k: int, c: int, j: int, words: IntArray, agreement: bool) -> bytes:
+    """Channel ``c``'s ``SENSOR`` frame to receiver ``j``: its words (B,), signed with the
+    agreement on."""
+    w = sign(c, k, words) if agreement else words[:, None]
+    return encode_frame(FrameKind.SENSOR, k, c, j, w)
+
+
+def _received_signed(
+    frames: Sequence[bytes], k: int, c: int, batch: int, agreement: bool
+) -> tuple[IntArray, BoolArray]:
+    """The signed words receiver ``c`` got from senders 0-2 ``(B, 3, 3)`` and whether each
+    arrived with a valid CRC and code ``(B, 3)`` (the agreement off: not used)."""
+    signed = np.zeros((batch, 3, SIGNED_WIDTH), dtype=np.int64)
+    ok = np.zeros((batch, 3), dtype=np.bool_)
+    if not agreement:
+        return signed, ok
+    for s in range(3):
+        w, good = decode_frame(frames[s] or None, FrameKind.SENSOR, k, s, c, batch, SIGNED_WIDTH)
+        signed[:, s] = w
+        ok[:, s] = good & verify(s, k, w)
+    return signed, ok
+
+
+def _relay_frame(k: int, c: int, signed: IntArray, ok: BoolArray) -> bytes:
+    """Channel ``c``'s ``RELAY`` frame: per sender, arrived and the signed word as received."""
+    body = np.concatenate([ok[:, :, None].astype(np.int64), signed], axis=2)
+    return encode_frame(FrameKind.RELAY, k, c, RELAY_TO, body.reshape(len(ok), _RELAY_N))
+
+
+def _copies(
+    relays: Sequence[bytes], k: int, c: int, batch: int, direct: tuple[IntArray, BoolArray]
+) -> tuple[IntArray, tuple[IntArray, BoolArray]]:
+    """Receiver ``c``'s sensor words ``(B, 1, 3)`` as they came directly, and the copies it
+    holds after the relay ``(B, 1, 3, 3)`` (sender, addressee) with their validity: its own
+    directly, each other receiver's from that one's ``RELAY`` frame (arrived, valid code)."""
+    signed, ok = direct
+    copies = np.zeros((batch, 1, 3, 3), dtype=np.int64)
+    valid = np.zeros((batch, 1, 3, 3), dtype=np.bool_)
+    copies[:, 0, :, c] = signed[:, :, 0]
+    valid[:, 0, :, c] = ok
+    for a in range(3):
+        if a == c:
+            continue
+        w, good = decode_frame(relays[a] or None, FrameKind.RELAY, k, a, RELAY_TO, batch, _RELAY_N)
+        body = w.reshape(batch, 3, 1 + SIGNED_WIDTH)
+        for s in range(3):
+            sw = body[:, s, 1:]
+            copies[:, 0, s, a] = sw[:, 0]
+            valid[:, 0, s, a] = good & (body[:, s, 0] == 1) & verify(s, k, sw)
+    received = np.where(ok, signed[:, :, 0], OMITTED)[:, None, :]
+    return received, (copies, valid)
 
 
 def _hang(conn: Connection) -> None:  # pragma: no cover - runs in a child that is killed
@@ -205,6 +277,12 @@ def _channel_main(conn: Connection, c: int, system: SystemConfig, fault_args: li
         hang_at = _onset(faults, "hang", c + 1, batch)
         dt = system.loop.controller.dt
         n_words = ch.n_words
+        agreement = system.agreement
+        sensor_n = SIGNED_WIDTH if agreement else 1
+        direct: tuple[IntArray, BoolArray] = (
+            np.zeros((batch, 3, SIGNED_WIDTH), dtype=np.int64),
+            np.zeros((batch, 3), dtype=np.bool_),
+        )
         conn.send_bytes(_message(_READY, 0))
         while True:
             phase, k, parts = _parts(conn.recv_bytes())
@@ -224,16 +302,25 @@ def _channel_main(conn: Connection, c: int, system: SystemConfig, fault_args: li
                     k, sig[:, 0], sig[:, 1:2], sig[:, 2:3], sig[:, 3].astype(np.bool_)
                 )  # (B, 1, 3)
                 reply = [
-                    out(encode_frame(FrameKind.SENSOR, k, c, j, words[:, 0, j : j + 1]), 1)
+                    out(_sensor_frame(k, c, j, words[:, 0, j], agreement), sensor_n)
                     for j in range(3)
                 ]
+            elif phase == _RELAY:  # SM(1): the signed words received, relayed to the others
+                direct = _received_signed(parts, k, c, batch, agreement)
+                reply = [out(_relay_frame(k, c, *direct), _RELAY_N)]
             elif phase == _PROCESS:
                 f_meas = np.frombuffer(parts[0], dtype=np.float64)
-                received = np.empty((batch, 1, 3), dtype=np.int64)
-                for s in range(3):
-                    w, _ = decode_frame(parts[1 + s] or None, FrameKind.SENSOR, k, s, c, batch, 1)
-                    received[:, 0, s] = w[:, 0]
-                gains, report = ch.process(k, received, f_meas)
+                copies = None
+                if agreement:
+                    received, copies = _copies(parts[1:], k, c, batch, direct)
+                else:
+                    received = np.empty((batch, 1, 3), dtype=np.int64)
+                    for s in range(3):
+                        w, _ = decode_frame(
+                            parts[1 + s] or None, FrameKind.SENSOR, k, s, c, batch, 1
+                        )
+                        received[:, 0, s] = w[:, 0]
+                gains, report = ch.process(k, received, f_meas, copies)
                 gain_frame = encode_frame(FrameKind.GAIN, k, c, NODE, gains[:, :, 0])
                 reply = [out(gain_frame, n_words), report.pack().tobytes()]
             else:  # _COMMAND
@@ -369,6 +456,7 @@ class ProcessChannels:
         self.drop_after = int(drop_after)
         self._dt = system.loop.controller.dt
         self._n_words = 2 * len(system.loop.controller.harmonics)
+        self._agreement = system.agreement
         self._kills = [_onset(faults, "kill", c + 1, batch) for c in range(3)]
         self._faulty = [any(f.plane == "channel" and f.channel == c + 1 for f in faults)
                         for c in range(3)]  # fmt: skip
@@ -501,18 +589,28 @@ class ProcessChannels:
         replies = self._ask(k, _SENSE, bodies)
         self._omit = np.zeros((b, 3), dtype=np.bool_)
         self._frames = [[None] * 3 for _ in range(3)]
+        n = SIGNED_WIDTH if self._agreement else 1
         for c, r in enumerate(replies):
             if r is None:
                 self._omit[:, c] = True
                 continue
             self._frames[c] = list(r)
-            _, ok = decode_frame(r[c], FrameKind.SENSOR, k, c, c, b, 1)
+            _, ok = decode_frame(r[c], FrameKind.SENSOR, k, c, c, b, n)
             self._omit[:, c] |= ~ok
+        self._relays: list[bytes | None] = [None, None, None]
+        if self._agreement:  # SM(1)'s second exchange: each channel relays what it received
+            relay = self._ask(k, _RELAY, [[self._frames[s][j] or b"" for s in range(3)]
+                                          for j in range(3)])  # fmt: skip
+            self._relays = [r[0] if r else None for r in relay]
 
     def process(self, k: int, ph: PhysicsReport) -> tuple[IntArray, ChannelReport]:
         b, n = self.batch, self._n_words
         f_meas = np.ascontiguousarray(ph.f_meas, dtype=np.float64).tobytes()
-        bodies = [[f_meas] + [self._frames[s][j] or b"" for s in range(3)] for j in range(3)]
+        if self._agreement:
+            relays = [r or b"" for r in self._relays]
+            bodies = [[f_meas, *relays] for _ in range(3)]
+        else:
+            bodies = [[f_meas] + [self._frames[s][j] or b"" for s in range(3)] for j in range(3)]
         replies = self._ask(k, _PROCESS, bodies)
         words = np.full((b, n, 3), OMITTED, dtype=np.int64)
         packed = np.zeros((b, 3, _REPORT_WIDTH), dtype=np.int8)

@@ -16,7 +16,11 @@ the system each channel acts on its own monitor. What a minority saw is kept too
 ``channel.c.sensor_status`` (channel ``c``'s own monitor, -1 if down), ``sensor.c.isolated_by`` (how
 many channels that are up have isolated sensor ``c`` at the end) and ``sensor.disagreement_at`` (the
 first frame at which the channels that are up disagree on which sensors are isolated; an asymmetric
-fault can do that, and three channels cannot agree by comparison alone).
+fault did that before the channels agreed on their sensor words, and can again with the agreement
+off). The agreement's verdicts (:mod:`triplex.system.agreement`): ``sensor.c.proven_at`` (the first
+frame a channel that is up proved sender ``c`` two-faced), ``sensor.c.proven_by`` (how many of the
+channels up did in that frame: all of them, when SM(1) holds) and ``sensor.proof_split_frames``
+(frames in which the channels up disagreed on a verdict: 0 when it holds).
 """
 
 from __future__ import annotations
@@ -281,6 +285,9 @@ class MetricsRecorder:
         self.isolated_by = np.zeros((batch, 3), dtype=np.int64)
         self.worst_sensor_status = np.zeros(batch, dtype=np.int64)
         self.channel_sensor_status = np.zeros((batch, 3), dtype=np.int64)
+        self.proven_at = np.full((batch, 3), -1, dtype=np.int64)
+        self.proven_by = np.zeros((batch, 3), dtype=np.int64)
+        self.proof_split = np.zeros(batch, dtype=np.int64)
         self._ready = True
 
     def record(self, frame: Frame) -> None:
@@ -312,6 +319,21 @@ class MetricsRecorder:
             self.isolated_by, self.disagree_at, self.failsafe_at, self.system_failsafe_at,
             self.down_at, self.omitted, self._peak_after_first, self._peak_delta,
         )  # fmt: skip
+        self._record_proofs(k, np.asarray(frame.up), np.asarray(ch.sender_proven))
+
+    def _record_proofs(self, k: int, up: BoolArray, proven: BoolArray) -> None:
+        """SM(1)'s verdicts (:mod:`triplex.system.agreement`): the first frame a channel that
+        is up proved each sender two-faced, how many of the channels up did in that frame,
+        and the frames in which the channels up disagreed on any sender's verdict."""
+        if not proven.any():
+            return
+        p = proven & up[:, :, None]  # (B, receiver, sender)
+        n = p.sum(axis=1)
+        first = (n > 0) & (self.proven_at < 0)
+        self.proven_at = np.where(first, k, self.proven_at)
+        self.proven_by = np.where(first, n, self.proven_by)
+        split = ((n > 0) & (n < up.sum(axis=1)[:, None])).any(axis=1)
+        self.proof_split += split
 
     def metrics(self, duration: float) -> dict[str, FloatArray]:
         """The metrics once every frame is recorded."""
@@ -320,7 +342,10 @@ class MetricsRecorder:
         out["system.failsafe_at"] = when(self.system_failsafe_at)
         out["sensor.disagreement_at"] = when(self.disagree_at)
         out["sensor.worst_status"] = self.worst_sensor_status.astype(np.float64)
+        out["sensor.proof_split_frames"] = self.proof_split.astype(np.float64)
         for c in range(3):
+            out[f"sensor.{c + 1}.proven_at"] = when(self.proven_at[:, c])
+            out[f"sensor.{c + 1}.proven_by"] = self.proven_by[:, c].astype(np.float64)
             out[f"sensor.{c + 1}.isolated_by"] = self.isolated_by[:, c].astype(np.float64)
             out[f"channel.{c + 1}.failsafe_at"] = when(self.failsafe_at[:, c])
             out[f"channel.{c + 1}.sensor_status"] = np.asarray(

@@ -128,7 +128,7 @@ def warm_up() -> float:
         i3.copy(), bb.copy(), i1.copy(), y3.copy(), i3.copy(), i3.copy(), y3.copy(), f1.copy(),
         bb.copy(), b3i.copy(), y3.copy(), b3i.copy(), i1.copy(), bb.copy(), bb.copy(), True,
         b3i.copy(), b3i.copy(), b3i.copy(), b3i.copy(), i3.copy(), 1, 1, 0, b3i.copy(), i1.copy(),
-        i1.copy(),
+        i1.copy(), b3i.copy(),
     )  # fmt: skip
     b33 = np.zeros((1, 3, 3), np.bool_)
     record_frame(

@@ -10,7 +10,12 @@ frame           words per run                 from -> to
 ``GAIN``        ``2 n`` (``K_op``, ``C_op``)  each processor -> the voting node
 ``VOTED``       ``2 n + 1``                   the voting node -> every channel
 ``COMMAND``     1 (the channel's DAC word)    each channel -> every servo lane
+``RELAY``       12 (per sender: arrived,      each channel -> the other two (SM(1),
+                the signed word)              :mod:`triplex.system.agreement`)
 ==============  ============================  ======================================
+
+With the agreement on (``SystemConfig.agreement``) a ``SENSOR`` frame carries the signed
+word (3 words per run: the word and its 24-bit code, :func:`~triplex.system.agreement.sign`).
 
 In the batched engine the words cross as arrays within the call for frame ``k`` (the frame
 index is that call's ``k``); in the process engine as framed bytes that carry it.
@@ -106,6 +111,7 @@ class FrameKind(enum.IntEnum):
     GAIN = 2
     VOTED = 3
     COMMAND = 4
+    RELAY = 5
 
 
 def check_words(words: ArrayLike, name: str = "words", bits: int = WORD_BITS) -> IntArray:

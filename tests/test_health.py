@@ -1,0 +1,187 @@
+"""Intermittent-fault accounting (:mod:`triplex.health`) and fault bursts (:mod:`faults`).
+
+The counter's boundaries are pinned to the sample: the ``events``-th event exactly ``window``
+after the one before isolates, one sample later it starts the count again; ``events - 1``
+events never isolate; an isolated unit's flags are no events; a flag that stays up is one
+event. Bursts are placed to the sample (one sample wide, at ``at + n every``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from faults import Fault, FaultError, FaultInjector
+from triplex.errors import ConfigError, DimensionError
+from triplex.health import EventCounter, HealthConfig
+
+DT = 5e-4
+
+
+def _trips(flags: list[int], events: int = 3, window: float = 0.01, **kw: object) -> list[int]:
+    """The samples at which unit 0 is isolated, fed ``flags`` (one per sample)."""
+    c = EventCounter(HealthConfig(events=events, window=window), DT, batch=1)
+    out = []
+    for k, f in enumerate(flags):
+        if c.update([[bool(f), False, False]])[0, 0]:
+            out.append(k)
+    return out
+
+
+def _pulses(starts: list[int], n: int, width: int = 1) -> list[int]:
+    x = [0] * n
+    for s in starts:
+        for j in range(width):
+            x[s + j] = 1
+    return x
+
+
+def test_window_in_samples() -> None:
+    assert HealthConfig(window=0.01).window_steps(DT) == 20
+    assert HealthConfig(window=1.0).window_steps(DT) == 2000
+
+
+def test_the_nth_event_exactly_window_after_the_one_before_isolates() -> None:
+    # window 0.01 s = 20 samples: events at 0, 20, 40 chain (each exactly 20 after the last)
+    assert _trips(_pulses([0, 20, 40], 60)) == [40]
+
+
+def test_one_sample_beyond_the_window_starts_the_count_again() -> None:
+    assert _trips(_pulses([0, 20, 41], 60)) == []  # 21 after: the third is a first again
+    assert _trips(_pulses([0, 21, 41, 61], 80)) == [61]  # 0 alone; 21, 41, 61 chain
+    assert _trips(_pulses([0, 19, 38], 60)) == [38]  # within: isolated at the third
+
+
+def test_one_event_fewer_never_isolates_and_one_more_is_not_needed() -> None:
+    assert _trips(_pulses([0, 5], 40)) == []
+    assert _trips(_pulses([0, 5, 10], 40)) == [10]
+    assert _trips(_pulses([0, 5, 10, 15], 40), events=4) == [15]
+    assert _trips(_pulses([0, 5, 10], 40), events=4) == []
+
+
+def test_a_flag_that_stays_up_is_one_event_and_its_width_does_not_matter() -> None:
+    assert _trips([1] * 200) == []
+    assert _trips(_pulses([0, 10, 20], 60, width=5)) == [20]  # counted at each rising edge
+    assert _trips(_pulses([0, 10, 20], 60, width=1)) == [20]
+
+
+def test_an_isolated_unit_counts_no_more_and_is_not_isolated_twice() -> None:
+    c = EventCounter(HealthConfig(events=2, window=0.01), DT, batch=2)
+    up = np.ones((2, 3), dtype=bool)
+    up[1, 0] = False  # run 1's unit 0 is out of service: its flags are no events
+    got = []
+    for f in _pulses([0, 2, 4, 6], 10):
+        got.append(c.update(np.array([[f, 0, 0], [f, 0, 0]], dtype=bool), up)[:, 0].tolist())
+    assert [k for k, g in enumerate(got) if g[0]] == [2, 6]  # count restarts after a trip
+    assert not any(g[1] for g in got)
+    assert c.tripped[0, 0] and not c.tripped[1, 0]
+
+
+def test_units_and_runs_count_apart() -> None:
+    c = EventCounter(HealthConfig(events=2, window=0.01), DT, batch=2)
+    seen = []
+    for k in range(8):
+        f = np.zeros((2, 3), dtype=bool)
+        f[0, 1] = k in (0, 4)
+        f[1, 2] = k in (1, 3)
+        f[0, 2] = k == 6  # one event of another unit does not complete unit 1's chain
+        seen.append(np.argwhere(c.update(f)).tolist())
+    assert [k for k, s in enumerate(seen) if s] == [3, 4]
+    assert seen[3] == [[1, 2]] and seen[4] == [[0, 1]]
+
+
+def test_disabled_counts_nothing() -> None:
+    c = EventCounter(HealthConfig(enabled=False), DT, batch=1)
+    assert not any(c.update([[k % 2 == 0, 0, 0]]).any() for k in range(50))
+
+
+def test_reset_forgets_a_chain() -> None:
+    c = EventCounter(HealthConfig(events=2, window=0.01), DT, batch=2)
+    c.update([[1, 0, 0], [1, 0, 0]])
+    c.update([[0, 0, 0], [0, 0, 0]])
+    c.reset(np.array([True, False]))
+    assert c.update([[1, 0, 0], [1, 0, 0]])[:, 0].tolist() == [False, True]
+
+
+def test_the_bound_in_seconds() -> None:
+    cfg = HealthConfig(events=3, window=1.0)
+    assert cfg.bound(0.5) == 1.0
+    assert cfg.bound(1.0) == 2.0
+    assert cfg.bound(1.0 + 1e-9) == math.inf
+
+
+@pytest.mark.parametrize(
+    ("kw", "msg"),
+    [
+        ({"events": 1}, "events: expected"),
+        ({"events": 2.5}, "events"),
+        ({"window": 0.0}, "window"),
+        ({"window": math.inf}, "window"),
+        ({"enabled": 1}, "enabled"),
+    ],
+)
+def test_bad_configuration_is_refused_by_name(kw: dict[str, object], msg: str) -> None:
+    with pytest.raises(ConfigError, match=msg):
+        HealthConfig(**kw)  # type: ignore[arg-type]
+
+
+def test_bad_flags_are_refused_by_name() -> None:
+    c = EventCounter(HealthConfig(), DT, batch=2)
+    with pytest.raises(DimensionError, match="^flags: expected shape"):
+        c.update(np.zeros((3, 3), dtype=bool))
+    with pytest.raises(DimensionError, match="^in_service: expected shape"):
+        c.update(np.zeros((2, 3), dtype=bool), np.ones((2, 2), dtype=bool))
+
+
+# -- bursts ---------------------------------------------------------------------------------
+
+
+def _on(f: Fault, n: int = 4000) -> list[int]:
+    c = FaultInjector([f], 1).faults[0]
+    return [k for k in range(n) if c.active(k * DT)[0]]
+
+
+def test_one_sample_bursts_land_on_their_samples() -> None:
+    f = Fault("actuator", 1, "hardover", at=0.35, until=1.0, every=0.15, width=DT, polarity=1)
+    assert _on(f) == [700, 1000, 1300, 1600, 1900]
+    assert float(f.bursts) == 5.0  # type: ignore[arg-type]
+
+
+def test_a_burst_lasts_its_width_and_until_ends_the_pattern() -> None:
+    f = Fault("controller", 2, "omission", at=0.1, until=0.201, every=0.05, width=1e-3)
+    assert _on(f) == [200, 201, 300, 301, 400, 401]
+    assert float(f.bursts) == 3.0  # type: ignore[arg-type]
+    g = Fault("controller", 2, "omission", at=0.1, every=0.05, width=1.5e-3)
+    assert _on(g, 320) == [200, 201, 202, 300, 301, 302]
+    assert float(g.bursts) == math.inf  # type: ignore[arg-type]
+
+
+def test_bursts_per_run() -> None:
+    f = Fault("sensor", 1, "bias", at=[0.0, np.inf], every=[0.01, 0.02], width=DT, size=1e-5)
+    c = FaultInjector([f], 2).faults[0]
+    on = np.array([c.active(k * DT) for k in range(50)])
+    assert np.flatnonzero(on[:, 0]).tolist() == [0, 20, 40]
+    assert not on[:, 1].any()
+
+
+@pytest.mark.parametrize(
+    ("kw", "msg"),
+    [
+        ({"every": 0.1}, "bursts need both every and width"),
+        ({"width": 0.1}, "bursts need both every and width"),
+        ({"every": 0.1, "width": 0.1}, "width expected < every"),
+        ({"every": 0.0, "width": 0.0}, "every expected a non-zero"),
+        ({"every": -1.0, "width": 0.1}, "every expected >= 0"),
+    ],
+)
+def test_bad_bursts_are_refused_by_name(kw: dict[str, float], msg: str) -> None:
+    with pytest.raises(FaultError, match=msg):
+        Fault("controller", 1, "omission", at=0.5, **kw)
+
+
+def test_process_faults_cannot_burst() -> None:
+    with pytest.raises(FaultError, match="every/width are not allowed"):
+        Fault("channel", 1, "kill", at=0.5, every=0.1, width=0.01)
+    assert _on(Fault("channel", 1, "garble", at=0.0, every=0.01, width=DT), 50) == [0, 20, 40]

@@ -1,0 +1,144 @@
+"""Intermittent-fault accounting: a per-unit count of transient miscompare events.
+
+Each plane confirms a fault by its persistence (plane 2's voter ``voter_persistence`` frames,
+plane 3's lane monitor 10 ms, its in-lane current check 2.5 ms), so a unit that misbehaves in
+bursts each shorter than that is never confirmed however often it comes back, while every
+burst holds the processors' adaptation and disturbs the loop. Avionics health monitoring
+counts such events: :class:`EventCounter` gives every unit (a processor, a servo lane) a count
+of its **events**, the samples at which its plane's flag on it rises (a miscompare or an
+omission beginning, whatever it lasts: one sample is one event), and isolates it at its
+``events``-th event if each of them came within ``window`` of the one before. A unit whose
+events are further apart than ``window`` starts its count again: the count decays to zero
+after ``window`` without an event.
+
+Bounds (:class:`HealthConfig`): a unit flagged in bursts at most ``window`` apart is isolated
+at its ``events``-th burst, at most ``(events - 1) window`` after the first; exactly ``window``
+apart still counts, one sample more does not (``tests/test_health.py`` pins both). The
+defaults, 3 events each within 2 s of the one before: the search draws bursts 5 ms to 0.5 s
+apart (isolated at the third, at most 1 s after the first), the window is twice the longest
+hold a flag sets (``SystemConfig.identify_release``, 1 s: bursts further apart leave the
+processors adapting at least half the time), and a healthy unit raised no event in any run
+measured (``python benchmarks/health_events.py``).
+
+State is plain arrays over runs and units, updated in place by :meth:`EventCounter.update`;
+one implementation serves one run, a batch and a channel in its own process.
+
+>>> c = EventCounter(HealthConfig(events=3, window=0.01), dt=0.005, batch=1)
+>>> [bool(c.update([[f, 0, 0]])[0, 0]) for f in (1, 0, 1, 0, 1)]
+[False, False, False, False, True]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from triplex._arrays import BoolArray, IntArray, as_flags, check_int, check_positive
+from triplex.errors import ConfigError, DimensionError
+
+__all__ = ["EventCounter", "HealthConfig"]
+
+
+@dataclass(frozen=True)
+class HealthConfig:
+    """How many transient events isolate a unit, and how fast they are forgotten.
+
+    ``events`` (>= 2: one event is what a plane's own confirmation judges) events, each at most
+    ``window`` seconds after the one before, isolate the unit at the last of them;
+    ``enabled=False`` turns the accounting off.
+    """
+
+    events: int = 3
+    """Events that isolate a unit (each within ``window`` of the one before)."""
+    window: float = 2.0
+    """Seconds after an event within which the next one still counts; later, the count starts
+    again at 1."""
+    enabled: bool = True
+    """False: nothing is counted and nothing isolated (the planes' confirmations alone)."""
+
+    def __post_init__(self) -> None:
+        check_int(self.events, "events", 2)
+        check_positive(self.window, "window")
+        if not math.isfinite(self.window):
+            raise ConfigError(f"window: expected a finite time (s), got {self.window!r}")
+        if not isinstance(self.enabled, bool):
+            raise ConfigError(f"enabled: expected True or False, got {self.enabled!r}")
+
+    def window_steps(self, dt: float) -> int:
+        """``window`` in samples of ``dt`` (rounded to the nearest sample)."""
+        return max(1, round(self.window / check_positive(dt, "dt")))
+
+    def bound(self, spacing: float) -> float:
+        """Seconds from a unit's first event to its isolation when its events come every
+        ``spacing`` s (``inf`` if they are further apart than ``window``: never isolated)."""
+        if spacing > self.window:
+            return math.inf
+        return (self.events - 1) * spacing
+
+
+class EventCounter:
+    """Events per unit of ``batch`` runs and ``units`` units, at one update per sample ``dt``.
+
+    :meth:`update` takes the plane's flags (B, units) of this sample and the units still in
+    service, and returns the units isolated by their count now. ``count`` (B, units) holds each
+    unit's events in its current chain, ``since`` the samples since its last event.
+    """
+
+    def __init__(self, config: HealthConfig, dt: float, batch: int, units: int = 3) -> None:
+        if not isinstance(config, HealthConfig):
+            raise ConfigError(f"config: expected a HealthConfig, got {type(config).__name__}")
+        self.config = config
+        self.batch = check_int(batch, "batch", 1)
+        self.units = check_int(units, "units", 1)
+        self.window = config.window_steps(dt)
+        self.count = np.zeros((batch, units), dtype=np.int64)
+        self.since = np.full((batch, units), np.iinfo(np.int64).max // 2, dtype=np.int64)
+        self.previous = np.zeros((batch, units), dtype=np.bool_)
+        self.tripped = np.zeros((batch, units), dtype=np.bool_)
+
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Forget the runs in ``mask`` (B,) (None: every run)."""
+        m = np.ones(self.batch, dtype=np.bool_) if mask is None else as_flags(mask, "mask", ndim=1)
+        if m.shape != (self.batch,):
+            raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
+        self.count[m] = 0
+        self.since[m] = np.iinfo(np.int64).max // 2
+        self.previous[m] = False
+        self.tripped[m] = False
+
+    def update(self, flags: ArrayLike, in_service: ArrayLike | None = None) -> BoolArray:
+        """Count this sample's events and return the units isolated by it (B, units).
+
+        ``flags`` (B, units): the plane flags the unit now (a miscompare, an omission);
+        ``in_service`` (B, units, default all): units not yet isolated (an isolated unit's
+        flags are not events, and it is never isolated again).
+        """
+        f = as_flags(flags, "flags", ndim=2)
+        if f.shape != (self.batch, self.units):
+            raise DimensionError(
+                f"flags: expected shape ({self.batch}, {self.units}), got {f.shape}"
+            )
+        ok = np.ones_like(f) if in_service is None else as_flags(in_service, "in_service", ndim=2)
+        if ok.shape != f.shape:
+            raise DimensionError(f"in_service: expected shape {f.shape}, got {ok.shape}")
+        if not self.config.enabled:
+            self.previous = f.copy()
+            return np.zeros_like(f)
+        self.since += 1
+        event = f & ~self.previous & ok
+        chained = self.since <= self.window
+        self.count = np.where(event, np.where(chained, self.count + 1, 1), self.count)
+        self.since = np.where(event, 0, self.since)
+        trip = event & (self.count >= self.config.events)
+        self.count = np.where(trip, 0, self.count)
+        self.previous = f.copy()
+        self.tripped |= trip
+        return np.asarray(trip, dtype=np.bool_)
+
+    @property
+    def events(self) -> IntArray:
+        """Each unit's events in its current chain (B, units) (0 after an isolation)."""
+        return self.count.copy()
