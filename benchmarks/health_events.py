@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
             hours = r["units"][p] * 3.0 / 3600.0
             print(
                 f"  {p:10s} {r['total'][p]:5d} events over {r['units'][p]:6d} healthy {unit}s "
-                f"({r['total'][p] / hours:8.1f} per {unit}-hour), at most {r['worst'][p]} in one run"
+                f"({r['total'][p] / hours:8.1f} per {unit}-hour), "
+                f"at most {r['worst'][p]} in one run"
             )
         print(f"  healthy processors or lanes isolated: {r['tripped']}")
         bad += r["tripped"]

@@ -57,8 +57,8 @@ def _check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, want: 
         (
             "size: 5.0e-5}",
             "siz: 5.0e-5}",
-            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, every, width, "
-            "size",
+            ":4: faults.0.siz: unknown key 'siz'; known keys: plane, channel, kind, at, until, "
+            "every, width, size",
         ),
         # wrong type (a string for a number; true for an integer)
         ("duration: 1.0", 'duration: "1.0"', ":2: duration: expected a number"),

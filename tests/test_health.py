@@ -129,9 +129,9 @@ def test_bad_configuration_is_refused_by_name(kw: dict[str, object], msg: str) -
 
 def test_bad_flags_are_refused_by_name() -> None:
     c = EventCounter(HealthConfig(), DT, batch=2)
-    with pytest.raises(DimensionError, match="^flags: expected shape"):
+    with pytest.raises(DimensionError, match=r"^flags: expected shape"):
         c.update(np.zeros((3, 3), dtype=bool))
-    with pytest.raises(DimensionError, match="^in_service: expected shape"):
+    with pytest.raises(DimensionError, match=r"^in_service: expected shape"):
         c.update(np.zeros((2, 3), dtype=bool), np.ones((2, 2), dtype=bool))
 
 
