@@ -8,14 +8,21 @@ event. Bursts are placed to the sample (one sample wide, at ``at + n every``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from faults import Fault, FaultError, FaultInjector
 from triplex.errors import ConfigError, DimensionError
-from triplex.health import EventCounter, HealthConfig
+from triplex.health import EventCounter, HealthConfig, PairEventLocator
+from triplex.loop.closed_loop import identification_config
+from triplex.system import reference_system, simulate
+from triplex.system.channel import IDENTIFY_MIN_SIGNAL
+from triplex.system.config import servo_response
+from triplex.system.simulation import Simulation
 
 DT = 5e-4
 
@@ -185,3 +192,126 @@ def test_process_faults_cannot_burst() -> None:
     with pytest.raises(FaultError, match="every/width are not allowed"):
         Fault("channel", 1, "kill", at=0.5, every=0.1, width=0.01)
     assert _on(Fault("channel", 1, "garble", at=0.0, every=0.01, width=DT), 50) == [0, 20, 40]
+
+
+# -- the bounded hold (triplex.system.channel) ------------------------------------------------
+
+
+class _Words:
+    """The voted gain words of every frame (what the processors' adaptation shows)."""
+
+    def __init__(self) -> None:
+        self.w: list[np.ndarray] = []
+
+    def record(self, frame: Any) -> None:
+        self.w.append(frame.node.frame[:, :4].copy())
+
+    def changes(self) -> list[int]:
+        w = np.array(self.w)[:, 0, :]
+        return (np.flatnonzero(np.any(w[1:] != w[:-1], axis=1)) + 1).tolist()
+
+
+def _voted_changes(release_frames: int | None) -> list[int]:
+    """Frames at which the voted words change, with no window ever steady (a held row never
+    resumes on its windows), one frame of processor 2's words omitted at 0.4 s (frame 800)
+    if ``release_frames`` is given (the hold released that many frames after the flag)."""
+    base = reference_system()
+    gate = identification_config(
+        base.loop, servo_response(base.servo), max_misfit=1e-12, min_signal=IDENTIFY_MIN_SIGNAL
+    )
+    release = 0.5 if release_frames is None else release_frames * DT
+    system = dataclasses.replace(base, identification=gate, identify_release=release)
+    faults = [] if release_frames is None else [Fault("controller", 2, "omission", at=0.4,
+                                                      until=0.4 + DT)]  # fmt: skip
+    rec = _Words()
+    with Simulation(system, faults, 1.2, [3], recorders=[rec]) as sim:
+        sim.run()
+    return rec.changes()
+
+
+def test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_release() -> None:
+    free = _voted_changes(None)
+    # the identifier updates once per blade period: frames 692 + 93 j (the voted words
+    # change in the frame of the update)
+    assert free[:4] == [692, 785, 878, 971]
+    # the flag is seen at frame 800; its hold ends at the first update at or after
+    # 800 + release: 1808 with 1008 frames; one frame more and it waits for the next update
+    at = _voted_changes(1008)
+    assert [k for k in at if 800 < k < 2000][:2] == [1808, 1901] and 1715 not in at
+    later = _voted_changes(1009)
+    assert [k for k in later if 800 < k < 2000][:1] == [1901] and 1808 not in later
+    assert [k for k in at if k < 800] == [k for k in free if k < 800]  # before: untouched
+
+
+# -- in the system: plane 2's node and plane 3's lanes ----------------------------------------
+
+
+def _burst_run(plane: str, kind: str, spacing: int, window: int = 100) -> dict[str, float]:
+    """Three one-sample bursts ``spacing`` frames apart from frame 700 (0.35 s), with the
+    accounting's window ``window`` frames: the run's metrics."""
+    system = dataclasses.replace(reference_system(), health=HealthConfig(window=window * DT))
+    f = Fault(plane, 2, kind, at=0.35, until=0.35 + 2 * spacing * DT + DT, every=spacing * DT,
+              width=DT)  # fmt: skip
+    return simulate(system, [f], duration=0.6, seeds=[4]).run(0)
+
+
+@pytest.mark.parametrize(
+    ("plane", "kind", "lag"),
+    [("controller", "omission", 1), ("actuator", "loss_of_command", 0)],
+)
+def test_three_events_exactly_window_apart_isolate_at_the_third(
+    plane: str, kind: str, lag: int
+) -> None:
+    # the node isolates on every word from the next frame (lag 1); a lane is shut at the sample
+    m = _burst_run(plane, kind, spacing=100)
+    assert m[f"{plane}.2.isolated"] == 1
+    assert m[f"{plane}.2.isolated_at"] == pytest.approx((700 + 200 + lag) * DT, abs=1e-9)
+    for c in (1, 3):
+        assert m[f"{plane}.{c}.isolated"] == 0
+
+
+@pytest.mark.parametrize(
+    ("plane", "kind"), [("controller", "omission"), ("actuator", "loss_of_command")]
+)
+def test_three_events_one_frame_further_apart_isolate_nothing(plane: str, kind: str) -> None:
+    m = _burst_run(plane, kind, spacing=101)
+    assert all(m[f"{plane}.{c}.isolated"] == 0 for c in (1, 2, 3))
+    assert m[f"{plane}.2.detected_at"] == pytest.approx(0.35, abs=1e-9)  # each one was seen
+
+
+# -- plane 1: eq. 11 over the window -----------------------------------------------------------
+
+
+def _located(alarms: list[tuple[int, int, int]], window: float = 0.01) -> list[tuple[int, int]]:
+    """(sample, sensor) located, fed one row of pair alarms (1,2), (2,3), (3,1) per sample."""
+    loc = PairEventLocator(HealthConfig(events=3, window=window), DT, batch=1)
+    out = []
+    for k, a in enumerate(alarms):
+        hit = loc.update([a], [[True, True, True]])
+        out += [(k, int(s)) for s in np.flatnonzero(hit[0])]
+    return out
+
+
+Z = (0, 0, 0)
+
+
+def test_a_sensor_whose_two_pairs_alarm_in_turn_is_located_at_the_third_event() -> None:
+    # sensor 2 (index 1) is in pairs (1,2) and (2,3): alarms of one, then the other
+    seq = [(1, 0, 0), Z, (0, 1, 0), Z, (1, 0, 0), Z]
+    assert _located(seq) == [(4, 1)]
+    assert _located(seq[:4]) == []  # two events are not enough
+
+
+def test_one_pair_alone_locates_nothing_and_the_third_pair_vetoes() -> None:
+    assert _located([(1, 0, 0), Z] * 5) == []  # one pair: either of its two sensors
+    assert _located([(1, 0, 0), Z, (0, 1, 0), Z, (0, 0, 1), Z, (1, 0, 0), Z]) == []
+
+
+def test_pair_events_beyond_the_window_do_not_chain() -> None:
+    # window 0.01 s = 20 samples: the third event 20 samples after the second still counts
+    on = [Z] * 60
+    for k, a in ((0, (1, 0, 0)), (20, (0, 1, 0)), (40, (1, 0, 0))):
+        on[k] = a
+    assert _located(on) == [(40, 1)]
+    on[40], on[41] = Z, (1, 0, 0)  # 21 after: the first chain has lapsed
+    assert _located(on) == []

@@ -4,7 +4,8 @@ Each plane confirms a fault by its persistence (plane 2's voter ``voter_persiste
 plane 3's lane monitor 10 ms, its in-lane current check 2.5 ms), so a unit that misbehaves in
 bursts each shorter than that is never confirmed however often it comes back, while every
 burst holds the processors' adaptation and disturbs the loop. Avionics health monitoring
-counts such events: :class:`EventCounter` gives every unit (a processor, a servo lane) a count
+counts such events: :class:`EventCounter` gives every unit (a processor, a servo lane; a
+sensor through its pairs, :class:`PairEventLocator`) a count
 of its **events**, the samples at which its plane's flag on it rises (a miscompare or an
 omission beginning, whatever it lasts: one sample is one event), and isolates it at its
 ``events``-th event if each of them came within ``window`` of the one before. A unit whose
@@ -39,7 +40,7 @@ from numpy.typing import ArrayLike
 from triplex._arrays import BoolArray, IntArray, as_flags, check_int, check_positive
 from triplex.errors import ConfigError, DimensionError
 
-__all__ = ["EventCounter", "HealthConfig"]
+__all__ = ["EventCounter", "HealthConfig", "PairEventLocator"]
 
 
 @dataclass(frozen=True)
@@ -142,3 +143,87 @@ class EventCounter:
     def events(self) -> IntArray:
         """Each unit's events in its current chain (B, units) (0 after an isolation)."""
         return self.count.copy()
+
+
+class PairEventLocator:
+    """Plane 1's accounting: eq. 11 over the event window instead of one sample.
+
+    A pair alarm names two sensors, not one, so plane 1 cannot count events per sensor as the
+    other planes do. A sensor whose fault comes and goes near the pairs' threshold makes its
+    two pairs alarm in turn (each alone: ``DISAGREEMENT_UNRESOLVED``, nothing isolated, the
+    adaptation held), while the pair of the two others never alarms. So, per run, each sensor
+    keeps a chain of the events of its two pairs (rising alarms of a pair in use, each within
+    ``window`` of the one before, as :class:`EventCounter`), and is located at the event that
+    makes its chain ``events`` long if both of its pairs are in the chain and the third pair
+    had no event since the chain began. Two faulty sensors make all three pairs alarm: nothing
+    is located.
+
+    :meth:`update` takes the pair alarms (R, 3) of pairs (1,2), (2,3), (3,1) and the pairs in
+    use, and returns the sensors (R, 3) located now; the monitor then isolates them as failing
+    their own check (``SensorMonitor.update``'s ``proven``).
+    """
+
+    _NEVER = np.iinfo(np.int64).max // 4
+
+    def __init__(self, config: HealthConfig, dt: float, batch: int) -> None:
+        if not isinstance(config, HealthConfig):
+            raise ConfigError(f"config: expected a HealthConfig, got {type(config).__name__}")
+        self.config = config
+        self.batch = check_int(batch, "batch", 1)
+        self.window = config.window_steps(dt)
+        self.previous = np.zeros((batch, 3), dtype=np.bool_)
+        self.pair_since = np.full((batch, 3), self._NEVER, dtype=np.int64)
+        self.count = np.zeros((batch, 3), dtype=np.int64)  # per sensor: its chain's events
+        self.since = np.full((batch, 3), self._NEVER, dtype=np.int64)  # since its last event
+        self.age = np.zeros((batch, 3), dtype=np.int64)  # since its chain began
+        self.pairs = np.zeros((batch, 3), dtype=np.int64)  # bit p: pair p in its chain
+
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Forget the runs in ``mask`` (B,) (None: every run)."""
+        m = np.ones(self.batch, dtype=np.bool_) if mask is None else as_flags(mask, "mask", ndim=1)
+        if m.shape != (self.batch,):
+            raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
+        self.previous[m] = False
+        self.pair_since[m] = self._NEVER
+        self.count[m] = 0
+        self.since[m] = self._NEVER
+        self.age[m] = 0
+        self.pairs[m] = 0
+
+    def update(self, alarms: ArrayLike, in_use: ArrayLike) -> BoolArray:
+        """The sensors located by their pairs' events at this sample (R, 3)."""
+        a = as_flags(alarms, "alarms", ndim=2, last=3)
+        u = as_flags(in_use, "in_use", ndim=2, last=3)
+        if a.shape != (self.batch, 3) or u.shape != a.shape:
+            raise DimensionError(f"alarms, in_use: expected shape ({self.batch}, 3)")
+        out = np.zeros((self.batch, 3), dtype=np.bool_)
+        event = a & ~self.previous & u
+        self.previous = a.copy()
+        if not self.config.enabled:
+            return out
+        self.pair_since += 1
+        self.since += 1
+        self.age += 1
+        if not event.any():
+            return out
+        for s in range(3):
+            mine, other, opposite = s, (s + 2) % 3, (s + 1) % 3  # pair p = sensors (p, p+1)
+            ev = event[:, mine] | event[:, other]
+            bits = event[:, mine] * (1 << mine) + event[:, other] * (1 << other)
+            chained = self.since[:, s] <= self.window
+            n = np.where(event[:, mine] & event[:, other], 2, 1)
+            self.count[:, s] = np.where(ev, np.where(chained, self.count[:, s] + n, n),
+                                        self.count[:, s])  # fmt: skip
+            self.pairs[:, s] = np.where(ev, np.where(chained, self.pairs[:, s] | bits, bits),
+                                        self.pairs[:, s])  # fmt: skip
+            self.age[:, s] = np.where(ev & ~chained, 0, self.age[:, s])
+            self.since[:, s] = np.where(ev, 0, self.since[:, s])
+            both = self.pairs[:, s] == (1 << mine) | (1 << other)
+            quiet = ~event[:, opposite] & (self.pair_since[:, opposite] > self.age[:, s])
+            out[:, s] = ev & (self.count[:, s] >= self.config.events) & both & quiet
+        self.pair_since = np.where(event, 0, self.pair_since)
+        hit = out.any(axis=1)
+        self.count[hit] = 0
+        self.pairs[hit] = 0
+        self.since[hit] = self._NEVER
+        return out

@@ -63,6 +63,20 @@ window is the second steady one in a row (:data:`IDENTIFY_MAX_MISFIT`,
 above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`): a transient can outlast the fixed hold
 (the isolator mode rings for about 1 s after two hardovers). Fault-free, nothing flags, and
 nothing is gated: the runs are the same bits as without the gate.
+
+**No unbounded hold.** The wait for steady windows ends ``identify_release`` (1 s) after the
+last flag whatever the windows (``k - last flag >= identify_release / dt`` frames, exact in
+frames): a flag that never confirms cannot freeze the adaptation, and every flag also counts
+toward its unit's isolation (:mod:`triplex.health`). So, whatever the pattern of bursts of one
+unit: bursts at most ``health.window`` (2 s) apart isolate the unit at the third (planes 2 and
+3; its flags then hold nothing), after which the adaptation is held at most
+``identify_release``; bursts further apart each hold it at most ``identify_release`` (1 s), so
+it adapts at least half the time between them, and each burst is one transient shorter than its
+plane's confirmation, like a single glitch. In plane 1 a pair alarm names two sensors: a
+sensor is located when its two pairs' events (3 within the window, each pair at least one) come
+while the third pair has none (:class:`~triplex.health.PairEventLocator`, eq. 11 over the
+window) and isolated at the monitor's next update; until then its bursts are masked by the
+mid value. Claims ``intermittent-*`` search the patterns (2-50 bursts, 5 ms to 0.5 s apart).
 """
 
 from __future__ import annotations
@@ -75,6 +89,7 @@ import numpy as np
 from faults import FaultInjector
 from triplex._arrays import BoolArray, FloatArray, IntArray
 from triplex.errors import ConfigError, DimensionError
+from triplex.health import PairEventLocator
 from triplex.loop.closed_loop import identification_config
 from triplex.loop.control import DiscreteController, solve_hdc_gains
 from triplex.loop.identification import OnlineIdentifier
@@ -143,8 +158,9 @@ class ChannelReport(NamedTuple):
     pair_alarm: BoolArray
     """The channel's monitor: pairs (1,2), (2,3), (3,1) alarming (B, n, 3)."""
     sensor_flag: BoolArray
-    """Sensors singled out by exactly the two pairs containing them (eq. 11), or isolated by
-    the analytical check (from its isolation on: its detection) (B, n, 3)."""
+    """Sensors singled out by exactly the two pairs containing them (eq. 11), isolated by
+    the analytical check (from its isolation on: its detection), or proven two-faced by the
+    agreement in this frame (B, n, 3)."""
     sensor_isolated: BoolArray
     """Sensors the channel's monitor has isolated (latched) (B, n, 3)."""
     sensor_status: IntArray
@@ -243,6 +259,10 @@ class Channel:
                 "share_monitor: an asymmetric fault gives each receiver its own words"
             )
         self.share_monitor = bool(share_monitor)
+        mon_rows = batch if self.share_monitor else rows
+        # plane 1's intermittent-fault accounting: eq. 11 over the health window
+        self._pairs = PairEventLocator(system.health, self.dt, mon_rows)
+        self._located = np.zeros((mon_rows, 3), dtype=np.bool_)
         self._ctrl = DiscreteController(cc)
         self._ident: OnlineIdentifier | None = None
         if system.identify:
@@ -263,7 +283,9 @@ class Channel:
         self._await_steady = np.zeros(rows, dtype=np.bool_)  # held: resume on steady windows
         self._steady_run = np.zeros(rows, dtype=np.int64)  # steady updates in a row, while held
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
-        self._last_event = np.full(rows, -np.inf)  # when a plane last flagged (s)
+        self._last_event = np.full(rows, -(2**40), dtype=np.int64)  # frame of the last flag
+        self._release_frames = round(system.identify_release / self.dt)
+        self.awaiting_steady = np.zeros(rows, dtype=np.bool_)
         self._failsafe = np.zeros(rows, dtype=np.bool_)
         self._invalid_for = np.zeros(rows, dtype=np.int64)
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
@@ -305,6 +327,8 @@ class Channel:
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         rows = np.repeat(m, self.n)
         self._monitor.reset(m if self.share_monitor else rows)
+        self._pairs.reset(m if self.share_monitor else rows)
+        self._located[m if self.share_monitor else rows] = False
         if self._ident is not None:
             d = self._design
             self._ident.reset(mask=rows, k_op=d.k_op, c_op=d.c_op)
@@ -315,7 +339,7 @@ class Channel:
         self._await_steady[rows] = False
         self._steady_run[rows] = 0
         self._event[rows] = False
-        self._last_event[rows] = -np.inf
+        self._last_event[rows] = -(2**40)
         self._failsafe[rows] = False
         self._invalid_for[rows] = 0
         self._selected[rows] = 0.0
@@ -340,7 +364,7 @@ class Channel:
             )
             self._await_steady |= event
             self._steady_run[event] = 0
-            self._last_event = np.where(event, (k - 1) * self.dt, self._last_event)
+            self._last_event = np.where(event, k - 1, self._last_event)
         self._servo_flag = np.asarray(servo_flag, dtype=np.bool_)
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
@@ -390,16 +414,20 @@ class Channel:
                 )
             mon = self._monitor.update(
                 self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag,
-                proven[:, 0],
+                proven[:, 0] | self._located,
             )  # fmt: skip
             rep = n
         else:
             mon = self._monitor.update(
                 self._adc.decode(received.reshape(b * n, 3)), np.repeat(f_meas, n),
-                self._applied, np.repeat(self._servo_flag, n), proven.reshape(b * n, 3),
+                self._applied, np.repeat(self._servo_flag, n),
+                proven.reshape(b * n, 3) | self._located,
             )  # fmt: skip
             rep = 1
         self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
+        # a sensor located by its pairs' events is isolated at the monitor's next update
+        own_in_use = ~(mon.isolated | np.roll(mon.isolated, -1, axis=1))
+        self._located = self._pairs.update(mon.pair_alarm, own_in_use)
         selected = np.repeat(mon.selected, rep)
         pa = np.repeat(mon.pair_alarm, rep, axis=0)
         iso_s = np.repeat(mon.isolated, rep, axis=0)
@@ -414,8 +442,9 @@ class Channel:
             adapt &= (k - self._k0) * self.dt >= self.system.identify_after
             # no unbounded hold: identify_release after the last flag a held row adapts
             # again whatever its windows (a flag that never confirms cannot freeze it)
-            self._await_steady &= tk < self._last_event + self.system.identify_release
+            self._await_steady &= k - self._last_event < self._release_frames
             only = self._await_steady.copy()
+            self.awaiting_steady = only  # for the tests and traces: rows held on their windows
             # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
             # row (the identifier judges this update's window, the count the ones before it)
             adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
@@ -442,7 +471,9 @@ class Channel:
         report = ChannelReport(
             pair_alarm=pa.reshape(b, n, 3),
             sensor_flag=(
-                np.asarray(isolate(pa)) | np.repeat(mon.isolated_by_model, rep, axis=0)
+                np.asarray(isolate(pa))
+                | np.repeat(mon.isolated_by_model, rep, axis=0)
+                | proven.reshape(b * n, 3)
             ).reshape(b, n, 3),
             sensor_isolated=iso_s.reshape(b, n, 3),
             sensor_status=status.reshape(b, n),
