@@ -352,7 +352,7 @@ def test_two_identical_faults_are_told_apart() -> None:
     wrap-around withholds its own offset words)."""
     claim = get_claim("two-identical-faults")
     assert claim.limit is None
-    exs = [replace(e, disturbance=NOMINAL) for e in draw_examples(claim, 6, seed=7, group=6)]
+    exs = [replace(e, disturbance=NOMINAL) for e in draw_examples(claim, 6, seed=1, group=6)]
     outs = run_examples(exs)
     planes = set()
     for e, (m, v) in zip(exs, outs, strict=True):

@@ -262,8 +262,10 @@ def test_the_draw_is_deterministic_and_cells_share_each_disturbance() -> None:
     one, two = draw_matrix(claim, n, seed=3), draw_matrix(claim, n, seed=3)
     assert one == two
     assert len(one) == n and len(one[0]) == len(claim.cells())
-    assert len({ex.disturbance for row in one[:GROUP] for ex in row}) == 1
-    assert one[GROUP - 1][0].disturbance != one[GROUP][0].disturbance
+    # example i of every cell flies disturbance i; every example index its own
+    for row in one:
+        assert len({ex.disturbance for ex in row}) == 1
+    assert len({row[0].disturbance for row in one}) == n
     assert one[0][0] != one[1][0]
 
 

@@ -110,10 +110,10 @@ judged by its end-of-run isolation alone."""
 DT = 5e-4  # s: the controller's frame (onsets and gaps on its grid)
 
 GROUP = 5
-"""Example indices per disturbance: example ``i`` of every cell runs in disturbance
-``i // GROUP``, so one batch holds ``GROUP`` examples of every cell (540 runs for the sensor
-matrix: large enough that the per-frame cost of a batch is small against its runs; 15
-disturbances per matrix at 75 runs per cell)."""
+"""Example indices per batch: one batch holds ``GROUP`` examples of every cell (540 runs for
+the sensor matrix: large enough that the per-frame cost of a batch is small against its runs).
+Example ``i`` of every cell flies disturbance ``i`` (75 disturbances per matrix at 75 runs per
+cell; each run its own, :func:`triplex.simulate`'s ``disturbances``)."""
 
 
 @dataclass(frozen=True)
@@ -425,15 +425,15 @@ def get_matrix_claim(name: str) -> MatrixClaim:
 def draw_matrix(claim: MatrixClaim, per_cell: int, seed: int) -> list[list[Example]]:
     """``per_cell`` examples of every cell (``out[i][j]``: example ``i`` of cell ``j``), from
     ``SeedSequence(seed, spawn_key=(100 + claim index,))``: its first child draws the
-    disturbances (one per :data:`GROUP` example indices), child ``1 + j`` the faults of cell
-    ``j``."""
+    disturbances (one per example index: example ``i`` of every cell flies the same one),
+    child ``1 + j`` the faults of cell ``j``."""
     root = np.random.SeedSequence(seed, spawn_key=(100 + MATRIX_CLAIMS.index(claim),))
     kids = root.spawn(1 + len(claim.cells()))
     drng = np.random.default_rng(kids[0])
-    dists = [draw_disturbance(drng) for _ in range(-(-per_cell // GROUP))]
+    dists = [draw_disturbance(drng) for _ in range(per_cell)]
     rngs = [np.random.default_rng(k) for k in kids[1:]]
     return [
-        [draw_cell_example(rng, claim.plane, cell, dists[i // GROUP])
+        [draw_cell_example(rng, claim.plane, cell, dists[i])
          for cell, rng in zip(claim.cells(), rngs, strict=True)]
         for i in range(per_cell)
     ]  # fmt: skip

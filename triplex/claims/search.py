@@ -1,14 +1,14 @@
 """Search the claims for counterexamples: many examples simulated in one batch, every failure
 shrunk to the simplest example that still fails.
 
-:func:`run_examples` runs a list of :class:`~triplex.claims.space.Example` in as few batches as
-their disturbances allow (examples with the same disturbance share a batch: a fault that is not
-in a run has its onset at infinity there, so each run gets exactly what it would alone; a run's
-bits do not depend on its batch, ``tests/test_claims.py``), checking the per-step invariants
-(:mod:`triplex.claims.invariants`) of every run.
+:func:`run_examples` runs a list of :class:`~triplex.claims.space.Example` in one batch, each
+run in its own disturbance (a fault that is not in a run has its onset at infinity there, so
+each run gets exactly what it would alone; a run's bits do not depend on its batch,
+``tests/test_claims.py``), checking the per-step invariants (:mod:`triplex.claims.invariants`)
+of every run.
 
-:func:`search` draws ``examples`` examples of a claim, ``group`` of them per disturbance, from
-``SeedSequence(seed, spawn_key=(claim index,))``; :func:`shrink` takes a failing example and,
+:func:`search` draws ``examples`` examples of a claim, each with its own disturbance, from
+``SeedSequence(seed, spawn_key=(claim index,))`` and runs them ``group`` per batch; :func:`shrink` takes a failing example and,
 round by round, simulates every one-step simplification of it in one batch and keeps the
 simplest that still fails (the way hypothesis shrinks, but batched): no fault that is not
 needed, the nominal disturbance, a permanent fault, round onsets and sizes, channel 1 first,
@@ -35,7 +35,6 @@ from triplex.claims.space import (
     DURATION,
     NOMINAL,
     SIZES,
-    DisturbanceCase,
     Example,
     FaultCase,
 )
@@ -108,30 +107,26 @@ def run_examples(
     system: SystemConfig | None = None,
     duration: float = DURATION,
 ) -> list[tuple[dict[str, float], str | None]]:
-    """Simulate ``examples`` (batched by disturbance): each one's metrics and its first
-    invariant violation (None if none)."""
+    """Simulate ``examples`` in one batch, each in its own disturbance: each one's metrics and
+    its first invariant violation (None if none)."""
     system = reference_system() if system is None else system
-    out: list[tuple[dict[str, float], str | None] | None] = [None] * len(examples)
-    by_dist: dict[DisturbanceCase, list[int]] = {}
-    for i, ex in enumerate(examples):
-        by_dist.setdefault(ex.disturbance, []).append(i)
-    for dist, idx in by_dist.items():
-        batch = [examples[i] for i in idx]
-        inv = InvariantRecorder(len(batch), system.loop.controller.dt)
-        with Simulation(
-            system,
-            _batch_faults(batch),
-            duration,
-            [ex.seed() for ex in batch],
-            dist.disturbance(),
-            recorders=[inv],
-        ) as sim:
-            sim.run()
-            res = sim.result()
-        for j, i in enumerate(idx):
-            m = {k: float(v[j]) for k, v in res.metrics.items()}
-            out[i] = (m, inv.violation(j))
-    return [o for o in out if o is not None]
+    if not examples:
+        return []
+    inv = InvariantRecorder(len(examples), system.loop.controller.dt)
+    with Simulation(
+        system,
+        _batch_faults(examples),
+        duration,
+        [ex.seed() for ex in examples],
+        recorders=[inv],
+        disturbances=[ex.disturbance.disturbance() for ex in examples],
+    ) as sim:
+        sim.run()
+        res = sim.result()
+    return [
+        ({k: float(v[j]) for k, v in res.metrics.items()}, inv.violation(j))
+        for j in range(len(examples))
+    ]
 
 
 def check_example(claim: Claim, metrics: dict[str, float], violation: str | None,
@@ -391,13 +386,14 @@ def _example_dict(o: Outcome) -> dict[str, Any]:
 
 
 def draw_examples(claim: Claim, n: int, seed: int, group: int) -> list[Example]:
-    """``n`` examples of ``claim``: a disturbance per ``group`` examples, then each example's
-    faults and noise entropy, all from ``SeedSequence(seed, spawn_key=(claim index,))``."""
+    """``n`` examples of ``claim``: each its own disturbance, faults and noise entropy, all
+    from ``SeedSequence(seed, spawn_key=(claim index,))`` (``group``: examples per batch, which
+    does not change them)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(CLAIMS.index(claim),)))
     out: list[Example] = []
     dist = NOMINAL
-    for i in range(n):
-        if i % group == 0 and claim.vary_disturbance:
+    for _ in range(n):
+        if claim.vary_disturbance:
             dist = draw_disturbance(rng)
         faults = claim.draw(rng)
         out.append(Example(faults, dist, int(rng.integers(0, 2**62))))

@@ -170,9 +170,10 @@ class Physics:
         self,
         system: SystemConfig,
         seeds: Sequence[Seed],
-        disturbance: Disturbance,
+        disturbance: Disturbance | Sequence[Disturbance],
         injector: FaultInjector,
         n_steps: int,
+        which: IntArray | None = None,
     ) -> None:
         warm_up()  # compiled kernels loaded now, not in the first frame
         cfg = system.loop
@@ -192,7 +193,11 @@ class Physics:
         t = np.arange(n_steps, dtype=np.float64) * self.dt
         self.t = t
         t_sub = t[:, None] + (np.arange(self.substeps) + 0.5) * h
-        self._fd_sub = disturbance.force(t_sub, cfg.plant.m_r)  # (T, m), the same in every run
+        # one table of F_d per distinct disturbance (G, T, m); ``which`` (B,) picks each run's
+        dists = [disturbance] if isinstance(disturbance, Disturbance) else list(disturbance)
+        self._fd = np.stack([d.force(t_sub, cfg.plant.m_r) for d in dists])
+        self._which = np.zeros(self.batch, dtype=np.int64) if which is None else np.asarray(which)
+        self._fd_sub = self._fd[0]  # (T, m): the batch's, if every run has the same one
         self.x: FloatArray = np.zeros((self.batch, N_STATES))
         self.servo_state: ServovalveState = self._servo.initial_state(self.batch)
         self._lane_events = EventCounter(system.health, self.dt, self.batch)
@@ -273,6 +278,9 @@ class Physics:
         x = self.x
         for j in range(self.substeps):
             x[:, 4] = out.y_substeps[:, j]
-            x = row_matmul(x, self._phi) + self._fd_sub[k, j] * self._gam
+            if len(self._fd) == 1:
+                x = row_matmul(x, self._phi) + self._fd_sub[k, j] * self._gam
+            else:  # each run its own disturbance: the same products, row by row
+                x = row_matmul(x, self._phi) + self._fd[self._which, k, j][:, None] * self._gam
         self.x = x
         return out

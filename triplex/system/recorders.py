@@ -230,12 +230,18 @@ class MetricsRecorder:
         system: SystemConfig,
         faults: tuple[CompiledFault, ...],
         t: FloatArray,
-        disturbance: Disturbance,
+        disturbance: Disturbance | Sequence[Disturbance],
+        which: IntArray | None = None,
     ) -> None:
         self.system = system
         self.faults = faults
         self.t = t
-        self.disturbance = disturbance
+        # the distinct disturbances of the batch, and each run's (``which``, (B,)); one for all
+        self.disturbances = (
+            (disturbance,) if isinstance(disturbance, Disturbance) else tuple(disturbance)
+        )
+        self.disturbance = self.disturbances[0]
+        self._which = which
         self._n = t.shape[0]
         self._ready = False
 
@@ -362,7 +368,7 @@ class MetricsRecorder:
 
     def _plane_metrics(self, duration: float) -> dict[str, FloatArray]:
         """Per plane and channel, isolation figures, and per fault (see :func:`simulate`)."""
-        system, faults, t, dist = self.system, self.faults, self.t, self.disturbance
+        system, faults, t = self.system, self.faults, self.t
         ft_filt = self.ft_filt
         first_flag, iso_at, false_alarms = self.first_flag, self.iso_at, self.false_alarms
         failed_at, status = self.failed_at, self.status
@@ -384,24 +390,34 @@ class MetricsRecorder:
 
         # Isolation at the excitation's own frequency (the disturbance harmonic nearest omega_b:
         # a rotor off its nominal speed excites at its own speed, not at omega_b), F_t after the
-        # measurement filter (its gain divided out).
-        wb = measurement_frequency(dist, wb)
-        gain = float(np.abs(_filter_response(cfg, np.array([wb]))[0]))
-        fd_amp = sum((h.amplitude for h in dist.harmonics if math.isclose(h.omega, wb)), 0.0)
-        fd_amp *= float(dist.level(np.array([duration]))[0])
+        # measurement filter (its gain divided out); per disturbance of the batch.
+        groups = []
+        for g, d in enumerate(self.disturbances):
+            rows: slice | IntArray = (
+                slice(None) if self._which is None else np.flatnonzero(self._which == g)
+            )
+            w = measurement_frequency(d, wb)
+            gain = float(np.abs(_filter_response(cfg, np.array([w]))[0]))
+            amp_d = sum((h.amplitude for h in d.harmonics if math.isclose(h.omega, w)), 0.0)
+            amp_d *= float(d.level(np.array([duration]))[0])
+            groups.append((rows, w, gain, amp_d))
 
         def iso(t0: FloatArray, t1: FloatArray) -> FloatArray:
             """Isolation over per-run windows; NaN where a window is undefined (a fault that never
             happens in that run) or shorter than two periods."""
-            ok = np.isfinite(t0) & np.isfinite(t1) & (t1 > t0)
-            a0 = np.where(ok, t0, 0.0)
-            a1 = np.where(ok, _whole_periods(a0, np.where(ok, t1, 0.0), wb), 0.0)
-            amp = _windowed_fit(ft_filt, t, wb, a0, a1) / gain
-            if fd_amp <= 0:
-                return np.full(batch, np.nan)
-            with np.errstate(divide="ignore"):
-                db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
-            return np.asarray(np.where(ok, db, np.nan))
+            out = np.full(batch, np.nan)
+            for rows, w, gain, fd_amp in groups:
+                s0, s1 = t0[rows], t1[rows]
+                ok = np.isfinite(s0) & np.isfinite(s1) & (s1 > s0)
+                if fd_amp <= 0 or not ok.size:
+                    continue
+                a0 = np.where(ok, s0, 0.0)
+                a1 = np.where(ok, _whole_periods(a0, np.where(ok, s1, 0.0), w), 0.0)
+                amp = _windowed_fit(ft_filt[rows], t, w, a0, a1) / gain
+                with np.errstate(divide="ignore"):
+                    db = 20.0 * np.log10(fd_amp / np.maximum(amp, 1e-300))
+                out[rows] = np.where(ok, db, np.nan)
+            return out
 
         end = np.full(batch, t[-1] + dt)
         out["isolation_db"] = iso(np.maximum(end - 0.5, end / 2), end)

@@ -187,6 +187,34 @@ def _disturbance(disturbance: Any) -> Disturbance:
     return Disturbance(harmonics=tuple(harmonics), manoeuvre=manoeuvre)
 
 
+def _per_run(
+    disturbances: Sequence[Any], disturbance: Any, batch: int
+) -> tuple[tuple[Disturbance, ...], np.ndarray]:
+    """The distinct disturbances of ``disturbances`` (one per run) and each run's index."""
+    if disturbance is not None:
+        raise ConfigError("disturbances: give disturbance (one for every run) or disturbances "
+                          "(one per run), not both")  # fmt: skip
+    if isinstance(disturbances, str | bytes | Mapping) or not isinstance(disturbances, Sequence):
+        raise ScenarioError(
+            f"disturbances: expected one disturbance per run, got {type(disturbances).__name__}"
+        )
+    if len(disturbances) != batch:
+        raise ScenarioError(
+            f"disturbances: expected one per run ({batch}), got {len(disturbances)}"
+        )
+    uniq: list[Disturbance] = []
+    which = np.empty(batch, dtype=np.int64)
+    for i, d in enumerate(disturbances):
+        try:
+            dd = _disturbance(d)
+        except ScenarioError as e:
+            raise ScenarioError(f"disturbances[{i}]: {e}") from None
+        if dd not in uniq:
+            uniq.append(dd)
+        which[i] = uniq.index(dd)
+    return tuple(uniq), which
+
+
 class Simulation:
     """A batch of the triplex system, advanced frame by frame; :func:`simulate` documents the
     arguments and the metrics.
@@ -208,6 +236,7 @@ class Simulation:
         engine: str = "batched",
         deadline: float | None = None,
         recorders: Sequence[Recorder] = (),
+        disturbances: Sequence[Any] | None = None,
     ) -> None:
         if not isinstance(system, SystemConfig):
             raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
@@ -233,15 +262,24 @@ class Simulation:
         """The batch's :class:`faults.FaultInjector` (:meth:`~faults.FaultInjector.schedule`
         moves a fault's onset while the run goes on, batched engine)."""
         self.disturbance = _disturbance(disturbance)
+        # each run its own disturbance (``disturbances``, one per seed): the distinct ones and
+        # each run's index among them
+        self._dists: tuple[Disturbance, ...] = (self.disturbance,)
+        self._which: np.ndarray | None = None
+        if disturbances is not None:
+            self._dists, self._which = _per_run(disturbances, disturbance, len(self.seeds))
+            self.disturbance = self._dists[0]
         self.dt = system.loop.controller.dt
         self.n_steps = round(self.duration / self.dt)
         if self.n_steps < 2:
             raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
 
         t0 = time.perf_counter()
-        self.physics = Physics(system, self.seeds, self.disturbance, injector, self.n_steps)
+        self.physics = Physics(system, self.seeds, self._dists, injector, self.n_steps, self._which)
         self.node = VotingNode(system, batch, 2 * len(system.loop.controller.harmonics))
-        self._metrics = MetricsRecorder(system, injector.faults, self.physics.t, self.disturbance)
+        self._metrics = MetricsRecorder(
+            system, injector.faults, self.physics.t, self._dists, self._which
+        )
         keep, runs = _trace_runs(traces, batch)
         self._trace = TraceRecorder(batch, self.n_steps, runs) if keep else None
         builtin: list[Recorder] = [self._metrics]
@@ -317,7 +355,13 @@ class Simulation:
         tr: dict[str, FloatArray] = {}
         if self._trace is not None:
             t = self.physics.t
-            tr = self._trace.traces(t, self.disturbance.force(t, self.system.loop.plant.m_r))
+            m_r = self.system.loop.plant.m_r
+            if self._which is None:
+                f_d = self.disturbance.force(t, m_r)
+            else:  # each traced run's own
+                f_d = np.stack([self._dists[int(self._which[r])].force(t, m_r)
+                                for r in self._trace.runs])  # fmt: skip
+            tr = self._trace.traces(t, f_d)
         return SimulationResult(
             metrics=values,
             seeds=self.seeds,
@@ -343,6 +387,7 @@ def simulate(
     engine: str = "batched",
     deadline: float | None = None,
     progress: Callable[[int], None] | None = None,
+    disturbances: Sequence[Any] | None = None,
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
@@ -351,7 +396,9 @@ def simulate(
     spawn_key=(case, run))``); ``faults`` is a list of :class:`faults.Fault` (times and sizes
     may be arrays over runs);
     ``disturbance`` a list of :class:`~triplex.loop.closed_loop.Harmonic` and at most one
-    :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N).
+    :class:`~triplex.loop.closed_loop.Manoeuvre` (default: the paper's ``1000 sin(135.72 t)`` N);
+    or ``disturbances``, one such disturbance per run (each run's force and isolation figures
+    its own; a run gives the same bits alone or in a batch of other disturbances).
     ``traces`` is ``False`` (none), ``True`` (every run) or the indices of the runs whose time
     traces to keep (``SimulationResult.trace_runs``): the memory of a large batch then grows
     with the runs asked for, not with the batch.
@@ -417,8 +464,9 @@ def simulate(
     batch); it only observes: the results are the same bits with or without it.
     """
     with Simulation(
-        system, faults, duration, seeds, disturbance, traces, engine=engine, deadline=deadline
-    ) as sim:
+        system, faults, duration, seeds, disturbance, traces, engine=engine, deadline=deadline,
+        disturbances=disturbances,
+    ) as sim:  # fmt: skip
         if progress is None:
             sim.run()
         else:
