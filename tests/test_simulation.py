@@ -150,3 +150,49 @@ def test_isolation_recovered_is_the_fit_one_second_after_the_last_isolation() ->
     gain = abs(measurement_filter_response(system.loop, np.array([w]))[0])
     want = 20 * np.log10(1000.0 / (np.hypot(coef[3], coef[4]) / gain))
     assert rec[0] == pytest.approx(want, abs=1e-6), (rec[0], want)
+
+
+def test_each_run_its_own_disturbance_gives_the_bits_of_each_run_alone() -> None:
+    from triplex.loop.closed_loop import Harmonic, Manoeuvre
+
+    dists = [
+        [Harmonic(600.0, 136.3986)],
+        [Harmonic(1500.0, 135.72), Harmonic(200.0, 271.44), Manoeuvre(2.0, 0.3, 0.2)],
+        [Harmonic(600.0, 136.3986)],  # the same as the first: one table for both
+    ]
+    faults = [Fault("actuator", 2, "hardover", at=0.3, polarity=1)]
+    system = reference_system()
+    batch = simulate(system, faults, 0.6, seeds=[5, 6, 7], disturbances=dists, traces=[1])
+    for i, d in enumerate(dists):
+        alone = simulate(system, faults, 0.6, seeds=[5 + i], disturbance=d, traces=i == 1)
+        for k, v in alone.metrics.items():
+            assert np.array_equal(v, batch.metrics[k][i : i + 1], equal_nan=True), (i, k)
+        if i == 1:
+            assert np.array_equal(alone.traces["f_d"], batch.traces["f_d"][0])
+            assert np.array_equal(alone.traces["f_t"], batch.traces["f_t"])
+    assert batch.metrics["isolation_db"][0] != batch.metrics["isolation_db"][1]
+
+
+@pytest.mark.parametrize(
+    ("kw", "error", "match"),
+    [
+        (
+            {"disturbances": [None, None], "disturbance": None, "seeds": [1]},
+            "ScenarioError",
+            r"disturbances: expected one per run \(1\), got 2",
+        ),
+        (
+            {"disturbances": [None], "disturbance": [], "seeds": [1]},
+            "ConfigError",
+            "disturbances: give disturbance",
+        ),
+        ({"disturbances": ["x"], "seeds": [1]}, "ScenarioError", r"^disturbances\[0\]: "),
+    ],
+)
+def test_bad_per_run_disturbances_are_refused_by_name(
+    kw: dict[str, object], error: str, match: str
+) -> None:
+    import triplex.errors as errors
+
+    with pytest.raises(getattr(errors, error), match=match):
+        simulate(reference_system(), [], 0.01, **kw)  # type: ignore[arg-type]
