@@ -8,7 +8,10 @@
 2. **One monitor for three.** The batched engine evaluates one sensor monitor for its three
    stacked channels (their words are identical without an asymmetric fault) against three,
    at B = 1000, with the same command words in every frame.
-3. **A killed channel.** Channel 2's process is killed at 1.0 s in 2.5 s runs (process engine,
+3. **The agreement's cost.** SM(1) on the sensor words (signed words, one more exchange per
+   frame: :mod:`triplex.system.agreement`) on and off, each engine, fault-free: seconds per
+   frame and the ratio on / off in the same run, and whether both give the same bits.
+4. **A killed channel.** Channel 2's process is killed at 1.0 s in 2.5 s runs (process engine,
    checked bit for bit against the batched engine): frames it lost, time from the kill to its
    isolation in each plane, isolation (dB) before and after.
 
@@ -102,6 +105,39 @@ def monitor_sharing(batch: int, duration: float, repeat: int) -> dict[str, float
     }
 
 
+def agreement_cost(batch: int, duration: float, repeat: int) -> dict[str, float]:
+    """The frame loop with the agreement on and off, each engine (fault-free: the same
+    outcome, so the difference is the exchange and the decision): ms per frame and ratios."""
+    import dataclasses
+
+    on = triplex.reference_system()
+    off = dataclasses.replace(on, agreement=False)
+    dt = on.loop.controller.dt
+    frames = round(duration / dt)
+    out: dict[str, float] = {"batch": batch}
+    for engine in ("batched", "processes"):
+        t: dict[str, list[float]] = {"on": [], "off": []}
+        metrics: dict[str, dict[str, np.ndarray]] = {}
+        for _ in range(repeat):
+            for name, system in (("on", on), ("off", off)):
+                r = triplex.simulate(system, [], duration=duration, seeds=range(batch),
+                                     engine=engine)  # fmt: skip
+                t[name].append(r.timing["frames"])
+                metrics[name] = r.metrics
+        ms_on = 1e3 * statistics.median(t["on"]) / frames
+        ms_off = 1e3 * statistics.median(t["off"]) / frames
+        out[f"{engine}_on_ms_per_frame"] = ms_on
+        out[f"{engine}_off_ms_per_frame"] = ms_off
+        out[f"{engine}_ratio"] = ms_on / ms_off
+        out[f"{engine}_same_bits"] = float(
+            all(
+                np.array_equal(v, metrics["off"][k], equal_nan=True)
+                for k, v in metrics["on"].items()
+            )
+        )
+    return out
+
+
 def killed_channel(seeds: int, duration: float = 2.5, at: float = 1.0) -> dict[str, float]:
     """What killing channel 2 at ``at`` costs, medians over ``seeds`` runs, measured with the
     process engine (a real SIGKILL) and checked bit for bit against the batched engine."""
@@ -157,13 +193,22 @@ def main() -> None:
         f"ms per frame, three monitors {share['own_monitors_ms_per_frame']:.2f} "
         f"({share['ratio']:.2f}x), same command words: {bool(share['same_commands'])}"
     )
+    agree = agreement_cost(4 if a.quick else 100, 0.01 if a.quick else 0.25, repeat)
+    print(f"SM(1) on the sensor words, B = {agree['batch']}, fault-free (on / off, ms per frame):")
+    for engine in ("batched", "processes"):
+        print(
+            f"  {engine:<10} {agree[f'{engine}_on_ms_per_frame']:.3f} / "
+            f"{agree[f'{engine}_off_ms_per_frame']:.3f} = {agree[f'{engine}_ratio']:.2f}x, "
+            f"same bits: {bool(agree[f'{engine}_same_bits'])}"
+        )
     kill = killed_channel(seeds, duration=1.4 if a.quick else 2.5)
     print(f"channel 2 killed at 1.0 s (medians over {seeds} runs):")
     for k, v in kill.items():
         print(f"  {k:<28} {v:10.3f}")
     a.json.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.json.with_suffix(".tmp")
-    result = {"overhead": rows, "monitor_sharing": share, "killed_channel": kill}
+    result = {"overhead": rows, "monitor_sharing": share, "agreement": agree,
+              "killed_channel": kill}  # fmt: skip
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(a.json)
     print(f"wrote {a.json}")

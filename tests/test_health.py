@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 from faults import Fault, FaultError, FaultInjector
+from triplex.claims.space import CONFIRMATION, FaultCase
 from triplex.errors import ConfigError, DimensionError
 from triplex.health import EventCounter, HealthConfig, PairEventLocator
 from triplex.loop.closed_loop import identification_config
@@ -23,6 +25,7 @@ from triplex.system import reference_system, simulate
 from triplex.system.channel import IDENTIFY_MIN_SIGNAL
 from triplex.system.config import servo_response
 from triplex.system.simulation import Simulation
+from triplex.testing.strategies import asymmetric_cases, burst_cases
 
 DT = 5e-4
 
@@ -315,3 +318,25 @@ def test_pair_events_beyond_the_window_do_not_chain() -> None:
     assert _located(on) == [(40, 1)]
     on[40], on[41] = Z, (1, 0, 0)  # 21 after: the first chain has lapsed
     assert _located(on) == []
+
+
+# -- the strategies draw the same space ----------------------------------------------------------
+
+
+@settings(max_examples=40)
+@given(burst_cases())
+def test_every_drawn_burst_pattern_is_a_valid_fault(f: FaultCase) -> None:
+    fault = f.fault()
+    assert fault.every is not None and fault.width is not None
+    assert 2 <= f.bursts <= 50
+    assert 0.005 <= float(fault.every) <= 0.5 and DT <= float(fault.width) < float(fault.every)
+    assert float(fault.width) <= max(DT, CONFIRMATION[f.plane])
+
+
+@settings(max_examples=40)
+@given(asymmetric_cases())
+def test_every_drawn_byzantine_sender_offsets_one_or_two_receivers(f: FaultCase) -> None:
+    offsets = [f.param(f"to{j}") for j in (1, 2, 3)]
+    assert 1 <= sum(o != 0 for o in offsets) <= 2
+    assert all(o == 0 or 1 <= abs(o) <= 1000 for o in offsets)
+    f.fault()  # valid

@@ -8,11 +8,11 @@ each run gets exactly what it would alone; a run's bits do not depend on its bat
 of every run.
 
 :func:`search` draws ``examples`` examples of a claim, each with its own disturbance, from
-``SeedSequence(seed, spawn_key=(claim index,))`` and runs them ``group`` per batch; :func:`shrink` takes a failing example and,
-round by round, simulates every one-step simplification of it in one batch and keeps the
-simplest that still fails (the way hypothesis shrinks, but batched): no fault that is not
-needed, the nominal disturbance, a permanent fault, round onsets and sizes, channel 1 first,
-the simplest kind.
+``SeedSequence(seed, spawn_key=(claim index,))`` and runs them ``group`` per batch;
+:func:`shrink` takes a failing example and, round by round, simulates every one-step
+simplification of it in one batch and keeps the simplest that still fails (the way hypothesis
+shrinks, but batched): no fault that is not needed, the nominal disturbance, a permanent
+fault, round onsets and sizes, channel 1 first, the simplest kind, fewer and rounder bursts.
 """
 
 from __future__ import annotations

@@ -22,6 +22,9 @@ from hypothesis import strategies as st
 from faults import PLANES
 from triplex.claims.draw import PERMANENT, kinds_of
 from triplex.claims.space import (
+    BURSTS,
+    BYZANTINE,
+    CONFIRMATION,
     DISTURBANCES,
     ONSETS,
     SIZES,
@@ -32,6 +35,8 @@ from triplex.claims.space import (
 )
 
 __all__ = [
+    "asymmetric_cases",
+    "burst_cases",
     "disturbances",
     "examples",
     "fault_cases",
@@ -89,6 +94,37 @@ def fault_cases(
 def faults(plane: str | None = None, **kw: object) -> st.SearchStrategy[object]:
     """A :class:`faults.Fault` (:func:`fault_cases` turned into a fault)."""
     return fault_cases(plane, **kw).map(lambda f: f.fault())  # type: ignore[arg-type]
+
+
+@st.composite
+def burst_cases(draw: st.DrawFn, plane: str | None = None, channel: int | None = None) -> FaultCase:
+    """A fault that comes back in bursts (claims ``intermittent-*``,
+    :data:`~triplex.claims.space.BURSTS`): of ``plane`` (any by default), a kind that can end,
+    2-50 bursts 5 ms to 0.5 s apart, each one sample up to the plane's confirmation time
+    (:data:`~triplex.claims.space.CONFIRMATION`) long, on the 0.5 ms grid."""
+    p = draw(st.sampled_from((*PLANES, "channel"))) if plane is None else plane
+    kind = draw(st.sampled_from(tuple(k for k in kinds_of(p) if k not in PERMANENT)))
+    c = draw(st.integers(1, 3)) if channel is None else channel
+    t = draw(onsets())
+    params = tuple((name, draw(values(r))) for name, r in SIZES[(p, kind)].items())
+    n = draw(st.integers(int(BURSTS["count"].lo), int(BURSTS["count"].hi)))
+    every_k = draw(st.integers(round(BURSTS["every"].lo / _DT), round(BURSTS["every"].hi / _DT)))
+    width_k = draw(st.integers(1, max(1, min(round(CONFIRMATION[p] / _DT), every_k - 1))))
+    every, width = round(every_k * _DT, 6), round(width_k * _DT, 6)
+    until = round(t + (n - 1) * every + width, 6)
+    return FaultCase(p, c, kind, at=t, until=until, params=params, every=every, width=width)
+
+
+@st.composite
+def asymmetric_cases(draw: st.DrawFn, channel: int | None = None) -> FaultCase:
+    """A Byzantine sensor interface (claim ``byzantine-sensor``): sensor ``channel``'s word
+    offset by 1-1000 LSB (:data:`~triplex.claims.space.BYZANTINE`) to one or two receivers."""
+    c = draw(st.integers(1, 3)) if channel is None else channel
+    receivers = draw(st.sets(st.integers(1, 3), min_size=1, max_size=2))
+    params = tuple(
+        (f"to{j}", draw(values(BYZANTINE)) if j in receivers else 0.0) for j in (1, 2, 3)
+    )
+    return FaultCase("sensor", c, "asymmetric", at=draw(onsets()), params=params)
 
 
 @st.composite
