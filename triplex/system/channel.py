@@ -402,32 +402,7 @@ class Channel:
             ag = agree(*copies)
             received, proven = ag.words, ag.proven
         self._proven = proven
-        if self.share_monitor:
-            if not np.array_equal(received, np.broadcast_to(received[:, :1], received.shape)):
-                raise RuntimeError(
-                    "internal error: share_monitor with receivers whose sensor words differ"
-                )
-            applied = self._applied.reshape(b, n)
-            if not np.array_equal(applied, np.broadcast_to(applied[:, :1], applied.shape)):
-                raise RuntimeError(
-                    "internal error: share_monitor with channels whose commands differ"
-                )
-            mon = self._monitor.update(
-                self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag,
-                proven[:, 0] | self._located,
-            )  # fmt: skip
-            rep = n
-        else:
-            mon = self._monitor.update(
-                self._adc.decode(received.reshape(b * n, 3)), np.repeat(f_meas, n),
-                self._applied, np.repeat(self._servo_flag, n),
-                proven.reshape(b * n, 3) | self._located,
-            )  # fmt: skip
-            rep = 1
-        self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
-        # a sensor located by its pairs' events is isolated at the monitor's next update
-        own_in_use = ~(mon.isolated | np.roll(mon.isolated, -1, axis=1))
-        self._located = self._pairs.update(mon.pair_alarm, own_in_use)
+        mon, rep = self._monitor_step(received, f_meas, proven)
         selected = np.repeat(mon.selected, rep)
         pa = np.repeat(mon.pair_alarm, rep, axis=0)
         iso_s = np.repeat(mon.isolated, rep, axis=0)
@@ -437,27 +412,7 @@ class Channel:
         pair_in_use = ~(iso_s | np.roll(iso_s, -1, axis=1))  # pair p = sensors (p, p+1)
         self._pair_in_use_alarm = np.asarray((pa & pair_in_use).any(axis=1))
         if self._ident is not None and tk >= self.system.identify_after:
-            adapt = (tk >= self._hold_until) & ~self._failsafe
-            # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
-            adapt &= (k - self._k0) * self.dt >= self.system.identify_after
-            # no unbounded hold: identify_release after the last flag a held row adapts
-            # again whatever its windows (a flag that never confirms cannot freeze it)
-            self._await_steady &= k - self._last_event < self._release_frames
-            only = self._await_steady.copy()
-            self.awaiting_steady = only  # for the tests and traces: rows held on their windows
-            # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
-            # row (the identifier judges this update's window, the count the ones before it)
-            adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
-            r = self._ident.update(np.repeat(f_meas, n), selected, adapt, only)
-            steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
-            if r.updated:  # the hold is over once the identifier adapted on a steady window
-                self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
-                self._await_steady &= ~(adapt & steady)
-            self._own = np.stack([r.k_op, r.c_op], axis=-1)
-            # the rows the identifier really adapted: those it let adapt that passed its
-            # steady-window gate (a held row on an unsteady window keeps its gains, and the
-            # plausibility check must expect no change there, or a healthy processor withholds)
-            self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, r.allowed)
+            self._adapt(k, f_meas, selected)
         intended = self._intended(tk)  # (B, n_words, n)
         words = self._injector.controller(
             tk, intended, bits=self.system.gain_bits, channels=self.ids
@@ -482,6 +437,68 @@ class Channel:
             sender_proven=proven,
         )
         return words, report
+
+    def _monitor_step(
+        self, received: IntArray, f_meas: FloatArray, proven: BoolArray
+    ) -> tuple[Any, int]:
+        """Plane 1 in each channel (or once for all, ``share_monitor``): the monitor's result
+        and how many channels each of its rows stands for; then the pair events' locator,
+        whose located sensors the monitor isolates at its next update."""
+        b, n = self.batch, self.n
+        if self.share_monitor:
+            if not np.array_equal(received, np.broadcast_to(received[:, :1], received.shape)):
+                raise RuntimeError(
+                    "internal error: share_monitor with receivers whose sensor words differ"
+                )
+            applied = self._applied.reshape(b, n)
+            if not np.array_equal(applied, np.broadcast_to(applied[:, :1], applied.shape)):
+                raise RuntimeError(
+                    "internal error: share_monitor with channels whose commands differ"
+                )
+            mon = self._monitor.update(
+                self._adc.decode(received[:, 0]), f_meas, applied[:, 0], self._servo_flag,
+                proven[:, 0] | self._located,
+            )  # fmt: skip
+            rep = n
+        else:
+            mon = self._monitor.update(
+                self._adc.decode(received.reshape(b * n, 3)), np.repeat(f_meas, n),
+                self._applied, np.repeat(self._servo_flag, n),
+                proven.reshape(b * n, 3) | self._located,
+            )  # fmt: skip
+            rep = 1
+        self._statistic, self._rep = mon.pair_statistic, rep  # for pair_statistic()
+        own_in_use = ~(mon.isolated | np.roll(mon.isolated, -1, axis=1))
+        self._located = self._pairs.update(mon.pair_alarm, own_in_use)
+        return mon, rep
+
+    def _adapt(self, k: int, f_meas: FloatArray, selected: FloatArray) -> None:
+        """The processors' identification for this frame, under the adaptation hold (the
+        module docstring): the gains they will code, and what the plausibility check needs."""
+        assert self._ident is not None
+        n = self.n
+        tk = k * self.dt
+        adapt = (tk >= self._hold_until) & ~self._failsafe
+        # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
+        adapt &= (k - self._k0) * self.dt >= self.system.identify_after
+        # no unbounded hold: identify_release after the last flag a held row adapts
+        # again whatever its windows (a flag that never confirms cannot freeze it)
+        self._await_steady &= k - self._last_event < self._release_frames
+        only = self._await_steady.copy()
+        self.awaiting_steady = only  # for the tests and traces: rows held on their windows
+        # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
+        # row (the identifier judges this update's window, the count the ones before it)
+        adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
+        r = self._ident.update(np.repeat(f_meas, n), selected, adapt, only)
+        steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
+        if r.updated:  # the hold is over once the identifier adapted on a steady window
+            self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
+            self._await_steady &= ~(adapt & steady)
+        self._own = np.stack([r.k_op, r.c_op], axis=-1)
+        # the rows the identifier really adapted: those it let adapt that passed its
+        # steady-window gate (a held row on an unsteady window keeps its gains, and the
+        # plausibility check must expect no change there, or a healthy processor withholds)
+        self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, r.allowed)
 
     def _intended(self, tk: float) -> IntArray:
         """The gain words ``(B, n_words, n)`` the processors intend: their identification's
