@@ -82,6 +82,7 @@ def _nothing_flagged_downstream(m: dict[str, float]) -> None:
             assert m[f"{p}.{c}.isolated"] == 0
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_one_receiver_isolates_alone_and_nothing_downstream_sees_it(
     byz: SimulationResult,
 ) -> None:
@@ -102,6 +103,7 @@ def test_oral_one_receiver_isolates_alone_and_nothing_downstream_sees_it(
     assert m["isolation_db"] > 90.0  # over the last 0.5 s
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_two_receivers_isolate_and_the_majority_follows_them(byz: SimulationResult) -> None:
     m = byz.run(1)
     assert m["sensor.1.isolated_by"] == 2
@@ -112,6 +114,7 @@ def test_oral_two_receivers_isolate_and_the_majority_follows_them(byz: Simulatio
     assert m["isolation_db"] > 90.0  # over the last 0.5 s
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passive_unseen(
     byz: SimulationResult,
 ) -> None:
@@ -136,6 +139,7 @@ def test_oral_a_second_fault_after_a_byzantine_one_leaves_one_channel_fail_passi
     _nothing_flagged_downstream(m)
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     byz: SimulationResult,
 ) -> None:
@@ -163,6 +167,7 @@ def test_oral_after_the_unseen_loss_one_more_channel_fault_costs_the_isolation(
     assert 10.0 < after["isolation_db"] < 30.0
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_a_zero_output_second_fault_is_located_by_the_flat_line_check(
     byz: SimulationResult,
 ) -> None:
@@ -179,6 +184,7 @@ def test_oral_a_zero_output_second_fault_is_located_by_the_flat_line_check(
     _nothing_flagged_downstream(m)
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(
     byz: SimulationResult,
 ) -> None:
@@ -189,6 +195,7 @@ def test_oral_an_offset_of_one_sigma_to_one_receiver_is_isolated_by_it_later(
     _nothing_flagged_downstream(m)
 
 
+@pytest.mark.slow  # the paper's oral exchange: about 15 s (its own fixture)
 def test_oral_the_same_offset_sent_to_everyone_is_isolated_by_everyone(
     byz: SimulationResult,
 ) -> None:

@@ -247,7 +247,10 @@ def long_reference(tmp_path_factory: pytest.TempPathFactory) -> pa.Table:
     return read_runs(tmp / "o")
 
 
-@pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
+@pytest.mark.parametrize(
+    "how",
+    ["SIGKILL", pytest.param("SIGINT", marks=pytest.mark.slow)],  # SIGINT: about 20 s
+)
 def test_a_killed_campaign_resumes_with_no_run_lost_or_counted_twice(
     tmp_path: Path, long_reference: pa.Table, how: str
 ) -> None:

@@ -373,6 +373,7 @@ def test_two_gain_words_stuck_at_once_are_withheld_and_the_third_runs_alone(n: i
         assert m["isolation_db"].min() > 60.0, m["isolation_db"].min()
 
 
+@pytest.mark.slow  # about 20 s; the sensor matrix's zero cells measure the same pairs
 def test_a_zero_and_a_reading_that_agrees_with_it_never_leave_a_faulty_sensor_in_use() -> None:
     """Sensor A reads zero and sensor B, at the same sample, reads what A does (a bias of
     exactly -Delta at that instant): comparison sees A and B agree and outvotes the healthy

@@ -114,6 +114,7 @@ def test_asymmetric_sensor_words_give_the_same_bits_in_both_engines() -> None:
     assert m["sensor.proof_split_frames"].tolist() == [0, 0, 0, 0]
 
 
+@pytest.mark.slow  # about 11 s (three channel processes)
 def test_without_the_agreement_asymmetric_words_still_give_the_same_bits() -> None:
     system = dataclasses.replace(SYSTEM, agreement=False)
     faults = _one_per_run([("sensor", 1, "asymmetric", ONSET, {"to3": 20})])

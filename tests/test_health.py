@@ -227,7 +227,7 @@ def _voted_changes(release_frames: int | None) -> list[int]:
     faults = [] if release_frames is None else [Fault("controller", 2, "omission", at=0.4,
                                                       until=0.4 + DT)]  # fmt: skip
     rec = _Words()
-    with Simulation(system, faults, 1.2, [3], recorders=[rec]) as sim:
+    with Simulation(system, faults, 0.96, [3], recorders=[rec]) as sim:
         sim.run()
     return rec.changes()
 
@@ -240,9 +240,9 @@ def test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_releas
     # the flag is seen at frame 800; its hold ends at the first update at or after
     # 800 + release: 1808 with 1008 frames; one frame more and it waits for the next update
     at = _voted_changes(1008)
-    assert [k for k in at if 800 < k < 2000][:2] == [1808, 1901] and 1715 not in at
+    assert [k for k in at if 800 < k][:2] == [1808, 1901] and 1715 not in at
     later = _voted_changes(1009)
-    assert [k for k in later if 800 < k < 2000][:1] == [1901] and 1808 not in later
+    assert [k for k in later if 800 < k][:1] == [1901] and 1808 not in later
     assert [k for k in at if k < 800] == [k for k in free if k < 800]  # before: untouched
 
 

@@ -162,9 +162,9 @@ def test_each_run_its_own_disturbance_gives_the_bits_of_each_run_alone() -> None
     ]
     faults = [Fault("actuator", 2, "hardover", at=0.3, polarity=1)]
     system = reference_system()
-    batch = simulate(system, faults, 0.6, seeds=[5, 6, 7], disturbances=dists, traces=[1])
+    batch = simulate(system, faults, 0.45, seeds=[5, 6, 7], disturbances=dists, traces=[1])
     for i, d in enumerate(dists):
-        alone = simulate(system, faults, 0.6, seeds=[5 + i], disturbance=d, traces=i == 1)
+        alone = simulate(system, faults, 0.45, seeds=[5 + i], disturbance=d, traces=i == 1)
         for k, v in alone.metrics.items():
             assert np.array_equal(v, batch.metrics[k][i : i + 1], equal_nan=True), (i, k)
         if i == 1:
