@@ -340,3 +340,20 @@ def test_every_drawn_byzantine_sender_offsets_one_or_two_receivers(f: FaultCase)
     assert 1 <= sum(o != 0 for o in offsets) <= 2
     assert all(o == 0 or 1 <= abs(o) <= 1000 for o in offsets)
     f.fault()  # valid
+
+
+def test_a_third_pair_alarm_just_before_the_chain_vetoes_it() -> None:
+    # two faults at once (a stuck sensor 1 and a biased sensor 2, found by the claims search):
+    # pair (1,2) alarms first, then (3,1) and (2,3) in turn; sensor 3 is in (2,3) and (3,1)
+    # but pair (1,2)'s alarm just before says it is not sensor 3's fault alone
+    seq = [(1, 0, 0), Z, (0, 0, 1), Z, (0, 1, 0), Z, (0, 0, 1), Z]
+    assert _located(seq) == []
+
+
+def test_nothing_is_located_without_three_sensors_in_use() -> None:
+    loc = PairEventLocator(HealthConfig(events=3, window=0.01), DT, batch=1)
+    hits = [
+        loc.update([a], [[True, True, False]]).any()
+        for a in ((1, 0, 0), Z, (0, 1, 0), Z, (1, 0, 0), Z)
+    ]
+    assert not any(hits)

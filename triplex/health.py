@@ -154,9 +154,12 @@ class PairEventLocator:
     adaptation held), while the pair of the two others never alarms. So, per run, each sensor
     keeps a chain of the events of its two pairs (rising alarms of a pair in use, each within
     ``window`` of the one before, as :class:`EventCounter`), and is located at the event that
-    makes its chain ``events`` long if both of its pairs are in the chain and the third pair
-    had no event since the chain began. Two faulty sensors make all three pairs alarm: nothing
-    is located.
+    makes its chain ``events`` long if both of its pairs are in the chain, the third pair had
+    no event within ``window``, and all three pairs are in use (eq. 11 needs three sensors).
+    Two faulty sensors make all three pairs alarm: nothing is located. (The third pair's quiet
+    is over the window, not since the chain began: a stuck sensor and a bias at the same sample
+    set one pair of each in turn, and a chain that began after the third pair's alarm located
+    the healthy sensor.)
 
     :meth:`update` takes the pair alarms (R, 3) of pairs (1,2), (2,3), (3,1) and the pairs in
     use, and returns the sensors (R, 3) located now; the monitor then isolates them as failing
@@ -219,8 +222,11 @@ class PairEventLocator:
             self.age[:, s] = np.where(ev & ~chained, 0, self.age[:, s])
             self.since[:, s] = np.where(ev, 0, self.since[:, s])
             both = self.pairs[:, s] == (1 << mine) | (1 << other)
-            quiet = ~event[:, opposite] & (self.pair_since[:, opposite] > self.age[:, s])
-            out[:, s] = ev & (self.count[:, s] >= self.config.events) & both & quiet
+            # the third pair quiet over the window (not only since the chain began: an alarm
+            # of it just before is a second fault's), and all three sensors in use (eq. 11)
+            quiet = ~event[:, opposite] & (self.pair_since[:, opposite] > self.window)
+            three = u.all(axis=1)
+            out[:, s] = ev & (self.count[:, s] >= self.config.events) & both & quiet & three
         self.pair_since = np.where(event, 0, self.pair_since)
         hit = out.any(axis=1)
         self.count[hit] = 0
