@@ -1,6 +1,6 @@
 """The issue's intermittent and Byzantine patterns, with the accounting and agreement off, on.
 
-Run: ``python benchmarks/intermittent_table.py [--seeds 4]``.
+Run: ``python benchmarks/intermittent_table.py [--seeds 4] [--rows 0 3 ...]``.
 
 Each row is a burst pattern (or a Byzantine sender) from issue 19's table, 3 s runs of
 :func:`triplex.simulate` at 600 N with the rotor 0.5 % fast (the coil-and-words row at the paper's
@@ -50,8 +50,10 @@ ROWS: list[tuple[str, list[Fault], list[Harmonic]]] = [
     ("open coil lane 1 at 1 s + processor 2 +300 LSB 1 ms every 100 ms",
      [Fault("actuator", 1, "open_coil", at=1.0),
       _bursts("controller", 2, "offset", 1e-3, 0.1, size=300)], PAPER),
-    ("lane 1 hardover 2 ms every 1.2 s (beyond the window)",
+    ("lane 1 hardover 2 ms every 1.2 s (within the 2 s window)",
      [_bursts("actuator", 1, "hardover", 2e-3, 1.2, polarity=-1)], FAST),
+    ("lane 1 hardover 2 ms every 2.1 s from 0.6 s (beyond it)",
+     [Fault("actuator", 1, "hardover", at=0.6, every=2.1, width=2e-3, polarity=-1)], FAST),
     ("sensor 1's word +6 LSB to receiver 3 (Byzantine)",
      [Fault("sensor", 1, "asymmetric", at=0.5, to3=6)], FAST),
 ]  # fmt: skip
@@ -70,6 +72,7 @@ def _isolated(m: dict[str, np.ndarray], b: int) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--rows", type=int, nargs="*", help="only these rows (0-based)")
     a = ap.parse_args(argv)
     on = reference_system()
     off = dataclasses.replace(
@@ -77,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     seeds = list(range(11, 11 + a.seeds))
     print(f"{'pattern':66s} {'system':6s} {'min dB':>7s}  isolated (first seed)")
-    for name, faults, dist in ROWS:
+    rows = ROWS if not a.rows else [ROWS[i] for i in a.rows]
+    for name, faults, dist in rows:
         for label, system in (("off", off), ("on", on)):
             r = simulate(system, faults, duration=3.0, seeds=seeds, disturbance=dist)
             m = r.metrics
