@@ -18,8 +18,12 @@ apart still counts, one sample more does not (``tests/test_health.py`` pins both
 defaults, 3 events each within 2 s of the one before: the search draws bursts 5 ms to 0.5 s
 apart (isolated at the third, at most 1 s after the first), the window is twice the longest
 hold a flag sets (``SystemConfig.identify_release``, 1 s: bursts further apart leave the
-processors adapting at least half the time), and a healthy unit raised no event in any run
-measured (``python benchmarks/health_events.py``).
+processors adapting at least half the time), and healthy units raise almost none (``python
+benchmarks/health_events.py``, 3 s runs over 24 disturbances drawn as the claims draw them x 2
+seeds: fault-free, 0 events of 144 healthy processors, 144 lanes and 144 sensor pairs; with one
+fault of any kind elsewhere, 0 of 2064 processors and 2064 lanes, and 6 rising alarms of 1728
+pairs of healthy sensors, at most 2 in one run, none making a chain that locates a sensor; the
+1000 runs of ``scenarios/nominal.yaml``: no flag at all, 0 false alarms in every plane).
 
 State is plain arrays over runs and units, updated in place by :meth:`EventCounter.update`;
 one implementation serves one run, a batch and a channel in its own process.
