@@ -9,9 +9,15 @@ the physics. Per controller frame, in lock-step, over one duplex pipe per channe
 phase      parent -> channel ``j``                            channel ``j`` -> parent
 =========  =================================================  =================================
 SENSE      its sensor's analog signals (float64 ``(B, 4)``)   three ``SENSOR`` frames (to 1-3)
-PROCESS    the ``SENSOR`` frames addressed to it, ``F_t``     its ``GAIN`` frame and its report
+RELAY      the ``SENSOR`` frames addressed to it              its ``RELAY`` frame
+PROCESS    ``F_t`` and the three ``RELAY`` frames             its ``GAIN`` frame and its report
 COMMAND    the node's ``VOTED`` frame                         its ``COMMAND`` frame and report
 =========  =================================================  =================================
+
+With the agreement on (``SystemConfig.agreement``, :mod:`triplex.system.agreement`) the
+``SENSOR`` frames carry signed words and the ``RELAY`` phase is SM(1)'s second exchange: each
+channel relays the signed words it received, and decides on the copies it holds. With it off
+there is no ``RELAY`` phase and ``PROCESS`` carries the ``SENSOR`` frames addressed to ``j``.
 
 Frames are the 12-bit words of :mod:`triplex.system.words` with a sequence number and a CRC-32
 per run; the parent forwards the ``SENSOR`` frames unchanged, so every receiver sees the same
