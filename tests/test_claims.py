@@ -21,7 +21,6 @@ from triplex.apps.cli import main
 from triplex.campaign.plan import plan_from_text, run_inputs
 from triplex.claims import CLAIMS, INVARIANTS, InvariantRecorder, get_claim, run_examples
 from triplex.claims.claims import MIN_ISOLATION_DB, MIN_RINGDOWN_DB
-from triplex.claims.draw import draw_disturbance
 from triplex.claims.replay import campaign_yaml
 from triplex.claims.search import (
     ClaimResult,
@@ -320,22 +319,19 @@ HOLDS = [c.name for c in CLAIMS if not c.limit]
 
 @pytest.mark.slow
 def test_a_small_search_of_each_claim_holds() -> None:
-    """16 examples of each claim that holds, as ``search`` draws them (seed 7), under one
-    disturbance drawn from the claims' space for all the claims that vary it: no
-    counterexample. One disturbance for all lets every claim's examples run in one batch (a
-    batch costs mostly per frame: 11 claims in 11 batches took about 100 s, in one about a
-    quarter of that); each claim alone, at 256 examples, is ``-m slow`` too. Slow itself: a
-    batch of 3 s examples costs mostly per frame (104 s at 16 per claim, 85 s at 6, measured with
+    """16 examples of each claim that holds, as ``search`` draws them (seed 7), each in its own
+    disturbance, every claim's examples in one batch (``simulate(disturbances=)``): no
+    counterexample. Each claim alone, at 256 examples, is ``-m slow`` too. Slow itself: a batch
+    of 3 s examples costs mostly per frame (104 s at 16 per claim, 85 s at 6, measured with
     ``--durations`` on 2 cores shared with a claims run); the default suite keeps the
     identical-faults search, the command's own test and the state machine below, and issue 20's
     compiled frame should bring it back."""
-    shared = draw_disturbance(np.random.default_rng(np.random.SeedSequence(7, spawn_key=(99,))))
     owners, examples = [], []
     for name in HOLDS:
         claim = get_claim(name)
         for ex in draw_examples(claim, 16, 7, 16):
             owners.append(claim)
-            examples.append(replace(ex, disturbance=shared) if claim.vary_disturbance else ex)
+            examples.append(ex)
     failures: dict[str, list[tuple[str, str]]] = {}
     for claim, ex, (m, v) in zip(owners, examples, run_examples(examples), strict=True):
         why = check_example(claim, m, v, ex)
