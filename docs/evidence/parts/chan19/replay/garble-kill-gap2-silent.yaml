@@ -1,0 +1,13 @@
+# Counterexample to the claim 'two-fail-operative-channel', found and shrunk by `triplex claims`.
+# What failed: isolation 36.4 dB 1 s after the last isolation at 0.9755 s
+# Replay: triplex run THIS_FILE (one run: run 0 of case 0 has the search's seed)
+name: counterexample-two-fail-operative-channel
+duration: 3.0
+disturbance:
+- {kind: harmonic, amplitude: 268.8443608523137, omega: 135.36307315478658, phase: 0.5495001932294405}
+- {kind: harmonic, amplitude: 66.25535150876192, omega: 270.72614630957315, phase: 0.0}
+- {kind: manoeuvre, g: -2.17675435120895, ramp: 0.2263978127816813, start: 0.42806304072400414}
+faults:
+- {plane: channel, channel: 2, kind: garble, at: 0.625}
+- {plane: channel, channel: 3, kind: kill, at: 0.961}
+sweep: {seeds: 1, entropy: 4014203021508717348}
