@@ -285,7 +285,6 @@ class Channel:
         self._event = np.zeros(rows, dtype=np.bool_)  # flagged in the frame before
         self._last_event = np.full(rows, -(2**40), dtype=np.int64)  # frame of the last flag
         self._release_frames = round(system.identify_release / self.dt)
-        self.awaiting_steady = np.zeros(rows, dtype=np.bool_)
         self._failsafe = np.zeros(rows, dtype=np.bool_)
         self._invalid_for = np.zeros(rows, dtype=np.int64)
         self._failsafe_steps = max(1, round(system.failsafe_after / self.dt))
@@ -401,7 +400,6 @@ class Channel:
         if copies is not None:
             ag = agree(*copies)
             received, proven = ag.words, ag.proven
-        self._proven = proven
         mon, rep = self._monitor_step(received, f_meas, proven)
         selected = np.repeat(mon.selected, rep)
         pa = np.repeat(mon.pair_alarm, rep, axis=0)
@@ -485,7 +483,6 @@ class Channel:
         # again whatever its windows (a flag that never confirms cannot freeze it)
         self._await_steady &= k - self._last_event < self._release_frames
         only = self._await_steady.copy()
-        self.awaiting_steady = only  # for the tests and traces: rows held on their windows
         # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
         # row (the identifier judges this update's window, the count the ones before it)
         adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
