@@ -64,15 +64,15 @@ above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`): a transient can outlast
 (the isolator mode rings for about 1 s after two hardovers). Fault-free, nothing flags, and
 nothing is gated: the runs are the same bits as without the gate.
 
-**No unbounded hold.** The wait for steady windows ends ``identify_release`` (1 s) after the
+**No unbounded hold.** The wait for steady windows ends ``identify_release`` (0.4 s) after the
 last flag whatever the windows (``k - last flag >= identify_release / dt`` frames, exact in
 frames): a flag that never confirms cannot freeze the adaptation, and every flag also counts
 toward its unit's isolation (:mod:`triplex.health`). So, whatever the pattern of bursts of one
 unit: bursts at most ``health.window`` (2 s) apart isolate the unit at the third (planes 2 and
 3; its flags then hold nothing), after which the adaptation is held at most
-``identify_release``; bursts further apart each hold it at most ``identify_release`` (1 s), so
-it adapts at least half the time between them, and each burst is one transient shorter than its
-plane's confirmation, like a single glitch. In plane 1 a pair alarm names two sensors: a
+``identify_release``; bursts further apart each hold it at most ``identify_release`` (0.4 s),
+so it adapts at least 80 % of the time between them, and each burst is one transient shorter
+than its plane's confirmation, like a single glitch. In plane 1 a pair alarm names two sensors: a
 sensor is located when its two pairs' events (3 within the window, each pair at least one) come
 while the third pair has none (:class:`~triplex.health.PairEventLocator`, eq. 11 over the
 window) and isolated at the monitor's next update; until then its bursts are masked by the

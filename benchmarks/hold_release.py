@@ -1,0 +1,78 @@
+"""The identification hold's release (``SystemConfig.identify_release``) against the
+two-fail-operative matrices' recovery: per release value, the verdicts of chosen example rows of
+a matrix (every cell of each row, the thorough run's draws) and how far the isolation is back
+1 s after the last isolation (``isolation_db_recovered``).
+
+Run: ``python benchmarks/hold_release.py [--claim two-fail-operative-channel] [--rows 33,0-9]
+[--releases 0.25,0.4,0.5,0.75,1.0] [--seed 2026]``. ``--rows`` are example indices of
+:func:`triplex.claims.matrix.draw_matrix` at 75 per cell (row ``i`` flies the matrix's
+disturbance ``i``; row 33 of the channel matrix is the disturbance of its four silent runs on
+the release of 1 s: 268.8 N, a second harmonic, a -2.18 g manoeuvre). Prints per release the
+verdict counts, the recovered isolation's minimum and 10th percentile over the claimed cells'
+runs, and every run that is not operative in a claimed cell (and every silent one). Writes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections import Counter
+
+import numpy as np
+
+from triplex.claims.matrix import classify, draw_matrix, get_matrix_claim
+from triplex.claims.search import run_examples
+from triplex.system import reference_system
+
+PER_CELL = 75  # the thorough run's examples per cell: its draws, row for row
+
+
+def parse_rows(text: str) -> list[int]:
+    """``"33,0-9"`` -> ``[33, 0, 1, ..., 9]``."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--claim", default="two-fail-operative-channel")
+    ap.add_argument("--rows", default="33,0-9")
+    ap.add_argument("--releases", default="0.25,0.4,0.5,0.75,1.0")
+    ap.add_argument("--seed", type=int, default=2026)
+    a = ap.parse_args()
+    claim = get_matrix_claim(a.claim)
+    cells = claim.cells()
+    table = draw_matrix(claim, PER_CELL, a.seed)
+    rows = parse_rows(a.rows)
+    exs = [(i, cell, ex) for i in rows for cell, ex in zip(cells, table[i], strict=True)]
+    for rel in (float(r) for r in a.releases.split(",")):
+        system = dataclasses.replace(reference_system(), identify_release=rel)
+        runs = run_examples([ex for _, _, ex in exs], system, 3.0)
+        count: Counter[str] = Counter()
+        rec = []
+        bad = []
+        for (i, cell, ex), (m, v) in zip(exs, runs, strict=True):
+            verdict, why = classify(m, v, ex, claim.plane, 3.0)
+            count[verdict] += 1
+            if claim.claimed(cell):
+                rec.append(m["isolation_db_recovered"])
+            if verdict != "operative" and claim.claimed(cell):
+                bad.append(f"  row {i} {cell.first}-{cell.second} gap {cell.gap}: {verdict}, {why}")
+            elif verdict == "silent":
+                bad.append(f"  row {i} {cell.first}-{cell.second} gap {cell.gap} (not claimed): "
+                           f"silent, {why}")  # fmt: skip
+        r = np.array(rec)
+        print(
+            f"release {rel:g} s: {dict(sorted(count.items()))} of {len(exs)}; claimed cells: "
+            f"recovered min {np.nanmin(r):.1f}, p10 {np.nanpercentile(r, 10):.1f} dB",
+            flush=True,
+        )
+        for line in bad:
+            print(line)
+
+
+if __name__ == "__main__":
+    main()
