@@ -606,6 +606,39 @@ def test_two_hardovers_at_448_n_resume_adapting_only_on_two_steady_windows() -> 
     assert m["isolation_db_recovered"] >= 40.0, m["isolation_db_recovered"]
 
 
+def _two_channels_lost_after_a_manoeuvre(release: float) -> float:
+    """The channel matrix's silent run on the release of 1 s (thorough run, seed 2026, row 33,
+    cell kill-kill 0-50 ms): 268.8 N with a second harmonic, a -2.18 g manoeuvre ramped
+    0.43-0.65 s, channels 1 and 2 killed at 0.723 and 0.7495 s. Its isolation 0.75-1 s after
+    the last isolation (dB)."""
+    dist = [
+        Harmonic(268.8443608523137, 135.36307315478658, 0.5495001932294405),
+        Harmonic(66.25535150876192, 270.72614630957315, 0.0),
+        Manoeuvre(-2.17675435120895, 0.2263978127816813, 0.42806304072400414),
+    ]
+    faults = [Fault("channel", 1, "kill", at=0.723), Fault("channel", 2, "kill", at=0.7495)]
+    seed = np.random.SeedSequence(2845649517475482999, spawn_key=(0, 0))
+    system = dataclasses.replace(reference_system(), identify_release=release)
+    m = simulate(system, faults, 1.8, seeds=[seed], disturbance=dist).run(0)
+    assert abs(m["sensor.1.isolated_at"] - 0.723) < 1e-9 and m["actuator.2.isolated"] == 1
+    return float(m["isolation_db_recovered"])
+
+
+def test_two_channels_lost_after_a_manoeuvre_recover_within_one_second() -> None:
+    """The hold a wrong held gain keeps alive (its loop rings, no ``Delta`` window is steady)
+    ends ``identify_release`` (0.4 s) after the last flag, in time for the recovery window
+    (``SystemConfig.identify_release``): 49.4 dB 1 s after the second loss."""
+    assert reference_system().identify_release == 0.4
+    assert _two_channels_lost_after_a_manoeuvre(0.4) >= 40.0
+
+
+@pytest.mark.slow
+def test_two_channels_lost_after_a_manoeuvre_stay_held_too_long_on_a_release_of_1_s() -> None:
+    """The same run on the release of 1 s (issue 19's first one): the manoeuvre's biased gains
+    held until 1.56 s, 27.2 dB in the window: the silent run the fix answers."""
+    assert _two_channels_lost_after_a_manoeuvre(1.0) < 40.0
+
+
 def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() -> None:
     """Lanes 1 and 2 hardover +1 2 ms apart at 200 N (issue 18, point 4): both shut down, the
     isolator mode rings (8-12 Hz), and the identification holds its gains while its ``Delta``
