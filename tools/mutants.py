@@ -593,6 +593,15 @@ MUTANTS: tuple[Mutant, ...] = (
         k="releases_the_hold",
     ),
     Mutant(
+        "hold-release-late",
+        "triplex/system/channel.py",
+        "self._release_frames = round(system.identify_release / self.dt)",
+        "self._release_frames = round(2.5 * system.identify_release / self.dt)",
+        "the hold released 1 s after the last flag instead of 0.4 s (issue 19's first release)",
+        ("tests/test_system.py",),
+        k="two_channels_lost_after_a_manoeuvre_recover",
+    ),
+    Mutant(
         "agree-no-proof",
         "triplex/system/agreement.py",
         "proven = (n_ok >= 2) & (lo != hi)",
