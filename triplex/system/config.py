@@ -53,8 +53,8 @@ class SystemConfig:
     (the channel matrix's 4 silent runs of 2025, all in that disturbance); with 0.4 s,
     49.4 dB, and the same verdicts over 1080 other channel runs and 450 actuator runs, where
     the steady windows end every hold first (``python benchmarks/hold_release.py``, its
-    ``--claim``: release 0.25 s, the fixed hold alone, leaves 32.5 dB after one channel's loss
-    there).
+    ``--claim``; at 0.25 s, the fixed hold alone, row 33 has 2 silent runs of 27, 36.8 and
+    38.6 dB: adapting on the losses' transients).
     ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
     to vouch for ``Delta`` (all three pairs alarming) before the system goes fail-passive.
 
