@@ -24,7 +24,9 @@ from triplex.loop.closed_loop import identification_config
 from triplex.system import reference_system, simulate
 from triplex.system.channel import IDENTIFY_MIN_SIGNAL
 from triplex.system.config import servo_response
+from triplex.system.node import VotingNode
 from triplex.system.simulation import Simulation
+from triplex.system.words import flagged_in_service
 from triplex.testing.strategies import asymmetric_cases, burst_cases
 
 DT = 5e-4
@@ -214,22 +216,27 @@ class _Words:
         return (np.flatnonzero(np.any(w[1:] != w[:-1], axis=1)) + 1).tolist()
 
 
-def _voted_changes(release_frames: int | None) -> list[int]:
-    """Frames at which the voted words change, with no window ever steady (a held row never
-    resumes on its windows), one frame of processor 2's words omitted at 0.4 s (frame 800)
-    if ``release_frames`` is given (the hold released that many frames after the flag)."""
+def _voted(release_frames: int | None, fault: Fault | None = None) -> _Words:
+    """The voted gain words of every frame, with no window ever steady (a held row never
+    resumes on its windows), ``fault`` injected, the hold released ``release_frames`` frames
+    after the flag (0.5 s if None)."""
     base = reference_system()
     gate = identification_config(
         base.loop, servo_response(base.servo), max_misfit=1e-12, min_signal=IDENTIFY_MIN_SIGNAL
     )
     release = 0.5 if release_frames is None else release_frames * DT
     system = dataclasses.replace(base, identification=gate, identify_release=release)
-    faults = [] if release_frames is None else [Fault("controller", 2, "omission", at=0.4,
-                                                      until=0.4 + DT)]  # fmt: skip
     rec = _Words()
-    with Simulation(system, faults, 0.96, [3], recorders=[rec]) as sim:
+    with Simulation(system, [] if fault is None else [fault], 0.96, [3], recorders=[rec]) as sim:
         sim.run()
-    return rec.changes()
+    return rec
+
+
+def _voted_changes(release_frames: int | None) -> list[int]:
+    """Frames at which the voted words change; with ``release_frames``, servo lane 2 hardover
+    for one frame at 0.4 s (frame 800): a lane miscompare that never confirms."""
+    glitch = Fault("actuator", 2, "hardover", at=0.4, until=0.4 + DT, polarity=1)
+    return _voted(release_frames, None if release_frames is None else glitch).changes()
 
 
 def test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_release() -> None:
@@ -244,6 +251,29 @@ def test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_releas
     later = _voted_changes(1009)
     assert [k for k in later if 800 < k][:1] == [1901] and 1808 not in later
     assert [k for k in at if k < 800] == [k for k in free if k < 800]  # before: untouched
+
+
+def test_an_omitted_gain_frame_holds_nothing() -> None:
+    """A gain frame that did not arrive is never voted (the node knows it is missing), so it
+    cannot reach the loop and holds no adaptation: processor 2's frame omitted at frame 800
+    leaves every voted word of every frame as fault-free (the two others agree), while the
+    node still counts the omission (``NodeReport.flagged``, toward the processor's health)
+    and its status word shows no miscompare."""
+    free = np.array(_voted(1008).w)
+    rec = _voted(1008, Fault("controller", 2, "omission", at=0.4, until=0.4 + DT))
+    assert np.array_equal(np.array(rec.w), free)
+    system = reference_system()
+    node = VotingNode(system, 1, 4)
+    words = np.full((1, 4, 3), 2048, dtype=np.int64)
+    out = node.step(words, np.array([[False, True, False]]))
+    assert out.flagged.tolist() == [[False, True, False]]
+    assert not flagged_in_service(out.frame[:, 4]).any()
+    words[0, :, 1] += 25  # a miscompare over the 24-LSB threshold is in the status word
+    out = node.step(words, np.array([[False, False, False]]))
+    assert flagged_in_service(out.frame[:, 4]).tolist() == [[False, True, False]]
+    words[0, :, 1] -= 1  # exactly at the threshold: none
+    out = VotingNode(system, 1, 4).step(words, np.array([[False, False, False]]))
+    assert not out.flagged.any() and not flagged_in_service(out.frame[:, 4]).any()
 
 
 # -- in the system: plane 2's node and plane 3's lanes ----------------------------------------

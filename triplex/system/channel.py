@@ -57,12 +57,21 @@ else by the node's comparison while three processors are in service.
 **Adaptation hold**: anything the planes flag (an alarm of a pair of sensors still in use, the
 node's miscompare of a channel it has not isolated, the lane monitor's miscompare) freezes the
 processor's adaptation for ``identify_hold``: a fault transient in the demodulation window would
-send the gains the wrong way. The hold ends at the first update after that whose ``Delta``
-window is the second steady one in a row (:data:`IDENTIFY_MAX_MISFIT`,
-:data:`IDENTIFY_STEADY_UPDATES`), and at that update a branch adapts only on a harmonic well
-above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`): a transient can outlast the fixed hold
-(the isolator mode rings for about 1 s after two hardovers). Fault-free, nothing flags, and
-nothing is gated: the runs are the same bits as without the gate.
+send the gains the wrong way. A gain frame that did not arrive holds nothing: the node never
+votes a missing word, so it cannot reach the loop (a channel that is down also stops its sensor
+and command words, which their own planes flag). Holding on it only froze the gains where the
+loop needed them: processor 2's ``compute`` fault, then processor 3 stuck at 1.395 s in a
++2.36 g manoeuvre ramped from 1.354 s (337 N) withheld its frame, the hold lasted until 1.82 s
+and isolation 1 s after the isolation was 38.7 dB (the controller matrix's one silent run of
+5625; ``python benchmarks/hold_release.py --claim two-fail-operative-controller --rows 15``:
+silent at every release from 0.4 to 1 s before, operative now).
+
+The hold ends at the first update after that whose ``Delta`` window is the second steady one
+in a row (:data:`IDENTIFY_MAX_MISFIT`, :data:`IDENTIFY_STEADY_UPDATES`), and at that update a
+branch adapts only on a harmonic well above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`):
+a transient can outlast the fixed hold (the isolator mode rings for about 1 s after two
+hardovers). Fault-free, nothing flags, and nothing is gated: the runs are the same bits as
+without the gate.
 
 **No unbounded hold.** The wait for steady windows ends ``identify_release`` (0.4 s) after the
 last flag whatever the windows (``k - last flag >= identify_release / dt`` frames, exact in

@@ -5,7 +5,9 @@ The node receives the gain words of the three processors (a word that did not ar
 itself and is never voted as a value), runs one
 :class:`~triplex.processors.voting.MajorityVoter` per gain word (parity equations, thresholds
 and Boolean isolation of eq. 12-18) and sends the same frame to every channel: the voted words
-and a status word (:data:`~triplex.system.words.FLAG_BITS`).
+and a status word (:data:`~triplex.system.words.FLAG_BITS`: each channel's miscompare and
+isolation; a missing frame is not a miscompare there, since it was never voted, and holds no
+processor's adaptation, but it counts toward the processor's health like one).
 
 The voter's output is the mid value of three words, or the mean of the two left after an
 isolation, which may be half an LSB; the node sends a word, so that mean is rounded half up
@@ -82,7 +84,8 @@ class VotingNode:
             words.reshape(b * n, 3), np.repeat(miss, n, axis=0), np.repeat(self._iso, n, axis=0)
         )
         voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
-        lk = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1)) | miss
+        miscompare = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1))
+        lk = miscompare | miss
         viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
         # intermittent-fault accounting (triplex.health): a processor whose miscompares or
         # omissions keep coming back without confirming is isolated at its events-th event,
@@ -90,7 +93,7 @@ class VotingNode:
         self._iso = viso | self._events.update(lk, ~viso)
         status = vote.status.reshape(b, n).max(axis=1)
         return NodeReport(
-            frame=np.concatenate([voted, status_word(lk, viso)[:, None]], axis=1),
+            frame=np.concatenate([voted, status_word(miscompare, viso)[:, None]], axis=1),
             flagged=lk,
             isolated=viso,
             status=status,
