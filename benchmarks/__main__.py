@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-SUITES = ("compile", "kalman", "glr", "system", "campaign")
+SUITES = ("limit", "compile", "kalman", "glr", "system", "campaign")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     from triplex._io import atomic_write
 
-    from . import bench_campaign, bench_compile, bench_glr_step, bench_kalman, bench_system
+    from . import bench_campaign, bench_compile, bench_glr_step, bench_kalman, bench_system, limit
 
     repeat = 1 if a.quick else a.repeat
     result: dict[str, Any] = {
@@ -54,7 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     t0 = time.perf_counter()
     for n in names:
-        if n == "compile":
+        if n == "limit":
+            result.update(limit.run(a.quick))
+        elif n == "compile":
             result.update(bench_compile.run(a.quick, min(repeat, 3)))
         elif n == "kalman":
             result.update(bench_kalman.run(a.quick, repeat))

@@ -23,6 +23,7 @@ from triplex.campaign.runner import plan_batches, run_campaign
 from triplex.system.simulation import simulate
 
 from ._harness import fmt, stats, table
+from .limit import limit
 
 CAMPAIGN = """\
 name: bench-campaign
@@ -80,22 +81,24 @@ def run(quick: bool, repeat: int) -> dict[str, Any]:
         t_two.append(campaign(2))
     sb, s1, s2 = stats(t_bare), stats(t_one), stats(t_two)
     overhead = s1["median"] / sb["median"] - 1.0
+    lim = limit(quick)["limit"]
+
+    def share(s: dict[str, float]) -> str:
+        return f"{100 * steps / s['median'] / lim:.1f} %"
+
     rows = [
-        ["bare simulate (baseline)", fmt(sb, 2), f"{steps / sb['median']:,.0f}", "-"],
-        ["campaign, 1 worker", fmt(s1, 2), f"{steps / s1['median']:,.0f}", f"{overhead:+.1%}"],
-        [
-            "campaign, 2 workers",
-            fmt(s2, 2),
-            f"{steps / s2['median']:,.0f}",
-            f"{s1['median'] / s2['median']:.2f}x the 1-worker campaign",
-        ],
-    ]
+        ["bare simulate (baseline)", fmt(sb, 2), f"{steps / sb['median']:,.0f}", share(sb), "-"],
+        ["campaign, 1 worker", fmt(s1, 2), f"{steps / s1['median']:,.0f}", share(s1),
+         f"{overhead:+.1%}"],
+        ["campaign, 2 workers", fmt(s2, 2), f"{steps / s2['median']:,.0f}", share(s2),
+         f"{s1['median'] / s2['median']:.2f}x the 1-worker campaign"],
+    ]  # fmt: skip
     print()
     print(
         table(
             f"4. Campaign end to end: {runs} runs of {duration} s in batches of {batch} "
             f"({steps:,} run-steps; {repeat} repeats)",
-            ["", "wall s", "run-steps/s", "overhead"],
+            ["", "wall s", "run-steps/s", f"of the limit ({lim:,.0f})", "overhead"],
             rows,
         )
     )
@@ -110,5 +113,6 @@ def run(quick: bool, repeat: int) -> dict[str, Any]:
             "two_workers_s": s2,
             "overhead": overhead,
             "two_worker_speedup": s1["median"] / s2["median"],
+            "limit_run_steps_per_s": lim,
         }
     }

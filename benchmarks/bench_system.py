@@ -25,6 +25,7 @@ from faults import REFERENCE_SIZES, Fault
 from triplex.system import reference_system, simulate
 
 from ._harness import in_subprocess, table
+from .limit import limit
 
 DT = 5e-4
 
@@ -89,6 +90,7 @@ def run(quick: bool = False, repeat: int = 3, duration: float | None = None) -> 
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
     rows, out = [], []
+    lim = limit(quick)["limit"]
     for faulted in (False, True):
         ref = _reference(0.02 if quick else 0.1, faulted, 2 if quick else len(REFERENCE_SIZES))
         for b in batches:
@@ -105,20 +107,20 @@ def run(quick: bool = False, repeat: int = 3, duration: float | None = None) -> 
             med = statistics.median(rate)
             rows.append([
                 "faults" if faulted else "fault-free", b,
-                f"{med:,.0f} [{min(rate):,.0f}-{max(rate):,.0f}]",
+                f"{med:,.0f} [{min(rate):,.0f}-{max(rate):,.0f}]", f"{100 * med / lim:.1f} %",
                 f"{ref['run_steps_per_s']:,.0f}", f"{med / ref['run_steps_per_s']:,.0f}x",
                 f"{peak:,.0f}", f"{1024 * (peak - base) / b:,.1f}",
                 f"{statistics.median(x['setup_s'] for x in reps):.2f}", ref["same_decisions"],
             ])  # fmt: skip
             out.append({"batch": b, "faults": faulted, "duration": dur, "repeats": reps,
-                        "run_steps_per_s": med, "reference": ref,
+                        "run_steps_per_s": med, "reference": ref, "limit_run_steps_per_s": lim,
                         "speedup": med / ref["run_steps_per_s"], "peak_rss_mib": peak,
                         "kib_per_run": 1024 * (peak - base) / b})  # fmt: skip
     print(table(
         f"\n3. Whole system, batched, {dur} s runs: run-steps/s median [min-max] (repeats in "
         "fresh interpreters), the reference on its own runs, peak memory",
-        ["load", "B", "run-steps/s", "reference", "ratio", "peak MiB", "KiB/run", "setup s",
-         "same decisions"], rows,
+        ["load", "B", "run-steps/s", f"of the limit ({lim:,.0f})", "reference", "ratio",
+         "peak MiB", "KiB/run", "setup s", "same decisions"], rows,
     ))  # fmt: skip
     print(f"(python {sys.version.split()[0]}, {os.cpu_count()} cores)")
     return {"system": out}

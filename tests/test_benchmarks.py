@@ -87,3 +87,41 @@ def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_
     isolated = sum(bat.metrics[f"{p}.{c}.isolated"] for p in ("sensor", "controller", "actuator")
                    for c in (1, 2, 3))  # fmt: skip
     assert isolated.sum() >= 12  # the faults were there to be caught
+
+
+def test_the_glr_flop_counts_are_the_kernels_loops() -> None:
+    """Per row-step: the mean GLR's 2 p m + p^2 + 2 p - 1 per candidate (``_seg5``: 10 + 34 at
+    p = 5; ``_seg1``: 4 at p = 1), W compares, 2 p^2 for nu_hat; the variance GLR's
+    4 + 3 W + 4 pos + 4 L."""
+    from benchmarks.limit import mean_glr_flops, variance_glr_flops
+
+    assert mean_glr_flops(100, 5) == 100 * 44 + 100 + 50
+    assert mean_glr_flops(100, 1) == 100 * 4 + 100 + 2
+    assert mean_glr_flops(10, 2, m=2) == 10 * (8 + 4 + 4 - 1) + 10 + 8
+    assert variance_glr_flops(100, 40.0, 17.0) == 4 + 300 + 160 + 68
+
+
+def test_the_limit_is_the_measured_rate_over_the_counted_flops() -> None:
+    """The pruning counts come from an exact replica of the variance kernel's candidate loop
+    (its statistic equal to the kernel's), and the limit is the rate over the count."""
+    from benchmarks import limit as lim
+
+    fake = {"threads": 2.0, "flops_per_s": 4.0e10, "logs_per_s": 2.0e9, "divisions_per_s": 1e9}
+    lim._CACHE.clear()
+    try:
+        out = lim.limit(quick=True, measure=lambda seconds: fake)
+    finally:
+        lim._CACHE.clear()
+    pr = out["pruning"]
+    assert pr["replica"]["max_rel_diff"] < 1e-12
+    for key in ("pairs", "analytical"):
+        c = pr[key]
+        assert c["candidates"] == 100.0  # steady state: the whole window
+        assert 0 < c["logs"] <= c["pos"] < c["candidates"]
+    parts = out["parts"]
+    assert parts["plane-1 mean GLR"] == 3 * 4550
+    assert parts["analytical mean GLR"] == 3 * 502
+    assert out["flops"] == sum(parts.values())
+    assert out["limit"] == 4.0e10 / out["flops"]
+    strict = 1 / (out["flops"] / 4e10 + out["logs"] / 2e9 + out["divisions"] / 1e9)
+    assert out["limit_with_logs"] == strict
