@@ -88,3 +88,28 @@ def test_the_tool_writes_the_merge_and_refuses_a_missing_part(tmp_path: Path) ->
     bad = tmp_path / "bad"
     assert merge_claims.main([str(bad), dirs[0], str(tmp_path / "missing")]) == 2
     assert not bad.exists()
+
+
+def test_a_part_can_give_only_some_of_its_claims(tmp_path: Path) -> None:
+    """``DIR:NAME,NAME`` keeps the named claims of a part (the others measured again
+    elsewhere): its seconds are theirs, its command their ``--only`` options; a name the part
+    does not have is one line, exit 2."""
+    names = [c["claim"] for c in EVIDENCE["claims"]]
+    whole = _part(EVIDENCE, names, [])
+    for i, c in enumerate(whole["claims"]):
+        c["seconds"] = float(i + 1)
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "claims.json").write_text(json.dumps(whole))
+    again = _part(EVIDENCE, names[2:], [])
+    (tmp_path / "new").mkdir()
+    (tmp_path / "new" / "claims.json").write_text(json.dumps(again))
+    keep = ",".join(names[:2])
+    out = tmp_path / "out"
+    rc = merge_claims.main([str(out), f"{tmp_path / 'old'}:{keep}", str(tmp_path / "new")])
+    assert rc == 0
+    doc = json.loads((out / "claims.json").read_text())
+    assert [c["claim"] for c in doc["claims"]] == names
+    assert doc["seconds"] == 1.0 + 2.0 + again["seconds"]
+    assert doc["parts"][0] == EVIDENCE["command"] + "".join(f" --only {n}" for n in names[:2])
+    rc = merge_claims.main([str(out), f"{tmp_path / 'old'}:nope", str(tmp_path / "new")])
+    assert rc == 2

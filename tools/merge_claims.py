@@ -3,6 +3,10 @@ into the ``claims.json`` the whole command writes.
 
     python tools/merge_claims.py OUT PART [PART ...]
 
+A ``PART`` is a results folder, or ``DIR:NAME,NAME`` to take only the named claims or matrices
+of it (the others were measured again in another part: the part's ``seconds`` then counts only
+the named claims' own seconds, and its ``command`` only their ``--only`` options).
+
 Every claim's search draws from ``SeedSequence(seed, spawn_key=(claim index,))`` and every
 matrix from ``SeedSequence(seed, spawn_key=(100 + matrix index,))``
 (:mod:`triplex.claims.search`, :func:`triplex.claims.search.draw_matrix`), so a claim or a matrix
@@ -53,6 +57,24 @@ def whole_command(command: str) -> str:
     return shlex.join(out)
 
 
+def select(name: str, doc: dict[str, Any], names: list[str]) -> dict[str, Any]:
+    """``doc`` restricted to the claims and matrices ``names`` (``DIR:NAME,NAME``), as a run
+    of ``--only`` each of them would write it."""
+    have = [c["claim"] for c in doc.get("claims", [])] + [
+        m["claim"] for m in doc.get("matrices", [])
+    ]
+    missing = [n for n in names if n not in have]
+    if missing:
+        raise MergeError(f"{name}: {missing[0]!r} is not in this part (it has {', '.join(have)})")
+    out = dict(doc)
+    out["claims"] = [c for c in doc.get("claims", []) if c["claim"] in names]
+    out["matrices"] = [m for m in doc.get("matrices", []) if m["claim"] in names]
+    kept = out["claims"] + out["matrices"]
+    out["command"] = whole_command(doc["command"]) + "".join(f" --only {n}" for n in names)
+    out["seconds"] = round(sum(float(item["seconds"]) for item in kept), 2)
+    return out
+
+
 def merge(parts: list[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
     """The whole run's document from ``(name, claims.json document)`` parts."""
     if not parts:
@@ -98,12 +120,17 @@ def main(argv: list[str]) -> int:
     out, dirs = Path(argv[0]), [Path(a) for a in argv[1:]]
     try:
         parts = []
-        for d in dirs:
-            f = d / "claims.json"
+        for i, d in enumerate(dirs):
+            folder, _, names = str(d).partition(":")
+            dirs[i] = Path(folder)
+            f = dirs[i] / "claims.json"
             try:
-                parts.append((str(f), json.loads(f.read_text())))
+                doc = json.loads(f.read_text())
             except (OSError, ValueError) as e:
                 raise MergeError(f"{f}: expected a claims.json of triplex claims ({e})") from e
+            if names:
+                doc = select(str(f), doc, [n for n in names.split(",") if n])
+            parts.append((str(f), doc))
         doc = merge(parts)
     except MergeError as e:
         print(f"merge_claims: {e}", file=sys.stderr)
