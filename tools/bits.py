@@ -40,6 +40,8 @@ def column_digest(col: pa.ChunkedArray) -> str:
         valid = np.asarray(col.is_valid().to_numpy(zero_copy_only=False), dtype=np.bool_)
         if pa.types.is_floating(t):
             vals = col.fill_null(0.0).to_numpy().astype(np.float64).view(np.uint64)
+        elif pa.types.is_boolean(t):
+            vals = col.fill_null(False).to_numpy().astype(np.uint64)
         else:
             vals = col.fill_null(0).to_numpy().astype(np.int64).view(np.uint64)
         h.update(np.ascontiguousarray(vals).tobytes())
