@@ -17,7 +17,7 @@ logs apart; as the code is written, numba without ``fastmath``, so no FMA contra
   logs the exact pruning leaves and ``V`` the new maxima: data-dependent, so **measured** by
   :func:`pruning` (an exact replica of the kernel's candidate loop on a short run);
 - the analytical check's mean and variance GLR per residual (W_a, p_a = 1: ``_seg1``);
-- the rest, counted once from the code (2026-12-22, reference system; ``share`` below):
+- the rest, counted once from the code (2026-12-22, reference system: :data:`FIXED`):
   Kalman filters of the pairs 75, decision and in-lane checks 18, the analytical model 130,
   per processor (x 3) identification 225, controller 163, amortised output checks 158.5,
   gain coding 24, converters 16, lanes 4; servovalve 836, plant 518, node and the rest 70.
@@ -307,7 +307,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         f"limit: {lim['limit']:,.0f} run-steps/s (flops only), {lim['limit_with_logs']:,.0f} "
         "with the logs and divisions at their own rates"
     )
-    return {"limit": {k: v for k, v in lim.items()}}
+    return {"limit": lim}
 
 
 if __name__ == "__main__":
