@@ -20,10 +20,7 @@ from faults import Fault, FaultError, FaultInjector
 from triplex.claims.space import CONFIRMATION, FaultCase
 from triplex.errors import ConfigError, DimensionError
 from triplex.health import EventCounter, HealthConfig, PairEventLocator
-from triplex.loop.closed_loop import identification_config
 from triplex.system import reference_system, simulate
-from triplex.system.channel import IDENTIFY_MIN_SIGNAL
-from triplex.system.config import servo_response
 from triplex.system.node import VotingNode
 from triplex.system.simulation import Simulation
 from triplex.system.words import flagged_in_service
@@ -216,19 +213,27 @@ class _Words:
         return (np.flatnonzero(np.any(w[1:] != w[:-1], axis=1)) + 1).tolist()
 
 
-def _voted(release_frames: int | None, fault: Fault | None = None) -> _Words:
-    """The voted gain words of every frame, with no window ever steady (a held row never
-    resumes on its windows), ``fault`` injected, the hold released ``release_frames`` frames
-    after the flag (0.5 s if None)."""
-    base = reference_system()
-    gate = identification_config(
-        base.loop, servo_response(base.servo), max_misfit=1e-12, min_signal=IDENTIFY_MIN_SIGNAL
+def _voted(
+    release_frames: int | None, fault: Fault | None = None, never_steady: bool = True
+) -> _Words:
+    """The voted gain words of every frame, ``fault`` injected, the hold released
+    ``release_frames`` frames after the flag (0.5 s if None); with ``never_steady`` a held row
+    never counts enough steady windows to resume on them (only the release frees it), while
+    every row still adapts on its steady windows."""
+    import triplex.system.channel as channel
+
+    system = dataclasses.replace(
+        reference_system(), identify_release=0.5 if release_frames is None else release_frames * DT
     )
-    release = 0.5 if release_frames is None else release_frames * DT
-    system = dataclasses.replace(base, identification=gate, identify_release=release)
     rec = _Words()
-    with Simulation(system, [] if fault is None else [fault], 0.96, [3], recorders=[rec]) as sim:
-        sim.run()
+    before = channel.IDENTIFY_STEADY_UPDATES
+    channel.IDENTIFY_STEADY_UPDATES = 10**9 if never_steady else before
+    try:
+        faults = [] if fault is None else [fault]
+        with Simulation(system, faults, 0.96, [3], recorders=[rec]) as sim:
+            sim.run()
+    finally:
+        channel.IDENTIFY_STEADY_UPDATES = before
     return rec
 
 
@@ -242,8 +247,8 @@ def _voted_changes(release_frames: int | None) -> list[int]:
 def test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_release() -> None:
     free = _voted_changes(None)
     # the identifier updates once per blade period: frames 692 + 93 j (the voted words
-    # change in the frame of the update)
-    assert free[:4] == [692, 785, 878, 971]
+    # change in the frame of the update), from the first steady window on (878)
+    assert free[:4] == [878, 971, 1064, 1157]
     # the flag is seen at frame 800; its hold ends at the first update at or after
     # 800 + release: 1808 with 1008 frames; one frame more and it waits for the next update
     at = _voted_changes(1008)

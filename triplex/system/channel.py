@@ -70,8 +70,13 @@ The hold ends at the first update after that whose ``Delta`` window is the secon
 in a row (:data:`IDENTIFY_MAX_MISFIT`, :data:`IDENTIFY_STEADY_UPDATES`), and at that update a
 branch adapts only on a harmonic well above the window's misfit (:data:`IDENTIFY_MIN_SIGNAL`):
 a transient can outlast the fixed hold (the isolator mode rings for about 1 s after two
-hardovers). Fault-free, nothing flags, and nothing is gated: the runs are the same bits as
-without the gate.
+hardovers). Every processor, flagged or not, adapts only on a steady window: a manoeuvre's
+transient sends the gains the wrong way as a fault's does (fault-free, a +2.53 g ramp at 203 N
+drove the gain words to their rails, and a ``compute`` fault at a rail is invisible to the
+processor's identified-plant check: the controller matrix's one explicit run on issue 19's
+code; ``python benchmarks/manoeuvre_gains.py --row 24 --cell stuck,compute,2``). The cost: the
+adaptation starts at the first steady window (frame 878 in ``tests/test_health.py``'s run, not
+692).
 
 **No unbounded hold.** The wait for steady windows ends ``identify_release`` (0.4 s) after the
 last flag whatever the windows (``k - last flag >= identify_release / dt`` frames, exact in
@@ -495,7 +500,9 @@ class Channel:
         # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
         # row (the identifier judges this update's window, the count the ones before it)
         adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
-        r = self._ident.update(np.repeat(f_meas, n), selected, adapt, only)
+        # every row adapts only on a steady window (a manoeuvre's transient, not only a
+        # fault's, sends the gains the wrong way); a held row also needs the ones before it
+        r = self._ident.update(np.repeat(f_meas, n), selected, adapt, np.ones_like(only))
         steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
         if r.updated:  # the hold is over once the identifier adapted on a steady window
             self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
