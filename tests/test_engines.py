@@ -130,7 +130,10 @@ def test_a_processor_withholding_stuck_gain_words_gives_the_same_bits_in_both_en
     """Run 0: processor 3's gain words stuck; run 1: processors 1 and 2 stuck at the same
     frame; run 2 fault-free. Each stuck processor withholds its gain frame at the identifier's
     next update (its report's ``gain_withheld``, carried as bytes in the process engine), the
-    node isolates it by omission ``voter_persistence`` frames on: the same bits either way."""
+    node isolates it by omission ``voter_persistence`` frames on: the same bits either way.
+    The words are stuck at the values the gains already have, so the fault is latent until
+    the identifier first adapts: every processor adapts only on a steady ``Delta`` window,
+    and from rest the first is at 0.438 s (frame 876), so the runs are 0.5 s."""
     at = [0.07, np.inf, np.inf]
     both = [np.inf, 0.07, np.inf]
     faults = [
@@ -138,7 +141,7 @@ def test_a_processor_withholding_stuck_gain_words_gives_the_same_bits_in_both_en
         Fault("controller", 1, "stuck", at=both),
         Fault("controller", 2, "stuck", at=both),
     ]
-    batched, procs = _both(faults, 3)
+    batched, procs = _both(faults, 3, duration=0.5)
     _same(batched, procs)
     m = batched.metrics
     p = SYSTEM.voter_persistence
@@ -146,7 +149,8 @@ def test_a_processor_withholding_stuck_gain_words_gives_the_same_bits_in_both_en
     assert m["controller.3.isolated_at"][0] == pytest.approx(
         m["controller.3.detected_at"][0] + (p - 1) * DT, abs=1e-12
     )
-    assert 0.07 < m["controller.3.detected_at"][0] < 0.07 + 0.05  # the next update
+    # the first update after the onset: the first steady window from rest, frame 876
+    assert m["controller.3.detected_at"][0] == pytest.approx(876 * DT, abs=1e-12)
     assert m["controller.1.isolated"].tolist() == m["controller.2.isolated"].tolist() == [0, 1, 0]
     assert m["controller.status"].tolist() == [
         VoterStatus.DEGRADED,

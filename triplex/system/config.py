@@ -45,7 +45,10 @@ class SystemConfig:
     anything (a fault transient in the demodulation window would send the gains the wrong way:
     ``tests/test_system.py`` shows the hold lowering the residual after a hardover), and then
     until its ``Delta`` windows are steady, but at most ``identify_release`` seconds after the
-    last flag. 0.4 s: the two-fail-operative claim wants 40 dB again 0.75 s after the last
+    last flag. Flagged or not, every processor adapts only on a steady ``Delta`` window (a
+    manoeuvre's transient sends the gains the wrong way as a fault's does: fault-free, a +2.53 g
+    ramp at 203 N drove the gain words to their rails, where a ``compute`` fault is invisible to
+    the identified-plant check; :mod:`triplex.system.channel`). 0.4 s: the two-fail-operative claim wants 40 dB again 0.75 s after the last
     isolation, and adaptation resumed from held gains takes about 0.3 s to get there, so a
     hold that a wrong held gain keeps alive (its loop rings, no window looks steady) must end
     by 0.45 s. With 1 s, two channels lost 26 ms apart at 268.8 N just after a -2.18 g
