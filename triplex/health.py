@@ -11,19 +11,18 @@ omission beginning, whatever it lasts: one sample is one event), and isolates it
 ``events``-th event if each of them came within ``window`` of the one before. A unit whose
 events are further apart than ``window`` starts its count again: the count decays to zero
 after ``window`` without an event.
-
-Bounds (:class:`HealthConfig`): a unit flagged in bursts at most ``window`` apart is isolated
-at its ``events``-th burst, at most ``(events - 1) window`` after the first; exactly ``window``
-apart still counts, one sample more does not (``tests/test_health.py`` pins both). The
-defaults, 3 events each within 2 s of the one before: the search draws bursts 5 ms to 0.5 s
-apart (isolated at the third, at most 1 s after the first), the window is five times the
-longest hold a flag sets (``SystemConfig.identify_release``, 0.4 s: bursts further apart leave
-the processors adapting at least 80 % of the time), and healthy units raise almost none (``python
+ Bounds (:class:`HealthConfig`): a unit flagged in bursts at most ``window`` apart is isolated at
+its ``events``-th burst, at most ``(events - 1) window`` after the first; exactly ``window`` apart
+still counts, one sample more does not (``tests/test_health.py`` pins both). The defaults, 3 events
+each within 2 s of the one before: the search draws bursts 5 ms to 0.5 s apart (isolated at the
+third, at most 1 s after the first), the window is five times the longest hold a flag sets
+(``SystemConfig.identify_release``, 0.4 s: bursts further apart leave the processors free to adapt,
+on their steady windows, at least 80 % of the time), and healthy units raise almost none (``python
 benchmarks/health_events.py``, 3 s runs over 24 disturbances drawn as the claims draw them x 2
 seeds: fault-free, 0 events of 144 healthy processors, 144 lanes and 144 sensor pairs; with one
-fault of any kind elsewhere, 0 of 2064 processors and 2064 lanes, and 6 rising alarms of 1728
-pairs of healthy sensors, at most 2 in one run, none making a chain that locates a sensor; the
-1000 runs of ``scenarios/nominal.yaml``: no flag at all, 0 false alarms in every plane).
+fault of any kind elsewhere, 0 of 2064 processors and 2064 lanes, and 6 rising alarms of 1728 pairs
+of healthy sensors, at most 2 in one run, none making a chain that locates a sensor; the 1000 runs
+of ``scenarios/nominal.yaml``: no flag at all, 0 false alarms in every plane).
 
 State is plain arrays over runs and units, updated in place by :meth:`EventCounter.update`;
 one implementation serves one run, a batch and a channel in its own process.

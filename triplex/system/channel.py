@@ -78,15 +78,17 @@ code; ``python benchmarks/manoeuvre_gains.py --row 24 --cell stuck,compute,2``).
 adaptation starts at the first steady window (frame 878 in ``tests/test_health.py``'s run, not
 692).
 
-**No unbounded hold.** The wait for steady windows ends ``identify_release`` (0.4 s) after the
-last flag whatever the windows (``k - last flag >= identify_release / dt`` frames, exact in
-frames): a flag that never confirms cannot freeze the adaptation, and every flag also counts
-toward its unit's isolation (:mod:`triplex.health`). So, whatever the pattern of bursts of one
-unit: bursts at most ``health.window`` (2 s) apart isolate the unit at the third (planes 2 and
-3; its flags then hold nothing), after which the adaptation is held at most
-``identify_release``; bursts further apart each hold it at most ``identify_release`` (0.4 s),
-so it adapts at least 80 % of the time between them, and each burst is one transient shorter
-than its plane's confirmation, like a single glitch. In plane 1 a pair alarm names two sensors: a
+**No unbounded hold.** A flag's hold, the fixed one and the wait for steady windows in a row, ends
+``identify_release`` (0.4 s) after the last flag whatever the windows (``k - last flag >=
+identify_release / dt`` frames, exact in frames); from then on the processor adapts as a fault-free
+one does, on its next steady window: a flag that never confirms cannot freeze the adaptation, and
+every flag also counts toward its unit's isolation (:mod:`triplex.health`). So, whatever the pattern
+of bursts of one unit: bursts at most ``health.window`` (2 s) apart isolate the unit at the third
+(planes 2 and 3; its flags then hold nothing), after which the adaptation is held at most
+``identify_release``; bursts further apart each hold it at most ``identify_release`` (0.4 s), so it
+is free to adapt (on its steady windows, as fault-free) at least 80 % of the time between them, and
+each burst is one transient shorter than its plane's confirmation, like a single glitch. In plane 1
+a pair alarm names two sensors: a
 sensor is located when its two pairs' events (3 within the window, each pair at least one) come
 while the third pair has none (:class:`~triplex.health.PairEventLocator`, eq. 11 over the
 window) and isolated at the monitor's next update; until then its bursts are masked by the
@@ -126,13 +128,14 @@ __all__ = [
 ]
 
 IDENTIFY_MAX_MISFIT = 0.05
-"""A processor whose adaptation a flag has held resumes only on a steady ``Delta`` window: the fit's
-misfit at most 5 % of the largest harmonic
-(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`, applied to the held rows
-only). Fault-free from 0.6 s (the earliest a hold can end: first faults from 0.35 s plus
-``identify_hold``) the misfit is the sensors' noise: at most 0.0077 over 12 steady disturbances
-drawn as the claims draw them, up to 0.0508 during a manoeuvre's ramp (242 N, 1.9 g), which is no
-offset either and leaks into the phasors too (``python benchmarks/misfit.py --disturbances 12``).
+"""Every processor adapts only on a steady ``Delta`` window, and one whose adaptation a flag has
+held resumes only on such windows: the fit's misfit at most 5 % of the largest harmonic
+(:attr:`~triplex.loop.identification.IdentificationConfig.max_misfit`, applied to every row; before
+issue 19's last change to the held rows only). Fault-free from 0.6 s (the earliest a hold can end:
+first faults from 0.35 s plus ``identify_hold``) the misfit is the sensors' noise: at most 0.0077
+over 12 steady disturbances drawn as the claims draw them, up to 0.0508 during a manoeuvre's ramp
+(242 N, 1.9 g), which is no offset either and leaks into the phasors too (``python
+benchmarks/misfit.py --disturbances 12``).
 Two hardovers within one confirmation window (measured when the current check took the flows' 10 ms;
 its own 2.5 ms now makes the kick four times smaller,
 ``ServovalveConfig.current_confirmation_time``) ring the isolator mode (8-12 Hz, about 300 N of
@@ -142,8 +145,8 @@ ended ran the ``2 omega_b`` gain to its rail and left 17.6-20.2 dB 1 s after the
 200 N (``isolation_db_recovered``); held, 41.7-49.7 dB."""
 
 IDENTIFY_MIN_SIGNAL = 5.0
-"""At the update that ends a hold, a branch adapts only if its harmonic of ``Delta`` is at least
-5 times the window's misfit (RMS;
+"""At every update (before issue 19's last change: at the one that ends a hold), a branch adapts
+only if its harmonic of ``Delta`` is at least 5 times the window's misfit (RMS;
 :attr:`~triplex.loop.identification.IdentificationConfig.min_signal`). A harmonic the
 disturbance does not excite demodulates to the transient's leak: after two hardovers at
 448 N with no second harmonic, ``|Delta_2|`` was 1.9-2.4 times the misfit on the windows that

@@ -43,21 +43,21 @@ class SystemConfig:
     otherwise leak into the demodulated phasors and send the first updates the wrong way);
     a processor also freezes its adaptation for ``identify_hold`` seconds after any plane flags
     anything (a fault transient in the demodulation window would send the gains the wrong way:
-    ``tests/test_system.py`` shows the hold lowering the residual after a hardover), and then
-    until its ``Delta`` windows are steady, but at most ``identify_release`` seconds after the
-    last flag. Flagged or not, every processor adapts only on a steady ``Delta`` window (a
-    manoeuvre's transient sends the gains the wrong way as a fault's does: fault-free, a +2.53 g
-    ramp at 203 N drove the gain words to their rails, where a ``compute`` fault is invisible to
-    the identified-plant check; :mod:`triplex.system.channel`). 0.4 s: the two-fail-operative claim wants 40 dB again 0.75 s after the last
-    isolation, and adaptation resumed from held gains takes about 0.3 s to get there, so a
-    hold that a wrong held gain keeps alive (its loop rings, no window looks steady) must end
-    by 0.45 s. With 1 s, two channels lost 26 ms apart at 268.8 N just after a -2.18 g
-    manoeuvre kept the gains the manoeuvre had biased until 1.56 s: 27.2 dB in the window
-    (the channel matrix's 4 silent runs of 2025, all in that disturbance); with 0.4 s,
-    49.4 dB, and the same verdicts over 1080 other channel runs and 450 actuator runs, where
-    the steady windows end every hold first (``python benchmarks/hold_release.py``, its
-    ``--claim``; at 0.25 s, the fixed hold alone, row 33 has 2 silent runs of 27, 36.8 and
-    38.6 dB: adapting on the losses' transients).
+    ``tests/test_system.py`` shows the hold lowering the residual after a hardover), and then until
+    its ``Delta`` windows are steady, but at most ``identify_release`` seconds after the last flag.
+    Flagged or not, every processor adapts only on a steady ``Delta`` window (a manoeuvre's
+    transient sends the gains the wrong way as a fault's does: fault-free, a +2.53 g ramp at 203 N
+    drove the gain words to their rails, where a ``compute`` fault is invisible to the
+    identified-plant check; :mod:`triplex.system.channel`). 0.4 s: the two-fail-operative claim
+    wants 40 dB again 0.75 s after the last isolation, and adaptation resumed from held gains takes
+    about 0.3 s to get there, so a hold that a wrong held gain keeps alive (its loop rings, no
+    window looks steady) must end by 0.45 s. With 1 s, two channels lost 26 ms apart at 268.8 N just
+    after a -2.18 g manoeuvre kept the gains the manoeuvre had biased until 1.56 s: 27.2 dB in the
+    window (the channel matrix's 4 silent runs of 2025, all in that disturbance); with 0.4 s, 49.4
+    dB, and the same verdicts over 1080 other channel runs and 450 actuator runs, where the steady
+    windows end every hold first (``python benchmarks/hold_release.py``, its ``--claim``; at 0.25 s,
+    the fixed hold alone, row 33 has 2 silent runs of 27, 36.8 and 38.6 dB: adapting on the losses'
+    transients).
     ``identification`` overrides its settings; ``failsafe_after`` (s) how long plane 1 may fail
     to vouch for ``Delta`` (all three pairs alarming) before the system goes fail-passive.
 
