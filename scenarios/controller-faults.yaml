@@ -1,7 +1,8 @@
 # Plane 2, single faults: every processor fault kind in processor 3 (the 12-bit gain words it
 # sends: 200 LSB offset, stuck word, bit 10 flipped, omission). A stuck word is only visible
 # while the on-line identification moves the gains, so it starts at 0.35 s (identification
-# from 0.3 s on); the others at a random onset in [0.8, 1.0] s.
+# from 0.3 s on, adapting from its first steady window: 0.438 s in these runs, so it is seen
+# 89 ms after the onset); the others at 0.9 s.
 # What it shows: the voting node isolates the faulty processor and only it (eq. 12-18).
 name: controller-faults
 duration: 1.5

@@ -86,8 +86,9 @@ def test_every_fault_kind_in_every_channel(
     at = _onset(plane, kind)
     key = f"{plane}.{ch}"
     # Detected, within the plane's bound.
-    # (A stuck word is seen only once the true gain moves away from it: at the identifier's next
-    # update, once per blade period, 42.5 ms after the 0.35 s onset here; the processor's own
+    # (A stuck word is seen only once the true gain moves away from it: at the identifier's first
+    # update after the onset that adapts, on a steady window (89.0 ms after the 0.35 s onset in
+    # scenarios/controller-faults.yaml; 42.5 ms before the steady gate); the processor's own
     # check withholds its gain frame then, the node's comparison would flag it then too.)
     bound = 0.1 if kind == "stuck" and plane == "controller" else DETECT_WITHIN[plane]
     assert at <= m[f"{key}.detected_at"] <= at + bound
