@@ -90,7 +90,8 @@ residual from :data:`MANOEUVRE_DB` to :data:`MIN_ISOLATION_DB` (26.4 dB) needs
 after the ramp that reaches 40 dB starts 0.07-0.16 s after it in the thorough matrices' runs
 below 40 dB (every silent run of issue 18's first thorough run was inside it, its fault-free
 twin as low: 39.5 dB at 322.6 N, 33.3 dB at 444.7 N, 27.7 dB at 369.9 N). Over 24 drawn
-manoeuvres x 2 seeds (``python benchmarks/manoeuvre_settle.py --disturbances 24``), every
+manoeuvres x 2 seeds (``python benchmarks/manoeuvre_settle.py --disturbances 24``, measured on
+the code before every processor adapted on steady windows only; the matrices hold on it), every
 window starting 0.32 s or more after the ramp reached 40 dB (the slowest: 227 N, 2.65 g over
 0.25 s), the lowest from 0.33 s on 44.6 dB."""
 
