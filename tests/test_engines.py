@@ -274,13 +274,15 @@ def test_a_slow_healthy_channel_misses_one_frame_is_not_dropped_and_is_warned_of
 
     def slow(self: Channel, k: int, *a: object) -> object:
         if self.ids == (1,) and k == 4:
-            time.sleep(0.45)  # the deadline is 0.3 s: late, but answers within the next one
+            # the deadline is 1 s: late, but answers within the next one (1 s, not 0.3: on a
+            # machine loaded 3-fold a healthy frame took over 0.3 s and the count was 2)
+            time.sleep(1.5)
         return real(self, k, *a)  # type: ignore[arg-type]
 
     monkeypatch.setattr(Channel, "process", slow)
     _forked(monkeypatch)
-    with pytest.warns(EngineWarning, match=r"channel 2 .* missed its 0.3 s deadline in 1 frames"):
-        r = simulate(SYSTEM, [], duration=0.02, engine="processes", deadline=0.3)
+    with pytest.warns(EngineWarning, match=r"channel 2 .* missed its 1.0 s deadline in 1 frames"):
+        r = simulate(SYSTEM, [], duration=0.02, engine="processes", deadline=1.0)
     two = r.processes[1]
     assert (two.reason, two.exit_code, two.missed_frames, two.down_at) == ("ok", 0, 1, None)
     # Its gain and command words of frame 4 were omissions for every receiver.
