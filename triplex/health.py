@@ -11,7 +11,8 @@ omission beginning, whatever it lasts: one sample is one event), and isolates it
 ``events``-th event if each of them came within ``window`` of the one before. A unit whose
 events are further apart than ``window`` starts its count again: the count decays to zero
 after ``window`` without an event.
- Bounds (:class:`HealthConfig`): a unit flagged in bursts at most ``window`` apart is isolated at
+
+Bounds (:class:`HealthConfig`): a unit flagged in bursts at most ``window`` apart is isolated at
 its ``events``-th burst, at most ``(events - 1) window`` after the first; exactly ``window`` apart
 still counts, one sample more does not (``tests/test_health.py`` pins both). The defaults, 3 events
 each within 2 s of the one before: the search draws bursts 5 ms to 0.5 s apart (isolated at the
