@@ -12,10 +12,11 @@ logs apart; as the code is written, numba without ``fastmath``, so no FMA contra
 - plane-1 mean GLR (``_glrt_kernels._mean_rows``, per pair): ``W (2 p m + p^2 + 2 p - 1)`` for
   ``d += G^T V^-1 e`` and the quadratic form (``_seg5``: 10 + 34 per candidate at p = 5), ``W``
   for the argmax, ``2 p^2`` for ``nu_hat`` of the winner;
-- variance GLR (``_variance_rows``, per pair or residual): ``4 + 3 W + 4 pos + 4 L`` and
+- variance GLR (``_variance_rows``, per pair or residual): ``10 + 3 W + 9 pos + 4 L`` and
   ``L + V`` divisions, ``L`` logs, where ``pos`` is the candidates above their mean, ``L`` the
-  logs the exact pruning leaves and ``V`` the new maxima: data-dependent, so **measured** by
-  :func:`pruning` (an exact replica of the kernel's candidate loop on a short run);
+  logs the exact pruning leaves (the hint's one included) and ``V`` the new maxima:
+  data-dependent, so **measured** by :func:`pruning` (an exact replica of the kernel's
+  candidate loop on a short run);
 - the analytical check's mean and variance GLR per residual (W_a, p_a = 1: ``_seg1``);
 - the rest, counted once from the code (2026-12-22, reference system: :data:`FIXED`):
   Kalman filters of the pairs 75, decision and in-lane checks 18, the analytical model 130,
@@ -89,7 +90,7 @@ def mean_glr_flops(w: int, p: int, m: int = 1) -> float:
 
 def variance_glr_flops(w: int, pos: float, logs: float) -> float:
     """Flops of one step of ``_variance_rows`` for one row (m = 1)."""
-    return 4.0 + 3.0 * w + 4.0 * pos + 4.0 * logs
+    return 10.0 + 3.0 * w + 9.0 * pos + 4.0 * logs
 
 
 def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
@@ -113,9 +114,13 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
         caller[0] = self
         return real_update(self, *a, **kw)
 
-    def replay(s_, e, vinv, start, k, stat, theta, lam):  # type: ignore[no-untyped-def]
-        real(s_, e, vinv, start, k, stat, theta, lam)
+    hints: dict[int, np.ndarray] = {}  # the replica's own hint per detector (the kernel's rule)
+
+    def replay(s_, e, vinv, start, k, hint, stat, theta, lam):  # type: ignore[no-untyped-def]
+        h = hints.setdefault(id(s_), hint.copy())
+        real(s_, e, vinv, start, k, hint, stat, theta, lam)
         if frame[0] < 700:
+            h[:] = hint
             return
         key = "pairs" if caller[0] is pairs[0] else "analytical"
         w = s_.shape[1]
@@ -123,7 +128,13 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
         for row in range(s_.shape[0]):
             sr = s_[row].tolist()
             hi_age = min(k - int(start[row]), w - 1)
-            best, pos, logs, wins, cand = -math.inf, 0, 0, 0, 0
+            best, pos, logs, wins, cand, ref, best_s = -math.inf, 0, 0, 0, 0, -math.inf, -1
+            hs = int(h[row])
+            if 0 <= hs < w:
+                age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
+                if age_h <= hi_age and sr[hs] > age_h + 1.0:
+                    lm = sr[hs] / (age_h + 1.0)
+                    ref, logs = (age_h + 1.0) * (lm - 1.0 - math.log(lm)), 1
             for s0, s1, top in ((max(0, slot0 - hi_age), slot0 + 1, slot0),
                                 (max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w)):  # fmt: skip
                 for s in range(s0, s1):
@@ -132,13 +143,15 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
                     v = 0.0
                     if x > n:
                         pos += 1
-                        if (x - n) * (x - n) * (1.0 + 1e-9) <= best * x:
+                        r = best if best > ref else ref
+                        if (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):
                             continue
                         lm = x / n
                         v = n * (lm - 1.0 - math.log(lm))
                         logs += 1
                     if v > best:
-                        best, wins = v, wins + 1
+                        best, wins, best_s = v, wins + 1, s
+            h[row] = best_s
             counts[key].append((cand, pos, logs, wins))
             worst[0] = max(worst[0], abs(best - stat[row]) / max(abs(stat[row]), 1e-300))
 

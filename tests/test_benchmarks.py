@@ -92,13 +92,13 @@ def test_the_reference_system_makes_the_decisions_of_the_library_on_every_fault_
 def test_the_glr_flop_counts_are_the_kernels_loops() -> None:
     """Per row-step: the mean GLR's 2 p m + p^2 + 2 p - 1 per candidate (``_seg5``: 10 + 34 at
     p = 5; ``_seg1``: 4 at p = 1), W compares, 2 p^2 for nu_hat; the variance GLR's
-    4 + 3 W + 4 pos + 4 L."""
+    10 + 3 W + 9 pos + 4 L."""
     from benchmarks.limit import mean_glr_flops, variance_glr_flops
 
     assert mean_glr_flops(100, 5) == 100 * 44 + 100 + 50
     assert mean_glr_flops(100, 1) == 100 * 4 + 100 + 2
     assert mean_glr_flops(10, 2, m=2) == 10 * (8 + 4 + 4 - 1) + 10 + 8
-    assert variance_glr_flops(100, 40.0, 17.0) == 4 + 300 + 160 + 68
+    assert variance_glr_flops(100, 40.0, 17.0) == 10 + 300 + 360 + 68
 
 
 def test_the_limit_is_the_measured_rate_over_the_counted_flops() -> None:

@@ -79,6 +79,29 @@ def test_variance_glr_batch_equals_runs_alone_and_the_full_evaluation() -> None:
     assert rb.alarm[0] and rb.alarm[4]
 
 
+def test_variance_glr_pruning_hint_changes_no_bit() -> None:
+    """The kernel's hint (the slot that won the step before) only orders the pruning: a
+    detector whose hints are overwritten with arbitrary slots (valid, stale, out of the window)
+    before every step gives the same bits as one left alone, faults and resets included."""
+    w, steps = 40, 120
+    rng = np.random.default_rng(11)
+    e = rng.standard_normal((steps, BIG, 1))
+    e[60:, ::3] *= 2.5
+    left, scrambled = VarianceGLRDetector(w, 25.0, 1.0), VarianceGLRDetector(w, 25.0, 1.0)
+    for t in range(steps):
+        if t == 90:
+            mask = np.zeros(BIG, dtype=bool)
+            mask[::7] = True
+            left.reset(mask)
+            scrambled.reset(mask)
+        if t > 0:
+            scrambled._hint[:] = rng.integers(-3, w + 3, BIG)
+        ra, rb = left.update(e[t]), scrambled.update(e[t])
+        for f in ra._fields:
+            assert np.array_equal(getattr(ra, f), getattr(rb, f)), (f, t)
+    assert ra.alarm[::3].all() and not ra.alarm[1::3].any()
+
+
 def test_kalman_batch_equals_each_filter_alone_bit_for_bit() -> None:
     rng = np.random.default_rng(5)
     b, n, m = 40, 3, 2

@@ -192,12 +192,30 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "glr-variance-log",
         GLRT_K,
-        "v = n * (lm - 1.0 - np.log(lm))",
-        "v = n * (lm - 1.0 - 0.5 * np.log(lm))",
+        "return n * (lm - 1.0 - np.log(lm))",
+        "return n * (lm - 1.0 - 0.5 * np.log(lm))",
         "variance GLR kernel: the log-likelihood ratio's log term halved",
         (
             "tests/test_kernels.py::test_variance_glr_batch_equals_runs_alone_and_the_full_evaluation",
         ),
+    ),
+    Mutant(
+        "glr-variance-prune-bound",
+        GLRT_K,
+        "if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):",
+        "if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= 2.0 * r * (x + n):",
+        "variance GLR kernel: the pruning bound twice too tight (prunes candidates that win)",
+        (
+            "tests/test_kernels.py::test_variance_glr_batch_equals_runs_alone_and_the_full_evaluation",
+        ),
+    ),
+    Mutant(
+        "glr-variance-hint-value",
+        GLRT_K,
+        "ref = _variance_value(s_[row, hs], n_h)",
+        "ref = 1.5 * _variance_value(s_[row, hs], n_h)",
+        "variance GLR kernel: the hint's reference above any candidate's value",
+        ("tests/test_kernels.py::test_variance_glr_pruning_hint_changes_no_bit",),
     ),
     Mutant(
         "kalman-joseph",

@@ -15,9 +15,15 @@ the slot: every inner loop is unit-stride over candidates and vectorises. The me
 
 Cost: the mean test needs ``p (p + 1) / 2`` products per candidate for ``l = d^T C^-1 d`` (the
 symmetric form) and computes ``nu_hat = C^-1 d`` only for the winning candidate. The variance
-test's logarithms are pruned exactly: ``n (lambda - 1 - ln lambda) <= n (lambda - 1)^2 / lambda``
-(from ``ln x >= 1 - 1/x``), so a candidate whose bound does not beat the best so far cannot win
-and needs no logarithm; the maximiser and the statistic are those of the full evaluation.
+test's logarithms are pruned exactly: ``n (lambda - 1 - ln lambda) <= (x - n)^2 / (x + n)`` for
+``lambda = x / n >= 1`` (from ``ln y >= 2 (y - 1) / (y + 1)``, tight at ``lambda`` near 1 where
+the statistics of a fault-free window are), so a candidate whose bound does not beat a value some
+candidate has cannot win and needs no logarithm. That value is the best so far, or, from the
+start of the loop, the exact statistic of the slot that won the step before (``hint``, kept per
+row: a window's maximiser moves little from one step to the next): about 2.3 logarithms per
+row-step in a fault-free run, 16-21 with the looser bound and no hint. The maximiser and the
+statistic are those of the full evaluation whatever the hint (a stale or foreign hint costs
+logarithms, never bits).
 Ties go to the first slot, as ``numpy.argmax`` over slots.
 
 Rows are split into chunks run in parallel (``prange``); each chunk allocates its scratch once.
@@ -191,6 +197,13 @@ def _mean_rows(
             nu[row, j] = acc
 
 
+@numba.njit(cache=True, inline="always")
+def _variance_value(x: float, n: float) -> float:
+    """``n (lambda - 1 - ln lambda)`` at ``lambda = x / n`` for ``x > n`` (the one formula)."""
+    lm = x / n
+    return n * (lm - 1.0 - np.log(lm))  # type: ignore[no-any-return]
+
+
 @numba.njit(cache=True, nogil=True)
 def _variance_rows(
     lo: int,
@@ -200,6 +213,7 @@ def _variance_rows(
     vinv: np.ndarray,  # (m, m)
     start: np.ndarray,  # (R,) int64
     k: int,
+    hint: np.ndarray,  # (R,) int64: the slot that won the step before (-1: none), updated
     stat: np.ndarray,  # (R,) out
     theta: np.ndarray,  # (R,) out
     lam: np.ndarray,  # (R,) out: lambda_hat of the winner
@@ -218,9 +232,19 @@ def _variance_rows(
         sr[slot0] = 0.0
         for s in range(w):
             sr[s] += qv
+        hi_age = min(k - start[row], w - 1)
+        # The pruning reference: the exact statistic of the slot that won the step before,
+        # if it is still a candidate (a value some candidate has, so at most the maximum; the
+        # result does not depend on it, only the number of logarithms does).
+        ref = -np.inf
+        hs = hint[row]
+        if 0 <= hs < w:
+            age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
+            n_h = float(m * (age_h + 1))
+            if age_h <= hi_age and s_[row, hs] > n_h:
+                ref = _variance_value(s_[row, hs], n_h)
         # candidates: ages 0..min(k - start, W - 1), one slot interval per ring segment, in
         # slot order (ties to the first slot, as numpy's argmax)
-        hi_age = min(k - start[row], w - 1)
         best = -np.inf
         best_s = -1
         best_lam = 0.0
@@ -233,18 +257,22 @@ def _variance_rows(
                 n = float(m * (top - s + 1))  # samples of the candidate (age top - s)
                 x = sr[s]
                 if x > n:
-                    # exact pruning without a division: n (lam - 1 - ln lam) <= (x - n)^2 / x,
-                    # so (x - n)^2 <= best x means it cannot win (a margin for rounding)
-                    if (x - n) * (x - n) * (1.0 + 1e-9) <= best * x:
+                    # exact pruning without a division: ln y >= 2 (y - 1) / (y + 1) for y >= 1
+                    # gives n (lam - 1 - ln lam) <= (x - n)^2 / (x + n), so a candidate
+                    # whose bound, with margins far above the rounding of either side, is
+                    # not above the reference cannot be the (first) maximum
+                    r = best if best > ref else ref
+                    dx = x - n
+                    if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):
                         continue
-                    lm = x / n
-                    v = n * (lm - 1.0 - np.log(lm))
+                    v = _variance_value(x, n)
                 else:
                     v = 0.0
                 if v > best:
                     best = v
                     best_s = s
                     best_lam = x / n
+        hint[row] = best_s
         age = slot0 - best_s if best_s <= slot0 else slot0 - best_s + w
         stat[row] = best
         theta[row] = k - age
@@ -265,16 +293,16 @@ def _mean_ser(d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu):  # type: 
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
-def _variance_par(s_, e, vinv, start, k, stat, theta, lam):  # type: ignore[no-untyped-def]
+def _variance_par(s_, e, vinv, start, k, hint, stat, theta, lam):  # type: ignore[no-untyped-def]
     n_chunks = (s_.shape[0] + _CHUNK - 1) // _CHUNK
     for c in numba.prange(n_chunks):
         hi = min(s_.shape[0], (c + 1) * _CHUNK)
-        _variance_rows(c * _CHUNK, hi, s_, e, vinv, start, k, stat, theta, lam)
+        _variance_rows(c * _CHUNK, hi, s_, e, vinv, start, k, hint, stat, theta, lam)
 
 
 @numba.njit(cache=True, nogil=True)
-def _variance_ser(s_, e, vinv, start, k, stat, theta, lam):  # type: ignore[no-untyped-def]
-    _variance_rows(0, s_.shape[0], s_, e, vinv, start, k, stat, theta, lam)
+def _variance_ser(s_, e, vinv, start, k, hint, stat, theta, lam):  # type: ignore[no-untyped-def]
+    _variance_rows(0, s_.shape[0], s_, e, vinv, start, k, hint, stat, theta, lam)
 
 
 def mean_glr_step(
@@ -302,10 +330,11 @@ def variance_glr_step(
     vinv: np.ndarray,
     start: np.ndarray,
     k: int,
+    hint: np.ndarray,
     stat: np.ndarray,
     theta: np.ndarray,
     lam: np.ndarray,
 ) -> None:
     """One step of the variance GLR for every row (see :func:`_variance_rows`)."""
     run = _variance_par if s_.shape[0] > PARALLEL_ROWS else _variance_ser
-    run(s_, e, vinv, start, k, stat, theta, lam)
+    run(s_, e, vinv, start, k, hint, stat, theta, lam)

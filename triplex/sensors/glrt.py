@@ -389,6 +389,7 @@ class VarianceGLRDetector(_Streaming):
     def _allocate(self, b: int) -> None:
         super()._allocate(b)
         self._s = np.zeros((b, self.window))
+        self._hint = np.full(b, -1, dtype=np.int64)  # the kernel's pruning hint (no bits)
 
     def update(self, e: ArrayLike) -> GLRResult:
         """Add the innovations ``e`` (B,) or (B, m) of one step; return the test's result
@@ -396,7 +397,9 @@ class VarianceGLRDetector(_Streaming):
         ea = np.ascontiguousarray(self._inputs(e))
         b = ea.shape[0]
         stat, theta, lam = np.empty(b), np.empty(b, dtype=np.int64), np.empty(b)
-        variance_glr_step(self._s, ea, self._vinv, self._start, self._k, stat, theta, lam)
+        variance_glr_step(
+            self._s, ea, self._vinv, self._start, self._k, self._hint, stat, theta, lam
+        )
         return self._latch(stat, theta, lam[:, None])
 
 

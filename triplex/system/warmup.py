@@ -103,7 +103,7 @@ def warm_up() -> float:
             )  # fmt: skip
         g.variance_glr_step(
             np.zeros((rows, w)), np.zeros((rows, 1)), np.ones((1, 1)), start, 0,
-            np.empty(rows), np.empty(rows, np.int64), np.empty(rows),
+            np.full(rows, -1, np.int64), np.empty(rows), np.empty(rows, np.int64), np.empty(rows),
         )  # fmt: skip
     x, p1 = np.zeros((1, 1)), np.ones((1, 1, 1))
     kalman_predict(x, p1, p1, p1, np.zeros((1, 1, 0)), np.zeros((1, 0)))
