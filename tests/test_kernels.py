@@ -3,6 +3,11 @@ every core, and the same numbers as a straightforward evaluation."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 
@@ -100,6 +105,42 @@ def test_variance_glr_pruning_hint_changes_no_bit() -> None:
         for f in ra._fields:
             assert np.array_equal(getattr(ra, f), getattr(rb, f)), (f, t)
     assert ra.alarm[::3].all() and not ra.alarm[1::3].any()
+
+
+_THREADS_SCRIPT = textwrap.dedent("""
+    import hashlib, numba, numpy as np
+    from triplex.sensors import _glrt_kernels as g
+    from triplex.sensors.glrt import GLRDetector, VarianceGLRDetector, harmonic_signature
+    rows, w = g.PARALLEL_ROWS * 3 + 5, 60
+    rng = np.random.default_rng(9)
+    e = rng.standard_normal((150, rows, 1))
+    e[90:, ::3] *= 3.0
+    e[100:, 1::3] += 2.0
+    out = []
+    for threads in (1, 3):
+        numba.set_num_threads(threads)
+        dets = (GLRDetector(w, 40.0, 1.0, harmonic_signature(w, 5e-4, [135.72, 271.44])),
+                VarianceGLRDetector(w, 25.0, 1.0))
+        h = hashlib.sha256()
+        for t in range(150):
+            for d in dets:
+                for a in d.update(e[t]):
+                    h.update(np.ascontiguousarray(a).tobytes())
+        out.append(h.hexdigest())
+    print(numba.get_num_threads(), out[0] == out[1])
+""")
+
+
+def test_the_parallel_kernels_give_the_same_bits_on_one_thread_and_on_three() -> None:
+    """The suite runs numba on one thread per test process (``tests/conftest.py``); here the
+    parallel drivers of both GLR kernels run in a fresh interpreter allowed three threads
+    (more than the machine's cores is allowed), on one thread and on three: the same bits."""
+    env = {**os.environ, "NUMBA_NUM_THREADS": "3"}
+    env.pop("PYTEST_XDIST_WORKER", None)
+    r = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True,
+                       text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["3", "True"]
 
 
 def test_kalman_batch_equals_each_filter_alone_bit_for_bit() -> None:
