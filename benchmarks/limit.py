@@ -144,7 +144,8 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
                     if x > n:
                         pos += 1
                         r = best if best > ref else ref
-                        if (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):
+                        q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
+                        if q < math.inf and q <= r * (x + n):
                             continue
                         lm = x / n
                         v = n * (lm - 1.0 - math.log(lm))

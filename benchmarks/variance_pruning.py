@@ -75,7 +75,8 @@ def count_logs(sr: np.ndarray, hint: int, k: int, start: int, w: int) -> int:
             v = 0.0
             if x > n:
                 r = max(best, ref)
-                if (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):
+                q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
+                if q < np.inf and q <= r * (x + n):
                     continue
                 lm = x / n
                 v = n * (lm - 1.0 - np.log(lm))

@@ -202,11 +202,21 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "glr-variance-prune-bound",
         GLRT_K,
-        "if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):",
-        "if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= 2.0 * r * (x + n):",
+        "if q < np.inf and q <= r * (x + n):",
+        "if q < np.inf and q <= 2.0 * r * (x + n):",
         "variance GLR kernel: the pruning bound twice too tight (prunes candidates that win)",
         (
             "tests/test_kernels.py::test_variance_glr_batch_equals_runs_alone_and_the_full_evaluation",
+        ),
+    ),
+    Mutant(
+        "glr-variance-prune-overflow",
+        GLRT_K,
+        "if q < np.inf and q <= r * (x + n):",
+        "if q <= r * (x + n):",
+        "variance GLR kernel: an overflowed pruning bound (|e| near the limit) prunes the winner",
+        (
+            "tests/test_contracts.py::test_the_magnitude_limit_is_taken_and_one_ulp_beyond_is_refused",
         ),
     ),
     Mutant(

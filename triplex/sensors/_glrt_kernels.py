@@ -260,10 +260,12 @@ def _variance_rows(
                     # exact pruning without a division: ln y >= 2 (y - 1) / (y + 1) for y >= 1
                     # gives n (lam - 1 - ln lam) <= (x - n)^2 / (x + n), so a candidate
                     # whose bound, with margins far above the rounding of either side, is
-                    # not above the reference cannot be the (first) maximum
+                    # not above the reference cannot be the (first) maximum; a bound that
+                    # overflows (|e| near the detector's magnitude limit) prunes nothing
                     r = best if best > ref else ref
                     dx = x - n
-                    if dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n) <= r * (x + n):
+                    q = dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n)
+                    if q < np.inf and q <= r * (x + n):
                         continue
                     v = _variance_value(x, n)
                 else:
