@@ -628,16 +628,16 @@ def _two_channels_lost_after_a_manoeuvre(release: float) -> float:
 def test_two_channels_lost_after_a_manoeuvre_recover_within_one_second() -> None:
     """The hold a wrong held gain keeps alive (its loop rings, no ``Delta`` window is steady)
     ends ``identify_release`` (0.4 s) after the last flag, in time for the recovery window
-    (``SystemConfig.identify_release``): 49.4 dB 1 s after the second loss."""
+    (``SystemConfig.identify_release``): 56.6 dB 1 s after the second loss.
+
+    On the release of 1 s (issue 19's first one) this run was silent (27.2 dB: the
+    manoeuvre's biased gains held until 1.56 s); since every processor adapts only on steady
+    windows (issue 19's last change) the biased gains are never adapted to, and the 1 s
+    release gives 56.0 dB too, so this run no longer tells the two releases apart: the release
+    itself is pinned to the frame by ``tests/test_health.py``
+    (``test_a_flag_that_never_confirms_releases_the_hold_exactly_at_identify_release``)."""
     assert reference_system().identify_release == 0.4
     assert _two_channels_lost_after_a_manoeuvre(0.4) >= 40.0
-
-
-@pytest.mark.slow
-def test_two_channels_lost_after_a_manoeuvre_stay_held_too_long_on_a_release_of_1_s() -> None:
-    """The same run on the release of 1 s (issue 19's first one): the manoeuvre's biased gains
-    held until 1.56 s, 27.2 dB in the window: the silent run the fix answers."""
-    assert _two_channels_lost_after_a_manoeuvre(1.0) < 40.0
 
 
 def test_two_hardovers_in_one_confirmation_window_recover_within_one_second() -> None:

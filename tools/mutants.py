@@ -626,8 +626,8 @@ MUTANTS: tuple[Mutant, ...] = (
         "self._release_frames = round(system.identify_release / self.dt)",
         "self._release_frames = round(2.5 * system.identify_release / self.dt)",
         "the hold released 1 s after the last flag instead of 0.4 s (issue 19's first release)",
-        ("tests/test_system.py",),
-        k="two_channels_lost_after_a_manoeuvre_recover",
+        ("tests/test_health.py",),
+        k="releases_the_hold",
     ),
     Mutant(
         "agree-no-proof",
