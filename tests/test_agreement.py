@@ -98,3 +98,46 @@ def test_batched_rows_are_independent(n: int) -> None:
         one = agree(*relayed_copies(received[b : b + 1], omitted[b : b + 1]))
         assert np.array_equal(one.words[0], whole.words[b])
         assert np.array_equal(one.proven[0], whole.proven[b])
+
+
+def _agree_numpy(copies: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The decision as numpy expressions (the implementation before the compiled kernel)."""
+    w, ok = copies.astype(np.int64), valid.astype(np.bool_)
+    n_ok = ok.sum(axis=-1)
+    lo = np.where(ok, w, np.iinfo(np.int64).max).min(axis=-1)
+    hi = np.where(ok, w, -1).max(axis=-1)
+    mid = np.where(ok, w, 0).sum(axis=-1) - lo - hi
+    word = np.where(n_ok == 3, mid, lo)
+    return np.where(n_ok > 0, word, OMITTED), (n_ok >= 2) & (lo != hi), n_ok > 0
+
+
+def test_the_compiled_decision_is_the_numpy_one_on_every_pattern() -> None:
+    """Every validity pattern of three copies (8) times every order of three words with ties
+    (values 0, 1, 4095 and repeats: 27), as one batch; both give the same words and flags."""
+    vals = np.array([0, 1, 4095])
+    words = np.array(np.meshgrid(vals, vals, vals, indexing="ij")).reshape(3, -1).T  # (27, 3)
+    masks = np.array(np.meshgrid(*[[False, True]] * 3, indexing="ij")).reshape(3, -1).T  # (8, 3)
+    c = np.repeat(words, len(masks), axis=0).reshape(-1, 3, 3, 3)  # 216 groups = 27 x 8
+    v = np.tile(masks, (len(words), 1)).reshape(-1, 3, 3, 3)
+    r = agree(c, v)
+    ref = _agree_numpy(c, v)
+    assert c.reshape(-1, 3).shape[0] == 216
+    for got, want in zip((r.words, r.proven, r.arrived), ref, strict=True):
+        assert got.shape == want.shape and np.array_equal(got, want)
+    # proofs: 6 triples of three different words, by 4 masks of >= 2 valid copies each; 18
+    # with exactly two equal, by the full mask and the 2 pairs holding the odd word
+    assert r.proven.sum() == 6 * 4 + 18 * 3
+    assert r.arrived.sum() == 27 * 7 and (r.words[~r.arrived] == OMITTED).all()
+
+
+def test_the_compiled_relay_is_the_numpy_one() -> None:
+    rng = np.random.default_rng(4)
+    received = rng.integers(0, 4096, (300, 3, 3))
+    omitted = rng.random((300, 3)) < 0.3
+    copies, valid = relayed_copies(received.transpose(0, 2, 1), omitted)  # a strided input
+    by_addressee = np.transpose(received.transpose(0, 2, 1), (0, 2, 1))
+    want = np.broadcast_to(by_addressee[:, None, :, :], (300, 3, 3, 3))
+    own = np.eye(3, dtype=np.bool_)[None, :, None, :]
+    want_valid = ~omitted[:, None, :, None] & (own | ~omitted[:, None, None, :])
+    assert np.array_equal(copies, want) and np.array_equal(valid, want_valid)
+    assert valid.dtype == np.bool_ and copies.dtype == np.int64

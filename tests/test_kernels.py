@@ -143,6 +143,45 @@ def test_the_parallel_kernels_give_the_same_bits_on_one_thread_and_on_three() ->
     assert r.stdout.split() == ["3", "True"]
 
 
+_LAYER_SCRIPT = textwrap.dedent("""
+    import numba, numpy as np
+    import triplex
+    from triplex.sensors import _glrt_kernels as g
+    from triplex import GLRDetector
+    GLRDetector(20, 40.0, 1.0).update(np.zeros((g.PARALLEL_ROWS + 1, 1)))  # a parallel region
+    print(numba.threading_layer(), triplex._threading.LOADED is not None)
+""")
+
+
+def test_importing_triplex_makes_the_tbb_wheel_numbas_threading_layer() -> None:
+    """pip's ``tbb`` wheel (a dependency on Linux x86-64) is not on the loader's path; importing
+    triplex loads it (``triplex/_threading.py``), so numba's default choice is TBB, in a fresh
+    interpreter with no ``NUMBA_THREADING_LAYER`` or ``LD_LIBRARY_PATH``; where the wheel is
+    absent numba chooses as it did."""
+    from importlib import metadata
+
+    try:
+        metadata.distribution("tbb")
+        expected = ["tbb", "True"]
+    except metadata.PackageNotFoundError:
+        expected = None
+    drop = ("NUMBA_THREADING_LAYER", "LD_LIBRARY_PATH", "PYTEST_XDIST_WORKER")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    r = subprocess.run([sys.executable, "-c", _LAYER_SCRIPT], env=env, capture_output=True,
+                       text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = r.stdout.split()
+    if expected is None:
+        assert out[0] in ("omp", "workqueue") and out[1] == "False", out
+        return
+    assert out == expected
+    # a layer the user chooses is the one used (Linux x86-64, where numba's wheel has OpenMP)
+    omp = subprocess.run([sys.executable, "-c", _LAYER_SCRIPT], capture_output=True, text=True,
+                         env={**env, "NUMBA_THREADING_LAYER": "omp"}, timeout=300)  # fmt: skip
+    assert omp.returncode == 0, omp.stderr
+    assert omp.stdout.split() == ["omp", "True"]
+
+
 def test_kalman_batch_equals_each_filter_alone_bit_for_bit() -> None:
     rng = np.random.default_rng(5)
     b, n, m = 40, 3, 2

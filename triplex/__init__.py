@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from faults.model import Fault, FaultError
 
+from . import _threading  # noqa: F401  (TBB for numba, before any parallel kernel runs)
 from ._version import __version__ as __version__
 from .actuators.servovalve import (
     LaneFaults,

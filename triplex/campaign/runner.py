@@ -10,7 +10,8 @@ batches whose part file exists already (:mod:`triplex.campaign.results`), and ru
 - ``scheduler="tcp://HOST:PORT"``: on an existing Dask distributed cluster (the plan scattered
   to every worker once; each batch submitted with ``pure=False`` and retries, a few batches in
   flight per worker). Start the workers with ``--nthreads 1`` (one process per core): numba's
-  default threading layer must not run kernels from two threads of one process at once, so a
+  OpenMP threading layer (where the TBB wheel is absent) must not run kernels from two threads of
+  one process at once, so a
   worker with more threads runs its batches one at a time.
 
 Each finished batch is written by this process as one part file, atomically, in the order the

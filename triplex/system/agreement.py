@@ -42,6 +42,7 @@ from typing import NamedTuple
 import numpy as np
 
 from triplex._arrays import BoolArray, IntArray
+from triplex.system._agreement_kernels import agree_groups, relay_copies
 from triplex.system.words import OMITTED, crc32_rows
 
 __all__ = ["SIGNED_WIDTH", "Agreement", "agree", "relayed_copies", "sign", "verify"]
@@ -97,14 +98,12 @@ def relayed_copies(received: IntArray, omitted: BoolArray) -> tuple[IntArray, Bo
     frame: down or garbled). Returns ``copies`` ``(B, 3, 3, 3)`` (receiver, sender,
     addressee) and ``valid`` alike: receiver ``i`` holds the copy addressed to ``a`` if the
     sender's frame arrived and, for ``a != i``, ``a``'s relay did."""
-    b = received.shape[0]
-    by_addressee = np.transpose(received, (0, 2, 1))  # (B, sender, addressee)
-    copies = np.broadcast_to(by_addressee[:, None, :, :], (b, 3, 3, 3)).copy()
-    sent = ~omitted  # (B, sender)
-    relay = ~omitted  # (B, addressee): its relay frame arrived
-    own = np.eye(3, dtype=np.bool_)[None, :, None, :]  # receiver i's own copy needs no relay
-    valid = sent[:, None, :, None] & (own | relay[:, None, None, :])
-    return copies, np.asarray(valid, dtype=np.bool_)
+    r = np.ascontiguousarray(received, dtype=np.int64)
+    b = r.shape[0]
+    copies = np.empty((b, 3, 3, 3), dtype=np.int64)
+    valid = np.empty((b, 3, 3, 3), dtype=np.bool_)
+    relay_copies(r, np.ascontiguousarray(omitted, dtype=np.bool_), copies, valid)
+    return copies, valid
 
 
 def agree(copies: IntArray, valid: BoolArray) -> Agreement:
@@ -114,7 +113,8 @@ def agree(copies: IntArray, valid: BoolArray) -> Agreement:
     receiver ``a``; ``valid`` alike: the copy reached it with a valid code. A receiver takes the
     value all its valid copies share; if they differ, the sender is ``proven`` faulty and the
     receiver takes their median (the lower of two): a function of the copies alone, so two
-    receivers holding the same copies take the same word.
+    receivers holding the same copies take the same word. Compiled
+    (:func:`~triplex.system._agreement_kernels.agree_groups`).
 
     >>> c = np.array([2048, 2048, 2054])  # sender 0 sent receiver 3 six LSB more
     >>> copies = np.broadcast_to(c, (1, 3, 3, 3)).copy()
@@ -122,19 +122,12 @@ def agree(copies: IntArray, valid: BoolArray) -> Agreement:
     >>> r.words[0, :, 0].tolist(), r.proven[0, :, 0].tolist()
     ([2048, 2048, 2048], [True, True, True])
     """
-    w = np.asarray(copies, dtype=np.int64)
-    ok = np.asarray(valid, dtype=np.bool_)
-    n_ok = ok.sum(axis=-1)
-    big = np.iinfo(np.int64).max
-    lo = np.where(ok, w, big).min(axis=-1)
-    hi = np.where(ok, w, -1).max(axis=-1)
-    proven = (n_ok >= 2) & (lo != hi)
-    # the median of the valid copies: of three the middle, of two the lower, of one that one
-    mid = np.where(ok, w, 0).sum(axis=-1) - lo - hi
-    word = np.where(n_ok == 3, mid, lo)
-    arrived = n_ok > 0
-    return Agreement(
-        words=np.where(arrived, word, OMITTED).astype(np.int64),
-        proven=np.asarray(proven, dtype=np.bool_),
-        arrived=np.asarray(arrived, dtype=np.bool_),
-    )
+    w = np.ascontiguousarray(copies, dtype=np.int64)
+    ok = np.ascontiguousarray(np.broadcast_to(valid, w.shape), dtype=np.bool_)
+    shape = w.shape[:-1]
+    words = np.empty(shape, dtype=np.int64)
+    proven = np.empty(shape, dtype=np.bool_)
+    arrived = np.empty(shape, dtype=np.bool_)
+    agree_groups(w.reshape(-1, 3), ok.reshape(-1, 3), OMITTED, words.reshape(-1),
+                 proven.reshape(-1), arrived.reshape(-1))  # fmt: skip
+    return Agreement(words=words, proven=proven, arrived=arrived)

@@ -2,7 +2,7 @@
 
 The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
 :mod:`triplex.processors._voting_kernels`, :mod:`triplex.sensors._monitor_kernels`,
-:mod:`triplex.system._recorder_kernels`,
+:mod:`triplex.system._recorder_kernels`, :mod:`triplex.system._agreement_kernels`,
 :mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
 compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
 beside the source, or ``NUMBA_CACHE_DIR``), so a later process only loads them. Either costs
@@ -39,6 +39,7 @@ KERNEL_MODULES = (
     "triplex.sensors._kalman_kernels",
     "triplex.sensors._monitor_kernels",
     "triplex.system._recorder_kernels",
+    "triplex.system._agreement_kernels",
 )
 """The modules whose numba kernels :func:`warm_up` loads."""
 
@@ -81,6 +82,7 @@ def warm_up() -> float:
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
     from triplex.sensors._monitor_kernels import decide
+    from triplex.system._agreement_kernels import agree_groups, relay_copies
     from triplex.system._recorder_kernels import record_frame
 
     t0 = time.perf_counter()
@@ -138,5 +140,9 @@ def warm_up() -> float:
         np.zeros((3, 1), np.int64), i1.copy(), i3.copy(), i3.copy(), i1.copy(), i3.copy(),
         i1.copy(), i3.copy(), i3.copy(), f1.copy(), f1.copy(),
     )  # fmt: skip
+    i33c, b33c = np.zeros((1, 3, 3, 3), np.int64), np.zeros((1, 3, 3, 3), np.bool_)
+    relay_copies(np.zeros((1, 3, 3), np.int64), b3i, i33c, b33c)
+    agree_groups(i33c.reshape(-1, 3), b33c.reshape(-1, 3), 0, np.empty(9, np.int64),
+                 np.empty(9, np.bool_), np.empty(9, np.bool_))  # fmt: skip
     _done = time.perf_counter() - t0
     return _done
