@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from faults import Fault, FaultError, FaultInjector
-from triplex.errors import ConfigError
+from triplex.errors import ConfigError, DimensionError
 from triplex.loop.closed_loop import closed_loop_poles
 from triplex.loop.config import reference_config
 from triplex.loop.control import solve_hdc_gains
@@ -84,6 +84,79 @@ def test_reset_forgets_a_withheld_processor() -> None:
     assert chk.withheld.all()
     chk.reset(np.array([True, False, True]))
     assert chk.withheld.tolist() == [False, True, False]
+
+
+class _ReadBackNumpy:
+    """The read-back as numpy expressions (the implementation before the compiled kernel)."""
+
+    def __init__(self, rows: int, n: int, wrap: int, stuck: int, lsb: int) -> None:
+        self.wrap_frames, self.stuck_frames, self.stuck_lsb, self.top = wrap, stuck, lsb, 4095
+        self.sent = np.full((rows, n), -1, dtype=np.int64)
+        self.unchanged = np.zeros((rows, n), dtype=np.int64)
+        self.intended_then = np.zeros((rows, n), dtype=np.int64)
+        self.differs_for = np.zeros(rows, dtype=np.int64)
+        self.stuck = np.zeros(rows, dtype=np.bool_)
+        self.wrapped = np.zeros(rows, dtype=np.bool_)
+
+    def step(self, meant: np.ndarray, now: np.ndarray, omitted: np.ndarray) -> np.ndarray:
+        skip = omitted[:, None]
+        if self.wrap_frames > 0:
+            differs = (now != meant).any(axis=1)
+            self.differs_for = np.where(
+                skip[:, 0], self.differs_for, np.where(differs, self.differs_for + 1, 0)
+            )
+            self.wrapped |= self.differs_for >= self.wrap_frames
+        changed = now != self.sent
+        self.unchanged = np.where(skip, self.unchanged, np.where(changed, 0, self.unchanged + 1))
+        self.intended_then = np.where(changed & ~skip, meant, self.intended_then)
+        self.sent = np.where(skip, self.sent, now)
+        if self.stuck_frames > 0:
+            stuck = (
+                (self.unchanged >= self.stuck_frames)
+                & (np.abs(meant - self.intended_then) >= self.stuck_lsb)
+                & (now > 0)
+                & (now < self.top)
+            )
+            self.stuck |= (stuck & ~skip).any(axis=1)
+        return self.stuck | self.wrapped
+
+
+@pytest.mark.parametrize(("wrap", "stuck"), [(0, 0), (2, 0), (0, 3), (2, 3)])
+def test_the_compiled_read_back_is_the_numpy_one(wrap: int, stuck: int) -> None:
+    """Random streams of 600 processors over 60 frames (words that hold, step, wrap to the rails
+    and differ from the intended ones; omitted frames): the same latches and state every frame."""
+    rng = np.random.default_rng(11)
+    rows, n = 600, 4
+    chk = GainOutputCheck(rows, n, bits=12, stuck_frames=stuck, stuck_lsb=2, wrap_frames=wrap)
+    ref = _ReadBackNumpy(rows, n, wrap, stuck, 2)
+    meant = rng.integers(0, 4096, (rows, n))
+    sent = meant.copy()
+    counts = []
+    for _ in range(60):
+        meant = np.clip(meant + rng.integers(-2, 3, (rows, n)) * (rng.random((rows, n)) < 0.3),
+                        0, 4095)  # fmt: skip
+        fresh = rng.random((rows, n)) < 0.6
+        sent = np.where(fresh, meant, sent)  # some words stick
+        sent = np.where(rng.random((rows, n)) < 0.02, meant + 1, sent)  # some differ
+        sent = np.where(rng.random((rows, n)) < 0.02, 0, sent)  # some at a rail
+        omitted = rng.random(rows) < 0.05
+        got = chk.read_back(meant, sent, omitted)
+        want = ref.step(meant, sent, omitted)
+        assert np.array_equal(got, want)
+        for name in ("sent", "unchanged", "intended_then", "differs_for"):
+            assert np.array_equal(getattr(chk, name), getattr(ref, name)), name
+        counts.append(int(got.sum()))
+    # the latches rise through the run (not all at once, not never), and never with both off
+    if (wrap, stuck) == (0, 0):
+        assert counts == [0] * 60
+    else:
+        assert counts == sorted(counts) and any(0 < c < rows // 2 for c in counts), counts
+
+
+def test_read_back_refuses_words_of_another_shape() -> None:
+    chk = _check()
+    with pytest.raises(DimensionError, match=r"intended, sent: expected \(3, 4\), got \(3, 5\)"):
+        chk.read_back(np.zeros((3, 5), np.int64), np.zeros((3, 5), np.int64), np.zeros(3, bool))
 
 
 # -- the small-gain ratio -------------------------------------------------------------------

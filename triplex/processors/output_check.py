@@ -57,6 +57,7 @@ from triplex._arrays import BoolArray, FloatArray, IntArray
 from triplex.errors import ConfigError, DimensionError
 from triplex.loop.config import LoopConfig
 from triplex.loop.control import ActuatorModel, numerator_parts
+from triplex.processors._output_check_kernels import read_back_step
 
 __all__ = [
     "GainOutputCheck",
@@ -339,26 +340,17 @@ class GainOutputCheck:
         """The words ``(R, n_words)`` sent against those intended; ``omitted`` (R,): frames a
         controller ``omission`` kept off the bus (skipped). Latches ``wrapped`` and ``stuck``;
         returns the rows that withhold."""
-        meant = np.asarray(intended, dtype=np.int64)
-        now = np.asarray(sent, dtype=np.int64)
-        skip = np.asarray(omitted, dtype=np.bool_)[:, None]
-        if self.wrap_frames > 0:
-            differs = (now != meant).any(axis=1)
-            self.differs_for = np.where(
-                skip[:, 0], self.differs_for, np.where(differs, self.differs_for + 1, 0)
+        meant = np.ascontiguousarray(intended, dtype=np.int64)
+        now = np.ascontiguousarray(sent, dtype=np.int64)
+        if meant.shape != (self.rows, self.n_words) or now.shape != meant.shape:
+            raise DimensionError(
+                f"intended, sent: expected {(self.rows, self.n_words)}, got {meant.shape}, "
+                f"{now.shape}"
             )
-            self.wrapped |= self.differs_for >= self.wrap_frames
-        changed = now != self.sent
-        self.unchanged = np.where(skip, self.unchanged, np.where(changed, 0, self.unchanged + 1))
-        self.intended_then = np.where(changed & ~skip, meant, self.intended_then)
-        self.sent = np.where(skip, self.sent, now)
-        if self.stuck_frames > 0:
-            top = 2**self.bits - 1
-            stuck = (
-                (self.unchanged >= self.stuck_frames)
-                & (np.abs(meant - self.intended_then) >= self.stuck_lsb)
-                & (now > 0)
-                & (now < top)
-            )
-            self.stuck |= (stuck & ~skip).any(axis=1)
+        skip = np.ascontiguousarray(np.asarray(omitted, dtype=np.bool_).reshape(self.rows))
+        read_back_step(
+            meant, now, skip, self.wrap_frames, self.stuck_frames, self.stuck_lsb,
+            2**self.bits - 1, self.differs_for, self.unchanged, self.intended_then, self.sent,
+            self.wrapped, self.stuck,
+        )  # fmt: skip
         return self.withheld

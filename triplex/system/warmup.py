@@ -1,7 +1,8 @@
 """Load every compiled kernel the system uses, once per process, before the first frame.
 
 The kernels (:mod:`triplex._kernels`, :mod:`triplex.sensors._glrt_kernels`,
-:mod:`triplex.processors._voting_kernels`, :mod:`triplex.sensors._monitor_kernels`,
+:mod:`triplex.processors._voting_kernels`, :mod:`triplex.processors._output_check_kernels`,
+:mod:`triplex.sensors._monitor_kernels`,
 :mod:`triplex.system._recorder_kernels`, :mod:`triplex.system._agreement_kernels`,
 :mod:`triplex.sensors._kalman_kernels`, :mod:`triplex.actuators._servovalve_kernels`) are
 compiled by numba on their first call and cached on disk (``cache=True``: in ``__pycache__``
@@ -35,6 +36,7 @@ KERNEL_MODULES = (
     "triplex._kernels",
     "triplex.actuators._servovalve_kernels",
     "triplex.processors._voting_kernels",
+    "triplex.processors._output_check_kernels",
     "triplex.sensors._glrt_kernels",
     "triplex.sensors._kalman_kernels",
     "triplex.sensors._monitor_kernels",
@@ -78,6 +80,7 @@ def warm_up() -> float:
         return 0.0
     from triplex._kernels import row_matmul
     from triplex.actuators._servovalve_kernels import servo_step
+    from triplex.processors._output_check_kernels import read_back_step
     from triplex.processors._voting_kernels import vote_step
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
@@ -144,5 +147,8 @@ def warm_up() -> float:
     relay_copies(np.zeros((1, 3, 3), np.int64), b3i, i33c, b33c)
     agree_groups(i33c.reshape(-1, 3), b33c.reshape(-1, 3), 0, np.empty(9, np.int64),
                  np.empty(9, np.bool_), np.empty(9, np.bool_))  # fmt: skip
+    i14, b1 = np.zeros((1, 4), np.int64), np.zeros(1, np.bool_)
+    read_back_step(i14, i14, b1, 1, 1, 1, 4095, np.zeros(1, np.int64), i14.copy(), i14.copy(),
+                   i14.copy(), b1.copy(), b1.copy())  # fmt: skip
     _done = time.perf_counter() - t0
     return _done
