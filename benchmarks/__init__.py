@@ -2,6 +2,8 @@
 
 1. :mod:`benchmarks.bench_kalman`: the batched Kalman step against filterpy;
 2. :mod:`benchmarks.bench_glr_step`: the GLR step against a straightforward recomputation;
+2b. :mod:`benchmarks.threading_layer` (``layers``): the mean GLR on numba's OpenMP and TBB
+   layers, idle and beside a busy process;
 3. :mod:`benchmarks.bench_system`: the whole system against a straightforward reference
    (:mod:`benchmarks.reference`), with peak memory;
 4. :mod:`benchmarks.bench_campaign`: a campaign end to end (``run_campaign``) against the

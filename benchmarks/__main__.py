@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -17,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-SUITES = ("limit", "compile", "kalman", "glr", "system", "campaign")
+SUITES = ("limit", "compile", "kalman", "glr", "layers", "system", "campaign")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -45,11 +46,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     from triplex._io import atomic_write
 
-    from . import bench_campaign, bench_compile, bench_glr_step, bench_kalman, bench_system, limit
+    from . import (
+        bench_campaign,
+        bench_compile,
+        bench_glr_step,
+        bench_kalman,
+        bench_system,
+        limit,
+        threading_layer,
+    )
 
     repeat = 1 if a.quick else a.repeat
     result: dict[str, Any] = {
-        "machine": {"python": platform.python_version(), "platform": platform.platform()},
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "cores": os.cpu_count(),
+        },
         "quick": a.quick,
     }
     t0 = time.perf_counter()
@@ -62,6 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             result.update(bench_kalman.run(a.quick, repeat))
         elif n == "glr":
             result.update(bench_glr_step.run(a.quick, repeat))
+        elif n == "layers":
+            result.update(threading_layer.run(a.quick, repeat))
         elif n == "system":
             result.update(bench_system.run(a.quick, min(repeat, 3), a.duration))
         else:

@@ -50,6 +50,23 @@ CHILD = textwrap.dedent("""
 """)
 
 
+def available_layers() -> tuple[str, ...]:
+    """numba's OpenMP and TBB layers that load here (after :mod:`triplex` loaded the TBB
+    wheel's library, as every triplex process does)."""
+    import importlib
+
+    import triplex  # noqa: F401
+
+    out = []
+    for layer, mod in (("omp", "numba.np.ufunc.omppool"), ("tbb", "numba.np.ufunc.tbbpool")):
+        try:
+            importlib.import_module(mod)
+        except ImportError:
+            continue
+        out.append(layer)
+    return tuple(out)
+
+
 def measure(layer: str, loaded: bool, args: argparse.Namespace) -> dict[str, Any]:
     """One layer in a fresh interpreter, beside a busy process if ``loaded``."""
     root = str(Path(__file__).resolve().parent.parent)
@@ -68,18 +85,21 @@ def measure(layer: str, loaded: bool, args: argparse.Namespace) -> dict[str, Any
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--batch", type=int, default=10_000)
-    ap.add_argument("--window", type=int, default=50)
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--repeat", type=int, default=5)
-    a = ap.parse_args(argv)
+def run(quick: bool = False, repeat: int = 5) -> dict[str, Any]:
+    """The suite's entry (``python -m benchmarks --only layers``): both layers, idle and
+    loaded, on the module docstring's sizes (``quick``: 200 rows, 20 steps, once)."""
+    a = argparse.Namespace(batch=200 if quick else 10_000, window=50,
+                           steps=20 if quick else 300, repeat=1 if quick else repeat)  # fmt: skip
+    return {"layers": measure_all(a)}
+
+
+def measure_all(a: argparse.Namespace) -> list[dict[str, Any]]:
+    """Both layers, idle and loaded; prints the table and returns its rows."""
     rows, digests = [], set()
-    print(f"mean GLR, W = {a.window}, p = 1, B = {a.batch:,}: ns per channel-step, median "
-          f"[min-max] of {a.repeat}, {os.cpu_count()} cores")  # fmt: skip
+    print(f"\n2b. Threading layers: mean GLR, W = {a.window}, p = 1, B = {a.batch:,}: ns per "
+          f"channel-step, median [min-max] of {a.repeat}, {os.cpu_count()} cores")  # fmt: skip
     print(f"{'layer':>6} {'load':>22} {'threads':>7} {'ns per channel-step':>28}")
-    for layer in ("omp", "tbb"):
+    for layer in available_layers():
         for loaded in (False, True):
             m = measure(layer, loaded, a)
             digests.add(m["digest"])
@@ -87,14 +107,26 @@ def main(argv: list[str] | None = None) -> int:
             load = "one core busy" if loaded else "idle"
             rng = f"{med:.1f} [{min(m['ns']):.1f}-{max(m['ns']):.1f}]"
             print(f"{m['layer']:>6} {load:>22} {m['threads']:>7} {rng:>28}")
-            rows.append({"layer": m["layer"], "loaded": loaded, "median_ns": med, **m})
-    by = {(r["layer"], r["loaded"]): r["median_ns"] for r in rows}
-    print(
-        f"loaded / idle: omp {by[('omp', True)] / by[('omp', False)]:.2f}x, "
-        f"tbb {by[('tbb', True)] / by[('tbb', False)]:.2f}x; loaded omp / tbb "
-        f"{by[('omp', True)] / by[('tbb', True)]:.2f}x; same statistics: {len(digests) == 1}"
-    )
-    return 0 if len(digests) == 1 else 1
+            rows.append({"asked": layer, "loaded": loaded, "batch": a.batch, "median_ns": med, **m})
+    by = {(r["asked"], r["loaded"]): r["median_ns"] for r in rows}
+    same = len(digests) == 1
+    for r in rows:
+        r["same_statistics"] = same
+    ratios = [f"{x} {by[(x, True)] / by[(x, False)]:.2f}x" for x in available_layers()]
+    print(f"loaded / idle: {', '.join(ratios)}; same statistics: {same}")
+    if ("omp", True) in by and ("tbb", True) in by:
+        print(f"loaded, omp / tbb: {by[('omp', True)] / by[('tbb', True)]:.2f}x")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batch", type=int, default=10_000)
+    ap.add_argument("--window", type=int, default=50)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--repeat", type=int, default=5)
+    rows = measure_all(ap.parse_args(argv))
+    return 0 if rows[0]["same_statistics"] else 1
 
 
 if __name__ == "__main__":

@@ -125,3 +125,28 @@ def test_the_limit_is_the_measured_rate_over_the_counted_flops() -> None:
     assert out["limit"] == 4.0e10 / out["flops"]
     strict = 1 / (out["flops"] / 4e10 + out["logs"] / 2e9 + out["divisions"] / 1e9)
     assert out["limit_with_logs"] == strict
+
+
+def test_the_threading_layer_benchmark_runs_each_layer_it_names(tmp_path: Path) -> None:
+    """``--only layers``: each layer in its own interpreter, idle and beside a busy process,
+    the layer numba reports the one asked for, and the same statistics on both (no timing is
+    judged here: speed is the benchmark's to report)."""
+    from importlib import metadata
+
+    sys.path.insert(0, str(ROOT))
+    try:
+        from benchmarks.threading_layer import available_layers
+    finally:
+        sys.path.pop(0)
+    layers = available_layers()
+    try:
+        metadata.distribution("tbb")
+        assert "tbb" in layers  # the wheel is a dependency on Linux x86-64: it must load
+    except metadata.PackageNotFoundError:
+        assert "tbb" not in layers
+    rows = _suite(tmp_path, "layers")["layers"]
+    assert isinstance(rows, list)
+    want = [(x, load) for x in layers for load in (False, True)]
+    assert [(r["asked"], r["loaded"]) for r in rows] == want
+    assert all(r["layer"] == r["asked"] and r["same_statistics"] for r in rows)
+    assert all(len(r["ns"]) == 1 and r["ns"][0] > 0 for r in rows)
