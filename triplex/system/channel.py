@@ -28,8 +28,13 @@ in every frame unless an ``asymmetric`` fault makes the senders' words differ pe
 omission reads ``0x000`` for every receiver). Their monitors are then the same computation on
 the same inputs, so a stacked :class:`Channel` evaluates it once per run and gives the result to
 each channel (``share_monitor``, on by default when no ``asymmetric`` fault is in the batch),
-and checks every frame that the words are indeed identical. The process engine, where every
-channel runs its own monitor, gives the same bits (``tests/test_engines.py``).
+and checks every frame that the words are indeed identical. The processors' identification and
+the controllers then see the same inputs too (the monitor's value, the measured force, the voted
+gains) under the same hold (every flag is the shared monitor's or the voted frame's), so they run
+once per run as well (checked every frame: the holds are equal); only what the processors send
+(the controller and compute faults) and their own checks of it stay per channel. The process
+engine, where every channel runs its own monitor, identification and controller, gives the same
+bits (``tests/test_engines.py``).
 
 **Fail-passive** (per channel): once the channel's monitor cannot vouch for ``Delta`` (a second
 sensor fault it detects but cannot locate, status ``FAILED``, or all three pairs alarming for
@@ -282,18 +287,20 @@ class Channel:
         self._located = np.zeros((mon_rows, 3), dtype=np.bool_)
         self._ctrl = DiscreteController(cc)
         self._ident: OnlineIdentifier | None = None
+        # identification and controller once per run where the monitor is (see the docstring)
+        loop_rows = batch if self.share_monitor else rows
         if system.identify:
             icfg = system.identification or identification_config(
                 cfg, actuator, max_misfit=IDENTIFY_MAX_MISFIT, min_signal=IDENTIFY_MIN_SIGNAL
             )
             self._ident = OnlineIdentifier(icfg)
             self._ident.reset(
-                rows,
-                k_op=np.tile(design.k_op, (rows, 1)),
-                c_op=np.tile(design.c_op, (rows, 1)),
+                loop_rows,
+                k_op=np.tile(design.k_op, (loop_rows, 1)),
+                c_op=np.tile(design.c_op, (loop_rows, 1)),
             )
         self._design = design
-        self._xc = self._ctrl.initial_state(rows)
+        self._xc = self._ctrl.initial_state(loop_rows)
         self._own = np.broadcast_to(design.gains, (rows, self.n_branches, 2)).copy()
         self._k0 = np.zeros(rows, dtype=np.int64)  # the frame each row (re)started at
         self._hold_until = np.zeros(rows)
@@ -345,10 +352,11 @@ class Channel:
         self._monitor.reset(m if self.share_monitor else rows)
         self._pairs.reset(m if self.share_monitor else rows)
         self._located[m if self.share_monitor else rows] = False
+        loop = m if self.share_monitor else rows
         if self._ident is not None:
             d = self._design
-            self._ident.reset(mask=rows, k_op=d.k_op, c_op=d.c_op)
-        self._xc = self._ctrl.reset(self._xc, rows)
+            self._ident.reset(mask=loop, k_op=d.k_op, c_op=d.c_op)
+        self._xc = self._ctrl.reset(self._xc, loop)
         self._own[rows] = self._design.gains
         self._k0[rows] = k
         self._hold_until[rows] = 0.0
@@ -505,16 +513,27 @@ class Channel:
         adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
         # every row adapts only on a steady window (a manoeuvre's transient, not only a
         # fault's, sends the gains the wrong way); a held row also needs the ones before it
-        r = self._ident.update(np.repeat(f_meas, n), selected, adapt, np.ones_like(only))
-        steady = r.misfit_ratio <= self._ident.config.max_misfit  # NaN: not steady
+        if self.share_monitor:
+            # the three processors of a run identify the same plant from the same inputs
+            # under the same hold (every flag is the shared monitor's or the voted frame's)
+            if not np.array_equal(adapt.reshape(-1, n), np.repeat(adapt[::n, None], n, axis=1)):
+                raise RuntimeError("internal error: shared identification with holds that differ")
+            r = self._ident.update(f_meas, selected[::n], adapt[::n], np.ones(self.batch, bool))
+        else:
+            r = self._ident.update(np.repeat(f_meas, n), selected, adapt, np.ones_like(only))
+        rep = n if self.share_monitor else 1
+        steady = np.repeat(r.misfit_ratio <= self._ident.config.max_misfit, rep)  # NaN: not
         if r.updated:  # the hold is over once the identifier adapted on a steady window
             self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
             self._await_steady &= ~(adapt & steady)
-        self._own = np.stack([r.k_op, r.c_op], axis=-1)
+        self._own = np.repeat(np.stack([r.k_op, r.c_op], axis=-1), rep, axis=0)
         # the rows the identifier really adapted: those it let adapt that passed its
         # steady-window gate (a held row on an unsteady window keeps its gains, and the
         # plausibility check must expect no change there, or a healthy processor withholds)
-        self._phasors = (r.ft_phasor, r.delta_phasor, r.updated, r.allowed)
+        self._phasors = (
+            np.repeat(r.ft_phasor, rep, axis=0), np.repeat(r.delta_phasor, rep, axis=0),
+            r.updated, np.repeat(r.allowed, rep, axis=0),
+        )  # fmt: skip
 
     def _intended(self, tk: float) -> IntArray:
         """The gain words ``(B, n_words, n)`` the processors intend: their identification's
@@ -548,7 +567,13 @@ class Channel:
         gains = self.codec.decode(voted[:, : self.n_words].reshape(b, self.n_branches, 2))
         self._voted_words = np.repeat(voted[:, : self.n_words], n, axis=0)
         flagged = flagged_in_service(voted[:, self.n_words]).any(axis=1)
-        self._xc, command = self._ctrl.step(self._xc, self._selected, np.repeat(gains, n, axis=0))
+        if self.share_monitor:  # one controller per run: the same state, inputs and gains
+            self._xc, one = self._ctrl.step(self._xc, self._selected[::n], gains)
+            command = np.repeat(one, n)
+        else:
+            self._xc, command = self._ctrl.step(
+                self._xc, self._selected, np.repeat(gains, n, axis=0)
+            )
         self._applied = self._dac.decode(self._dac.encode(command))
         command = np.where(self._failsafe, 0.0, command)
         self._event = self._pair_in_use_alarm | np.repeat(flagged, n)
