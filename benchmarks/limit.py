@@ -20,8 +20,9 @@ logs apart; as the code is written, numba without ``fastmath``, so no FMA contra
 - the analytical check's mean and variance GLR per residual (W_a, p_a = 1: ``_seg1``);
 - the rest, counted once from the code (2026-12-22, reference system: :data:`FIXED`):
   Kalman filters of the pairs 75, decision and in-lane checks 18, the analytical model 130,
-  per processor (x 3) identification 225, controller 163, amortised output checks 158.5,
-  gain coding 24, converters 16, lanes 4; servovalve 836, plant 518, node and the rest 70.
+  identification 225 and controller 163 (once per run, as the monitor: the three channels'
+  are the same computation on the same inputs), per processor (x 3) amortised output checks
+  158.5, gain coding 24, converters 16, lanes 4; servovalve 836, plant 518, node and the rest 70.
 
 **Measured.** :func:`rates`: multiply-adds on vectors in L1 (a chain of 8 per element over
 512 elements, so that the loop vectorises and many chains are in flight), logarithms and
@@ -49,8 +50,9 @@ FIXED = {
     "plane-1 Kalman filters": 75.0,
     "plane-1 decision, in-lane checks, input checks": 18.0,
     "analytical model and input checks": 130.0,
-    "processors x 3: identification": 3 * 225.3,
-    "processors x 3: controller": 3 * 163.0,
+    # once per run where the monitor is shared (no asymmetric fault): the same inputs
+    "identification (one for the three processors)": 225.3,
+    "controller (one for the three channels)": 163.0,
     "processors x 3: output checks (amortised)": 3 * 158.5,
     "processors x 3: gain coding, converters, lanes": 3 * 44.0,
     "servovalve": 836.0,
