@@ -22,6 +22,7 @@ TARGETS = {
     "glr_w50_p1": 80.0,  # ns per channel-step, at most
     "glr_w100_p5": 150.0,  # ns per pair-step, at most
     "memory_gb": 0.5,  # GB per 10,000-run batch, at most
+    "campaign_2_workers": 8.0e5,  # run-steps/s end to end (the issue's: nominal.yaml), at least
 }
 """Issue 20's targets (the aims are not targets: 2e6 run-steps/s at B = 10,000)."""
 
@@ -58,7 +59,7 @@ def speed_markdown(doc: dict[str, Any]) -> str:
         med, t = float(r["run_steps_per_s"]), TARGETS[key]
         out.append(
             f"| {what}, {r['duration']} s runs | {med:,.0f} run-steps/s "
-            f"[{min(rates):,.0f}-{max(rates):,.0f}] | {100 * med / lim:.1f} % | "
+            f"[{min(rates):,.0f}-{max(rates):,.0f}] | {100 * med / lim:.2g} % | "
             f">= {t:,.0f} | {_met(med >= t, med, t)} |"
         )
     for w, p, key, unit in ((50, 1, "glr_w50_p1", "channel-step"),
@@ -71,6 +72,19 @@ def speed_markdown(doc: dict[str, Any]) -> str:
             f"| GLR W = {w}, p = {p}, B = 10,000 | {ns['median']:,.1f} ns per {unit} "
             f"[{ns['min']:,.1f}-{ns['max']:,.1f}] | | <= {t:,.0f} ns | "
             f"{_met(ns['median'] <= t, ns['median'], t)} |"
+        )
+    c = doc.get("campaign")
+    if c:
+        rate = c["run_steps"] / c["two_workers_s"]["median"]
+        lo, hi = (
+            c["run_steps"] / c["two_workers_s"]["max"],
+            c["run_steps"] / c["two_workers_s"]["min"],
+        )
+        t = TARGETS["campaign_2_workers"]
+        out.append(
+            f"| campaign end to end, 2 workers ({c['runs']:,} runs of {c['duration_s']} s in "
+            f"batches of {c['batch']}) | {rate:,.0f} run-steps/s [{lo:,.0f}-{hi:,.0f}] | "
+            f"{100 * rate / lim:.2g} % | >= {t:,.0f} | {_met(rate >= t, rate, t)} |"
         )
     layers = {(x["layer"], x["loaded"]): x for x in doc.get("layers", [])}
     cores = int(doc.get("machine", {}).get("cores", 2))
@@ -89,7 +103,7 @@ def speed_markdown(doc: dict[str, Any]) -> str:
         )
     r = _system(doc, 10_000)
     if r is not None:
-        gb, t = float(r["kib_per_run"]) * 10_000 / 1024**2, TARGETS["memory_gb"]
+        gb, t = float(r["kib_per_run"]) * 1024 * 10_000 / 1e9, TARGETS["memory_gb"]
         out.append(
             f"| memory, B = 10,000 | {gb:.2f} GB per batch ({r['kib_per_run']:,.1f} KiB per run, "
             f"peak {r['peak_rss_mib']:,.0f} MiB) | | <= {t} GB | {_met(gb <= t, gb, t)} |"

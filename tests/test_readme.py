@@ -69,3 +69,20 @@ def test_the_two_fail_operative_matrices_are_those_of_the_evidence() -> None:
     assert len(doc["claims"]) >= 12
     table = readme_tables.claims_block(doc)
     assert table in readme_tables.CLAIMS_PAGE.read_text(), "run tools/readme_tables.py"
+
+
+def test_the_speed_table_is_that_of_the_evidence() -> None:
+    """The README's speed table is exactly what ``tools/speed_table.py
+    docs/evidence/benchmarks.json`` writes from a full ``python -m benchmarks`` run."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(README.parent / "tools"))
+    try:
+        import speed_table
+    finally:
+        sys.path.pop(0)
+    doc = json.loads(speed_table.EVIDENCE.read_text())
+    assert doc["quick"] is False
+    assert {r["batch"] for r in doc["system"]} >= {1, 10_000}
+    assert speed_table.block(doc) in README.read_text(), "run tools/speed_table.py"
