@@ -46,7 +46,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--batches", default="1,10000")
     a = ap.parse_args(argv)
-    batches = [int(x) for x in a.batches.split(",")]
+    try:
+        batches = [int(x) for x in a.batches.split(",")]
+    except ValueError:
+        ap.error(f"--batches: expected a comma list of integers, got {a.batches!r}")
+    for root in (a.before, a.after):
+        if not os.path.isfile(os.path.join(root, "triplex", "__init__.py")):
+            ap.error(f"{root}: expected a checkout of triplex (no triplex/__init__.py there)")
+    if a.rounds < 1 or min(batches) < 1:
+        ap.error("expected --rounds >= 1 and batches >= 1")
     out: dict[tuple[str, int], list[float]] = {}
     for _ in range(a.rounds):
         for name, root in (("before", a.before), ("after", a.after)):

@@ -37,8 +37,13 @@ def main(argv: list[str]) -> int:
         print(__doc__.strip().splitlines()[3].strip(), file=sys.stderr)
         return 2
     src = Path(argv[0])
-    doc = json.loads(src.read_text())
-    if doc.get("quick", True):
+    try:
+        doc = json.loads(src.read_text())
+        quick = doc.get("quick", True)
+    except (OSError, ValueError, AttributeError) as e:
+        print(f"{src}: expected the JSON of python -m benchmarks ({e})", file=sys.stderr)
+        return 2
+    if quick:
         print(f"{src}: a --quick run (or not a benchmarks file): run python -m benchmarks",
               file=sys.stderr)  # fmt: skip
         return 2
@@ -47,10 +52,16 @@ def main(argv: list[str]) -> int:
     if i < 0 or j < i:
         print(f"{README}: no {BEGIN} ... {END} block", file=sys.stderr)
         return 2
+    try:
+        new = text[:i] + block(doc) + text[j + len(END) :]  # rendered before anything is written
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        print(f"{src}: field {e} missing or malformed (expected python -m benchmarks' JSON)",
+              file=sys.stderr)  # fmt: skip
+        return 2
     EVIDENCE.parent.mkdir(parents=True, exist_ok=True)
     if src.resolve() != EVIDENCE.resolve():
         shutil.copyfile(src, EVIDENCE)
-    README.write_text(text[:i] + block(doc) + text[j + len(END) :])
+    README.write_text(new)
     print(f"wrote {README.name} from {EVIDENCE.relative_to(ROOT)}")
     return 0
 
