@@ -32,13 +32,15 @@ def _frame(up: list[bool], isolated_by: list[int], failsafe: list[bool], omitted
     iso_at = np.full((3, 1, 3), -1, np.int64)
     sys_fs = np.full(1, -1, np.int64)
     record_frame(
-        0, 0.0, np.array([up]), np.zeros((1, 3, 3), np.bool_), iso, i3, b3, b3, i1, b3,
+        0, 1, 0, 0.0, np.array([up]), np.zeros((1, 3, 3), np.bool_), iso, i3, b3, b3, i1, b3,
         np.ones((1, 3), np.bool_), i1, np.array([failsafe]), np.array([omitted]), f1, f1,
         np.full(1, np.inf), np.full((3, 1, 3), -1, np.int64), np.zeros((3, 1, 3), np.bool_),
         np.zeros((3, 1, 3), np.int64), np.full((3, 1, 3), np.inf), iso_at,
         np.full((3, 1), -1, np.int64), np.zeros((3, 1), np.int64), i1.copy(), i3.copy(),
         i3.copy(), np.full(1, -1, np.int64), np.full((1, 3), -1, np.int64), sys_fs,
-        np.full((1, 3), -1, np.int64), i3.copy(), f1.copy(), f1.copy(),
+        np.full((1, 3), -1, np.int64), i3.copy(), f1.copy(), f1.copy(), np.zeros((0, 1)),
+        np.zeros((0, 1)), np.zeros((1, 3, 3), np.bool_), np.full((1, 3), -1, np.int64),
+        i3.copy(), i1.copy(),
     )  # fmt: skip
     return bool(iso_at[0, 0, 0] == 0), bool(sys_fs[0] == 0)
 

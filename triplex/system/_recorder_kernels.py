@@ -36,8 +36,28 @@ def _flags(
             iso_at[i, r, c] = -1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _proofs(r: int, k: int, up: np.ndarray, proven: np.ndarray, proven_at: np.ndarray,
+            proven_by: np.ndarray, proof_split: np.ndarray) -> None:  # fmt: skip
+    """Run ``r``: the first frame a channel that is up proved each sender two-faced, how many
+    of the channels up did in that frame, and whether the channels up disagreed."""
+    n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
+    split = False
+    for s in range(3):
+        n = 0
+        for c in range(3):
+            n += int(proven[r, c, s] and up[r, c])
+        if n > 0 and proven_at[r, s] < 0:
+            proven_at[r, s] = k
+            proven_by[r, s] = n
+        split = split or (n > 0 and n < n_up)
+    proof_split[r] += int(split)
+
+
 @numba.njit(cache=True, nogil=True)
 def record_frame(
+    lo: int,
+    hi: int,
     k: int,
     tk: float,
     up: np.ndarray,  # (B, 3) bool
@@ -73,11 +93,18 @@ def record_frame(
     omitted_frames: np.ndarray,  # (B, 3)
     peak_after_first: np.ndarray,  # (B,)
     peak_delta: np.ndarray,  # (B,)
+    fault_at: np.ndarray,  # (F, B) s: each fault's onset
+    fault_peak: np.ndarray,  # (F, B): peak |F_t| in the 0.3 s after it
+    proven: np.ndarray,  # (B, 3, 3) bool [receiver, sender]: SM(1)'s proofs of this frame
+    proven_at: np.ndarray,  # (B, 3)
+    proven_by: np.ndarray,  # (B, 3)
+    proof_split: np.ndarray,  # (B,)
 ) -> None:
+    """Rows (runs) ``lo..hi-1`` of frame ``k`` at ``tk`` s."""
     flag = np.empty(3, dtype=np.bool_)
     iso = np.empty(3, dtype=np.bool_)
     st = np.empty(3, dtype=np.int64)
-    for r in range(up.shape[0]):
+    for r in range(lo, hi):
         # Plane 1: the majority of the channels that are up (2 of 3, 2 of 2, 1 of 1).
         n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
         need = 2 if n_up >= 2 else 1
@@ -157,3 +184,8 @@ def record_frame(
         if tk >= first_fault[r]:
             peak_after_first[r] = max(peak_after_first[r], af)
         peak_delta[r] = max(peak_delta[r], abs(delta[r]))
+        for i in range(fault_at.shape[0]):
+            at = fault_at[i, r]
+            if tk >= at and tk < at + 0.3 and not af <= fault_peak[i, r]:
+                fault_peak[i, r] = af  # numpy's maximum: a NaN wins
+        _proofs(r, k, up, proven, proven_at, proven_by, proof_split)

@@ -119,6 +119,12 @@ from triplex.processors.parity import isolate
 from triplex.quantizer import Quantizer
 from triplex.sensors.analytical import AnalyticalModel
 from triplex.sensors.monitor import SensorMonitor, SensorStatus
+from triplex.system._channel_kernels import (
+    adapt_rows,
+    after_identification,
+    after_monitor,
+    flag_events,
+)
 from triplex.system.agreement import agree
 from triplex.system.config import SystemConfig, servo_response
 from triplex.system.warmup import warm_up
@@ -349,10 +355,10 @@ class Channel:
         if m.shape != (self.batch,):
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         rows = np.repeat(m, self.n)
-        self._monitor.reset(m if self.share_monitor else rows)
-        self._pairs.reset(m if self.share_monitor else rows)
-        self._located[m if self.share_monitor else rows] = False
-        loop = m if self.share_monitor else rows
+        loop = m if self.share_monitor else rows  # the monitor's, identification's rows
+        self._monitor.reset(loop)
+        self._pairs.reset(loop)
+        self._located[loop] = False
         if self._ident is not None:
             d = self._design
             self._ident.reset(mask=loop, k_op=d.k_op, c_op=d.c_op)
@@ -381,15 +387,12 @@ class Channel:
         ``servo_flag`` (B,) the lane monitor's miscompare in the previous frame."""
         tk = k * self.dt
         # The previous frame's flags (own monitor, node; lane monitor as it arrives now).
-        event = self._event | np.repeat(servo_flag, self.n)
-        if k > 0:
-            self._hold_until = np.where(
-                event, (k - 1) * self.dt + self.system.identify_hold, self._hold_until
-            )
-            self._await_steady |= event
-            self._steady_run[event] = 0
-            self._last_event = np.where(event, k - 1, self._last_event)
-        self._servo_flag = np.asarray(servo_flag, dtype=np.bool_)
+        self._servo_flag = np.ascontiguousarray(servo_flag, dtype=np.bool_)
+        flag_events(
+            0, self.batch * self.n, self.n, k, self.dt, self.system.identify_hold, self._event,
+            self._servo_flag, self._hold_until, self._await_steady, self._steady_run,
+            self._last_event,
+        )  # fmt: skip
         lanes = delta[:, None] + self._noise_std * noise
         lanes = self._injector.sensor(tk, lanes, fault_noise, channels=self.ids)
         self.readings = lanes  # (B, n): kept for the traces (TraceRecorder), never read here
@@ -430,10 +433,14 @@ class Channel:
         pa = np.repeat(mon.pair_alarm, rep, axis=0)
         iso_s = np.repeat(mon.isolated, rep, axis=0)
         status = np.repeat(mon.status, rep)
-        valid = np.repeat(mon.valid, rep)
         self._selected = selected
-        pair_in_use = ~(iso_s | np.roll(iso_s, -1, axis=1))  # pair p = sensors (p, p+1)
-        self._pair_in_use_alarm = np.asarray((pa & pair_in_use).any(axis=1))
+        # the pairs in use that alarm (their adaptation hold); fail-passive once the monitor
+        # cannot vouch for Delta (see the module docstring)
+        after_monitor(
+            0, b * n, rep, int(SensorStatus.FAILED), self._failsafe_steps, mon.pair_alarm,
+            mon.isolated, mon.status, mon.valid, self._pair_in_use_alarm, self._invalid_for,
+            self._failsafe,
+        )  # fmt: skip
         if self._ident is not None and tk >= self.system.identify_after:
             self._adapt(k, f_meas, selected)
         intended = self._intended(tk)  # (B, n_words, n)
@@ -442,10 +449,6 @@ class Channel:
         )
         self._check_gain_output(intended, words, self._injector.omitting(tk, channels=self.ids))
         words = np.where(self._withheld.reshape(b, n)[:, None, :], OMITTED, words)
-        # Fail-passive once the monitor cannot vouch for Delta (see the module docstring).
-        self._invalid_for = np.where(valid, 0, self._invalid_for + 1)
-        lost = (status == SensorStatus.FAILED) | (self._invalid_for >= self._failsafe_steps)
-        self._failsafe = self._failsafe | lost
         report = ChannelReport(
             pair_alarm=pa.reshape(b, n, 3),
             sensor_flag=(
@@ -455,7 +458,7 @@ class Channel:
             ).reshape(b, n, 3),
             sensor_isolated=iso_s.reshape(b, n, 3),
             sensor_status=status.reshape(b, n),
-            failsafe=self._failsafe.reshape(b, n),
+            failsafe=self._failsafe.reshape(b, n).copy(),
             gain_withheld=self._withheld.reshape(b, n).copy(),
             sender_proven=proven,
         )
@@ -500,17 +503,19 @@ class Channel:
         module docstring): the gains they will code, and what the plausibility check needs."""
         assert self._ident is not None
         n = self.n
-        tk = k * self.dt
-        adapt = (tk >= self._hold_until) & ~self._failsafe
-        # Rows restarted by reset(): the same arithmetic as a fresh row's tk >= identify_after.
-        adapt &= (k - self._k0) * self.dt >= self.system.identify_after
-        # no unbounded hold: identify_release after the last flag a held row adapts
-        # again whatever its windows (a flag that never confirms cannot freeze it)
-        self._await_steady &= k - self._last_event < self._release_frames
-        only = self._await_steady.copy()
-        # a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady windows in a
-        # row (the identifier judges this update's window, the count the ones before it)
-        adapt &= ~only | (self._steady_run >= IDENTIFY_STEADY_UPDATES - 1)
+        rows = self.batch * n
+        adapt, only = np.empty(rows, dtype=np.bool_), np.empty(rows, dtype=np.bool_)
+        # past the hold, not fail-passive, started identify_after ago (rows restarted by
+        # reset(): the same arithmetic as a fresh row's); no unbounded hold: identify_release
+        # after the last flag a held row no longer waits (a flag that never confirms cannot
+        # freeze it); a held row adapts only on the last of IDENTIFY_STEADY_UPDATES steady
+        # windows in a row (the identifier judges this update's window, the count the ones
+        # before it)
+        adapt_rows(
+            0, rows, k, self.dt, self.system.identify_after, self._release_frames,
+            IDENTIFY_STEADY_UPDATES - 1, self._hold_until, self._failsafe, self._k0,
+            self._last_event, self._await_steady, self._steady_run, adapt, only,
+        )  # fmt: skip
         # every row adapts only on a steady window (a manoeuvre's transient, not only a
         # fault's, sends the gains the wrong way); a held row also needs the ones before it
         if self.share_monitor:
@@ -522,10 +527,11 @@ class Channel:
         else:
             r = self._ident.update(np.repeat(f_meas, n), selected, adapt, np.ones_like(only))
         rep = n if self.share_monitor else 1
-        steady = np.repeat(r.misfit_ratio <= self._ident.config.max_misfit, rep)  # NaN: not
         if r.updated:  # the hold is over once the identifier adapted on a steady window
-            self._steady_run = np.where(steady & only, self._steady_run + 1, 0)
-            self._await_steady &= ~(adapt & steady)
+            after_identification(
+                0, rows, rep, np.ascontiguousarray(r.misfit_ratio, dtype=np.float64),
+                self._ident.config.max_misfit, only, adapt, self._steady_run, self._await_steady,
+            )  # fmt: skip
         self._own = np.repeat(np.stack([r.k_op, r.c_op], axis=-1), rep, axis=0)
         # the rows the identifier really adapted: those it let adapt that passed its
         # steady-window gate (a held row on an unsteady window keeps its gains, and the

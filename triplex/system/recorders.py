@@ -275,14 +275,11 @@ class MetricsRecorder:
         self._first = np.min(np.stack(onsets), axis=0) if onsets else np.full(batch, np.inf)
         self._peak_after_first = np.full(batch, -np.inf)
         self._peak_delta = np.zeros(batch)
-        self._fault_peak = [np.full(batch, -np.inf) for _ in self.faults]
-        # each fault's 0.3 s peak window, and the span of frames in which any run is in it
-        self._windows = []
-        for f in self.faults:
-            at = np.asarray(f.at, dtype=np.float64)
-            fin = at[np.isfinite(at)]
-            span = (float(fin.min()), float(fin.max()) + 0.3) if fin.size else (np.inf, -np.inf)
-            self._windows.append((at, span))
+        # each fault's peak |F_t| over the 0.3 s after its onset (per run)
+        self._fault_peak = np.full((len(self.faults), batch), -np.inf)
+        self._fault_at = np.zeros((len(self.faults), batch))
+        for i, f in enumerate(self.faults):
+            self._fault_at[i] = f.at
         self.failsafe_at = np.full((batch, 3), -1, dtype=np.int64)
         self.system_failsafe_at = np.full(batch, -1, dtype=np.int64)
         self.down_at = np.full((batch, 3), -1, dtype=np.int64)
@@ -303,43 +300,24 @@ class MetricsRecorder:
         ph = frame.physics
         self.ft_filt[:, k] = ph.f_meas
         tk = float(self.t[k])
-        absf = np.abs(ph.f_t)
-        for i, (at, (lo, hi)) in enumerate(self._windows):
-            if lo <= tk < hi:
-                inside = (tk >= at) & (tk < at + 0.3)
-                self._fault_peak[i] = np.where(
-                    inside, np.maximum(self._fault_peak[i], absf), self._fault_peak[i]
-                )
         ch, nd, sv = frame.channels, frame.node, frame.servo
         c = np.ascontiguousarray
-        # Every plane's flags, isolations and statuses, and the peaks: a compiled kernel
+        # Every plane's flags, isolations and statuses, the peaks (each fault's over the 0.3 s
+        # after its onset) and SM(1)'s verdicts: a compiled kernel
         # (triplex.system._recorder_kernels), row by row.
         record_frame(
-            k, tk, c(frame.up), c(ch.sensor_flag), c(ch.sensor_isolated),
-            c(ch.sensor_status, dtype=np.int64), c(nd.flagged), c(nd.isolated),
-            c(nd.status, dtype=np.int64), c(sv.miscompare), c(sv.active),
+            0, self._fault_peak.shape[1], k, tk, c(frame.up), c(ch.sensor_flag),
+            c(ch.sensor_isolated), c(ch.sensor_status, dtype=np.int64), c(nd.flagged),
+            c(nd.isolated), c(nd.status, dtype=np.int64), c(sv.miscompare), c(sv.active),
             c(sv.status, dtype=np.int64), c(ch.failsafe), c(frame.omitted),
             c(ph.f_t, dtype=np.float64), c(ph.delta, dtype=np.float64), self._first,
             self._first_flag, self._prev_flag, self._false_alarms, self._onset, self._iso_at,
             self._failed_at, self._status, self.worst_sensor_status, self.channel_sensor_status,
             self.isolated_by, self.disagree_at, self.failsafe_at, self.system_failsafe_at,
             self.down_at, self.omitted, self._peak_after_first, self._peak_delta,
+            self._fault_at, self._fault_peak, c(ch.sender_proven), self.proven_at,
+            self.proven_by, self.proof_split,
         )  # fmt: skip
-        self._record_proofs(k, np.asarray(frame.up), np.asarray(ch.sender_proven))
-
-    def _record_proofs(self, k: int, up: BoolArray, proven: BoolArray) -> None:
-        """SM(1)'s verdicts (:mod:`triplex.system.agreement`): the first frame a channel that
-        is up proved each sender two-faced, how many of the channels up did in that frame,
-        and the frames in which the channels up disagreed on any sender's verdict."""
-        if not proven.any():
-            return
-        p = proven & up[:, :, None]  # (B, receiver, sender)
-        n = p.sum(axis=1)
-        first = (n > 0) & (self.proven_at < 0)
-        self.proven_at = np.where(first, k, self.proven_at)
-        self.proven_by = np.where(first, n, self.proven_by)
-        split = ((n > 0) & (n < up.sum(axis=1)[:, None])).any(axis=1)
-        self.proof_split += split
 
     def metrics(self, duration: float) -> dict[str, FloatArray]:
         """The metrics once every frame is recorded."""

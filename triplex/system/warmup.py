@@ -85,6 +85,7 @@ def warm_up() -> float:
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
     from triplex.sensors._monitor_kernels import decide
+    from triplex.system import _channel_kernels as ck
     from triplex.system._agreement_kernels import agree_groups, relay_copies
     from triplex.system._recorder_kernels import record_frame
 
@@ -137,11 +138,12 @@ def warm_up() -> float:
     )  # fmt: skip
     b33 = np.zeros((1, 3, 3), np.bool_)
     record_frame(
-        0, 0.0, b3i, b33, b33, i3, b3i, b3i, i1, b3i, b3i, i1, b3i, b3i, f1, f1, f1,
+        0, 1, 0, 0.0, b3i, b33, b33, i3, b3i, b3i, i1, b3i, b3i, i1, b3i, b3i, f1, f1, f1,
         np.zeros((3, 1, 3), np.int64), np.zeros((3, 1, 3), np.bool_), np.zeros((3, 1, 3), np.int64),
         np.zeros((3, 1, 3)), np.zeros((3, 1, 3), np.int64), np.zeros((3, 1), np.int64),
         np.zeros((3, 1), np.int64), i1.copy(), i3.copy(), i3.copy(), i1.copy(), i3.copy(),
-        i1.copy(), i3.copy(), i3.copy(), f1.copy(), f1.copy(),
+        i1.copy(), i3.copy(), i3.copy(), f1.copy(), f1.copy(), np.zeros((1, 1)),
+        np.zeros((1, 1)), b33, i3.copy(), i3.copy(), i1.copy(),
     )  # fmt: skip
     i33c, b33c = np.zeros((1, 3, 3, 3), np.int64), np.zeros((1, 3, 3, 3), np.bool_)
     relay_copies(np.zeros((1, 3, 3), np.int64), b3i, i33c, b33c)
@@ -150,5 +152,11 @@ def warm_up() -> float:
     i14, b1 = np.zeros((1, 4), np.int64), np.zeros(1, np.bool_)
     read_back_step(i14, i14, b1, 1, 1, 1, 4095, np.zeros(1, np.int64), i14.copy(), i14.copy(),
                    i14.copy(), b1.copy(), b1.copy())  # fmt: skip
+    b1f, i1f, f1f = np.zeros(1, np.bool_), np.zeros(1, np.int64), np.zeros(1)
+    ck.flag_events(0, 1, 1, 1, 1.0, 1.0, b1f, b1f, f1f.copy(), b1f.copy(), i1f.copy(), i1f.copy())
+    ck.adapt_rows(0, 1, 0, 1.0, 1.0, 1, 1, f1f, b1f, i1f, i1f, b1f.copy(), i1f, b1f.copy(),
+                  b1f.copy())  # fmt: skip
+    ck.after_identification(0, 1, 1, f1f, 1.0, b1f, b1f, i1f.copy(), b1f.copy())
+    ck.after_monitor(0, 1, 1, 4, 1, b3i, b3i, i1f, b1f, b1f.copy(), i1f.copy(), b1f.copy())
     _done = time.perf_counter() - t0
     return _done
