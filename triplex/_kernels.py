@@ -7,10 +7,78 @@ with the batch size; no ``fastmath``).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numba
 import numpy as np
+from llvmlite import ir  # type: ignore[import-untyped]
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
-__all__ = ["row_matmul"]
+__all__ = ["cabs", "cdiv", "cmul", "fma", "row_matmul"]
+
+
+@intrinsic
+def _fma(typingctx: object, a: object, b: object, c: object) -> object:  # pragma: no cover
+    """``a * b + c`` rounded once (``llvm.fma.f64``), in compiled code only: what numpy's SIMD
+    loops and OpenBLAS compute on this machine (x86-64-v3) where a kernel must give their
+    bits."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context: object, builder: object, signature: object, args: object) -> object:
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(  # type: ignore[no-untyped-call]
+            builder.module,  # type: ignore[attr-defined]
+            ir.FunctionType(d, [d, d, d]),
+            "llvm.fma.f64",
+        )
+        return builder.call(fn, args)  # type: ignore[attr-defined]
+
+    return sig, codegen
+
+
+fma: Callable[[float, float, float], float] = _fma  # type: ignore[assignment]
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def cmul(ar: float, ai: float, br: float, bi: float) -> tuple[float, float]:
+    """numpy's complex ``a * b`` (its SIMD loop, fused): ``(ar br - ai bi, ar bi + ai br)`` with
+    the products ``ar br`` and ``ar bi`` fused into the sums. A real operand is ``(x, 0.0)``, as
+    numpy casts it."""
+    return fma(ar, br, -(ai * bi)), fma(ar, bi, ai * br)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def cdiv(ar: float, ai: float, br: float, bi: float) -> tuple[float, float]:
+    """numpy's complex ``a / b`` (Smith's method, multiplying by the reciprocal)."""
+    abs_r = abs(br)
+    abs_i = abs(bi)
+    if abs_r >= abs_i:
+        if abs_r == 0.0 and abs_i == 0.0:
+            return ar / abs_r, ai / abs_r
+        rat = bi / br
+        scl = 1.0 / (br + bi * rat)
+        return (ar + ai * rat) * scl, (ai - ar * rat) * scl
+    rat = br / bi
+    scl = 1.0 / (bi + br * rat)
+    return (ar * rat + ai) * scl, (ai * rat - ar) * scl
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def cabs(re: float, im: float) -> float:
+    """numpy's ``abs`` of a complex (its SIMD loop): ``larger * sqrt(ratio^2 + 1)`` fused, with
+    infinity before NaN."""
+    re = abs(re)
+    im = abs(im)
+    if math.isinf(re) or math.isinf(im):
+        return math.inf
+    if math.isnan(re) or math.isnan(im):
+        return math.nan
+    larger = max(re, im)
+    smaller = min(re, im)
+    ratio = 0.0 if larger == 0.0 else smaller / larger
+    return math.sqrt(fma(ratio, ratio, 1.0)) * larger
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

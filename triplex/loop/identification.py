@@ -81,6 +81,12 @@ from triplex._arrays import (
     check_positive,
 )
 from triplex.errors import ConfigError, DimensionError, NonFiniteError
+from triplex.loop._identification_kernels import (
+    MAX_COEFFICIENTS,
+    demod_estimate,
+    demod_step,
+    identification_step,
+)
 from triplex.loop.config import OMEGA_B
 
 __all__ = [
@@ -212,10 +218,11 @@ class HarmonicDemodulator:
                     f"window: {self.window} samples give an ill-conditioned fit at omegas "
                     f"{list(self.omegas)} (condition number {cond:.3g}); use a longer window"
                 )
-        self._buf: FloatArray = np.zeros((self.window, 0, 0))
+        self._buf: FloatArray = np.zeros((0, self.window, 0))  # (B, window, C), ring buffer
         self._sums: FloatArray = np.zeros((0, 0, self._p))
         self._sq: FloatArray = np.zeros((0, 0))  # running sum of squares, per run and channel
         self._gram: FloatArray = np.zeros((self._p, self._p))
+        self._ginv: FloatArray = np.zeros((self._p, self._p))  # its inverse, once ready
         self._start: NDArray[np.int64] = np.zeros(0, dtype=np.int64)  # per run, since reset
         self._k = 0
 
@@ -227,7 +234,7 @@ class HarmonicDemodulator:
     @property
     def shape(self) -> tuple[int, int]:
         """``(batch, channels)`` of the current state."""
-        return (self._buf.shape[1], self._buf.shape[2])
+        return (self._buf.shape[0], self._buf.shape[2])
 
     def reset(
         self, batch: int | None = None, channels: int = 1, *, mask: ArrayLike | None = None
@@ -239,7 +246,7 @@ class HarmonicDemodulator:
             m = as_flags(mask, "mask", ndim=1)
             if m.shape[0] != self.shape[0]:
                 raise DimensionError(f"mask: expected shape ({self.shape[0]},), got {m.shape}")
-            self._buf[:, m] = 0.0
+            self._buf[m] = 0.0
             self._sums[m] = 0.0
             self._sq[m] = 0.0
             self._start[m] = self._k
@@ -248,10 +255,11 @@ class HarmonicDemodulator:
             raise ConfigError("batch: expected the number of runs (or mask= to restart some)")
         b = check_int(batch, "batch", 1)
         c = check_int(channels, "channels", 1)
-        self._buf = np.zeros((self.window, b, c))
+        self._buf = np.zeros((b, self.window, c))
         self._sums = np.zeros((b, c, self._p))
         self._sq = np.zeros((b, c))
         self._gram = np.zeros((self._p, self._p))
+        self._ginv = np.zeros((self._p, self._p))
         self._start = np.zeros(b, dtype=np.int64)
         self._k = 0
 
@@ -263,32 +271,36 @@ class HarmonicDemodulator:
                 self.reset(a.shape[0], a.shape[1])
             else:
                 raise DimensionError(f"x: expected shape {self.shape}, got {a.shape}")
+        k = self._advance()
+        demod_step(
+            0, a.shape[0], self._buf, self._sums, self._sq, k, self.dt, self._w,
+            self.fit_offset, np.ascontiguousarray(a),
+        )  # fmt: skip
+        return self.estimate()
+
+    def _advance(self) -> int:
+        """The shared part of a sample: the Gram matrix of the fit (common to every run, a
+        function of the sample index alone) and its inverse once the window is full. Returns
+        the index of the sample."""
         n = self.window
         k = self._k
         slot = k % n
         if k >= n:
-            idx = np.array([k, k - n], dtype=np.int64)
-            bb = _basis(idx, self.dt, self._w, self.fit_offset)
-            old = self._buf[slot]
-            self._sums += a[:, :, None] * bb[0] - old[:, :, None] * bb[1]
-            self._sq += a * a - old * old
+            bb = _basis(np.array([k, k - n], dtype=np.int64), self.dt, self._w, self.fit_offset)
             self._gram += np.outer(bb[0], bb[0]) - np.outer(bb[1], bb[1])
         else:
             bb = _basis(np.array([k], dtype=np.int64), self.dt, self._w, self.fit_offset)
-            self._sums += a[:, :, None] * bb[0]
-            self._sq += a * a
             self._gram += np.outer(bb[0], bb[0])
-        self._buf[slot] = a
         self._k = k + 1
         if slot == n - 1:
             # Ring buffer full in index order: re-sum exactly, so rounding cannot accumulate.
             bw = _basis(np.arange(self._k - n, self._k, dtype=np.int64), self.dt, self._w, True)
             if not self.fit_offset:
                 bw = bw[:, 1:]
-            self._sums = np.einsum("jbc,jp->bcp", self._buf, bw)
-            self._sq = np.einsum("jbc,jbc->bc", self._buf, self._buf)
             self._gram = bw.T @ bw
-        return self.estimate()
+        if self._k >= n:
+            self._ginv = np.asarray(np.linalg.inv(self._gram), dtype=np.float64)  # symmetric
+        return k
 
     def estimate(self) -> PhasorEstimate:
         """The current fit (NaN until ``window`` samples have been seen)."""
@@ -301,7 +313,23 @@ class HarmonicDemodulator:
                 ready=False,
                 misfit=np.full((b, c), np.nan),
             )
-        coef = self._sums @ np.linalg.inv(self._gram)  # Gram is symmetric
+        if self._p > MAX_COEFFICIENTS:
+            return self._estimate_numpy()
+        ph = np.empty((b, c, nh), dtype=np.complex128)
+        offsets = np.empty((b, c))
+        misfit = np.empty((b, c))
+        demod_estimate(
+            0, b, self._sums, self._sq, self._start, self._k, self.window, self._ginv,
+            self.fit_offset, ph, offsets, misfit,
+        )  # fmt: skip
+        return PhasorEstimate(phasors=ph, offsets=offsets, ready=True, misfit=misfit)
+
+    def _estimate_numpy(self) -> PhasorEstimate:
+        """:meth:`estimate` of a fit of more than :data:`MAX_COEFFICIENTS` coefficients (numpy:
+        its ``einsum`` order over them is not the kernel's)."""
+        b, c = self.shape
+        nh = len(self.omegas)
+        coef = self._sums @ self._ginv
         off = 1 if self.fit_offset else 0
         ab = coef[:, :, off:].reshape(b, c, nh, 2)
         ph = np.asarray(ab[..., 0] - 1j * ab[..., 1], dtype=np.complex128)
@@ -626,6 +654,8 @@ class OnlineIdentifier:
         self.config = config
         self._omega = np.asarray(config.omegas, dtype=np.float64)
         self._h = np.asarray(config.secondary_path, dtype=np.complex128)
+        self._k_limits = np.ascontiguousarray(config.k_limits, dtype=np.float64)
+        self._c_limits = np.ascontiguousarray(config.c_limits, dtype=np.float64)
         self._demod = HarmonicDemodulator(config.dt, config.omegas, config.window_samples)
         self._n_update = config.update_samples
         self._batch = 0
@@ -754,6 +784,55 @@ class OnlineIdentifier:
                 raise DimensionError(f"steady_only: expected shape {f.shape}, got {only.shape}")
         if self._batch == 0:
             self.reset(f.shape[0])
+        if self._demod._p > MAX_COEFFICIENTS:
+            return self._update_numpy(f, d, mask, only)
+        dem = self._demod
+        k = dem._advance()
+        ready = dem.n_samples >= dem.window
+        self._since += 1
+        updated = ready and self._since >= self._n_update
+        if updated:
+            self._since = 0
+        b, n = f.shape[0], self.config.n_harmonics
+        e = np.empty((b, n), dtype=np.complex128)
+        dd = np.empty((b, n), dtype=np.complex128)
+        offsets = np.empty((b, 2))
+        misfit = np.empty(b)
+        allowed = np.empty((b, n), dtype=np.bool_)
+        k_op = np.empty((b, n))
+        c_op = np.empty((b, n))
+        converged = np.empty((b, n), dtype=np.bool_)
+        cfg, c = self.config, np.ascontiguousarray
+        yes = np.ones(b, dtype=np.bool_)
+        identification_step(
+            0, b, dem._buf, dem._sums, dem._sq, dem._start, self._g, self._ratio, self._hold,
+            k, dem._ginv, updated,
+            cfg.dt, self._omega, self._h, 1.0 - cfg.leakage, cfg.mu, self._k_limits,
+            self._c_limits, cfg.min_excitation, cfg.max_misfit, cfg.min_signal,
+            cfg.converged_tol, cfg.converged_hold,
+            c(f), c(d), yes if mask is None else c(mask), yes if only is None else c(only),
+            e, dd, offsets, misfit, allowed, k_op, c_op, converged,
+        )  # fmt: skip
+        return IdentificationResult(
+            k_op=k_op,
+            c_op=c_op,
+            gains=self._g.copy(),
+            ft_phasor=e,
+            delta_phasor=dd,
+            ft_offset=offsets[:, 0],
+            delta_offset=offsets[:, 1],
+            residual_ratio=self._ratio.copy(),
+            converged=converged,
+            ready=ready,
+            updated=bool(updated),
+            misfit_ratio=misfit,
+            allowed=allowed,
+        )
+
+    def _update_numpy(
+        self, f: FloatArray, d: FloatArray, mask: BoolArray | None, only: BoolArray | None
+    ) -> IdentificationResult:
+        """:meth:`update` of more than three harmonics (numpy; see :data:`MAX_COEFFICIENTS`)."""
         est = self._demod.update(np.stack([f, d], axis=1))
         e = est.phasors[:, 0, :]
         dd = est.phasors[:, 1, :]

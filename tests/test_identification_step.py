@@ -1,0 +1,238 @@
+"""The compiled identification step (:mod:`triplex.loop._identification_kernels`) against the
+numpy expressions it replaced (kept here verbatim as the reference): every output bit equal on
+random streams, with holds, steady-window gates, saturation, leakage, partial resets; a row
+alone equal to its row in a batch."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from triplex._kernels import cabs, cdiv, cmul
+from triplex.loop.identification import (
+    HarmonicDemodulator,
+    IdentificationConfig,
+    IdentificationResult,
+    OnlineIdentifier,
+    PhasorEstimate,
+    _basis,
+)
+
+W = (135.72, 271.44)
+
+
+class RefDemod(HarmonicDemodulator):
+    """The demodulator as it was before the compiled step (numpy, window-major buffer)."""
+
+    def reset(self, batch: Any = None, channels: int = 1, *, mask: Any = None) -> None:
+        if mask is not None:
+            m = np.asarray(mask, dtype=np.bool_)
+            self._buf[:, m] = 0.0
+            self._sums[m] = 0.0
+            self._sq[m] = 0.0
+            self._start[m] = self._k
+            return
+        self._buf = np.zeros((self.window, batch, channels))
+        self._sums = np.zeros((batch, channels, self._p))
+        self._sq = np.zeros((batch, channels))
+        self._gram = np.zeros((self._p, self._p))
+        self._start = np.zeros(batch, dtype=np.int64)
+        self._k = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self._buf.shape[1], self._buf.shape[2])
+
+    def update(self, x: Any) -> PhasorEstimate:
+        a = np.asarray(x, dtype=np.float64)
+        if a.shape != self.shape:
+            self.reset(a.shape[0], a.shape[1])
+        n = self.window
+        k = self._k
+        slot = k % n
+        if k >= n:
+            idx = np.array([k, k - n], dtype=np.int64)
+            bb = _basis(idx, self.dt, self._w, self.fit_offset)
+            old = self._buf[slot]
+            self._sums += a[:, :, None] * bb[0] - old[:, :, None] * bb[1]
+            self._sq += a * a - old * old
+            self._gram += np.outer(bb[0], bb[0]) - np.outer(bb[1], bb[1])
+        else:
+            bb = _basis(np.array([k], dtype=np.int64), self.dt, self._w, self.fit_offset)
+            self._sums += a[:, :, None] * bb[0]
+            self._sq += a * a
+            self._gram += np.outer(bb[0], bb[0])
+        self._buf[slot] = a
+        self._k = k + 1
+        if slot == n - 1:
+            bw = _basis(np.arange(self._k - n, self._k, dtype=np.int64), self.dt, self._w, True)
+            if not self.fit_offset:
+                bw = bw[:, 1:]
+            self._sums = np.einsum("jbc,jp->bcp", self._buf, bw)
+            self._sq = np.einsum("jbc,jbc->bc", self._buf, self._buf)
+            self._gram = bw.T @ bw
+        return self.estimate()
+
+    def estimate(self) -> PhasorEstimate:
+        b, c = self.shape
+        nh = len(self.omegas)
+        if self._k < self.window:
+            nan = np.full((b, c), np.nan)
+            return PhasorEstimate(np.full((b, c, nh), np.nan + 0j), nan, False, nan.copy())
+        coef = self._sums @ np.linalg.inv(self._gram)
+        off = 1 if self.fit_offset else 0
+        ab = coef[:, :, off:].reshape(b, c, nh, 2)
+        ph = np.asarray(ab[..., 0] - 1j * ab[..., 1], dtype=np.complex128)
+        offsets = coef[:, :, 0].copy() if self.fit_offset else np.zeros((b, c))
+        left = self._sq - np.einsum("bcp,bcp->bc", coef, self._sums)
+        misfit = np.sqrt(np.maximum(left, 0.0) / self.window)
+        fresh = self._k - self._start < self.window
+        if fresh.any():
+            ph[fresh] = np.nan
+            offsets[fresh] = np.nan
+            misfit[fresh] = np.nan
+        return PhasorEstimate(phasors=ph, offsets=offsets, ready=True, misfit=misfit)
+
+
+class RefIdent(OnlineIdentifier):
+    """The identifier's update as it was before the compiled step (numpy)."""
+
+    def __init__(self, config: IdentificationConfig) -> None:
+        super().__init__(config)
+        self._demod = RefDemod(config.dt, config.omegas, config.window_samples)
+
+    def update(self, ft: Any, delta: Any, adapt: Any = None, steady_only: Any = None) -> Any:
+        f, d = np.asarray(ft, dtype=np.float64), np.asarray(delta, dtype=np.float64)
+        if self._batch == 0:
+            self.reset(f.shape[0])
+        mask = None if adapt is None else np.asarray(adapt, dtype=np.bool_)
+        only = None if steady_only is None else np.asarray(steady_only, dtype=np.bool_)
+        return self._update_numpy(f, d, mask, only)
+
+
+def _random_config(rng: np.random.Generator, n: int) -> IdentificationConfig:
+    h = tuple(complex(v) for v in rng.uniform(0.3, 1.5, n) * np.exp(-1j * rng.uniform(0, 2, n)))
+    return IdentificationConfig(
+        secondary_path=h,
+        omegas=W[:n] if n <= 2 else (*W, 3 * W[0]),
+        mu=float(rng.uniform(0.2, 1.5)),
+        window=int(rng.choice([93, 100])) if n <= 2 else 93,
+        update_every=int(rng.choice([93, 120, 200])),
+        leakage=float(rng.choice([0.0, 0.01])),
+        k_limit=float(rng.choice([math.inf, 2.0e5])),
+        c_limit=float(rng.choice([math.inf, 300.0])),
+        min_excitation=float(rng.choice([0.0, 1e-4])),
+        max_misfit=float(rng.choice([math.inf, 0.05, 0.5])),
+        min_signal=float(rng.choice([0.0, 2.0])),
+    )
+
+
+def _same(a: IdentificationResult, b: IdentificationResult) -> None:
+    for name in IdentificationResult.__slots__:
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        assert x.shape == y.shape, name
+        if x.dtype.kind in "fc":
+            xv = x.view(np.float64) if x.dtype.kind == "c" else x
+            yv = y.view(np.float64) if y.dtype.kind == "c" else y
+            np.testing.assert_array_equal(xv.view(np.int64), yv.view(np.int64), err_msg=name)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=name)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_update_gives_the_bits_of_the_numpy_one(seed: int) -> None:
+    """A static harmonic plant per run with noise, an offset and a step in its optimum; random
+    holds and partial resets: 900 samples, every field of every result bit-identical."""
+    rng = np.random.default_rng(seed)
+    n = 1 + seed % 3
+    cfg = _random_config(rng, n)
+    b = 7
+    new, ref = OnlineIdentifier(cfg), RefIdent(cfg)
+    k0 = rng.uniform(-1.5e5, -0.5e5, (b, n))
+    for ident in (new, ref):
+        ident.reset(b, k_op=k0, c_op=np.full(n, -50.0))
+    w = np.asarray(cfg.omegas)
+    a = rng.uniform(1e5, 3e5, (b, n)) * np.exp(1j * rng.uniform(0, 6, (b, n)))
+    dmag = rng.choice([1e-3, 1e-4, 1e-5], (b, n))
+    h = np.asarray(cfg.secondary_path)
+    g = new.gains
+    for k in range(900):
+        t = k * cfg.dt
+        if k == 500:
+            a = a * 1.3
+        rot = np.exp(1j * w * t)
+        delta = np.real(dmag * rot).sum(axis=1) + 1e-6 * rng.standard_normal(b) + 2e-5
+        ft = np.real((a + h * g * rng.uniform(0.9, 1.1)) * dmag * rot).sum(axis=1)
+        ft = ft + rng.standard_normal(b) * rng.choice([0.0, 1.0, 30.0])
+        adapt = rng.random(b) > 0.2 if seed % 2 else None
+        only = rng.random(b) > 0.5 if seed % 3 == 1 else None
+        r1 = new.update(ft, delta, adapt, only)
+        r2 = ref.update(ft, delta, adapt, only)
+        _same(r1, r2)
+        g = r1.gains
+        if k in (250, 640):
+            m = rng.random(b) > 0.5
+            new.reset(mask=m)
+            ref.reset(mask=m)
+
+
+def test_a_row_alone_equals_its_row_in_a_batch() -> None:
+    """Row 3 of a batch of 9 and the same run alone: the same bits at every sample."""
+    rng = np.random.default_rng(11)
+    cfg = _random_config(rng, 2)
+    batch, alone = OnlineIdentifier(cfg), OnlineIdentifier(cfg)
+    batch.reset(9, k_op=np.full(2, -1e5))
+    alone.reset(1, k_op=np.full(2, -1e5))
+    for k in range(400):
+        ft = rng.standard_normal(9) * 1e2 + np.cos(135.72 * k * 5e-4) * 300.0
+        de = rng.standard_normal(9) * 1e-5 + np.sin(135.72 * k * 5e-4) * 1e-3
+        rb = batch.update(ft, de)
+        ra = alone.update(ft[3:4], de[3:4])
+        np.testing.assert_array_equal(rb.gains[3:4].view(np.int64), ra.gains.view(np.int64))
+        np.testing.assert_array_equal(
+            rb.misfit_ratio[3:4].view(np.int64), ra.misfit_ratio.view(np.int64)
+        )
+
+
+def test_the_demodulator_alone_gives_the_bits_of_the_numpy_one() -> None:
+    """Three channels, with and without the offset, a partial reset: phasors, offsets and
+    misfit bit-identical over 500 samples."""
+    rng = np.random.default_rng(5)
+    for offset in (True, False):
+        new = HarmonicDemodulator(5e-4, W, 93, fit_offset=offset)
+        ref = RefDemod(5e-4, W, 93, fit_offset=offset)
+        for k in range(500):
+            x = rng.standard_normal((4, 3)) * 10.0 ** rng.integers(-4, 3, (4, 3))
+            e1, e2 = new.update(x), ref.update(x)
+            assert e1.ready == e2.ready
+            for f in ("phasors", "offsets", "misfit"):
+                u, v = np.asarray(getattr(e1, f)), np.asarray(getattr(e2, f))
+                np.testing.assert_array_equal(u.view(np.int64), v.view(np.int64), err_msg=f)
+            if k == 300:
+                m = np.array([True, False, True, False])
+                new.reset(mask=m)
+                ref.reset(mask=m)
+
+
+def test_complex_arithmetic_is_numpys() -> None:
+    """The kernels' complex multiply, divide and ``abs`` give numpy's bits on random numbers of
+    any magnitude and on the special values (zeros of both signs, infinities, NaN)."""
+    rng = np.random.default_rng(3)
+    m = 4000
+    x = rng.standard_normal((4, m)) * 10.0 ** rng.integers(-200, 200, (4, m))
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 1.0, -3.0, 1e-310])
+    x[:, :64] = rng.choice(special, (4, 64))
+    a, b = x[0] + 1j * x[1], x[2] + 1j * x[3]
+    with np.errstate(all="ignore"):
+        prod, quot, mag = a * b, a / b, np.abs(a)
+    for i in range(m):
+        got = np.array(cmul(a[i].real, a[i].imag, b[i].real, b[i].imag))
+        want = np.array([prod[i].real, prod[i].imag])
+        assert np.array_equal(got, want, equal_nan=True)
+        q = cdiv(a[i].real, a[i].imag, b[i].real, b[i].imag)
+        assert np.array_equal(np.array(q), np.array([quot[i].real, quot[i].imag]), equal_nan=True)
+        v = cabs(a[i].real, a[i].imag)
+        assert v == mag[i] or (math.isnan(v) and math.isnan(mag[i]))
