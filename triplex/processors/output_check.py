@@ -57,7 +57,12 @@ from triplex._arrays import BoolArray, FloatArray, IntArray
 from triplex.errors import ConfigError, DimensionError
 from triplex.loop.config import LoopConfig
 from triplex.loop.control import ActuatorModel, numerator_parts
-from triplex.processors._output_check_kernels import read_back_step
+from triplex.processors._output_check_kernels import (
+    plausible_step,
+    read_back_step,
+    small_gain_ratio,
+)
+from triplex.system.words import GainCodec
 
 __all__ = [
     "GainOutputCheck",
@@ -106,12 +111,23 @@ class SmallGainBound:
             raise ConfigError("design: the reference loop is singular on the small-gain grid")
         self.omega = w
         self._q = np.asarray(b).reshape(len(w), -1) / char[:, None]  # (W, 2n) per unit gain
-        self._design = g.reshape(-1)
+        self._q = np.ascontiguousarray(self._q, dtype=np.complex128)
+        self._design = np.ascontiguousarray(g.reshape(-1))
         self._decode = decode
+        self.codec = _codec_parameters(decode, self._design.shape[0])
+        """The codec's ``(reference, scale, mid, lsb)`` when ``decode`` is a
+        :class:`~triplex.system.words.GainCodec`'s (the compiled steps decode as it does);
+        None for any other decoder (numpy)."""
 
     def ratio(self, words: Any) -> FloatArray:
         """The ratio ``(R,)`` for words ``(R, 2 n)`` (order ``K_1, C_1, K_2, ...``)."""
         w = np.asarray(words)
+        if self.codec is not None and w.dtype.kind in "iu" and w.ndim == 2:
+            out = np.empty(w.shape[0])
+            small_gain_ratio(
+                np.ascontiguousarray(w, dtype=np.int64), self._q, self._design, *self.codec, out
+            )
+            return out
         n = w.shape[1]
         d = np.asarray(self._decode(w.reshape(w.shape[0], n // 2, 2))).reshape(w.shape[0], n)
         d = d - self._design
@@ -119,6 +135,21 @@ class SmallGainBound:
         for p in range(n):
             acc += d[:, p : p + 1] * self._q[None, :, p]
         return np.asarray(np.abs(acc).max(axis=1), dtype=np.float64)
+
+
+def _codec_parameters(decode: Any, m: int) -> tuple[FloatArray, FloatArray, float, float] | None:
+    """``(reference, scale, mid, lsb)`` (2 n words) of a :class:`GainCodec`'s ``decode``."""
+    codec = getattr(decode, "__self__", None)
+    if not isinstance(codec, GainCodec) or getattr(decode, "__func__", None) is not (
+        GainCodec.decode
+    ):
+        return None
+    ref = np.ascontiguousarray(np.broadcast_to(codec.reference, codec.scale.shape), np.float64)
+    if ref.size != m:
+        return None
+    q = codec.quantizer
+    scale = np.ascontiguousarray(codec.scale, dtype=np.float64).reshape(-1)
+    return ref.reshape(-1), scale, float(q.mid_word), float(q.lsb)
 
 
 class IdentifiedPlant:
@@ -299,7 +330,12 @@ class GainOutputCheck:
         w = np.asarray(intended, dtype=np.int64)
         if w.shape != (self.rows, self.n_words):
             raise DimensionError(f"intended: expected {(self.rows, self.n_words)}, got {w.shape}")
-        if self.bound is not None:
+        if self.bound is not None and self.bound.codec is not None:
+            plausible_step(
+                0, self.rows, self.checked, self.ratio, self.implausible, self.bound._q,
+                self.bound._design, *self.bound.codec, self.limit, np.ascontiguousarray(w),
+            )  # fmt: skip
+        elif self.bound is not None:
             moved = (w != self.checked).any(axis=1)
             if moved.any():
                 self.ratio[moved] = self.bound.ratio(w[moved])
