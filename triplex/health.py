@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from triplex._arrays import BoolArray, IntArray, as_flags, check_int, check_positive
+from triplex._health_kernels import NEVER, event_rows, pair_event_rows
 from triplex.errors import ConfigError, DimensionError
 
 __all__ = ["EventCounter", "HealthConfig", "PairEventLocator"]
@@ -103,6 +104,9 @@ class EventCounter:
         self.since = np.full((batch, units), np.iinfo(np.int64).max // 2, dtype=np.int64)
         self.previous = np.zeros((batch, units), dtype=np.bool_)
         self.tripped = np.zeros((batch, units), dtype=np.bool_)
+        # the compiled step loaded now, not in the first sample (no rows: nothing changes)
+        b = self.previous
+        event_rows(0, 0, self.count, self.since, b, self.tripped, 1, 2, True, b, b, b.copy())
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Forget the runs in ``mask`` (B,) (None: every run)."""
@@ -129,19 +133,14 @@ class EventCounter:
         ok = np.ones_like(f) if in_service is None else as_flags(in_service, "in_service", ndim=2)
         if ok.shape != f.shape:
             raise DimensionError(f"in_service: expected shape {f.shape}, got {ok.shape}")
-        if not self.config.enabled:
-            self.previous = f.copy()
-            return np.zeros_like(f)
-        self.since += 1
-        event = f & ~self.previous & ok
-        chained = self.since <= self.window
-        self.count = np.where(event, np.where(chained, self.count + 1, 1), self.count)
-        self.since = np.where(event, 0, self.since)
-        trip = event & (self.count >= self.config.events)
-        self.count = np.where(trip, 0, self.count)
-        self.previous = f.copy()
-        self.tripped |= trip
-        return np.asarray(trip, dtype=np.bool_)
+        trip = np.empty(f.shape, dtype=np.bool_)
+        # one compiled row step (triplex._health_kernels), the state updated in place
+        event_rows(
+            0, self.batch, self.count, self.since, self.previous, self.tripped, self.window,
+            self.config.events, self.config.enabled, np.ascontiguousarray(f),
+            np.ascontiguousarray(ok), trip,
+        )  # fmt: skip
+        return trip
 
     @property
     def events(self) -> IntArray:
@@ -170,7 +169,7 @@ class PairEventLocator:
     their own check (``SensorMonitor.update``'s ``proven``).
     """
 
-    _NEVER = np.iinfo(np.int64).max // 4
+    _NEVER = NEVER
 
     def __init__(self, config: HealthConfig, dt: float, batch: int) -> None:
         if not isinstance(config, HealthConfig):
@@ -184,6 +183,10 @@ class PairEventLocator:
         self.since = np.full((batch, 3), self._NEVER, dtype=np.int64)  # since its last event
         self.age = np.zeros((batch, 3), dtype=np.int64)  # since its chain began
         self.pairs = np.zeros((batch, 3), dtype=np.int64)  # bit p: pair p in its chain
+        # the compiled step loaded now, not in the first sample (no rows: nothing changes)
+        b = self.previous
+        pair_event_rows(0, 0, b, self.pair_since, self.count, self.since, self.age, self.pairs,
+                        1, 2, True, b, b, b.copy())  # fmt: skip
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Forget the runs in ``mask`` (B,) (None: every run)."""
@@ -203,37 +206,11 @@ class PairEventLocator:
         u = as_flags(in_use, "in_use", ndim=2, last=3)
         if a.shape != (self.batch, 3) or u.shape != a.shape:
             raise DimensionError(f"alarms, in_use: expected shape ({self.batch}, 3)")
-        out = np.zeros((self.batch, 3), dtype=np.bool_)
-        event = a & ~self.previous & u
-        self.previous = a.copy()
-        if not self.config.enabled:
-            return out
-        self.pair_since += 1
-        self.since += 1
-        self.age += 1
-        if not event.any():
-            return out
-        for s in range(3):
-            mine, other, opposite = s, (s + 2) % 3, (s + 1) % 3  # pair p = sensors (p, p+1)
-            ev = event[:, mine] | event[:, other]
-            bits = event[:, mine] * (1 << mine) + event[:, other] * (1 << other)
-            chained = self.since[:, s] <= self.window
-            n = np.where(event[:, mine] & event[:, other], 2, 1)
-            self.count[:, s] = np.where(ev, np.where(chained, self.count[:, s] + n, n),
-                                        self.count[:, s])  # fmt: skip
-            self.pairs[:, s] = np.where(ev, np.where(chained, self.pairs[:, s] | bits, bits),
-                                        self.pairs[:, s])  # fmt: skip
-            self.age[:, s] = np.where(ev & ~chained, 0, self.age[:, s])
-            self.since[:, s] = np.where(ev, 0, self.since[:, s])
-            both = self.pairs[:, s] == (1 << mine) | (1 << other)
-            # the third pair quiet over the window (not only since the chain began: an alarm
-            # of it just before is a second fault's), and all three sensors in use (eq. 11)
-            quiet = ~event[:, opposite] & (self.pair_since[:, opposite] > self.window)
-            three = u.all(axis=1)
-            out[:, s] = ev & (self.count[:, s] >= self.config.events) & both & quiet & three
-        self.pair_since = np.where(event, 0, self.pair_since)
-        hit = out.any(axis=1)
-        self.count[hit] = 0
-        self.pairs[hit] = 0
-        self.since[hit] = self._NEVER
+        out = np.empty((self.batch, 3), dtype=np.bool_)
+        # one compiled row step (triplex._health_kernels), the state updated in place
+        pair_event_rows(
+            0, self.batch, self.previous, self.pair_since, self.count, self.since, self.age,
+            self.pairs, self.window, self.config.events, self.config.enabled,
+            np.ascontiguousarray(a), np.ascontiguousarray(u), out,
+        )  # fmt: skip
         return out
