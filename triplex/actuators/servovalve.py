@@ -77,7 +77,7 @@ from triplex._arrays import (
     check_int,
     check_positive,
 )
-from triplex.actuators._servovalve_kernels import servo_step
+from triplex.actuators._servovalve_kernels import parameters, servo_step
 from triplex.errors import ConfigError, DimensionError, ScenarioError
 from triplex.midvalue import mid_value_select
 
@@ -557,6 +557,15 @@ class TriplexServovalve:
         # the kernel's: three lanes, contiguous and writable (one specialisation)
         self._gain3 = np.array(np.broadcast_to(self._gain, 3), dtype=np.float64)
         self._bias3 = np.array(np.broadcast_to(self._bias, 3), dtype=np.float64)
+        cfg = self.config
+        # the parameter tuple of the compiled row step (servo_rows, the physics' kernel)
+        self._par = parameters(
+            cfg.k_e, cfg.i_max, cfg.tau_v, cfg.tau, cfg.k_q, cfg.dt, cfg.substeps,
+            cfg.rescale_gain, cfg.supply_monitor, cfg.monitor_threshold, cfg.confirmation_steps,
+            cfg.current_monitor, cfg.confirmation_leak, cfg.command_monitor,
+            cfg.command_threshold, cfg.current_threshold,
+            cfg.confirmation_steps // cfg.current_confirmation_steps,
+        )  # fmt: skip
 
     def initial_state(self, batch: int, y0: ArrayLike = 0.0) -> ServovalveState:
         """At rest at output ``y0`` (scalar or (B,)), all three lanes active."""
@@ -668,6 +677,28 @@ class TriplexServovalve:
             bypass=n_active == 0,
         )
 
+    def _check_inputs(
+        self,
+        state: ServovalveState,
+        commands: ArrayLike,
+        faults: LaneFaults | None,
+        arrived: ArrayLike | None,
+    ) -> tuple[FloatArray, LaneFaults, BoolArray | None]:
+        """:meth:`step`'s checks of its inputs: the commands, faults and arrived words."""
+        batch = state.y.shape[0]
+        c = as_input(commands, "commands", ndim=2, last=3, limit=math.inf)
+        if c.shape[0] != batch:
+            raise DimensionError(f"commands: expected shape ({batch}, 3), got {c.shape}")
+        f = LaneFaults.none(batch) if faults is None else faults
+        if f.batch != batch:
+            raise DimensionError(f"faults: expected a batch of {batch}, got {f.batch}")
+        if arrived is None:
+            return c, f, None
+        got = as_flags(arrived, "arrived", ndim=2)
+        if got.shape != (batch, 3):
+            raise DimensionError(f"arrived: expected shape ({batch}, 3), got {got.shape}")
+        return c, f, got
+
     def step(
         self,
         state: ServovalveState,
@@ -690,17 +721,8 @@ class TriplexServovalve:
         leaves it as it was).
         """
         cfg = self.config
-        batch = state.y.shape[0]
-        c = as_input(commands, "commands", ndim=2, last=3, limit=math.inf)
-        if c.shape[0] != batch:
-            raise DimensionError(f"commands: expected shape ({batch}, 3), got {c.shape}")
-        f = LaneFaults.none(batch) if faults is None else faults
-        if f.batch != batch:
-            raise DimensionError(f"faults: expected a batch of {batch}, got {f.batch}")
-        if arrived is not None:
-            got = as_flags(arrived, "arrived", ndim=2)
-            if got.shape != (batch, 3):
-                raise DimensionError(f"arrived: expected shape ({batch}, 3), got {got.shape}")
+        c, f, got = self._check_inputs(state, commands, faults, arrived)
+        if got is not None:
             # The kernel takes the mid value of three: three copies of the select are that.
             c = np.where(np.all(got, axis=1)[:, None], c, select_arrived(c, got)[:, None])
         # The step inputs, RK4 substeps, coil currents and the lane monitor: one compiled

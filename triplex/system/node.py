@@ -27,13 +27,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from triplex._arrays import BoolArray, IntArray
+from triplex._arrays import BoolArray, IntArray, as_flags
 from triplex.errors import DimensionError
 from triplex.health import EventCounter
-from triplex.processors.parity import isolate
 from triplex.processors.voting import MajorityVoter
+from triplex.system._node_kernels import node_step
 from triplex.system.config import SystemConfig
-from triplex.system.words import status_word
 
 __all__ = ["NodeReport", "VotingNode"]
 
@@ -61,8 +60,11 @@ class VotingNode:
         self._voter = MajorityVoter(
             system.voter_threshold, system.voter_persistence, bits=system.gain_bits
         )
+        self._voter._init_state(batch * n_words)  # its state: plain arrays, in place
         self._iso = np.zeros((batch, 3), dtype=np.bool_)
         self._events = EventCounter(system.health, system.loop.controller.dt, batch)
+        # the compiled step loaded now, not in the first frame (no rows: nothing changes)
+        self._run(0, np.zeros((batch, n_words, 3), np.int64), np.zeros((batch, 3), np.bool_))
 
     def reset(self, mask: BoolArray) -> None:
         """Forget the isolations and counts of the runs in ``mask`` (B,); the others go on."""
@@ -80,21 +82,27 @@ class VotingNode:
         miss = np.zeros((b, 3), dtype=np.bool_) if missing is None else np.asarray(missing)
         if miss.shape != (b, 3):
             raise DimensionError(f"missing: expected shape ({b}, 3), got {miss.shape}")
-        vote = self._voter.vote(
-            words.reshape(b * n, 3), np.repeat(miss, n, axis=0), np.repeat(self._iso, n, axis=0)
-        )
-        voted = np.floor(vote.output.reshape(b, n) + 0.5).astype(np.int64)
-        miscompare = np.asarray(np.asarray(isolate(vote.flags)).reshape(b, n, 3).any(axis=1))
-        lk = miscompare | miss
-        viso = np.asarray(vote.isolated.reshape(b, n, 3).any(axis=1))
-        # intermittent-fault accounting (triplex.health): a processor whose miscompares or
-        # omissions keep coming back without confirming is isolated at its events-th event,
-        # on every word from the next frame on (force), as an isolation on one word is
-        self._iso = viso | self._events.update(lk, ~viso)
-        status = vote.status.reshape(b, n).max(axis=1)
-        return NodeReport(
-            frame=np.concatenate([voted, status_word(miscompare, viso)[:, None]], axis=1),
-            flagged=lk,
-            isolated=viso,
-            status=status,
-        )
+        voter = self._voter
+        # the voter's checks of its words and flags (the same errors as MajorityVoter.vote)
+        w = voter._check_words(words.reshape(b * n, 3)).reshape(b, n, 3)
+        miss = np.ascontiguousarray(as_flags(miss, "missing", ndim=2, last=3))
+        report = self._run(b, w, miss)
+        voter.frame += 1
+        return report
+
+    def _run(self, rows: int, w: IntArray, miss: BoolArray) -> NodeReport:
+        """The compiled step on runs ``0..rows-1`` (all of them, or none to load it)."""
+        b, n, voter, ev = self.batch, self.n_words, self._voter, self._events
+        frame = np.empty((b, n + 1), dtype=np.int64)
+        flagged, viso = np.empty((b, 3), dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
+        status = np.empty(b, dtype=np.int64)
+        # the voters, the rounding, eq. 16-18's L, the event count and the status word: one
+        # compiled step (triplex.system._node_kernels)
+        node_step(
+            0, rows, w, miss, float(voter.threshold), voter.persistence, voter.frame,
+            voter.isolated, voter.isolated_at, voter.by_omission, voter.counts, voter.om_counts,
+            voter.undecided, voter.failed, voter.hold, self._iso, ev.count, ev.since,
+            ev.previous, ev.tripped, ev.window, ev.config.events, ev.config.enabled, frame,
+            flagged, viso, status,
+        )  # fmt: skip
+        return NodeReport(frame=frame, flagged=flagged, isolated=viso, status=status)

@@ -27,12 +27,12 @@ kind), drawn in time blocks of one call per run: the same numbers alone or in an
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from faults import FaultInjector
-from triplex._arrays import BoolArray, FloatArray, IntArray, row_matmul
+from faults import FaultInjector, LaneFaultArrays
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_flags, as_words
 from triplex.actuators.servovalve import (
     LaneFaults,
     ServovalveOutput,
@@ -45,6 +45,7 @@ from triplex.loop.closed_loop import Disturbance
 from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
 from triplex.quantizer import Quantizer
+from triplex.system import _physics_kernels as pk
 from triplex.system.config import SystemConfig
 from triplex.system.warmup import warm_up
 
@@ -69,6 +70,13 @@ class PhysicsReport(NamedTuple):
     """``F_t`` after the 300 Hz measurement filter (B,) (N): what the processors identify on."""
     servo_flag: BoolArray
     """The lane monitor miscompared in the previous frame (B,): it freezes the adaptation."""
+
+
+_INPUT_DTYPES = tuple(
+    np.dtype(t) for t in (np.int64, np.bool_, np.int64, np.float64, np.bool_, np.bool_, np.bool_)
+)
+"""dtypes of :meth:`Physics.actuate`'s inputs the compiled step takes as they are (command
+words, missing, then the lane faults' fields)."""
 
 
 def _children(seed: Seed) -> list[np.random.SeedSequence]:
@@ -182,7 +190,7 @@ class Physics:
         self.dt = cfg.controller.dt
         self.substeps = system.servo.substeps
         h = self.dt / self.substeps
-        self._phi, self._gam, self._c = plant_substep(cfg, h)
+        self._phi, self._gam, self._c = (np.ascontiguousarray(a) for a in plant_substep(cfg, h))
         self._servo = TriplexServovalve(system.servo)
         self._dac = Quantizer(cfg.converters.dac_bits, cfg.converters.dac_full_scale)
         # the fault-noise stream is drawn only if a fault needs it (the noise kind)
@@ -197,12 +205,21 @@ class Physics:
         dists = [disturbance] if isinstance(disturbance, Disturbance) else list(disturbance)
         self._fd = np.stack([d.force(t_sub, cfg.plant.m_r) for d in dists])
         self._which = np.zeros(self.batch, dtype=np.int64) if which is None else np.asarray(which)
-        self._fd_sub = self._fd[0]  # (T, m): the batch's, if every run has the same one
+        self._which = np.ascontiguousarray(self._which, dtype=np.int64)
         self.x: FloatArray = np.zeros((self.batch, N_STATES))
         self.servo_state: ServovalveState = self._servo.initial_state(self.batch)
         self._lane_events = EventCounter(system.health, self.dt, self.batch)
         self._flag = np.zeros(self.batch, dtype=np.bool_)
         self._next = 0  # the next frame
+        # the compiled steps loaded now, not in the first frame (no rows: nothing changes)
+        par = self.batch > pk.PARALLEL_ROWS  # chunks of runs on every core (the same bits)
+        self._sense_kernel: Any = pk.sense_par if par else pk.sense_step
+        self._actuate_kernel: Any = pk.actuate_par if par else pk.actuate_step
+        b, z3 = self.batch, np.zeros((self.batch, 3), dtype=np.bool_)
+        self._sense_kernel(0, 0, self.x, self._c, np.empty((b, self._c.shape[0])))
+        pk.words_in_range(np.zeros((b, 3), dtype=np.int64), self._dac.max_word)
+        self._actuate(0, 0, np.zeros((b, 3), np.int64), z3, np.zeros((b, 3), np.int64),
+                      np.zeros((b, 3)), z3, z3, z3)  # fmt: skip
 
     def reset(self, mask: BoolArray) -> None:
         """Restart the runs in ``mask`` (B,) at the next frame: plant at rest, servovalve at rest
@@ -211,7 +228,10 @@ class Physics:
         if m.shape != (self.batch,):
             raise DimensionError(f"mask: expected shape ({self.batch},), got {m.shape}")
         self.x[m] = 0.0
-        self.servo_state = self._servo.reset(self.servo_state, m)
+        # in place (the compiled step's state arrays), as TriplexServovalve.reset would
+        fresh = self._servo.initial_state(self.batch)
+        for arr, new in zip(self.servo_state[:-1], fresh[:-1], strict=True):
+            arr[m] = new[m]
         self._lane_events.reset(m)
         self._flag = self._flag & ~m
         self._streams.restart(m, self._next)
@@ -219,7 +239,8 @@ class Physics:
     def sense(self, k: int) -> PhysicsReport:
         """The signals of frame ``k`` (call once per frame, ``k`` increasing)."""
         self._next = k + 1
-        y = row_matmul(self.x, self._c)  # delta, delta', f_t, f_t filtered, u, x_r, x_f
+        y = np.empty((self.batch, self._c.shape[0]))  # delta, delta', f_t, f_t filt., u, x_r, x_f
+        self._sense_kernel(0, self.batch, self.x, self._c, y)  # y = C x (compiled)
         noise, fnoise = self._streams.draw(k)
         return PhysicsReport(
             delta=y[:, 0],
@@ -230,30 +251,6 @@ class Physics:
             servo_flag=self._flag,
         )
 
-    def _count_events(self, out: ServovalveOutput) -> ServovalveOutput:
-        """Plane 3's intermittent-fault accounting (:mod:`triplex.health`): a lane whose
-        miscompares keep rising without confirming is shut down at its ``events``-th event,
-        as its confirmation would (flow cut, coil de-energised, latched)."""
-        trip = self._lane_events.update(out.miscompare, out.active)
-        if not trip.any():
-            return out
-        st = self.servo_state
-        active = out.active & ~trip
-        shut = np.where(trip, st.k - 1, out.shut_down_at)
-        self.servo_state = st._replace(
-            active=active,
-            shut_down_at=shut,
-            q=np.where(active, st.q, 0.0),
-            miscompare_count=np.where(trip, 0, st.miscompare_count),
-        )
-        status = 3 - active.sum(axis=1).astype(np.int64)
-        return out._replace(
-            active=active,
-            shut_down_at=shut,
-            status=status,
-            current=np.where(active, out.current, 0.0),
-        )
-
     def decode_commands(self, words: IntArray) -> FloatArray:
         """The lane commands (N) of the three command words ``(B, 3)`` (the channels' DACs)."""
         return self._dac.decode(words)
@@ -262,6 +259,21 @@ class Physics:
         """Drive the servovalve with the command words ``(B, 3)`` (``missing`` ``(B, 3)``: words
         that did not arrive, already read as ``0x000``) and advance the plant one frame."""
         lane = self._injector.actuator(float(self.t[k]))
+        b = self.batch
+        args = (command_words, missing, *lane)
+        fast = all(
+            type(a) is np.ndarray and a.shape == (b, 3) and a.dtype == t and a.flags.c_contiguous
+            for a, t in zip(args, _INPUT_DTYPES, strict=True)
+        ) and pk.words_in_range(command_words, self._dac.max_word)
+        if not fast:  # the checks (and conversions) of the classes' own paths, their errors
+            args = self._checked(command_words, missing, lane)
+        return self._actuate(b, k, *args)
+
+    def _checked(
+        self, command_words: IntArray, missing: BoolArray, lane: LaneFaultArrays
+    ) -> tuple[np.ndarray, ...]:
+        """The inputs of :meth:`actuate` checked as the DAC, :class:`LaneFaults` and
+        :meth:`TriplexServovalve.step` check them, as the compiled step's arrays."""
         faults = LaneFaults._checked(
             np.asarray(lane.hardover, dtype=np.int64),
             np.asarray(lane.drift_rate, dtype=np.float64),
@@ -270,17 +282,53 @@ class Physics:
             np.asarray(lane.loss_of_supply, dtype=np.bool_),
             self.batch,
         )
-        self.servo_state, out = self._servo.step(
-            self.servo_state, self.decode_commands(command_words), faults, ~missing
+        arrived = ~missing
+        _, _, got = self._servo._check_inputs(
+            self.servo_state, self.decode_commands(command_words), faults, arrived
         )
-        out = self._count_events(out)
-        self._flag = np.asarray(out.miscompare.any(axis=1))
-        x = self.x
-        for j in range(self.substeps):
-            x[:, 4] = out.y_substeps[:, j]
-            if len(self._fd) == 1:
-                x = row_matmul(x, self._phi) + self._fd_sub[k, j] * self._gam
-            else:  # each run its own disturbance: the same products, row by row
-                x = row_matmul(x, self._phi) + self._fd[self._which, k, j][:, None] * self._gam
-        self.x = x
-        return out
+        assert got is not None  # noqa: S101 - arrived was given
+        a = np.ascontiguousarray
+        return (
+            a(as_words(command_words, "words", self._dac.bits, runs=False)), a(~got),
+            a(faults.hardover), a(faults.drift_rate), a(faults.loss_of_command),
+            a(faults.open_coil), a(faults.loss_of_supply),
+        )  # fmt: skip
+
+    def _actuate(
+        self, rows: int, k: int, words: IntArray, missing: BoolArray, hardover: IntArray,
+        drift_rate: FloatArray, loss_of_command: BoolArray, open_coil: BoolArray,
+        loss_of_supply: BoolArray,
+    ) -> ServovalveOutput:  # fmt: skip
+        """The compiled step on runs ``0..rows-1`` (all of them, or none to load it)."""
+        b, st, sv, ev = self.batch, self.servo_state, self._servo, self._lane_events
+        status = np.empty(b, dtype=np.int64)
+        current, flow = np.empty((b, 3)), np.empty((b, 3))
+        miscompare = np.empty((b, 3), dtype=np.bool_)
+        y_sub = np.empty((b, self.substeps))
+        flag = np.empty(b, dtype=np.bool_)
+        # the servovalve (its select of the words that arrived, a missing word a loss of
+        # command), the lane event count and the plant's substeps: one compiled step
+        # (triplex.system._physics_kernels)
+        self._actuate_kernel(
+            0, rows, self.x, st.y, st.q, st.q_model, st.drift, st.active, st.miscompare_count,
+            st.shut_down_at, ev.count, ev.since, ev.previous, ev.tripped, k, st.k, words,
+            missing, hardover, drift_rate, loss_of_command, open_coil, loss_of_supply,
+            self._dac.mid_word, self._dac.lsb, sv._gain3, sv._bias3, sv._par, ev.window,
+            ev.config.events, ev.config.enabled, self._phi, self._gam, self._fd, self._which,
+            status, current, flow, miscompare, y_sub, flag,
+        )  # fmt: skip
+        if rows == 0:
+            return ServovalveOutput(st.y, st.active, st.shut_down_at, status, current, flow,
+                                    miscompare, y_sub)  # fmt: skip
+        self.servo_state = st._replace(k=st.k + 1)
+        self._flag = flag
+        return ServovalveOutput(
+            y=st.y.copy(),
+            active=st.active.copy(),
+            shut_down_at=st.shut_down_at.copy(),
+            status=status,
+            current=current,
+            flow=flow,
+            miscompare=miscompare,
+            y_substeps=y_sub,
+        )
