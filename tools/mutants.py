@@ -38,6 +38,7 @@ GLRT_K = "triplex/sensors/_glrt_kernels.py"
 MONITOR_K = "triplex/sensors/_monitor_kernels.py"
 KALMAN_K = "triplex/sensors/_kalman_kernels.py"
 SERVO_K = "triplex/actuators/_servovalve_kernels.py"
+HEALTH_K = "triplex/_health_kernels.py"
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- the seven survivors of issue 17 ----------------------------------------------------
@@ -363,8 +364,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "servo-leak-down",
         SERVO_K,
-        "max(count0[r, j] - 1, 0)",
-        "max(count0[r, j] - 2, 0)",
+        "max(count[r, j] - 1, 0)",
+        "max(count[r, j] - 2, 0)",
         "servovalve (leaky count): a passing sample takes 2 off the count, not 1",
         (f"{B}::test_the_lane_confirmation_count_to_the_sample",),
     ),
@@ -577,36 +578,36 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "health-window-lt",
-        "triplex/health.py",
-        "        chained = self.since <= self.window\n",
-        "        chained = self.since < self.window\n",
+        HEALTH_K,
+        "chained = since[r, u] <= window",
+        "chained = since[r, u] < window",
         "event accounting: an event exactly window after the last one no longer chains",
         ("tests/test_health.py",),
         k="window",
     ),
     Mutant(
         "health-events-gt",
-        "triplex/health.py",
-        "trip = event & (self.count >= self.config.events)",
-        "trip = event & (self.count > self.config.events)",
+        HEALTH_K,
+        "t = event and count[r, u] >= events",
+        "t = event and count[r, u] > events",
         "event accounting: isolated at the events + 1-th event",
         ("tests/test_health.py",),
         k="fewer or window",
     ),
     Mutant(
         "health-rising-edge",
-        "triplex/health.py",
-        "        event = f & ~self.previous & ok\n",
-        "        event = f & ok\n",
+        HEALTH_K,
+        "event = f[u] and not previous[r, u] and ok[u]",
+        "event = f[u] and ok[u]",
         "event accounting: every flagged sample an event (a flag that stays up isolates)",
         ("tests/test_health.py",),
         k="stays_up",
     ),
     Mutant(
         "pairs-opposite-veto",
-        "triplex/health.py",
-        "& both & quiet",
-        "& both",
+        HEALTH_K,
+        "and both and quiet",
+        "and both",
         "plane 1's locator: the third pair's events no longer veto",
         ("tests/test_health.py",),
         k="third_pair",

@@ -56,7 +56,12 @@ from triplex._health_kernels import _event_row
 from triplex.actuators._servovalve_kernels import _servo_row
 
 __all__ = [
-    "PARALLEL_ROWS", "actuate_par", "actuate_step", "sense_par", "sense_step", "words_in_range"
+    "PARALLEL_ROWS",
+    "actuate_par",
+    "actuate_step",
+    "sense_par",
+    "sense_step",
+    "words_in_range",
 ]
 
 _CHUNK = 64  # rows per parallel task
@@ -176,12 +181,12 @@ def actuate_step(
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def actuate_par(  # noqa: PLR0913 - actuate_step's arguments
+def actuate_par(  # type: ignore[no-untyped-def]
     lo, hi, x, y, q, qm, drift, active, count, shut, ev_count, ev_since, ev_previous,
     ev_tripped, k, servo_k, words, missing, hardover, drift_rate, loss_of_command, open_coil,
     loss_of_supply, mid_word, lsb, lane_gain, lane_bias, par, window, events, enabled, phi, gam,
     fd, which, status, current, flow, miscompare, y_sub, flag,
-):  # type: ignore[no-untyped-def]  # fmt: skip
+):  # fmt: skip
     n_chunks = (hi - lo + _CHUNK - 1) // _CHUNK
     for c in numba.prange(n_chunks):
         actuate_step(
@@ -191,4 +196,3 @@ def actuate_par(  # noqa: PLR0913 - actuate_step's arguments
             lane_gain, lane_bias, par, window, events, enabled, phi, gam, fd, which, status,
             current, flow, miscompare, y_sub, flag,
         )  # fmt: skip
-

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from faults import FaultInjector, LaneFaultArrays
-from triplex._arrays import BoolArray, FloatArray, IntArray, as_flags, as_words
+from triplex._arrays import BoolArray, FloatArray, IntArray, as_words
 from triplex.actuators.servovalve import (
     LaneFaults,
     ServovalveOutput,
@@ -260,7 +260,7 @@ class Physics:
         that did not arrive, already read as ``0x000``) and advance the plant one frame."""
         lane = self._injector.actuator(float(self.t[k]))
         b = self.batch
-        args = (command_words, missing, *lane)
+        args: tuple[np.ndarray, ...] = (command_words, missing, *lane)
         fast = all(
             type(a) is np.ndarray and a.shape == (b, 3) and a.dtype == t and a.flags.c_contiguous
             for a, t in zip(args, _INPUT_DTYPES, strict=True)
@@ -286,7 +286,7 @@ class Physics:
         _, _, got = self._servo._check_inputs(
             self.servo_state, self.decode_commands(command_words), faults, arrived
         )
-        assert got is not None  # noqa: S101 - arrived was given
+        assert got is not None  # arrived was given
         a = np.ascontiguousarray
         return (
             a(as_words(command_words, "words", self._dac.bits, runs=False)), a(~got),
