@@ -238,24 +238,18 @@ def test_row_matmul_sums_each_row_in_order_serial_or_parallel(rows: int) -> None
 
 
 def test_a_simulation_compiles_nothing_after_the_warm_up() -> None:
-    """Every kernel specialisation the system calls is loaded by warm_up() when a channel or
-    the physics is built: none is compiled in a frame (a channel process would miss its
-    deadline), in the serial or the parallel drivers, with or without faults."""
+    """Every kernel specialisation the system calls is loaded by warm_up() or by its part's
+    constructor when a channel or the physics is built: none is compiled in a frame (a channel
+    process would miss its deadline), in the serial or the parallel drivers, with faults."""
+    import importlib
+
     import numba
 
-    import triplex._kernels
-    import triplex.actuators._servovalve_kernels
-    import triplex.processors._voting_kernels
-    import triplex.sensors._kalman_kernels
-    import triplex.sensors._monitor_kernels
-    import triplex.system._recorder_kernels
     from faults import REFERENCE_SIZES, Fault
-    from triplex.system import reference_system, simulate
-    from triplex.system.warmup import warm_up
+    from triplex.system import Simulation, reference_system
+    from triplex.system.warmup import KERNEL_MODULES, warm_up
 
-    modules = [triplex._kernels, triplex.actuators._servovalve_kernels, _glrt_kernels,
-               triplex.processors._voting_kernels, triplex.sensors._kalman_kernels,
-               triplex.sensors._monitor_kernels, triplex.system._recorder_kernels]  # fmt: skip
+    modules = [importlib.import_module(name) for name in KERNEL_MODULES]
 
     def signatures() -> dict[str, int]:
         return {
@@ -266,12 +260,14 @@ def test_a_simulation_compiles_nothing_after_the_warm_up() -> None:
         }
 
     warm_up()
-    before = signatures()
     faults = [Fault(p, 1 + i % 3, k, at=0.01, **REFERENCE_SIZES[(p, k)])
               for i, (p, k) in enumerate(REFERENCE_SIZES)]  # fmt: skip
+    # past identify_after and a first identification update, so that every kernel runs
     for batch in (1, 200):
-        simulate(reference_system(), faults, duration=0.02, seeds=range(batch))
-    assert signatures() == before
+        with Simulation(reference_system(), faults, duration=0.45, seeds=range(batch)) as sim:
+            before = signatures()  # the parts are built: their kernels are loaded
+            sim.run()
+            assert signatures() == before
 
 
 def test_the_kernels_status_codes_are_the_enums() -> None:

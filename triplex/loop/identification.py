@@ -67,6 +67,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -730,6 +731,9 @@ class OnlineIdentifier:
         self._ratio = np.full((b, n), np.nan)
         self._hold = np.zeros((b, n), dtype=np.int64)
         self._since = 0
+        if self._demod._p <= MAX_COEFFICIENTS:  # load the compiled step now (no rows)
+            none = np.empty(0)
+            self._step(none, none, None, None, 0, False)
 
     def _per_run(self, x: ArrayLike, name: str, b: int) -> FloatArray:
         n = self.config.n_harmonics
@@ -793,6 +797,34 @@ class OnlineIdentifier:
         updated = ready and self._since >= self._n_update
         if updated:
             self._since = 0
+        e, dd, offsets, misfit, allowed, k_op, c_op, converged = self._step(
+            f, d, mask, only, k, updated
+        )
+        return IdentificationResult(
+            k_op=k_op,
+            c_op=c_op,
+            gains=self._g.copy(),
+            ft_phasor=e,
+            delta_phasor=dd,
+            ft_offset=offsets[:, 0],
+            delta_offset=offsets[:, 1],
+            residual_ratio=self._ratio.copy(),
+            converged=converged,
+            ready=ready,
+            updated=bool(updated),
+            misfit_ratio=misfit,
+            allowed=allowed,
+        )
+
+    def _step(
+        self, f: FloatArray, d: FloatArray, mask: BoolArray | None, only: BoolArray | None,
+        k: int, updated: bool,
+    ) -> tuple[Any, ...]:  # fmt: skip
+        """The compiled step (:func:`~triplex.loop._identification_kernels.identification_step`)
+        on every row of ``f``, ``d`` (none: it loads the kernel, at :meth:`reset`, so that no
+        frame compiles it); its outputs ``(e, d, offsets, misfit, allowed, k_op, c_op,
+        converged)``."""
+        dem = self._demod
         b, n = f.shape[0], self.config.n_harmonics
         e = np.empty((b, n), dtype=np.complex128)
         dd = np.empty((b, n), dtype=np.complex128)
@@ -813,21 +845,7 @@ class OnlineIdentifier:
             c(f), c(d), yes if mask is None else c(mask), yes if only is None else c(only),
             e, dd, offsets, misfit, allowed, k_op, c_op, converged,
         )  # fmt: skip
-        return IdentificationResult(
-            k_op=k_op,
-            c_op=c_op,
-            gains=self._g.copy(),
-            ft_phasor=e,
-            delta_phasor=dd,
-            ft_offset=offsets[:, 0],
-            delta_offset=offsets[:, 1],
-            residual_ratio=self._ratio.copy(),
-            converged=converged,
-            ready=ready,
-            updated=bool(updated),
-            misfit_ratio=misfit,
-            allowed=allowed,
-        )
+        return e, dd, offsets, misfit, allowed, k_op, c_op, converged
 
     def _update_numpy(
         self, f: FloatArray, d: FloatArray, mask: BoolArray | None, only: BoolArray | None

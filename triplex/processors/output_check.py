@@ -303,6 +303,12 @@ class GainOutputCheck:
         self.stuck = np.zeros(rows, dtype=np.bool_)
         self.wrapped = np.zeros(rows, dtype=np.bool_)
         self.implausible = np.zeros(rows, dtype=np.bool_)
+        if self.bound is not None and self.bound.codec is not None:  # load the kernel now
+            plausible_step(
+                0, 0, self.checked, self.ratio, self.implausible, self.bound._q,
+                self.bound._design, *self.bound.codec, self.limit,
+                np.zeros((0, n_words), dtype=np.int64),
+            )  # fmt: skip
 
     @property
     def withheld(self) -> BoolArray:

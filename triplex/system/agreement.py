@@ -123,7 +123,8 @@ def agree(copies: IntArray, valid: BoolArray) -> Agreement:
     ([2048, 2048, 2048], [True, True, True])
     """
     w = np.ascontiguousarray(copies, dtype=np.int64)
-    ok = np.ascontiguousarray(np.broadcast_to(valid, w.shape), dtype=np.bool_)
+    ok = np.empty(w.shape, dtype=np.bool_)  # writable and C-contiguous: one specialisation
+    ok[...] = valid
     shape = w.shape[:-1]
     words = np.empty(shape, dtype=np.int64)
     proven = np.empty(shape, dtype=np.bool_)

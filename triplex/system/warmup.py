@@ -42,6 +42,11 @@ KERNEL_MODULES = (
     "triplex.sensors._monitor_kernels",
     "triplex.system._recorder_kernels",
     "triplex.system._agreement_kernels",
+    "triplex.system._channel_kernels",
+    "triplex.system._node_kernels",
+    "triplex.system._physics_kernels",
+    "triplex._health_kernels",
+    "triplex.loop._identification_kernels",
 )
 """The modules whose numba kernels :func:`warm_up` loads."""
 
