@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from triplex._arrays import FloatArray, IntArray, as_input, as_words, check_int, check_positive
+from triplex._quantizer_kernels import decode_array, encode_array
 
 __all__ = ["Quantizer"]
 
@@ -65,10 +66,10 @@ class Quantizer:
         ``x``: real numbers of any shape; every finite value is legal (beyond the full scale it
         saturates); NaN and infinity are a :class:`~triplex.errors.NonFiniteError`, bool,
         complex, object and string arrays a :class:`~triplex.errors.DimensionError`."""
-        a = as_input(x, "x", limit=math.inf, runs=False)
-        scaled = a / self.lsb
-        codes = np.sign(scaled) * np.floor(np.abs(scaled) + 0.5) + self.mid_word
-        return np.asarray(np.clip(codes, 0, self.max_word), dtype=np.int64)
+        a = np.asarray(as_input(x, "x", limit=math.inf, runs=False), dtype=np.float64, order="C")
+        out = np.empty(a.shape, dtype=np.int64)
+        encode_array(a.reshape(-1), self.lsb, self.mid_word, self.max_word, out.reshape(-1))
+        return out
 
     def decode(self, words: ArrayLike) -> FloatArray:
         """Decode integer words back to values (any shape).
@@ -78,8 +79,10 @@ class Quantizer:
         :class:`~triplex.errors.ConfigError`, NaN a :class:`~triplex.errors.NonFiniteError`,
         a bool, complex, object or string array a :class:`~triplex.errors.DimensionError`
         (:func:`triplex._arrays.as_words`, the voter's check)."""
-        w = as_words(words, "words", self.bits, runs=False)
-        return np.asarray((w - self.mid_word) * self.lsb, dtype=np.float64)
+        w = np.asarray(as_words(words, "words", self.bits, runs=False), dtype=np.int64, order="C")
+        out = np.empty(w.shape, dtype=np.float64)
+        decode_array(w.reshape(-1), self.mid_word, self.lsb, out.reshape(-1))
+        return out
 
     def quantize(self, x: ArrayLike) -> FloatArray:
         """``decode(encode(x))``: the value a converter passes on."""

@@ -47,6 +47,7 @@ KERNEL_MODULES = (
     "triplex.system._physics_kernels",
     "triplex._health_kernels",
     "triplex.loop._identification_kernels",
+    "triplex._quantizer_kernels",
 )
 """The modules whose numba kernels :func:`warm_up` loads."""
 
@@ -163,5 +164,9 @@ def warm_up() -> float:
                   b1f.copy())  # fmt: skip
     ck.after_identification(0, 1, 1, f1f, 1.0, b1f, b1f, i1f.copy(), b1f.copy())
     ck.after_monitor(0, 1, 1, 4, 1, b3i, b3i, i1f, b1f, b1f.copy(), i1f.copy(), b1f.copy())
+    from triplex._quantizer_kernels import decode_array, encode_array
+
+    encode_array(np.zeros(1), 1.0, 2048, 4095, np.zeros(1, np.int64))
+    decode_array(np.zeros(1, np.int64), 2048, 1.0, np.zeros(1))
     _done = time.perf_counter() - t0
     return _done
