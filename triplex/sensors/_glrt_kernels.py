@@ -27,6 +27,14 @@ logarithms, never bits).
 Ties go to the first slot, as ``numpy.argmax`` over slots.
 
 Rows are split into chunks run in parallel (``prange``); each chunk allocates its scratch once.
+
+The latch of eq. 11 (:func:`_latch_row`: an alarm, its jump time, size and update latched until
+a reset) is compiled too, row by row: :func:`latch_step` for the detector classes, and
+inlined into the sensor monitor's step (:mod:`triplex.sensors._plane1_kernels`), which calls
+the two row kernels through their inlined entry points :func:`_mean_rows_inline` and
+:func:`_variance_rows_inline` (the same Python functions compiled into the caller: nothing is
+added to this module's dispatchers when that step compiles, and one implementation serves
+both).
 """
 
 from __future__ import annotations
@@ -34,7 +42,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["mean_glr_step", "variance_glr_step"]
+__all__ = ["latch_step", "mean_glr_step", "variance_glr_step"]
 
 _CHUNK = 64  # rows per parallel task
 PARALLEL_ROWS = 2 * _CHUNK  # below this many rows one thread does it all (no launch cost)
@@ -279,6 +287,59 @@ def _variance_rows(
         stat[row] = best
         theta[row] = k - age
         lam[row] = best_lam
+
+
+_mean_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_mean_rows.py_func)
+_variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(
+    _variance_rows.py_func
+)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _latch_row(
+    row: int,
+    threshold: float,
+    k: int,
+    stat: np.ndarray,  # (R,) this step's statistic
+    theta: np.ndarray,  # (R,) its jump time
+    nu: np.ndarray,  # (R, p) its jump size
+    alarm: np.ndarray,  # (R,) bool, latched, updated
+    jump_time: np.ndarray,  # (R,) latched, updated
+    jump_size: np.ndarray,  # (R, p) latched, updated
+    alarm_time: np.ndarray,  # (R,) latched, updated
+) -> None:
+    """Eq. 11 for row ``row``: a first ``l(t, theta_hat) >= epsilon`` latches the alarm, the
+    jump's time and size and the update index ``k`` until a reset."""
+    if not alarm[row] and stat[row] >= threshold:
+        alarm[row] = True
+        jump_time[row] = theta[row]
+        for j in range(nu.shape[1]):
+            jump_size[row, j] = nu[row, j]
+        alarm_time[row] = k
+
+
+@numba.njit(cache=True, nogil=True)
+def latch_step(
+    threshold: float,
+    k: int,
+    stat: np.ndarray,
+    theta: np.ndarray,
+    nu: np.ndarray,
+    alarm: np.ndarray,
+    jump_time: np.ndarray,
+    jump_size: np.ndarray,
+    alarm_time: np.ndarray,
+    out_jump_time: np.ndarray,  # (R,) out: the latched jump time once alarmed, else theta
+    out_jump_size: np.ndarray,  # (R, p) out: likewise
+) -> None:
+    """:func:`_latch_row` for every row, and the detector's reported jump (latched once
+    alarmed, else this step's estimate)."""
+    for row in range(stat.shape[0]):
+        _latch_row(row, threshold, k, stat, theta, nu, alarm, jump_time, jump_size, alarm_time)
+        on = alarm[row]
+        out_jump_time[row] = jump_time[row] if on else theta[row]
+        for j in range(nu.shape[1]):
+            out_jump_size[row, j] = jump_size[row, j] if on else nu[row, j]
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)

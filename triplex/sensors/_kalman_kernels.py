@@ -7,6 +7,10 @@ update is filterpy's: ``y = z - H x``, ``S = H P H' + R``, ``K = P H' S^-1``, ``
 Joseph form ``P = (I - K H) P (I - K H)' + K R K'``. ``S^-1`` and ``log det S`` come from a
 Cholesky factor of ``S`` (symmetric positive definite), where numpy's ``inv`` and ``slogdet`` use
 LU: the two agree to rounding.
+
+:func:`scalar_predict` and :func:`scalar_update` are one scalar filter's step (inlined: the
+kernels here and the sensor monitor's compiled step, :mod:`triplex.sensors._plane1_kernels`,
+use them).
 """
 
 from __future__ import annotations
@@ -16,7 +20,30 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["kalman_predict", "kalman_update"]
+__all__ = ["kalman_predict", "kalman_update", "scalar_predict", "scalar_update"]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def scalar_predict(x: float, p: float, f: float, q: float) -> tuple[float, float]:
+    """One scalar filter's predict (n = 1, no input): ``x = F x``, ``P = F P F + Q``."""
+    return f * x, f * p * f + q
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def scalar_update(
+    x: float, pp: float, z: float, hh: float, rv: float
+) -> tuple[float, float, float, float, float, float]:
+    """One scalar filter's update (n = m = 1), filterpy's equations with the Joseph form:
+    ``(x_post, P_post, y, S, S^-1, K)`` from the prior ``x``, ``pp``, the measurement ``z``,
+    ``H = hh`` and ``R = rv``. ``S`` is not checked here (the caller does, or knows it is
+    positive: ``R > 0`` and ``P >= 0``)."""
+    y = z - hh * x
+    pht = pp * hh
+    sv = hh * pht + rv
+    si = 1.0 / sv
+    kg = pht * si
+    ikh = 1.0 - kg * hh
+    return x + kg * y, ikh * pp * ikh + kg * rv * kg, y, sv, si, kg
 
 
 @numba.njit(cache=True, nogil=True)
@@ -33,9 +60,9 @@ def kalman_predict(
     fs, qs, bs, us = f.shape[0] > 1, q.shape[0] > 1, bu.shape[0] > 1, u.shape[0] > 1
     if n == 1 and kk == 0:  # a scalar filter (the sensor monitor's pair filters)
         for r in range(b):
-            fr = f[r if fs else 0, 0, 0]
-            x_out[r, 0] = fr * x[r, 0]
-            p_out[r, 0, 0] = fr * p[r, 0, 0] * fr + q[r if qs else 0, 0, 0]
+            x_out[r, 0], p_out[r, 0, 0] = scalar_predict(
+                x[r, 0], p[r, 0, 0], f[r if fs else 0, 0, 0], q[r if qs else 0, 0, 0]
+            )
         return x_out, p_out
     fp = np.empty((n, n))
     for r in range(b):
@@ -84,14 +111,8 @@ def _update_scalar(
     hs, rs = h.shape[0] > 1, rr.shape[0] > 1
     for r in range(b):
         hh, rv, pp = h[r if hs else 0, 0, 0], rr[r if rs else 0, 0, 0], p[r, 0, 0]
-        y = z[r, 0] - hh * x[r, 0]
-        pht = pp * hh
-        sv = hh * pht + rv
-        si = 1.0 / sv
-        kg = pht * si
-        x_out[r, 0] = x[r, 0] + kg * y
-        ikh = 1.0 - kg * hh
-        p_out[r, 0, 0] = ikh * pp * ikh + kg * rv * kg
+        xn, pn, y, sv, si, kg = scalar_update(x[r, 0], pp, z[r, 0], hh, rv)
+        x_out[r, 0], p_out[r, 0, 0] = xn, pn
         y_out[r, 0], s_out[r, 0, 0], si_out[r, 0, 0], k_out[r, 0, 0] = y, sv, si, kg
     for r in range(b):
         sv = s_out[r, 0, 0]

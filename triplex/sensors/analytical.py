@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.signal
@@ -58,7 +58,8 @@ from triplex.sensors.glrt import (
     harmonic_signature,
     measurement_fault_signature,
 )
-from triplex.sensors.kalman import KalmanFilter, steady_state_filter
+from triplex.sensors._plane1_kernels import analytical_rows
+from triplex.sensors.kalman import steady_state_filter
 
 __all__ = ["AnalyticalCheck", "AnalyticalModel", "AnalyticalResult", "AnalyticalSensor"]
 
@@ -164,6 +165,12 @@ class AnalyticalSensor:
 
     def update(self, y: ArrayLike, f_meas: ArrayLike, command: ArrayLike) -> FloatArray:
         """Residuals ``B y_j - B Delta_hat`` (B, 3) of this frame (see the class docstring)."""
+        return self._advance(*self._inputs(y, f_meas, command))
+
+    def _inputs(
+        self, y: ArrayLike, f_meas: ArrayLike, command: ArrayLike
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`update`'s inputs, checked (nothing changes if one is refused)."""
         ya = as_input(y, "y", ndim=2, last=3)
         fa = as_input(f_meas, "f_meas", ndim=1)
         ca = as_input(command, "command", ndim=1)
@@ -172,12 +179,15 @@ class AnalyticalSensor:
             raise DimensionError(
                 f"f_meas, command: expected shape ({b},) as y's runs, got {fa.shape}, {ca.shape}"
             )
-        if self._batch is None:
-            self._allocate(b)
-        elif b != self._batch:
+        if self._batch is not None and b != self._batch:
             raise DimensionError(f"y: expected {self._batch} runs, got {b}")
+        return ya, fa, ca
+
+    def _advance(self, ya: FloatArray, fa: FloatArray, ca: FloatArray) -> FloatArray:
+        if self._batch is None:
+            self._allocate(ya.shape[0])
         est = self.estimate(fa, ca)
-        return self.filtered(ya) - est[:, None]
+        return np.ascontiguousarray(self.filtered(ya) - est[:, None])
 
 
 class AnalyticalResult(NamedTuple):
@@ -260,19 +270,27 @@ class AnalyticalCheck:
         else:
             p0, sig = np.zeros((1, 1)), raw
         self._offset = offset_noise > 0.0
-        self._filter_args = ([[1.0]], [[1.0]], [[offset_noise]], [[self.short_var]], p0)
-        self._make_filter = KalmanFilter
+        self._p0 = float(p0[0, 0])  # each residual's offset filter starts at x = 0, P = p0
+        self._params = (
+            self.threshold, self.variance_threshold, self.variance_test, self.range_limit,
+            self.settle, self.after, self.hold, self.min_age, self.quiet, self._offset,
+            float(offset_noise), self.short_var,
+        )  # fmt: skip
         self._glr = GLRDetector(window, self.threshold, self.long_var, sig)
         self._var = VarianceGLRDetector(window, self.variance_threshold, self.short_var)
+        self._tables = (
+            self._glr._gvr, self._glr._cir, self._glr._ctr, self._glr._identr, self._var._vinv
+        )
         self._batch: int | None = None
         self._k = 0
 
     def _allocate(self, b: int) -> None:
-        if self._offset:
-            f, h, q, r, p0 = self._filter_args
-            self._kf = self._make_filter(f, h, q, r, P0=p0, batch=3 * b)
         self._clear = np.full((b, 3), self.settle, dtype=np.int64)  # in-range readings in a row
         self._calm = np.full(b, self.hold, dtype=np.int64)  # updates since the last inhibit
+        self._offset_x = np.zeros((b, 3))  # each residual's offset filter (if offset_noise)
+        self._offset_p = np.full((b, 3), self._p0)
+        self._glr._allocate(3 * b)
+        self._var._allocate(3 * b)
         self._batch = b
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -286,54 +304,84 @@ class AnalyticalCheck:
             return
         m = as_flags(mask, "mask", ndim=1)
         m3 = np.repeat(m, 3)
-        if self._offset:
-            self._kf.reset(m3)
+        self._offset_x[m] = 0.0
+        self._offset_p[m] = self._p0
         self._glr.reset(m3)
         self._var.reset(m3)
         self._clear[m] = self.settle
         self._calm[m] = self.hold
+
+    def _residual(
+        self, y: FloatArray, f_meas: ArrayLike, command: ArrayLike, inhibit: ArrayLike | None
+    ) -> tuple[FloatArray, FloatArray, BoolArray]:
+        """This frame's readings (B, 3, checked), residuals (B, 3) and inhibit flags (B,),
+        inputs checked first
+        (a refused update changes nothing); the state allocated at the first update."""
+        ya, fa, ca = self.sensor._inputs(y, f_meas, command)
+        b = ya.shape[0]
+        if inhibit is None:
+            inh = np.zeros(b, dtype=np.bool_)
+        else:
+            inh = np.where(as_flags(inhibit, "inhibit", ndim=1), True, np.zeros(b, np.bool_))
+        r = self.sensor._advance(ya, fa, ca)
+        if self._batch is None:
+            self._allocate(b)
+        return np.ascontiguousarray(ya), r, inh
+
+    def _state(self) -> tuple[Any, ...]:
+        """The compiled step's state, tables and parameters (see
+        :mod:`triplex.sensors._plane1_kernels`): ``model_state, model_mean, model_var,
+        model_tables, model_params`` without ``use_model``."""
+        g, v = self._glr, self._var
+        return (
+            (self._clear, self._calm, self._offset_x, self._offset_p),
+            (g._d, g._start, g._alarm, g._jump_time, g._jump_size, g._alarm_time),
+            (v._s, v._start, v._hint, v._alarm, v._jump_time, v._jump_size, v._alarm_time),
+            self._tables,
+            self._params,
+        )
+
+    def _advance(self, worst: float) -> None:
+        """After a compiled step: one more update, and the GLRs' input limits checked on the
+        largest innovation ``worst`` they took (as their ``update`` would have refused it)."""
+        self._k += 1
+        self._glr._k += 1
+        if self.variance_test:
+            self._var._k += 1
+        for det in (self._glr, self._var) if self.variance_test else (self._glr,):
+            if not worst <= det.max_innovation:
+                as_input(np.array([worst]), "e", limit=det.max_innovation)
 
     def update(
         self, y: FloatArray, f_meas: ArrayLike, command: ArrayLike, inhibit: ArrayLike | None,
         k: IntArray,
     ) -> AnalyticalResult:  # fmt: skip
         """The residuals of this frame's readings ``y`` (B, 3) and their tests; ``k`` (B,) is
-        each run's update count since its last reset (``after`` applies to it)."""
-        r = self.sensor.update(y, f_meas, command)
+        each run's update count since its last reset (``after`` applies to it).
+
+        One compiled call after the inputs' checks and the residuals
+        (:func:`~triplex.sensors._plane1_kernels.analytical_rows`, the function the sensor
+        monitor's step calls). An innovation beyond a GLR's :attr:`max_innovation` (a force
+        near 1e95 N) is a :class:`~triplex.errors.NonFiniteError` after the step, as the
+        detectors' own check raised it in the middle of the former update."""
+        ya, r, inh = self._residual(y, f_meas, command, inhibit)
+        return self._judge(ya, r, inh, k)
+
+    def _judge(
+        self, ya: FloatArray, r: FloatArray, inh: BoolArray, k: IntArray
+    ) -> AnalyticalResult:
+        """:meth:`update` after :meth:`_residual`: the compiled tests of the residuals."""
         b = r.shape[0]
-        if self._batch is None:
-            self._allocate(b)
-        out = np.abs(y) >= self.range_limit if self.range_limit > 0.0 else np.zeros_like(y, bool)
-        # a reading at the rail alone (the others within range) is the sensor's, not
-        # Delta's: it stays testable (its residual is what locates it)
-        clipped = out & (np.count_nonzero(out, axis=1) >= 2)[:, None]
-        self._clear = np.where(clipped, 0, self._clear + 1)
-        if inhibit is not None:
-            self._calm = np.where(as_flags(inhibit, "inhibit", ndim=1), 0, self._calm + 1)
-        else:
-            self._calm = self._calm + 1
-        ok = (self._clear > self.settle) & ((k >= self.after) & (self._calm > self.hold))[:, None]
-        if self._offset:
-            self._kf.predict()
-            e = self._kf.update(np.where(ok, r, self._kf.x.reshape(b, 3)).reshape(-1, 1)).y
-        else:  # the filter with no offset to follow: x = 0, K = 0, innovations = r exactly
-            e = np.where(ok, r, 0.0).reshape(-1, 1)
-        rm = self._glr.update(e)
-        stat = rm.statistic.reshape(b, 3)
-        alarm = stat >= self.threshold
-        jump = rm.jump_time.reshape(b, 3)
-        vstat = np.zeros((b, 3))
-        if self.variance_test:
-            rv = self._var.update(e)
-            vstat = rv.statistic.reshape(b, 3) / self.variance_threshold
-            vex = vstat >= 1.0
-            jump = np.where(vex & ~alarm, rv.jump_time.reshape(b, 3), jump)
-            alarm = alarm | vex
-        ratio = stat / self.threshold
-        alarm &= ok
-        self._k += 1
+        age = np.ascontiguousarray(np.broadcast_to(k, (b,)), dtype=np.int64)
+        stat, vstat, jump = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 3), np.int64)
+        alarm, ok, conf, quiet = (np.empty((b, 3), dtype=np.bool_) for _ in range(4))
+        state, mean, var, tables, params = self._state()
+        worst = analytical_rows(
+            self._k, r, ya, inh, age, state, mean, var, tables, params, stat, vstat, alarm,
+            jump, ok, conf, quiet,
+        )  # fmt: skip
+        self._advance(worst)
         return AnalyticalResult(
-            residual=r, statistic=ratio, variance_statistic=vstat, alarm=alarm, jump_time=jump,
-            testable=ok, confirmed=alarm & (self._k - 1 - jump >= self.min_age),
-            quiet=ok & (ratio < self.quiet) & (vstat < self.quiet),
+            residual=r, statistic=stat, variance_statistic=vstat, alarm=alarm, jump_time=jump,
+            testable=ok, confirmed=conf, quiet=quiet,
         )  # fmt: skip

@@ -56,7 +56,7 @@ from triplex._arrays import (
     check_positive,
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
-from triplex.sensors._glrt_kernels import mean_glr_step, variance_glr_step
+from triplex.sensors._glrt_kernels import latch_step, mean_glr_step, variance_glr_step
 
 __all__ = [
     "GLRDetector",
@@ -179,17 +179,19 @@ class _Streaming:
         return self._k
 
     def _latch(self, stat: FloatArray, theta: IntArray, nu: FloatArray) -> GLRResult:
-        new = (~self._alarm) & (stat >= self.threshold)
-        self._alarm |= new
-        self._jump_time[new] = theta[new]
-        self._jump_size[new] = nu[new]
-        self._alarm_time[new] = self._k
+        """Eq. 11's latch, compiled (:func:`~triplex.sensors._glrt_kernels.latch_step`, the
+        row function the sensor monitor's step inlines)."""
+        jump_time, jump_size = np.empty_like(theta), np.empty_like(nu)
+        latch_step(
+            self.threshold, self._k, stat, theta, nu, self._alarm, self._jump_time,
+            self._jump_size, self._alarm_time, jump_time, jump_size,
+        )  # fmt: skip
         self._k += 1
         return GLRResult(
             statistic=stat,
             alarm=self._alarm.copy(),
-            jump_time=np.where(self._alarm, self._jump_time, theta),
-            jump_size=np.where(self._alarm[:, None], self._jump_size, nu),
+            jump_time=jump_time,
+            jump_size=jump_size,
             alarm_time=self._alarm_time.copy(),
         )
 

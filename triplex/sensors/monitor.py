@@ -90,7 +90,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -109,6 +109,7 @@ from triplex._arrays import (
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._monitor_kernels import decide
+from triplex.sensors._plane1_kernels import monitor_rows
 from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel
 from triplex.sensors.glrt import (
     GLRDetector,
@@ -118,7 +119,7 @@ from triplex.sensors.glrt import (
     measurement_fault_signature,
     variance_glr_threshold,
 )
-from triplex.sensors.kalman import KalmanFilter, steady_state_filter
+from triplex.sensors.kalman import steady_state_filter
 
 __all__ = [
     "ADC_RAIL",
@@ -139,6 +140,18 @@ PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (1, 2), (2, 0))
 ADC_RAIL = 5e-3 - 1.5 * (10e-3 / 4096)
 """Default ``range_limit`` (m): half an LSB inside the positive rail of the 12-bit ADC over
 +/-5 mm (see :class:`SensorMonitorConfig`)."""
+
+# The analytical check's arguments of the compiled step when there is no model (not read).
+_NO_MODEL = (
+    (np.zeros((0, 3), np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))),
+    (np.zeros((0, 1, 1)), np.zeros(0, np.int64), np.zeros(0, np.bool_), np.zeros(0, np.int64),
+     np.zeros((0, 1)), np.zeros(0, np.int64)),
+    (np.zeros((0, 1)), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.bool_),
+     np.zeros(0, np.int64), np.zeros((0, 1)), np.zeros(0, np.int64)),
+    (np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)), np.ones(1, np.bool_),
+     np.ones((1, 1))),
+    (False, 1.0, 1.0, False, 0.0, 0, 0, 0, 0, 1.0, False, 0.0, 1.0),
+)  # fmt: skip
 
 # Pair-alarm pattern (bit p set when pair p alarms) -> the one sensor in exactly those two pairs.
 _ISOLATE = np.array([-1, -1, -1, 1, -1, 0, 2, -1], dtype=np.int64)
@@ -438,6 +451,10 @@ class SensorMonitor:
     ([[False, False, True]], 'ONE_ISOLATED', 20)
     """
 
+    _kf: Any = None
+    """A replaced pair filter (with ``_glr``, ``_var``: :mod:`benchmarks.reference`); none:
+    the compiled step (:mod:`triplex.sensors._plane1_kernels`) does the update."""
+
     def __init__(
         self, config: SensorMonitorConfig | None = None, model: AnalyticalModel | None = None
     ) -> None:
@@ -485,12 +502,13 @@ class SensorMonitor:
     def _allocate(self, b: int) -> None:
         c = self.config
         self._batch = b
-        self._kf = KalmanFilter(
-            [[1.0]], [[1.0]], [[c.bias_process_noise]], [[c.pair_noise_var]],
-            P0=self._p0, batch=3 * b,
-        )  # fmt: skip
+        # each pair's filter (x, P), run-major: pair p of run r is [r, p] (row 3 r + p)
+        self._bias = np.zeros((b, 3))
+        self._bias_var = np.full((b, 3), float(self._p0[0, 0]))
         self._glr = GLRDetector(c.window, self.threshold, self.innovation_var, self._signature)
         self._var = VarianceGLRDetector(c.window, self.variance_threshold, self.innovation_var)
+        self._glr._allocate(3 * b)
+        self._var._allocate(3 * b)
         self._count = np.zeros((b, 3), dtype=np.int64)
         self._isolated = np.zeros((b, 3), dtype=bool)
         self._isolated_at = np.full((b, 3), -1, dtype=np.int64)
@@ -515,6 +533,33 @@ class SensorMonitor:
                 settle=c.analytical_settle, after=c.analytical_after, hold=c.analytical_hold,
                 min_age=c.analytical_min_age, quiet=c.analytical_quiet,
             )  # fmt: skip
+        g, v = self._glr, self._var
+        self._step_state = (
+            (self._bias, self._bias_var),
+            (g._d, g._start, g._alarm, g._jump_time, g._jump_size, g._alarm_time),
+            (v._s, v._start, v._hint, v._alarm, v._jump_time, v._jump_size, v._alarm_time),
+            (g._gvr, g._cir, g._ctr, g._identr, v._vinv),
+            (float(c.bias_process_noise), float(c.pair_noise_var), float(self.threshold),
+             float(self.variance_threshold), bool(c.variance_test)),
+        )  # fmt: skip
+        self._decide_params = (
+            c.persistence, c.failed_persistence, float(c.range_limit), c.range_samples,
+            c.flatline_samples, c.analytical_window, c.analytical_wait,
+            c.analytical_onset_tolerance,
+        )  # fmt: skip
+        self._decide_state = (
+            self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
+            self._failed, self._failed_at, self._last, self._flat, self._over, self._by_model,
+            self._unlocated, self._since_pair, self._age,
+        )  # fmt: skip
+
+    def _model_args(self, b: int) -> tuple[Any, ...]:
+        """The analytical check's part of the step's arguments: its state, tables and
+        parameters, or arrays of their types that the step does not read (no model)."""
+        if self._check is not None:
+            state, mean, var, tables, params = self._check._state()
+            return state, mean, var, tables, (True, *params)
+        return _NO_MODEL
 
     @property
     def n_updates(self) -> int:
@@ -550,8 +595,8 @@ class SensorMonitor:
         if m.shape[0] != self._batch:
             raise DimensionError(f"mask: expected shape ({self._batch},), got {m.shape}")
         m3 = np.repeat(m, 3)
-        self._kf.x[m3] = 0.0
-        self._kf.P[m3] = self._p0
+        self._bias[m] = 0.0
+        self._bias_var[m] = self._p0[0, 0]
         self._glr.reset(m3)
         self._var.reset(m3)
         self._count[m] = 0
@@ -605,44 +650,80 @@ class SensorMonitor:
             raise DimensionError(
                 f"y: expected {self._batch} runs as in the previous updates, got {ya.shape[0]}"
             )
-        b, k = ya.shape[0], self._k
-        diff = ya[:, [0, 1, 2]] - ya[:, [1, 2, 0]]
+        b = ya.shape[0]
+        if self._check is not None:
+            # the checks of f_meas, command and inhibit, then the residuals (BLAS: numpy)
+            y_c, residual, inh = self._check._residual(ya, f_meas, command, inhibit)  # type: ignore[arg-type]
+        else:
+            y_c, residual = np.ascontiguousarray(ya), np.zeros((b, 3))
+            inh = np.zeros(b, dtype=np.bool_)
+        values, ratio, a_stat = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 3))
+        alarm, inlane, a_alarm = (np.empty((b, 3), dtype=np.bool_) for _ in range(3))
+        selected, status = np.empty(b), np.empty(b, dtype=np.int64)
+        valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
+        pv_c = np.zeros((b, 3), dtype=np.bool_) if pv is None else np.ascontiguousarray(pv)
+        if self._kf is not None:
+            return self._update_replaced(y_c, residual, inh, pv_c)
+        pair, mean, var, tables, params = self._step_state
+        m_state, m_mean, m_var, m_tables, m_params = self._model_args(b)
+        worst = monitor_rows(
+            b, self._k, (y_c, residual, inh, pv_c), pair, mean, var, tables, params, m_state,
+            m_mean, m_var, m_tables, m_params, self._decide_params, self._decide_state,
+            (values, selected, valid, alarm, ratio, inlane, status, can_isolate, can_detect,
+             a_alarm, a_stat),
+        )  # fmt: skip
+        self._k += 1
+        self._glr._k += 1
+        if self.config.variance_test:
+            self._var._k += 1
+        if self._check is not None:
+            self._check._advance(worst)
+        return self._result(values, selected, valid, alarm, ratio, inlane, status,
+                            can_isolate, can_detect, a_alarm, a_stat)  # fmt: skip
+
+    def _update_replaced(
+        self, y: FloatArray, residual: FloatArray, inh: BoolArray, pv: BoolArray
+    ) -> SensorMonitorResult:
+        """:meth:`update` through a replaced pair filter ``_kf`` and pair tests ``_glr``,
+        ``_var`` (their ``predict``, ``update`` APIs: :mod:`benchmarks.reference`'s
+        straightforward filters and recomputing tests, one object per row), then the compiled
+        analytical check and :func:`~triplex.sensors._monitor_kernels.decide`."""
+        b, k, c = y.shape[0], self._k, self.config
+        diff = y[:, [0, 1, 2]] - y[:, [1, 2, 0]]
         self._kf.predict()
         e = self._kf.update(diff.reshape(-1, 1)).y
         rm = self._glr.update(e)
-        variance = self.config.variance_test
-        rv = self._var.update(e) if variance else rm
-        # In-lane checks, pair alarms, eq. 11's isolation, status and values: a compiled
-        # kernel, row by row.
+        rv = self._var.update(e) if c.variance_test else rm
         values, ratio = np.empty((b, 3)), np.empty((b, 3))
         alarm, inlane = np.empty((b, 3), dtype=np.bool_), np.empty((b, 3), dtype=np.bool_)
         selected, status = np.empty(b), np.empty(b, dtype=np.int64)
         valid, can_isolate, can_detect = (np.empty(b, dtype=np.bool_) for _ in range(3))
-        c = self.config
         if self._check is not None:
-            ar = self._check.update(ya, f_meas, command, inhibit, self._age)  # type: ignore[arg-type]
+            ar = self._check._judge(y, residual, inh, self._age)
             a_alarm, a_conf, a_quiet, a_test = ar.alarm, ar.confirmed, ar.quiet, ar.testable
             a_jump, a_stat = ar.jump_time, ar.statistic
         else:
             a_alarm = a_conf = a_quiet = a_test = np.zeros((b, 3), dtype=np.bool_)
             a_jump, a_stat = np.zeros((b, 3), dtype=np.int64), np.zeros((b, 3))
         decide(
-            np.ascontiguousarray(ya), rm.statistic, rm.jump_time, rv.statistic, rv.jump_time,
-            variance, float(self.threshold), float(self.variance_threshold), c.persistence,
+            y, rm.statistic, rm.jump_time, rv.statistic, rv.jump_time, c.variance_test,
+            float(self.threshold), float(self.variance_threshold), c.persistence,
             c.failed_persistence, float(c.range_limit), c.range_samples, c.flatline_samples, k,
-            self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
-            self._failed,
-            self._failed_at, self._last, self._flat, self._over, values, selected, valid,
-            alarm, ratio, inlane, status, can_isolate, can_detect, self._check is not None,
-            np.ascontiguousarray(a_alarm), np.ascontiguousarray(a_test),
-            np.ascontiguousarray(a_conf),
-            np.ascontiguousarray(a_quiet),
-            np.ascontiguousarray(a_jump), c.analytical_window, c.analytical_wait,
-            c.analytical_onset_tolerance, self._by_model, self._unlocated, self._since_pair,
-            np.zeros((b, 3), dtype=np.bool_) if pv is None else np.ascontiguousarray(pv),
+            *self._decide_state[:10], values, selected, valid, alarm, ratio, inlane, status,
+            can_isolate, can_detect, self._check is not None, a_alarm, a_test, a_conf, a_quiet,
+            a_jump, c.analytical_window, c.analytical_wait, c.analytical_onset_tolerance,
+            self._by_model, self._unlocated, self._since_pair, pv,
         )  # fmt: skip
         self._k += 1
         self._age += 1
+        return self._result(values, selected, valid, alarm, ratio, inlane, status,
+                            can_isolate, can_detect, a_alarm, a_stat)  # fmt: skip
+
+    def _result(
+        self, values: FloatArray, selected: FloatArray, valid: BoolArray, alarm: BoolArray,
+        ratio: FloatArray, inlane: BoolArray, status: IntArray, can_isolate: BoolArray,
+        can_detect: BoolArray, a_alarm: BoolArray, a_stat: FloatArray,
+    ) -> SensorMonitorResult:  # fmt: skip
         return SensorMonitorResult(
             values=values,
             selected=selected,
