@@ -408,7 +408,7 @@ def test_revise_on_alarms_within_the_onset_tolerance_exactly(gap: int, revised: 
     alarming against the model (not confirmed) with jumps ``100 + gap``: revised (sensor 1
     re-admitted, 2 and 3 isolated by the model) for ``|gap|`` up to the tolerance 50, not one
     beyond; not with sensor 1 not quiet, nor with one of the two not alarming."""
-    from triplex.sensors._monitor_kernels import _revise
+    from triplex.sensors._plane1_kernels import _revise
 
     def run(quiet: tuple[int, int, int], alarm: tuple[int, int, int]) -> tuple[bool, list[bool]]:
         iso = np.array([[True, False, False]])
@@ -432,7 +432,7 @@ def test_outvoted_re_admits_stands_or_fails() -> None:
     """``_outvoted``, sensor 1 isolated with the help of sensor 2 (since failed its own
     check), sensor 3 the one left: re-admitted when testable and not alarming; standing when
     alarming and sensor 3 quiet and in lane; FAILED otherwise, and always without the model."""
-    from triplex.sensors._monitor_kernels import _outvoted
+    from triplex.sensors._plane1_kernels import _outvoted
 
     def v(test: int, alarm: int, quiet3: int, inlane3: int = 0, model: bool = True) -> int:
         a_test, a_alarm, a_quiet, inl = _rows((test, 1, 1), (alarm, 1, 0), (0, 0, quiet3),

@@ -35,7 +35,7 @@ class Mutant:
 B = "tests/test_boundaries.py"
 VOTING_K = "triplex/processors/_voting_kernels.py"
 GLRT_K = "triplex/sensors/_glrt_kernels.py"
-MONITOR_K = "triplex/sensors/_monitor_kernels.py"
+MONITOR_K = "triplex/sensors/_plane1_kernels.py"  # the decision code, beside the step
 KALMAN_K = "triplex/sensors/_kalman_kernels.py"
 SERVO_K = "triplex/actuators/_servovalve_kernels.py"
 
@@ -59,9 +59,9 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "glr-alarm-gt",
-        "triplex/sensors/glrt.py",
-        "(stat >= self.threshold)",
-        "(stat > self.threshold)",
+        GLRT_K,
+        "if not alarm[row] and stat[row] >= threshold:",
+        "if not alarm[row] and stat[row] > threshold:",
         "GLR: a statistic equal to epsilon does not alarm (eq. 11 is >=)",
         (f"{B}::test_the_glr_alarms_at_a_statistic_equal_to_its_threshold",),
     ),
@@ -230,16 +230,16 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "kalman-joseph",
         KALMAN_K,
-        "p_out[r, 0, 0] = ikh * pp * ikh + kg * rv * kg",
-        "p_out[r, 0, 0] = ikh * pp * ikh",
+        "return x + kg * y, ikh * pp * ikh + kg * rv * kg, y, sv, si, kg",
+        "return x + kg * y, ikh * pp * ikh, y, sv, si, kg",
         "Kalman kernel (scalar): the Joseph form loses its K R K' term",
         (f"{B}::test_a_scalar_filter_matches_filterpy",),
     ),
     Mutant(
         "kalman-predict-q",
         KALMAN_K,
-        "p_out[r, 0, 0] = fr * p[r, 0, 0] * fr + q[r if qs else 0, 0, 0]",
-        "p_out[r, 0, 0] = fr * p[r, 0, 0] * fr",
+        "return f * x, f * p * f + q",
+        "return f * x, f * p * f",
         "Kalman kernel (scalar): the prediction forgets the process noise",
         (f"{B}::test_a_scalar_filter_matches_filterpy",),
     ),

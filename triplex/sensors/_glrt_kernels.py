@@ -290,9 +290,7 @@ def _variance_rows(
 
 
 _mean_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_mean_rows.py_func)
-_variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(
-    _variance_rows.py_func
-)
+_variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_variance_rows.py_func)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

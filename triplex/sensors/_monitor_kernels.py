@@ -22,4 +22,9 @@ from triplex.sensors._plane1_kernels import (
 
 __all__ = ["decide"]
 _CODES = (  # private; tests/test_kernels.py compares them with SensorStatus
-    _ALL_GOOD, _DISAGREEMENT, _ONE_ISOLATED, _SIMPLEX, _FAILED)
+    _ALL_GOOD,
+    _DISAGREEMENT,
+    _ONE_ISOLATED,
+    _SIMPLEX,
+    _FAILED,
+)

@@ -81,7 +81,14 @@ import numpy as np
 from triplex.sensors._glrt_kernels import _latch_row, _mean_rows_inline, _variance_rows_inline
 from triplex.sensors._kalman_kernels import scalar_predict, scalar_update
 
-__all__ = ["PARALLEL_RUNS", "RUN_CHUNK", "analytical_rows", "decide", "monitor_rows", "monitor_step"]
+__all__ = [
+    "PARALLEL_RUNS",
+    "RUN_CHUNK",
+    "analytical_rows",
+    "decide",
+    "monitor_rows",
+    "monitor_step",
+]
 
 # SensorStatus codes (triplex.sensors.monitor)
 _ALL_GOOD, _DISAGREEMENT, _ONE_ISOLATED, _SIMPLEX, _FAILED = 0, 1, 2, 3, 4
@@ -546,19 +553,19 @@ def analytical_rows(
     n = y.shape[0]
     m3 = 3 * n
     e = np.empty((m3, 1))
-    out = np.empty(3, dtype=np.bool_)
+    rail = np.empty(3, dtype=np.bool_)
     worst = 0.0
     for r in range(n):
         n_out = 0
         for j in range(3):
-            out[j] = range_limit > 0.0 and abs(y[r, j]) >= range_limit
-            n_out += int(out[j])
+            rail[j] = range_limit > 0.0 and abs(y[r, j]) >= range_limit
+            n_out += int(rail[j])
         # a reading at the rail alone (the others within range) is the sensor's, not
         # Delta's: it stays testable (its residual is what locates it)
         calm[r] = 0 if inhibit[r] else calm[r] + 1
         run_ok = age[r] >= after and calm[r] > hold
         for j in range(3):
-            clear[r, j] = 0 if (out[j] and n_out >= 2) else clear[r, j] + 1
+            clear[r, j] = 0 if (rail[j] and n_out >= 2) else clear[r, j] + 1
             ok = clear[r, j] > settle and run_ok
             testable[r, j] = ok
             if offset:

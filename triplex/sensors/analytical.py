@@ -52,13 +52,13 @@ from triplex._arrays import (
     check_positive,
 )
 from triplex.errors import ConfigError, DimensionError
+from triplex.sensors._plane1_kernels import analytical_rows
 from triplex.sensors.glrt import (
     GLRDetector,
     VarianceGLRDetector,
     harmonic_signature,
     measurement_fault_signature,
 )
-from triplex.sensors._plane1_kernels import analytical_rows
 from triplex.sensors.kalman import steady_state_filter
 
 __all__ = ["AnalyticalCheck", "AnalyticalModel", "AnalyticalResult", "AnalyticalSensor"]
@@ -279,7 +279,11 @@ class AnalyticalCheck:
         self._glr = GLRDetector(window, self.threshold, self.long_var, sig)
         self._var = VarianceGLRDetector(window, self.variance_threshold, self.short_var)
         self._tables = (
-            self._glr._gvr, self._glr._cir, self._glr._ctr, self._glr._identr, self._var._vinv
+            self._glr._gvr,
+            self._glr._cir,
+            self._glr._ctr,
+            self._glr._identr,
+            self._var._vinv,
         )
         self._batch: int | None = None
         self._k = 0

@@ -109,7 +109,7 @@ from triplex._arrays import (
 )
 from triplex.errors import ConfigError, DimensionError, ThresholdError
 from triplex.sensors._monitor_kernels import decide
-from triplex.sensors._plane1_kernels import monitor_rows
+from triplex.sensors._plane1_kernels import PARALLEL_RUNS, monitor_rows
 from triplex.sensors.analytical import AnalyticalCheck, AnalyticalModel
 from triplex.sensors.glrt import (
     GLRDetector,
@@ -498,6 +498,7 @@ class SensorMonitor:
             raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
         if self.model is not None and not math.isclose(self.model.dt, c.dt, rel_tol=1e-9):
             raise ConfigError(f"model.dt: expected the monitor's dt {c.dt} s, got {self.model.dt}")
+        _warm_up()
 
     def _allocate(self, b: int) -> None:
         c = self.config
@@ -742,3 +743,20 @@ class SensorMonitor:
             model_statistic=a_stat,
             isolated_by_model=self._by_model.copy(),
         )
+
+
+_warmed = False
+
+
+def _warm_up() -> None:
+    """Load (or compile) the compiled step, its serial and its parallel driver, with the types
+    :meth:`SensorMonitor.update` passes, once per process, when the first monitor is built
+    (not in a channel's first frame; :mod:`triplex.system.warmup` does the other kernels)."""
+    global _warmed
+    if _warmed:
+        return
+    _warmed = True
+    config = SensorMonitorConfig(window=4, harmonics=(), analytical_window=4)
+    model = AnalyticalModel(1.0, 1.0, 1.0, 1.0, 0.0, config.dt)
+    for b in (1, PARALLEL_RUNS + 1):
+        SensorMonitor(config, model).update(np.zeros((b, 3)), np.zeros(b), np.zeros(b))
