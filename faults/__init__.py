@@ -1,6 +1,7 @@
 """Fault models and their injection at the ports of the triplex system.
 
-This package depends on numpy only; :mod:`triplex` imports it, never the reverse.
+This package depends on numpy and numba only (its ports are compiled steps:
+:mod:`faults._inject_kernels`); :mod:`triplex` imports it, never the reverse.
 
 >>> from faults import Fault, FaultInjector
 >>> import numpy as np

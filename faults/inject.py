@@ -27,12 +27,26 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .model import BURST_TOLERANCE, Fault, FaultError
+from ._inject_kernels import (
+    KIND_CODE,
+    N_PARAMS,
+    active_rows,
+    actuator_step,
+    asymmetric_step,
+    compute_step,
+    controller_step,
+    garbled_step,
+    omitting_step,
+    sensor_step,
+    silent_step,
+    warm_up,
+)
+from .model import Fault, FaultError
 
 __all__ = ["ALL_CHANNELS", "CompiledFault", "FaultInjector", "LaneFaultArrays"]
 
@@ -57,7 +71,11 @@ class LaneFaultArrays(NamedTuple):
 
 @dataclass(frozen=True)
 class CompiledFault:
-    """A fault with every time and parameter as an array over the batch, shape ``(B,)``."""
+    """A fault with every time and parameter as an array over the batch, shape ``(B,)``.
+
+    In a :class:`FaultInjector` the arrays are rows of its table (views): writing into them
+    (as :meth:`FaultInjector.schedule` does) moves the fault for the compiled ports too.
+    """
 
     plane: str
     channel: int  # 0-based
@@ -72,13 +90,20 @@ class CompiledFault:
     def active(self, t: float) -> BoolArray:
         """Runs in which the fault is present at time ``t`` (within a burst, for a burst
         fault: :class:`~faults.model.Fault`)."""
-        on = (t >= self.at) & (t < self.until)
-        if self.every is not None and self.width is not None and on.any():
-            with np.errstate(invalid="ignore"):
-                since = np.where(on, t - self.at, 0.0)
-                n = np.floor(since / self.every + BURST_TOLERANCE)
-                on &= since - n * self.every < self.width - BURST_TOLERANCE
-        return np.asarray(on, dtype=np.bool_)
+        at, until = _c(self.at, np.float64), _c(self.until, np.float64)
+        burst = self.every is not None and self.width is not None
+        every = _c(self.every, np.float64) if burst else at
+        width = _c(self.width, np.float64) if burst else at
+        out = np.empty(at.shape, dtype=np.bool_)
+        active_rows(float(t), at, until, burst, every, width, out)
+        return out
+
+
+def _c(a: object, dtype: type) -> np.ndarray[Any, Any]:
+    """``a`` as a C-contiguous, writable array of ``dtype`` (the type the compiled steps were
+    loaded for: no other specialisation is compiled in a frame)."""
+    x: np.ndarray[Any, Any] = np.ascontiguousarray(a, dtype=dtype)
+    return x if x.flags.writeable else x.copy()
 
 
 def _broadcast(a: np.ndarray, batch: int, name: str, label: str) -> FloatArray:
@@ -91,38 +116,84 @@ def _broadcast(a: np.ndarray, batch: int, name: str, label: str) -> FloatArray:
 
 
 class FaultInjector:
-    """The faults of one batch of runs, ready to be applied step by step."""
+    """The faults of one batch of runs, ready to be applied step by step.
+
+    The faults are laid out as a table of arrays (:mod:`faults._inject_kernels` lists them;
+    :attr:`table` is the tuple the compiled steps take) and each port is one compiled step
+    over the runs; the methods check their input, allocate the output and call it.
+    """
 
     def __init__(self, faults: Sequence[Fault], batch: int) -> None:
         if batch < 1:
             raise FaultError(f"batch: expected >= 1 run, got {batch}")
         self.batch = batch
-        compiled: list[CompiledFault] = []
+        checked: list[tuple[Fault, dict[str, FloatArray]]] = []
         for f in faults:
             if not isinstance(f, Fault):
                 raise FaultError(f"faults: expected Fault objects, got {type(f).__name__}")
             until = np.inf if f.until is None else f.until
+            arrays = {"at": _broadcast(f.at, batch, "at", f.label)}
+            arrays["until"] = _broadcast(np.asarray(until), batch, "until", f.label)
+            for k, v in f.params.items():
+                arrays[f"param {k}"] = _broadcast(v, batch, k, f.label)
+            if f.every is not None:
+                arrays["every"] = _broadcast(f.every, batch, "every", f.label)
+            if f.width is not None:
+                arrays["width"] = _broadcast(f.width, batch, "width", f.label)
+            checked.append((f, arrays))
+        n = len(checked)
+        self.kind = np.array([KIND_CODE[f.plane, f.kind] for f, _ in checked], dtype=np.int64)
+        """``(n,)`` int64: each fault's kind code (:data:`faults._inject_kernels.KIND_CODE`)."""
+        self.channel = np.array([f.channel - 1 for f, _ in checked], dtype=np.int64)
+        self.at = np.zeros((n, batch))
+        self.until = np.zeros((n, batch))
+        self.burst = np.array([f.every is not None and f.width is not None for f, _ in checked],
+                              dtype=np.bool_)  # fmt: skip
+        self.every = np.zeros((n, batch))
+        self.width = np.zeros((n, batch))
+        self.params = np.zeros((n, N_PARAMS, batch))
+        compiled: list[CompiledFault] = []
+        for i, (f, arrays) in enumerate(checked):
+            for name in ("at", "until", "every", "width"):
+                if name in arrays:
+                    getattr(self, name)[i] = arrays[name]
+            for j, k in enumerate(f.params):
+                self.params[i, j] = arrays[f"param {k}"]
             compiled.append(
                 CompiledFault(
                     plane=f.plane,
                     channel=f.channel - 1,
                     kind=f.kind,
-                    at=_broadcast(f.at, batch, "at", f.label),
-                    until=_broadcast(np.asarray(until), batch, "until", f.label),
-                    params={k: _broadcast(v, batch, k, f.label) for k, v in f.params.items()},
+                    at=self.at[i],
+                    until=self.until[i],
+                    params={k: self.params[i, j] for j, k in enumerate(f.params)},
                     label=f.label,
-                    every=None if f.every is None else _broadcast(f.every, batch, "every", f.label),
-                    width=None if f.width is None else _broadcast(f.width, batch, "width", f.label),
+                    every=self.every[i] if "every" in arrays else None,
+                    width=self.width[i] if "width" in arrays else None,
                 )
             )
         self.faults: tuple[CompiledFault, ...] = tuple(compiled)
-        self.reset()
+        self.table = (self.kind, self.channel, self.at, self.until, self.burst, self.every,
+                      self.width, self.params)  # fmt: skip
+        """The table in the compiled steps' order: ``kind, channel, at, until, burst, every,
+        width, params`` (the masks take all but ``params``)."""
+        self.held = np.zeros((n, batch))
+        """``(n, B)`` float64: what a stuck sensor froze at (state of the sensor step)."""
+        self.caught = np.zeros((n, batch), dtype=np.bool_)
+        """``(n, B)`` bool: the stuck fault has been active (its value is frozen)."""
+        self.held_words = np.zeros((n, batch, 0))
+        """``(n, B, W)`` float64: the words a stuck processor froze at (W words each:
+        :meth:`prepare_words`)."""
+        self._word_shape: tuple[int, ...] | None = None
+        self._stuck_words = any(f.kind == "stuck" for f in self.faults if f.plane == "controller")
+        self._ports_of: dict[tuple[str, tuple[int, ...]], tuple[IntArray, bool]] = {}
+        warm_up()
 
     def reset(self) -> None:
         """Forget what stuck faults froze at."""
-        n = len(self.faults)
-        self._held: dict[int, FloatArray] = {}
-        self._caught = np.zeros((n, self.batch), dtype=np.bool_)
+        self.held[:] = 0.0
+        self.held_words[:] = 0.0
+        self.caught[:] = False
 
     def schedule(self, i: int, at: float, until: float | None = None) -> None:
         """Move fault ``i``'s onset to ``at`` (and its end to ``until``, None: permanent) in every
@@ -141,28 +212,45 @@ class FaultInjector:
         """The compiled faults of one plane, in the order given."""
         return tuple(f for f in self.faults if f.plane == plane)
 
-    def _hold(self, i: int, active: BoolArray, current: FloatArray) -> FloatArray:
-        """Value frozen at the first active step of fault ``i`` (per run; ``current`` may have
-        trailing axes, e.g. one value per gain word)."""
-        held = self._held.get(i)
-        if held is None or held.shape != current.shape:
-            held = np.zeros_like(current, dtype=np.float64)
-        a = active.reshape(active.shape + (1,) * (current.ndim - 1))
-        first = a & ~self._caught[i].reshape(a.shape)
-        held = np.where(first, current, held)
-        self._held[i] = held
-        self._caught[i] |= active
-        return np.asarray(held, dtype=np.float64)
+    def prepare_words(self, shape: tuple[int, ...]) -> FloatArray:
+        """:attr:`held_words` for gain words ``(B, *shape, m)``, ``W = prod(shape)`` per
+        processor: kept while the shape stays, zeros (a stuck processor's words forgotten) when
+        it changes. :meth:`controller` calls it; a frame kernel calls it once before its loop."""
+        shape = tuple(shape)
+        if shape != self._word_shape:
+            shape = tuple(int(s) for s in shape)
+            w = int(np.prod(shape, dtype=np.int64))
+            self.held_words = np.zeros((len(self.faults), self.batch, w))
+            self._word_shape = shape
+        return self.held_words
 
-    def _ports(
-        self, plane: str, channels: Sequence[int], kinds: Sequence[str] | None = None
-    ) -> list[tuple[int, CompiledFault, int]]:
-        """``(index, fault, column)`` of the faults of ``plane`` on the given channels."""
-        out = []
-        for i, f in enumerate(self.faults):
-            if f.plane == plane and f.channel in channels and (kinds is None or f.kind in kinds):
-                out.append((i, f, list(channels).index(f.channel)))
-        return out
+    def _ports(self, port: str, channels: Sequence[int]) -> tuple[IntArray, bool]:
+        """``channels`` as the int64 array the steps take, and whether a fault of ``port``
+        (``sensor``, ``asymmetric``, ``controller``, ``compute``, ``omitting``, ``silent``,
+        ``garbled``) acts on one of them (else the port returns its input)."""
+        try:
+            got = self._ports_of.get((port, channels))  # type: ignore[arg-type]
+        except TypeError:  # channels not hashable (a list)
+            got = None
+        if got is None:
+            key = tuple(int(c) for c in channels)
+            plane, kinds = _PORTS[port]
+            used = any(
+                f.plane == plane and f.channel in key and (kinds is None or f.kind in kinds)
+                for f in self.faults
+            )
+            got = (np.array(key, dtype=np.int64), used)
+            if isinstance(channels, tuple):
+                self._ports_of[port, channels] = got
+        return got
+
+    def _columns(self, name: str, shape: tuple[int, ...], channels: IntArray, axis: int) -> None:
+        """A port's input must have the batch first and a column for each channel given."""
+        if len(shape) <= axis or shape[0] != self.batch or shape[axis] < len(channels):
+            raise FaultError(
+                f"{name} has shape {shape}; expected ({self.batch}, ...) with "
+                f"{len(channels)} channel(s) on axis {axis}"
+            )
 
     def sensor(
         self,
@@ -176,43 +264,39 @@ class FaultInjector:
         ``noise`` (same shape) are standard normal draws for the ``noise`` kind (required only
         if such a fault is present).
         """
-        x = np.array(readings, dtype=np.float64, copy=True)
-        for i, f, c in self._ports("sensor", channels):
-            if f.kind == "asymmetric":
-                continue  # on the words as sent: asymmetric()
-            a = f.active(t)
-            if f.kind == "bias":
-                x[:, c] = np.where(a, x[:, c] + f.params["size"], x[:, c])
-            elif f.kind == "zero":
-                x[:, c] = np.where(a, 0.0, x[:, c])
-            elif f.kind == "stuck":
-                x[:, c] = np.where(a, self._hold(i, a, x[:, c]), x[:, c])
-            elif f.kind == "drift":
-                since = np.where(a, t - f.at, 0.0)
-                x[:, c] = np.where(a, x[:, c] + f.params["rate"] * since, x[:, c])
-            elif f.kind == "noise":
-                if noise is None:
-                    raise FaultError(f"{f.label}: the noise kind needs standard normal draws")
-                x[:, c] = np.where(a, x[:, c] + f.params["std"] * noise[:, c], x[:, c])
-            elif f.kind == "intermittent":
-                since = np.where(a, t - f.at, 0.0)  # at may be inf (never) in some runs
-                phase = np.mod(since, f.params["period"]) / f.params["period"]
-                on = a & (phase < f.params["duty"])
-                x[:, c] = np.where(on, x[:, c] + f.params["size"], x[:, c])
-        return x
+        chans, used = self._ports("sensor", channels)
+        if not used:
+            return np.array(readings, dtype=np.float64, order="C")
+        x = _c(readings, np.float64)
+        if x.ndim != 2:
+            raise FaultError(f"readings has shape {x.shape}; expected ({self.batch}, m)")
+        self._columns("readings", x.shape, chans, 1)
+        has_noise = noise is not None
+        z = _c(noise, np.float64) if has_noise else x
+        if has_noise:
+            self._columns("noise", z.shape, chans, 1)
+        out = np.empty(x.shape)
+        i = sensor_step(0, self.batch, float(t), *self.table, self.held, self.caught, x, z,
+                        has_noise, chans, out)  # fmt: skip
+        if i >= 0:
+            raise FaultError(f"{self.faults[i].label}: the noise kind needs standard normal draws")
+        return out
 
     def asymmetric(
         self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
     ) -> IntArray:
         """Sensor words ``(B, len(channels), 3)`` as each channel sends them to receivers 1-3,
         with the ``asymmetric`` sensor faults at ``t`` applied (``to1..to3`` LSB, saturating)."""
-        w = np.array(words, dtype=np.int64, copy=True)
-        top = 2**bits - 1
-        for _, f, c in self._ports("sensor", channels, ("asymmetric",)):
-            a = f.active(t)[:, None]
-            off = np.stack([f.params[f"to{j}"] for j in (1, 2, 3)], axis=1).astype(np.int64)
-            w[:, c, :] = np.where(a, np.clip(w[:, c, :] + off, 0, top), w[:, c, :])
-        return w
+        chans, used = self._ports("asymmetric", channels)
+        if not used:
+            return np.array(words, dtype=np.int64, order="C")
+        w = _c(words, np.int64)
+        if w.ndim != 3 or w.shape[2] != 3:
+            raise FaultError(f"words has shape {w.shape}; expected ({self.batch}, m, 3)")
+        self._columns("words", w.shape, chans, 1)
+        out = np.empty(w.shape, dtype=np.int64)
+        asymmetric_step(0, self.batch, float(t), *self.table, int(2**bits - 1), w, chans, out)
+        return out
 
     def controller(
         self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
@@ -222,25 +306,21 @@ class FaultInjector:
         A fault acts on every word its processor sends (the middle axes, e.g. one word per
         gain).
         """
-        w = np.array(words, dtype=np.int64, copy=True)
-        top = 2**bits - 1
-        extra = (1,) * (w.ndim - 2)
-        for i, f, c in self._ports("controller", channels):
-            active = f.active(t)
-            a = active.reshape(active.shape + extra)
-            col = w[..., c]
-            if f.kind == "offset":
-                size = f.params["size"].astype(np.int64).reshape(a.shape)
-                w[..., c] = np.where(a, np.clip(col + size, 0, top), col)
-            elif f.kind == "stuck":
-                held = self._hold(i, active, col.astype(np.float64)).astype(np.int64)
-                w[..., c] = np.where(a, held, col)
-            elif f.kind == "bitflip":
-                mask = np.left_shift(1, f.params["bit"].astype(np.int64)).reshape(a.shape)
-                w[..., c] = np.where(a, np.bitwise_xor(col, mask), col)
-            elif f.kind == "omission":
-                w[..., c] = np.where(a, 0, col)
-        return w
+        chans, used = self._ports("controller", channels)
+        if not used:
+            return np.array(words, dtype=np.int64, order="C")
+        w = _c(words, np.int64)
+        if w.ndim < 2:
+            raise FaultError(f"words has shape {w.shape}; expected ({self.batch}, ..., m)")
+        self._columns("words", w.shape, chans, w.ndim - 1)
+        held = self.held_words
+        if self._stuck_words:
+            held = self.prepare_words(w.shape[1:-1])
+        out = np.empty(w.shape, dtype=np.int64)
+        flat = (self.batch, -1, w.shape[-1])
+        controller_step(0, self.batch, float(t), *self.table, int(2**bits - 1), held,
+                        self.caught, w.reshape(flat), chans, out.reshape(flat))  # fmt: skip
+        return out
 
     def compute(
         self,
@@ -261,36 +341,49 @@ class FaultInjector:
         few per cent the identification moves the gains (``size = -e`` for the negative
         design gains).
         """
-        g = np.array(gains, dtype=np.float64, copy=True)
         ref = np.abs(np.asarray(design, dtype=np.float64))[None, :, :]
-        for _, f, c in self._ports("controller", channels, ("compute",)):
-            a = f.active(t)[:, None, None]
-            size = f.params["size"][:, None, None]
-            g[..., c] = np.where(a, g[..., c] + size * ref, g[..., c])
-        return g
+        chans, used = self._ports("compute", channels)
+        if not used:
+            return np.array(gains, dtype=np.float64, order="C")
+        g = _c(gains, np.float64)
+        if g.ndim < 2:
+            raise FaultError(f"gains has shape {g.shape}; expected ({self.batch}, ..., m)")
+        self._columns("gains", g.shape, chans, g.ndim - 1)
+        ref_k = ref[0]
+        if ref_k.shape != g.shape[1:-1]:
+            try:
+                ref_k = _c(np.broadcast_to(ref_k, g.shape[1:-1]), np.float64)
+            except ValueError as e:
+                raise FaultError(
+                    f"design has shape {ref.shape[1:]}; expected {g.shape[1:-1]}"
+                ) from e
+        ref_k = ref_k.reshape(-1)
+        out = np.empty(g.shape)
+        flat = (self.batch, -1, g.shape[-1])
+        compute_step(0, self.batch, float(t), *self.table, g.reshape(flat), ref_k, chans,
+                     out.reshape(flat))  # fmt: skip
+        return out
+
+    def _mask(self, port: str, t: float, channels: Sequence[int]) -> BoolArray:
+        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
+        chans, used = self._ports(port, channels)
+        if used:
+            _MASKS[port](0, self.batch, float(t), *self.table[:7], chans, out)
+        return out
 
     def omitting(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
         """Processors ``(B, len(channels))`` whose controller ``omission`` is active at ``t``:
         their gain frame does not arrive (the bus knows it; the words read ``0x000``)."""
-        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
-        for _, f, c in self._ports("controller", channels, ("omission",)):
-            out[:, c] |= f.active(t)
-        return out
+        return self._mask("omitting", t, channels)
 
     def silent(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
         """Channels ``(B, len(channels))`` that are down at ``t`` (``kill`` or ``hang`` begun):
         they send nothing from then on."""
-        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
-        for _, f, c in self._ports("channel", channels, ("kill", "hang")):
-            out[:, c] |= t >= f.at
-        return out
+        return self._mask("silent", t, channels)
 
     def garbled(self, t: float, channels: Sequence[int] = ALL_CHANNELS) -> BoolArray:
         """Channels ``(B, len(channels))`` whose frames are garbled at ``t``."""
-        out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
-        for _, f, c in self._ports("channel", channels, ("garble",)):
-            out[:, c] |= f.active(t)
-        return out
+        return self._mask("garbled", t, channels)
 
     def actuator(self, t: float) -> LaneFaultArrays:
         """The servo lanes' faults present at ``t`` (the fields of the servovalve's
@@ -302,20 +395,22 @@ class FaultInjector:
         b = self.batch
         hardover = np.zeros((b, 3), dtype=np.int64)
         drift = np.zeros((b, 3))
-        flags = {k: np.zeros((b, 3), dtype=np.bool_) for k in _LANE_FLAGS}
-        for f in self.faults:
-            if f.plane != "actuator":
-                continue
-            a = f.active(t)
-            c = f.channel
-            if f.kind == "hardover":
-                pol = f.params["polarity"].astype(np.int64)
-                hardover[:, c] = np.where(a, pol, hardover[:, c])
-            elif f.kind == "drift":
-                drift[:, c] = np.where(a, drift[:, c] + f.params["rate"], drift[:, c])
-            else:
-                flags[f.kind][:, c] |= a
-        return LaneFaultArrays(hardover=hardover, drift_rate=drift, **flags)
+        flags = [np.zeros((b, 3), dtype=np.bool_) for _ in range(3)]
+        if self._ports("actuator", ALL_CHANNELS)[1]:
+            actuator_step(0, b, float(t), *self.table, hardover, drift, *flags)
+        return LaneFaultArrays(hardover, drift, *flags)
 
 
-_LANE_FLAGS = ("loss_of_command", "open_coil", "loss_of_supply")
+_PORTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
+    "sensor": ("sensor", ("bias", "zero", "stuck", "drift", "noise", "intermittent")),
+    "asymmetric": ("sensor", ("asymmetric",)),
+    "controller": ("controller", ("offset", "stuck", "bitflip", "omission")),
+    "compute": ("controller", ("compute",)),
+    "omitting": ("controller", ("omission",)),
+    "silent": ("channel", ("kill", "hang")),
+    "garbled": ("channel", ("garble",)),
+    "actuator": ("actuator", None),
+}
+"""Each port's plane and the kinds that act on it (None: all)."""
+
+_MASKS = {"omitting": omitting_step, "silent": silent_step, "garbled": garbled_step}
