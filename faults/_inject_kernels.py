@@ -29,7 +29,8 @@ it left. Outputs are preallocated by the caller:
 
 - :func:`sensor_step` ``(lo, hi, t, kind, channel, at, until, burst, every, width, params,
   held, caught, readings, noise, has_noise, channels, out) -> int``: ``readings``, ``noise``,
-  ``out`` ``(B, M)`` float64 (``out`` may be ``readings``); returns -1, or without
+  ``out`` ``(B, M)`` float64 (``out`` may be ``readings``: in place, as every step's input
+  and output may be); returns -1, or without
   ``has_noise`` the index of the first ``noise`` fault met (the faults before it applied).
 - :func:`asymmetric_step` ``(lo, hi, t, kind, channel, at, until, burst, every, width, params,
   top, words, channels, out)``: ``words``, ``out`` ``(B, M, 3)`` int64, ``top`` the largest
@@ -132,6 +133,21 @@ def _column(ch: int, channels: A) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
+def _copy_rows(lo: int, hi: int, a: A, out: A) -> None:
+    """``out[lo:hi] = a[lo:hi]`` (C-contiguous arrays of one shape), nothing if they are the
+    same array (a step called in place)."""
+    if a.ctypes.data == out.ctypes.data:
+        return
+    n = 1
+    for d in range(1, out.ndim):
+        n *= out.shape[d]
+    af = a.reshape(-1)
+    of = out.reshape(-1)
+    for q in range(lo * n, hi * n):
+        of[q] = af[q]
+
+
+@numba.njit(cache=True, nogil=True)
 def active_rows(t: float, at: A, until: A, burst: bool, every: A, width: A, out: A) -> None:
     """``out`` ``(B,)`` bool: the runs in which one fault (its rows ``at``, ``until``,
     ``every``, ``width`` ``(B,)``) is present at ``t``."""
@@ -149,16 +165,14 @@ def sensor_step(
     noise: A,  # (B, M) float64: standard normal draws (read only by the noise kind)
     has_noise: bool,  # False: no draws given (noise is not read)
     channels: A,  # (m,) int64
-    out: A,  # (B, M) float64 out (may be readings)
+    out: A,  # (B, M) float64 out (may be readings: in place)
 ) -> int:  # fmt: skip
     """The sensor faults at ``t`` on the readings (m) before the ADC: ``bias`` ``x + size``,
     ``zero`` 0, ``stuck`` the reading at onset, ``drift`` ``x + rate (t - at)``, ``noise``
     ``x + std noise``, ``intermittent`` ``x + size`` while ``mod(t - at, period) / period <
     duty``. Returns -1, or (no ``has_noise``) the index of the first ``noise`` fault met, the
     faults before it applied."""
-    for b in range(lo, hi):
-        for j in range(out.shape[1]):
-            out[b, j] = readings[b, j]
+    _copy_rows(lo, hi, readings, out)
     for i in range(kind.shape[0]):
         k = kind[i]
         if k > SENSOR_INTERMITTENT:
@@ -201,14 +215,11 @@ def asymmetric_step(
     top: int,  # the largest word, 2**bits - 1
     words: A,  # (B, M, 3) int64: the sensor words each channel sends to receivers 1-3
     channels: A,  # (m,) int64
-    out: A,  # (B, M, 3) int64 out (may be words)
+    out: A,  # (B, M, 3) int64 out (may be words: in place)
 ) -> None:  # fmt: skip
     """The ``asymmetric`` sensor faults at ``t`` on the sensor words a channel sends to
     receivers 1-3: ``to1..to3`` LSB added, saturating at 0 and ``top``."""
-    for b in range(lo, hi):
-        for j in range(out.shape[1]):
-            for r in range(3):
-                out[b, j, r] = words[b, j, r]
+    _copy_rows(lo, hi, words, out)
     for i in range(kind.shape[0]):
         if kind[i] != SENSOR_ASYMMETRIC:
             continue
@@ -231,17 +242,14 @@ def controller_step(
     caught: A,  # (n, B) bool, in place
     words: A,  # (B, W, M) int64: the gain words each processor sends
     channels: A,  # (m,) int64
-    out: A,  # (B, W, M) int64 out (may be words)
+    out: A,  # (B, W, M) int64 out (may be words: in place)
 ) -> None:  # fmt: skip
     """The controller faults at ``t`` on every gain word a processor sends: ``offset``
     ``size`` LSB added (saturating at 0 and ``top``), ``stuck`` the words at onset,
     ``bitflip`` bit ``bit`` inverted, ``omission`` 0 (``compute`` acts before the words are
     formed: compute_step)."""
     n_words = out.shape[1]
-    for b in range(lo, hi):
-        for w in range(n_words):
-            for j in range(out.shape[2]):
-                out[b, w, j] = words[b, w, j]
+    _copy_rows(lo, hi, words, out)
     for i in range(kind.shape[0]):
         k = kind[i]
         if k < CONTROLLER_OFFSET or k > CONTROLLER_OMISSION:
@@ -279,14 +287,11 @@ def compute_step(
     gains: A,  # (B, K, M) float64: the gains each processor's identification computed
     ref: A,  # (K,) float64: the design gains' magnitudes
     channels: A,  # (m,) int64
-    out: A,  # (B, K, M) float64 out (may be gains)
+    out: A,  # (B, K, M) float64 out (may be gains: in place)
 ) -> None:  # fmt: skip
     """The ``compute`` faults at ``t`` on the gains a processor's identification computed:
     every gain ``g`` becomes ``g + size |g_design|``."""
-    for b in range(lo, hi):
-        for q in range(out.shape[1]):
-            for j in range(out.shape[2]):
-                out[b, q, j] = gains[b, q, j]
+    _copy_rows(lo, hi, gains, out)
     for i in range(kind.shape[0]):
         if kind[i] != CONTROLLER_COMPUTE:
             continue

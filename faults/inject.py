@@ -17,14 +17,20 @@ Every port method takes ``channels``, the channel indices (0-based) of the colum
 ``(0, 1, 2)`` when the three channels are stacked in one process, ``(c,)`` in channel ``c``'s own
 process. This package imports nothing from :mod:`triplex` (triplex imports it).
 
-The only state is what a fault itself remembers (the value a ``stuck`` sensor or word froze at),
-kept in plain arrays. Random draws (the ``noise`` kind) are not made here: the caller passes
-standard normal draws from each run's own stream, so a run gives the same numbers alone or in a
-batch.
+The faults are laid out as a table of plain arrays at construction (:attr:`FaultInjector.table`:
+kind and channel codes, times ``(n, B)``, parameters ``(n, 3, B)``) and each port is one compiled
+step over runs ``lo..hi-1`` (:mod:`faults._inject_kernels` lists their arguments), so that a
+frame kernel can call the same steps inside its time loop; each method here checks its input,
+copies it and calls its step in place. The only state is what a fault itself remembers (the value
+a ``stuck`` sensor or word froze at: :attr:`~FaultInjector.held`,
+:attr:`~FaultInjector.held_words`, :attr:`~FaultInjector.caught`). Random draws (the ``noise``
+kind) are not made here: the caller passes standard normal draws from each run's own stream, so
+a run gives the same numbers alone or in a batch.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -219,7 +225,7 @@ class FaultInjector:
         shape = tuple(shape)
         if shape != self._word_shape:
             shape = tuple(int(s) for s in shape)
-            w = int(np.prod(shape, dtype=np.int64))
+            w = math.prod(shape)
             self.held_words = np.zeros((len(self.faults), self.batch, w))
             self._word_shape = shape
         return self.held_words
@@ -267,7 +273,7 @@ class FaultInjector:
         chans, used = self._ports("sensor", channels)
         if not used:
             return np.array(readings, dtype=np.float64, order="C")
-        x = _c(readings, np.float64)
+        x = np.array(readings, dtype=np.float64, order="C")
         if x.ndim != 2:
             raise FaultError(f"readings has shape {x.shape}; expected ({self.batch}, m)")
         self._columns("readings", x.shape, chans, 1)
@@ -275,12 +281,11 @@ class FaultInjector:
         z = _c(noise, np.float64) if has_noise else x
         if has_noise:
             self._columns("noise", z.shape, chans, 1)
-        out = np.empty(x.shape)
         i = sensor_step(0, self.batch, float(t), *self.table, self.held, self.caught, x, z,
-                        has_noise, chans, out)  # fmt: skip
+                        has_noise, chans, x)  # fmt: skip
         if i >= 0:
             raise FaultError(f"{self.faults[i].label}: the noise kind needs standard normal draws")
-        return out
+        return x
 
     def asymmetric(
         self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
@@ -290,13 +295,12 @@ class FaultInjector:
         chans, used = self._ports("asymmetric", channels)
         if not used:
             return np.array(words, dtype=np.int64, order="C")
-        w = _c(words, np.int64)
+        w = np.array(words, dtype=np.int64, order="C")
         if w.ndim != 3 or w.shape[2] != 3:
             raise FaultError(f"words has shape {w.shape}; expected ({self.batch}, m, 3)")
         self._columns("words", w.shape, chans, 1)
-        out = np.empty(w.shape, dtype=np.int64)
-        asymmetric_step(0, self.batch, float(t), *self.table, int(2**bits - 1), w, chans, out)
-        return out
+        asymmetric_step(0, self.batch, float(t), *self.table, int(2**bits - 1), w, chans, w)
+        return w
 
     def controller(
         self, t: float, words: IntArray, *, bits: int = 12, channels: Sequence[int] = ALL_CHANNELS
@@ -309,18 +313,17 @@ class FaultInjector:
         chans, used = self._ports("controller", channels)
         if not used:
             return np.array(words, dtype=np.int64, order="C")
-        w = _c(words, np.int64)
+        w = np.array(words, dtype=np.int64, order="C")
         if w.ndim < 2:
             raise FaultError(f"words has shape {w.shape}; expected ({self.batch}, ..., m)")
         self._columns("words", w.shape, chans, w.ndim - 1)
         held = self.held_words
         if self._stuck_words:
             held = self.prepare_words(w.shape[1:-1])
-        out = np.empty(w.shape, dtype=np.int64)
-        flat = (self.batch, -1, w.shape[-1])
+        flat = w.reshape(self.batch, math.prod(w.shape[1:-1]), w.shape[-1])
         controller_step(0, self.batch, float(t), *self.table, int(2**bits - 1), held,
-                        self.caught, w.reshape(flat), chans, out.reshape(flat))  # fmt: skip
-        return out
+                        self.caught, flat, chans, flat)  # fmt: skip
+        return w
 
     def compute(
         self,
@@ -345,7 +348,7 @@ class FaultInjector:
         chans, used = self._ports("compute", channels)
         if not used:
             return np.array(gains, dtype=np.float64, order="C")
-        g = _c(gains, np.float64)
+        g = np.array(gains, dtype=np.float64, order="C")
         if g.ndim < 2:
             raise FaultError(f"gains has shape {g.shape}; expected ({self.batch}, ..., m)")
         self._columns("gains", g.shape, chans, g.ndim - 1)
@@ -358,11 +361,9 @@ class FaultInjector:
                     f"design has shape {ref.shape[1:]}; expected {g.shape[1:-1]}"
                 ) from e
         ref_k = ref_k.reshape(-1)
-        out = np.empty(g.shape)
-        flat = (self.batch, -1, g.shape[-1])
-        compute_step(0, self.batch, float(t), *self.table, g.reshape(flat), ref_k, chans,
-                     out.reshape(flat))  # fmt: skip
-        return out
+        flat = g.reshape(self.batch, math.prod(g.shape[1:-1]), g.shape[-1])
+        compute_step(0, self.batch, float(t), *self.table, flat, ref_k, chans, flat)
+        return g
 
     def _mask(self, port: str, t: float, channels: Sequence[int]) -> BoolArray:
         out = np.zeros((self.batch, len(channels)), dtype=np.bool_)
