@@ -126,7 +126,7 @@ class FaultInjector:
 
     The faults are laid out as a table of arrays (:mod:`faults._inject_kernels` lists them;
     :attr:`table` is the tuple the compiled steps take) and each port is one compiled step
-    over the runs; the methods check their input, allocate the output and call it.
+    over the runs; the methods check their input, copy it and call the step on the copy.
     """
 
     def __init__(self, faults: Sequence[Fault], batch: int) -> None:
