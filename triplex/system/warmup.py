@@ -48,6 +48,8 @@ KERNEL_MODULES = (
     "triplex._health_kernels",
     "triplex.loop._identification_kernels",
     "triplex._quantizer_kernels",
+    "triplex.sensors._plane1_kernels",
+    "faults._inject_kernels",
 )
 """The modules whose numba kernels :func:`warm_up` loads."""
 
