@@ -376,13 +376,14 @@ def actuator_step(
     loss_of_supply: A,  # (B, 3) bool out
 ) -> None:  # fmt: skip
     """The servo lanes' faults at ``t`` (the fields of the servovalve's ``LaneFaults``)."""
-    for b in range(lo, hi):
-        for c in range(3):
-            hardover[b, c] = 0
-            drift_rate[b, c] = 0.0
-            loss_of_command[b, c] = False
-            open_coil[b, c] = False
-            loss_of_supply[b, c] = False
+    h, d = hardover.reshape(-1), drift_rate.reshape(-1)
+    lc, oc, ls = loss_of_command.reshape(-1), open_coil.reshape(-1), loss_of_supply.reshape(-1)
+    for q in range(3 * lo, 3 * hi):
+        h[q] = 0
+        d[q] = 0.0
+        lc[q] = False
+        oc[q] = False
+        ls[q] = False
     for i in range(kind.shape[0]):
         k = kind[i]
         if k < ACTUATOR_HARDOVER or k > ACTUATOR_LOSS_OF_SUPPLY:
