@@ -95,81 +95,80 @@ def variance_glr_flops(w: int, pos: float, logs: float) -> float:
     return 10.0 + 3.0 * w + 9.0 * pos + 4.0 * logs
 
 
+def _replay(det: Any, hint: np.ndarray, k: int) -> tuple[list[tuple[int, int, int, int]], float]:
+    """The variance kernel's candidate loop (``_variance_rows``) replayed in Python on a
+    detector's state after its step ``k``, from the hint it had before: per row the counts
+    ``(candidates, pos, logs, wins)``, and how far the pruned maximum is from the full one
+    (relative), whose slot must be the detector's new hint."""
+    s_, start, new_hint = det._s, det._start, det._hint
+    w = s_.shape[1]
+    slot0 = k % w
+    counts, worst = [], 0.0
+    for row in range(s_.shape[0]):
+        sr = s_[row].tolist()
+        hi_age = min(k - int(start[row]), w - 1)
+        best, pos, logs, wins, cand, ref, best_s = -math.inf, 0, 0, 0, 0, -math.inf, -1
+        full, full_s = -math.inf, -1
+        hs = int(hint[row])
+        if 0 <= hs < w:
+            age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
+            if age_h <= hi_age and sr[hs] > age_h + 1.0:
+                lm = sr[hs] / (age_h + 1.0)
+                ref, logs = (age_h + 1.0) * (lm - 1.0 - math.log(lm)), 1
+        for s0, s1, top in ((max(0, slot0 - hi_age), slot0 + 1, slot0),
+                            (max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w)):  # fmt: skip
+            for s in range(s0, s1):
+                cand += 1
+                n, x = float(top - s + 1), sr[s]
+                exact = n * (x / n - 1.0 - math.log(x / n)) if x > n else 0.0
+                if exact > full:
+                    full, full_s = exact, s
+                v = 0.0
+                if x > n:
+                    pos += 1
+                    r = best if best > ref else ref
+                    q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
+                    if q < math.inf and q <= r * (x + n):
+                        continue
+                    v = exact
+                    logs += 1
+                if v > best:
+                    best, wins, best_s = v, wins + 1, s
+        counts.append((cand, pos, logs, wins))
+        worst = max(worst, abs(best - full) / max(abs(full), 1e-300))
+        if best_s != full_s or best_s != int(new_hint[row]):
+            worst = math.inf  # the replica is not the kernel's loop
+    return counts, worst
+
+
 def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
     """Per row-step, from frame 700 on (steady state), for the pairs' and the analytical
     variance GLR: candidates, ``pos`` (above their mean), ``logs`` (after the exact pruning),
-    ``wins`` (new maxima): the kernel's candidate loop replayed in Python after each call on the
-    same state (results unchanged; ``replica`` says how far the replayed statistic is from the
-    kernel's), one fault-free run of ``frames`` frames."""
-    import triplex.sensors.glrt as glrt
+    ``wins`` (new maxima): the kernel's candidate loop replayed in Python after each frame on
+    the detectors' state (results unchanged; ``replica`` says how far the replayed statistic is
+    from the full evaluation's, and it must pick the kernel's slot), one fault-free run of
+    ``frames`` frames. The monitor runs both detectors inside its compiled step
+    (:mod:`triplex.sensors._plane1_kernels`), so the replay reads their arrays after it."""
     from triplex.system import reference_system
     from triplex.system.simulation import Simulation
 
     counts: dict[str, list[tuple[int, int, int, int]]] = {"pairs": [], "analytical": []}
-    worst = [0.0]  # the replica's largest relative distance from the kernel's statistic
-    real, real_update = glrt.variance_glr_step, glrt.VarianceGLRDetector.update
-    frame: list[int] = [0]
-    caller: list[Any] = [None]
-    pairs: list[Any] = [None]  # the monitor's own variance GLR (the others: the analytical's)
-
-    def update(self, *a, **kw):  # type: ignore[no-untyped-def]
-        caller[0] = self
-        return real_update(self, *a, **kw)
-
-    hints: dict[int, np.ndarray] = {}  # the replica's own hint per detector (the kernel's rule)
-
-    def replay(s_, e, vinv, start, k, hint, stat, theta, lam):  # type: ignore[no-untyped-def]
-        h = hints.setdefault(id(s_), hint.copy())
-        real(s_, e, vinv, start, k, hint, stat, theta, lam)
-        if frame[0] < 700:
-            h[:] = hint
-            return
-        key = "pairs" if caller[0] is pairs[0] else "analytical"
-        w = s_.shape[1]
-        slot0 = k % w
-        for row in range(s_.shape[0]):
-            sr = s_[row].tolist()
-            hi_age = min(k - int(start[row]), w - 1)
-            best, pos, logs, wins, cand, ref, best_s = -math.inf, 0, 0, 0, 0, -math.inf, -1
-            hs = int(h[row])
-            if 0 <= hs < w:
-                age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
-                if age_h <= hi_age and sr[hs] > age_h + 1.0:
-                    lm = sr[hs] / (age_h + 1.0)
-                    ref, logs = (age_h + 1.0) * (lm - 1.0 - math.log(lm)), 1
-            for s0, s1, top in ((max(0, slot0 - hi_age), slot0 + 1, slot0),
-                                (max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w)):  # fmt: skip
-                for s in range(s0, s1):
-                    cand += 1
-                    n, x = float(top - s + 1), sr[s]
-                    v = 0.0
-                    if x > n:
-                        pos += 1
-                        r = best if best > ref else ref
-                        q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
-                        if q < math.inf and q <= r * (x + n):
-                            continue
-                        lm = x / n
-                        v = n * (lm - 1.0 - math.log(lm))
-                        logs += 1
-                    if v > best:
-                        best, wins, best_s = v, wins + 1, s
-            h[row] = best_s
-            counts[key].append((cand, pos, logs, wins))
-            worst[0] = max(worst[0], abs(best - stat[row]) / max(abs(stat[row]), 1e-300))
-
-    glrt.variance_glr_step = replay
-    glrt.VarianceGLRDetector.update = update  # type: ignore[method-assign]
-    try:
-        with Simulation(reference_system(), duration=frames * 5e-4, seeds=[seed]) as sim:
-            while not sim.done:
-                sim.step()
-                pairs[0] = sim._bank.channel._monitor._var  # type: ignore[attr-defined]
-                frame[0] += 1
-    finally:
-        glrt.variance_glr_step = real
-        glrt.VarianceGLRDetector.update = real_update  # type: ignore[method-assign]
-    out = {"replica": {"max_rel_diff": worst[0]}}
+    worst = 0.0
+    with Simulation(reference_system(), duration=frames * 5e-4, seeds=[seed]) as sim:
+        for frame in range(frames):
+            mon = sim._bank.channel._monitor  # type: ignore[attr-defined]
+            dets = {}
+            if mon._batch is not None:
+                dets = {"pairs": mon._var, "analytical": mon._check._var}
+            hints = {key: det._hint.copy() for key, det in dets.items()}
+            sim.step()
+            if frame < 700:
+                continue
+            for key, det in dets.items():
+                rows, w = _replay(det, hints[key], det._k - 1)
+                counts[key].extend(rows)
+                worst = max(worst, w)
+    out = {"replica": {"max_rel_diff": worst}}
     for key, rows in counts.items():
         a = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
         out[key] = dict(zip(("candidates", "pos", "logs", "wins"), a.mean(axis=0), strict=True))

@@ -31,6 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+import triplex.system._physics_kernels as pk
 from faults import FaultInjector, LaneFaultArrays
 from triplex._arrays import BoolArray, FloatArray, IntArray, as_words
 from triplex.actuators.servovalve import (
@@ -45,7 +46,6 @@ from triplex.loop.closed_loop import Disturbance
 from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
 from triplex.quantizer import Quantizer
-from triplex.system import _physics_kernels as pk
 from triplex.system.config import SystemConfig
 from triplex.system.warmup import warm_up
 

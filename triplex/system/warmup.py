@@ -86,6 +86,7 @@ def warm_up() -> float:
     global _done
     if _done is not None:
         return 0.0
+    import triplex.system._channel_kernels as ck
     from triplex._kernels import row_matmul
     from triplex.actuators._servovalve_kernels import servo_step
     from triplex.processors._output_check_kernels import read_back_step
@@ -93,7 +94,6 @@ def warm_up() -> float:
     from triplex.sensors import _glrt_kernels as g
     from triplex.sensors._kalman_kernels import kalman_predict, kalman_update
     from triplex.sensors._monitor_kernels import decide
-    from triplex.system import _channel_kernels as ck
     from triplex.system._agreement_kernels import agree_groups, relay_copies
     from triplex.system._recorder_kernels import record_frame
 
