@@ -1,6 +1,6 @@
 """The package layout: dependencies run one way, and the library does not import matplotlib.
 
-``faults`` is the lower layer (numpy only); ``triplex`` imports it, never the reverse. Each
+``faults`` is the lower layer (numpy and numba only); ``triplex`` imports it, never the reverse. Each
 package and each system module is imported first in a fresh interpreter, so an import cycle that
 only bites in one import order shows here.
 """
