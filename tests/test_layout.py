@@ -1,8 +1,8 @@
 """The package layout: dependencies run one way, and the library does not import matplotlib.
 
-``faults`` is the lower layer (numpy and numba only); ``triplex`` imports it, never the reverse. Each
-package and each system module is imported first in a fresh interpreter, so an import cycle that
-only bites in one import order shows here.
+``faults`` is the lower layer (numpy and numba only); ``triplex`` imports it, never the reverse.
+Each package and each system module is imported first in a fresh interpreter, so an import cycle
+that only bites in one import order shows here.
 """
 
 from __future__ import annotations
