@@ -92,6 +92,35 @@ def test_estimate_needs_no_sensor_and_no_disturbance_model() -> None:
     assert np.abs(res[2, :, 400:, 0]).max() > 1e-3
 
 
+def test_a_run_alone_gives_the_residual_of_its_row_in_a_batch_bit_for_bit() -> None:
+    """The analytical sensor's filters sum each row in order (no BLAS, which chose another
+    kernel for one run than for a batch): run 1 alone and in a batch of 5 give the same bits at
+    every sample; and the filters are the state-space systems of the model (against numpy's
+    products to 1e-12 of the residual's scale, not bit for bit: BLAS orders by CPU)."""
+    delta, f_meas, cmd = plant_run(400, runs=5)
+    rng = np.random.default_rng(2)
+    noise = 1e-6 * rng.standard_normal((5, 400, 3))
+    batch, alone = AnalyticalSensor(model(2.3e-4)), AnalyticalSensor(model(2.3e-4))
+    (a, b, c, d), (af, bf, cf, df), (ac, bc, cc, _) = batch.model.matrices()
+    xy, xf, xc = (
+        np.zeros((5, 3, a.shape[0])),
+        np.zeros((5, af.shape[0])),
+        np.zeros((5, ac.shape[0])),
+    )
+    for k in range(400):
+        y, u = delta[:, k, None] + noise[:, k], previous(cmd, k)
+        rb = batch.update(y, f_meas[:, k], u)
+        ra = alone.update(y[1:2], f_meas[1:2, k], u[1:2])
+        assert rb[1:2].tobytes() == ra.tobytes()
+        xc = xc @ ac.T + u[:, None] * bc
+        est = xf @ cf + df * f_meas[:, k] - xc @ cc
+        xf = xf @ af.T + f_meas[:, k, None] * bf
+        want = xy @ c + d * y - est[:, None]
+        xy = xy @ a.T + y[:, :, None] * b
+        np.testing.assert_allclose(rb, want, rtol=0.0, atol=1e-12 * np.abs(want).max())
+    assert np.abs(rb).max() > 0.0
+
+
 def test_reset_restarts_only_the_masked_runs() -> None:
     delta, f_meas, cmd = plant_run(300, runs=2)
     s = AnalyticalSensor(model())

@@ -52,6 +52,7 @@ from triplex._arrays import (
     check_positive,
 )
 from triplex.errors import ConfigError, DimensionError
+from triplex.sensors._analytical_kernels import estimate_rows, filtered_rows, residual_rows
 from triplex.sensors._plane1_kernels import analytical_rows
 from triplex.sensors.glrt import (
     GLRDetector,
@@ -126,7 +127,10 @@ class AnalyticalSensor:
         if not isinstance(model, AnalyticalModel):
             raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
         self.model = model
-        self._reading, self._force, self._command = model.matrices()
+        self._reading, self._force, self._command = (
+            tuple(np.ascontiguousarray(x, dtype=np.float64) if np.ndim(x) else float(x) for x in m)
+            for m in model.matrices()
+        )
         self._batch: int | None = None
 
     def _allocate(self, b: int) -> None:
@@ -148,20 +152,23 @@ class AnalyticalSensor:
         self._xc[m] = 0.0
 
     def estimate(self, f_meas: FloatArray, command: FloatArray) -> FloatArray:
-        """``B Delta_hat`` (B,) at this sample; advances the force and command states."""
-        ac, bc, cc, _ = self._command
-        self._xc = self._xc @ ac.T + command[:, None] * bc
+        """``B Delta_hat`` (B,) at this sample; advances the force and command states (row by
+        row, :mod:`triplex.sensors._analytical_kernels`)."""
         af, bf, cf, df = self._force
-        est = self._xf @ cf + df * f_meas - self._xc @ cc
-        self._xf = self._xf @ af.T + f_meas[:, None] * bf
-        return np.asarray(est)
+        ac, bc, cc, _ = self._command
+        c = np.ascontiguousarray
+        out = np.empty(self._batch or 0)
+        estimate_rows(0, out.shape[0], self._xf, self._xc, af, bf, cf, float(df), ac, bc, cc,
+                      c(f_meas, dtype=np.float64), c(command, dtype=np.float64), out)  # fmt: skip
+        return out
 
     def filtered(self, y: FloatArray) -> FloatArray:
         """``B y`` (B, 3) at this sample; advances the readings' filter states."""
-        a, b, c, d = self._reading
-        out = self._xy @ c + d * y
-        self._xy = self._xy @ a.T + y[:, :, None] * b
-        return np.asarray(out)
+        a, b, c_, d = self._reading
+        out = np.empty((self._batch or 0, 3))
+        filtered_rows(0, out.shape[0], self._xy, a, b, c_, float(d),
+                      np.ascontiguousarray(y, dtype=np.float64), out)  # fmt: skip
+        return out
 
     def update(self, y: ArrayLike, f_meas: ArrayLike, command: ArrayLike) -> FloatArray:
         """Residuals ``B y_j - B Delta_hat`` (B, 3) of this frame (see the class docstring)."""
@@ -186,8 +193,17 @@ class AnalyticalSensor:
     def _advance(self, ya: FloatArray, fa: FloatArray, ca: FloatArray) -> FloatArray:
         if self._batch is None:
             self._allocate(ya.shape[0])
-        est = self.estimate(fa, ca)
-        return np.ascontiguousarray(self.filtered(ya) - est[:, None])
+        a, b, c_, d = self._reading
+        af, bf, cf, df = self._force
+        ac, bc, cc, _ = self._command
+        c = np.ascontiguousarray
+        out = np.empty((ya.shape[0], 3))
+        residual_rows(
+            0, out.shape[0], self._xy, self._xf, self._xc, a, b, c_, float(d), af, bf, cf,
+            float(df), ac, bc, cc, c(ya, dtype=np.float64), c(fa, dtype=np.float64),
+            c(ca, dtype=np.float64), out,
+        )  # fmt: skip
+        return out
 
 
 class AnalyticalResult(NamedTuple):

@@ -50,6 +50,7 @@ KERNEL_MODULES = (
     "triplex._quantizer_kernels",
     "triplex.sensors._plane1_kernels",
     "faults._inject_kernels",
+    "triplex.sensors._analytical_kernels",
 )
 """The modules whose numba kernels :func:`warm_up` loads."""
 
@@ -170,5 +171,11 @@ def warm_up() -> float:
 
     encode_array(np.zeros(1), 1.0, 2048, 4095, np.zeros(1, np.int64))
     decode_array(np.zeros(1, np.int64), 2048, 1.0, np.zeros(1))
+    from triplex.sensors import _analytical_kernels as ak
+
+    f2, f1a = np.zeros((1, 1)), np.zeros(1)
+    y3 = np.zeros((1, 3))
+    ak.residual_rows(0, 1, np.zeros((1, 3, 1)), f2.copy(), f2.copy(), f2, f1a, f1a, 0.0, f2,
+                     f1a, f1a, 0.0, f2, f1a, f1a, y3, f1a, f1a, y3.copy())  # fmt: skip
     _done = time.perf_counter() - t0
     return _done
