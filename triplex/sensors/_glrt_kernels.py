@@ -28,7 +28,7 @@ Ties go to the first slot, as ``numpy.argmax`` over slots.
 
 Rows are split into chunks run in parallel (``prange``); each chunk allocates its scratch once.
 
-The latch of eq. 11 (:func:`_latch_row`: an alarm, its jump time, size and update latched until
+The latch of eq. 11 (:func:`_latch_rows`: an alarm, its jump time, size and update latched until
 a reset) is compiled too, row by row: :func:`latch_step` for the detector classes, and
 inlined into the sensor monitor's step (:mod:`triplex.sensors._plane1_kernels`), which calls
 the two row kernels through their inlined entry points :func:`_mean_rows_inline` and
@@ -294,8 +294,9 @@ _variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_var
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _latch_row(
-    row: int,
+def _latch_rows(
+    lo: int,
+    hi: int,
     threshold: float,
     k: int,
     stat: np.ndarray,  # (R,) this step's statistic
@@ -306,14 +307,17 @@ def _latch_row(
     jump_size: np.ndarray,  # (R, p) latched, updated
     alarm_time: np.ndarray,  # (R,) latched, updated
 ) -> None:
-    """Eq. 11 for row ``row``: a first ``l(t, theta_hat) >= epsilon`` latches the alarm, the
-    jump's time and size and the update index ``k`` until a reset."""
-    if not alarm[row] and stat[row] >= threshold:
-        alarm[row] = True
-        jump_time[row] = theta[row]
-        for j in range(nu.shape[1]):
-            jump_size[row, j] = nu[row, j]
-        alarm_time[row] = k
+    """Eq. 11 for rows ``lo..hi-1``: a first ``l(t, theta_hat) >= epsilon`` latches the alarm,
+    the jump's time and size and the update index ``k`` until a reset. (A loop over rows
+    inside, not a function per row: a call that passes numba a dozen arrays costs tens of
+    nanoseconds of reference counting, which was 65 ns per row here.)"""
+    for row in range(lo, hi):
+        if not alarm[row] and stat[row] >= threshold:
+            alarm[row] = True
+            jump_time[row] = theta[row]
+            for j in range(nu.shape[1]):
+                jump_size[row, j] = nu[row, j]
+            alarm_time[row] = k
 
 
 @numba.njit(cache=True, nogil=True)
@@ -330,10 +334,11 @@ def latch_step(
     out_jump_time: np.ndarray,  # (R,) out: the latched jump time once alarmed, else theta
     out_jump_size: np.ndarray,  # (R, p) out: likewise
 ) -> None:
-    """:func:`_latch_row` for every row, and the detector's reported jump (latched once
+    """:func:`_latch_rows` for every row, and the detector's reported jump (latched once
     alarmed, else this step's estimate)."""
+    _latch_rows(0, stat.shape[0], threshold, k, stat, theta, nu, alarm, jump_time, jump_size,
+                alarm_time)  # fmt: skip
     for row in range(stat.shape[0]):
-        _latch_row(row, threshold, k, stat, theta, nu, alarm, jump_time, jump_size, alarm_time)
         on = alarm[row]
         out_jump_time[row] = jump_time[row] if on else theta[row]
         for j in range(nu.shape[1]):

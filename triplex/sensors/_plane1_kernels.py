@@ -78,7 +78,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from triplex.sensors._glrt_kernels import _latch_row, _mean_rows_inline, _variance_rows_inline
+from triplex.sensors._glrt_kernels import _latch_rows, _mean_rows_inline, _variance_rows_inline
 from triplex.sensors._kalman_kernels import scalar_predict, scalar_update
 
 __all__ = [
@@ -585,15 +585,17 @@ def analytical_rows(
     vlam = np.zeros((m3, 1))
     if variance:
         _variance_rows_inline(0, m3, s_, e, vinv, vstart, k, hint, vs, vth, vlam[:, 0])
+    # the latches first (each row's own state): the same as row by row
+    _latch_rows(0, m3, thr, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
+    if variance:
+        _latch_rows(0, m3, vthr, k, vs, vth, vlam, v_alarm, v_jt, v_js, v_at)
     for r in range(n):
         for j in range(3):
             i = 3 * r + j
-            _latch_row(i, thr, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
             jump = m_jt[i] if m_alarm[i] else theta[i]
             on = stat[i] >= thr
             vst = 0.0
             if variance:
-                _latch_row(i, vthr, k, vs, vth, vlam, v_alarm, v_jt, v_js, v_at)
                 vst = vs[i] / vthr
                 vex = vst >= 1.0
                 if vex and not on:
@@ -642,15 +644,15 @@ def _pair_tests(
     theta = np.empty(m3, dtype=np.int64)
     nu = np.empty((m3, d.shape[1]))
     _mean_rows_inline(0, m3, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu)
+    _latch_rows(0, m3, threshold, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
     for i in range(m3):
-        _latch_row(i, threshold, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
         jump[i] = m_jt[i] if m_alarm[i] else theta[i]
     if variance:
         vth = np.empty(m3, dtype=np.int64)
         vlam = np.empty((m3, 1))
         _variance_rows_inline(0, m3, s_, e, vinv, vstart, k, hint, vstat, vth, vlam[:, 0])
+        _latch_rows(0, m3, vthr, k, vstat, vth, vlam, v_alarm, v_jt, v_js, v_at)
         for i in range(m3):
-            _latch_row(i, vthr, k, vstat, vth, vlam, v_alarm, v_jt, v_js, v_at)
             vjump[i] = v_jt[i] if v_alarm[i] else vth[i]
 
 
