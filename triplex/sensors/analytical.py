@@ -115,6 +115,13 @@ class AnalyticalModel:
         return reading, force, command
 
 
+def _contiguous(m: _Matrices) -> _Matrices:
+    """A system ``(A, b, c, d)`` with C-contiguous float64 arrays (the compiled filters')."""
+    a, b, c, d = m
+    f = np.ascontiguousarray
+    return f(a, dtype=np.float64), f(b, dtype=np.float64), f(c, dtype=np.float64), d
+
+
 class AnalyticalSensor:
     """Batched (A1): per run, ``B Delta_hat`` and the residuals of three readings against it.
 
@@ -127,10 +134,7 @@ class AnalyticalSensor:
         if not isinstance(model, AnalyticalModel):
             raise ConfigError(f"model: expected an AnalyticalModel, got {type(model).__name__}")
         self.model = model
-        self._reading, self._force, self._command = (
-            tuple(np.ascontiguousarray(x, dtype=np.float64) if np.ndim(x) else float(x) for x in m)
-            for m in model.matrices()
-        )
+        self._reading, self._force, self._command = (_contiguous(m) for m in model.matrices())
         self._batch: int | None = None
 
     def _allocate(self, b: int) -> None:
