@@ -36,22 +36,38 @@ def _flags(
             iso_at[i, r, c] = -1
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _proofs(r: int, k: int, up: np.ndarray, proven: np.ndarray, proven_at: np.ndarray,
+@numba.njit(cache=True, nogil=True)
+def _proofs(lo: int, hi: int, k: int, up: np.ndarray, proven: np.ndarray, proven_at: np.ndarray,
             proven_by: np.ndarray, proof_split: np.ndarray) -> None:  # fmt: skip
-    """Run ``r``: the first frame a channel that is up proved each sender two-faced, how many
-    of the channels up did in that frame, and whether the channels up disagreed."""
-    n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
-    split = False
-    for s in range(3):
-        n = 0
-        for c in range(3):
-            n += int(proven[r, c, s] and up[r, c])
-        if n > 0 and proven_at[r, s] < 0:
-            proven_at[r, s] = k
-            proven_by[r, s] = n
-        split = split or (n > 0 and n < n_up)
-    proof_split[r] += int(split)
+    """Runs ``lo..hi-1``: the first frame a channel that is up proved each sender two-faced,
+    how many of the channels up did in that frame, and whether the channels up disagreed (a
+    loop over rows inside: a call per row passing these arrays costs numba's reference
+    counting, tens of nanoseconds, :func:`triplex.sensors._glrt_kernels._latch_rows`)."""
+    for r in range(lo, hi):
+        n_up = int(up[r, 0]) + int(up[r, 1]) + int(up[r, 2])
+        split = False
+        for s in range(3):
+            n = 0
+            for c in range(3):
+                n += int(proven[r, c, s] and up[r, c])
+            if n > 0 and proven_at[r, s] < 0:
+                proven_at[r, s] = k
+                proven_by[r, s] = n
+            split = split or (n > 0 and n < n_up)
+        proof_split[r] += int(split)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fault_peaks(lo: int, hi: int, tk: float, f_t: np.ndarray, fault_at: np.ndarray,
+                 fault_peak: np.ndarray) -> None:  # fmt: skip
+    """Runs ``lo..hi-1``: each fault's peak ``|F_t|`` over the 0.3 s after its onset (numpy's
+    maximum: a NaN wins)."""
+    for r in range(lo, hi):
+        af = abs(f_t[r])
+        for i in range(fault_at.shape[0]):
+            at = fault_at[i, r]
+            if tk >= at and tk < at + 0.3 and not af <= fault_peak[i, r]:
+                fault_peak[i, r] = af
 
 
 @numba.njit(cache=True, nogil=True)
@@ -124,9 +140,9 @@ def record_frame(
             channel_sensor_status[r, c] = st[c]
         # sorted statuses: median of 3, the worse of 2, FAILED with nobody up
         a, b, c3 = st[0], st[1], st[2]
-        lo, hi = min(a, b), max(a, b)
-        mid = max(lo, min(hi, c3))
-        top = max(hi, c3)
+        small, large = min(a, b), max(a, b)
+        mid = max(small, min(large, c3))
+        top = max(large, c3)
         major = mid if n_up == 3 else top
         if n_up == 0:
             major = _SENSOR_FAILED
@@ -184,8 +200,5 @@ def record_frame(
         if tk >= first_fault[r]:
             peak_after_first[r] = max(peak_after_first[r], af)
         peak_delta[r] = max(peak_delta[r], abs(delta[r]))
-        for i in range(fault_at.shape[0]):
-            at = fault_at[i, r]
-            if tk >= at and tk < at + 0.3 and not af <= fault_peak[i, r]:
-                fault_peak[i, r] = af  # numpy's maximum: a NaN wins
-        _proofs(r, k, up, proven, proven_at, proven_by, proof_split)
+    _fault_peaks(lo, hi, tk, f_t, fault_at, fault_peak)
+    _proofs(lo, hi, k, up, proven, proven_at, proven_by, proof_split)
