@@ -305,3 +305,40 @@ def test_update_shape_checks() -> None:
         glr_threshold(1.5, 1)
     with pytest.raises(ConfigError, match="fewer than 10 expected exceedances"):
         calibrate_threshold(GLRDetector(5, 1.0, 1.0), 1e-6, n_runs=10)
+
+
+def test_the_variance_floor_is_exact_at_and_above_it_and_below_it_elsewhere() -> None:
+    """The sensor monitor's pairs run the variance GLR with a floor (their threshold): a row
+    whose exact statistic is at or above the floor gets the exact statistic, jump time and
+    lambda; a row below it a statistic below the floor (no logarithm taken). Faults, a partial
+    reset, and a floor equal to a statistic a row reaches exactly (the boundary) included."""
+    from triplex.sensors._glrt_kernels import _variance_core, _variance_rows
+
+    w, steps, rows = 30, 120, 40
+    rng = np.random.default_rng(12)
+    e = rng.standard_normal((steps, rows, 1)) * np.sqrt(2.0)
+    e[60:, ::4] *= 2.5
+    vinv = np.array([[0.5]])
+    states = [[np.zeros((rows, w)), np.zeros(rows, np.int64), np.full(rows, -1, np.int64)]
+              for _ in range(2)]  # fmt: skip
+    outs = [(np.empty(rows), np.empty(rows, np.int64), np.empty(rows)) for _ in range(2)]
+    above = below = 0
+    for t in range(steps):
+        if t == 90:
+            for st in states:
+                st[0][::7] = 0.0
+                st[1][::7] = t
+        _variance_rows(0, rows, states[0][0], e[t], vinv, states[0][1], t, states[0][2],
+                       *outs[0])  # fmt: skip
+        # the floor: 25, or at t == 75 the exact statistic of faulted row 4 (the boundary)
+        floor = float(outs[0][0][4]) if t == 75 else 25.0
+        _variance_core(0, rows, states[1][0], e[t], vinv, states[1][1], t, states[1][2],
+                       floor, *outs[1])  # fmt: skip
+        assert np.array_equal(states[0][0], states[1][0])
+        on = outs[0][0] >= floor
+        for a, b in zip(outs[0], outs[1], strict=True):
+            assert np.array_equal(a[on], b[on]), t
+        assert np.all(outs[1][0][~on] < floor), t
+        above += int(on.sum())
+        below += int((~on).sum())
+    assert above > 100 and below > 1000

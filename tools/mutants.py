@@ -177,8 +177,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "glr-newest-candidate",
         GLRT_K,
-        "for s in range(max(0, slot0 - hi_age), slot0 - min_age + 1):",
-        "for s in range(max(0, slot0 - hi_age), slot0 - min_age):",
+        "s0, s1 = max(0, slot0 - hi_age), slot0 - min_age + 1",
+        "s0, s1 = max(0, slot0 - hi_age), slot0 - min_age",
         "GLR kernel: the youngest candidate jump time is skipped",
         ("tests/test_glrt.py::test_streaming_equals_naive_recomputation",),
     ),
@@ -211,6 +211,16 @@ MUTANTS: tuple[Mutant, ...] = (
         ),
     ),
     Mutant(
+        "glr-variance-floor-gate",
+        GLRT_K,
+        "pruned = (q < np.inf) & (q <= floor * (x + n))",
+        "pruned = (q < np.inf) & (q <= 2.0 * floor * (x + n))",
+        "variance GLR kernel: the floor's gate twice too tight (skips rows that reach it)",
+        (
+            "tests/test_glrt.py::test_the_variance_floor_is_exact_at_and_above_it_and_below_it_elsewhere",
+        ),
+    ),
+    Mutant(
         "glr-variance-prune-overflow",
         GLRT_K,
         "if q < np.inf and q <= r * (x + n):",
@@ -223,8 +233,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "glr-variance-hint-value",
         GLRT_K,
-        "ref = _variance_value(s_[row, hs], n_h)",
-        "ref = 1.5 * _variance_value(s_[row, hs], n_h)",
+        "ref = max(floor, _variance_value(s_[row, hs], n_h))",
+        "ref = max(floor, 1.5 * _variance_value(s_[row, hs], n_h))",
         "variance GLR kernel: the hint's reference above any candidate's value",
         ("tests/test_kernels.py::test_variance_glr_pruning_hint_changes_no_bit",),
     ),

@@ -8,10 +8,15 @@ batch (every row is computed on its own, in the same order, whatever the batch s
 
 Window layout (a ring, as before compilation): the candidate jump time ``theta`` lives in slot
 ``theta % W``; the slot of the newest candidate is ``r = k % W``, and the age of slot ``s`` is
-``(r - s) % W``. The per-age tables are stored **reversed** (index ``W - 1 - age``), so that in
-each of the ring's two segments (slots ``0..r`` and ``r+1..W-1``) the table index increases with
-the slot: every inner loop is unit-stride over candidates and vectorises. The mean test's sums
-``d`` are stored component-major ``(rows, p, W)`` for the same reason.
+``(r - s) % W``. The per-age tables are stored **reversed** (index ``W - 1 - age``), and the
+mean test's update tables (``gvr`` (m, p, 2 W), ``ctr`` (p (p + 1) / 2, 2 W)) twice over, so
+that slot ``s`` reads table ``W - 1 - r + s`` for every slot of the ring: the update and the
+quadratic form are one unit-stride loop over the ``W`` slots each, and vectorise (the ring's
+two segments as two loops left a scalar remainder of up to 15 slots to each). The mean test's
+sums ``d`` are stored component-major ``(rows, p, W)`` for the same reason; each row's sums are
+updated (one loop per component: one array stored per loop, which LLVM can check for aliasing
+and vectorise; the five in one loop stay scalar, measured twice as slow), then its quadratic
+forms and their first maximum computed while the row is in the L1 cache.
 
 Cost: the mean test needs ``p (p + 1) / 2`` products per candidate for ``l = d^T C^-1 d`` (the
 symmetric form) and computes ``nu_hat = C^-1 d`` only for the winning candidate. The variance
@@ -24,6 +29,11 @@ row: a window's maximiser moves little from one step to the next): about 2.3 log
 row-step in a fault-free run, 16-21 with the looser bound and no hint. The maximiser and the
 statistic are those of the full evaluation whatever the hint (a stale or foreign hint costs
 logarithms, never bits).
+With a ``floor`` (:func:`_variance_core`; the sensor monitor's pairs, whose variance statistic
+only decides whether it reaches their threshold) a first pass, branch free, counts the
+candidates whose bound reaches the floor; with none, the row takes no logarithm and reports 0
+(the statistic is exact wherever it is at or above the floor: the floor is one more pruning
+reference, below the maximum there).
 Ties go to the first slot, as ``numpy.argmax`` over slots.
 
 Rows are split into chunks run in parallel (``prange``); each chunk allocates its scratch once.
@@ -31,8 +41,9 @@ Rows are split into chunks run in parallel (``prange``); each chunk allocates it
 The latch of eq. 11 (:func:`_latch_rows`: an alarm, its jump time, size and update latched until
 a reset) is compiled too, row by row: :func:`latch_step` for the detector classes, and
 inlined into the sensor monitor's step (:mod:`triplex.sensors._plane1_kernels`), which calls
-the two row kernels through their inlined entry points :func:`_mean_rows_inline` and
-:func:`_variance_rows_inline` (the same Python functions compiled into the caller: nothing is
+the two row kernels through their inlined entry points :func:`_mean_rows_inline`,
+:func:`_variance_rows_inline` and (the pairs, with their threshold as the floor)
+:func:`_variance_floor_inline` (the same Python functions compiled into the caller: nothing is
 added to this module's dispatchers when that step compiles, and one implementation serves
 both).
 """
@@ -61,62 +72,66 @@ def _quad(q: np.ndarray, c: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
 
 
 @numba.njit(cache=True, inline="always")
-def _seg1(d: np.ndarray, g: np.ndarray, c: np.ndarray, q: np.ndarray, e: float) -> None:
-    """p = 1, m = 1 over one ring segment: d += g e, q = c d^2."""
-    for s in range(d.shape[0]):
-        x = d[s] + g[s] * e
-        d[s] = x
-        q[s] = c[s] * x * x
+def _u(i: int) -> np.uint64:
+    """An index known non-negative, as unsigned: numba then adds no wrap-around of negative
+    indices, whose select per element keeps LLVM from vectorising an offset loop."""
+    return np.uint64(i)
 
 
 @numba.njit(cache=True, inline="always")
-def _seg5(
-    dr: np.ndarray, g: np.ndarray, c: np.ndarray, q: np.ndarray, e: float, o: int, a: int, n: int
-) -> None:
-    """p = 5, m = 1 over one ring segment (slots ``o..o+n-1``, tables from ``a``), unrolled
-    so that the loop over candidates vectorises: d += g e, q = d^T C^-1 d (packed upper
-    triangle ``c``, off-diagonal terms doubled)."""
-    d0, d1, d2, d3, d4 = (
-        dr[0, o : o + n],
-        dr[1, o : o + n],
-        dr[2, o : o + n],
-        dr[3, o : o + n],
-        dr[4, o : o + n],
-    )
-    g0, g1, g2, g3, g4 = (
-        g[0, a : a + n],
-        g[1, a : a + n],
-        g[2, a : a + n],
-        g[3, a : a + n],
-        g[4, a : a + n],
-    )
-    c00, c01, c02, c03, c04 = (
-        c[0, a : a + n],
-        c[1, a : a + n],
-        c[2, a : a + n],
-        c[3, a : a + n],
-        c[4, a : a + n],
-    )
-    c11, c12, c13, c14 = c[5, a : a + n], c[6, a : a + n], c[7, a : a + n], c[8, a : a + n]
-    c22, c23, c24 = c[9, a : a + n], c[10, a : a + n], c[11, a : a + n]
-    c33, c34, c44 = c[12, a : a + n], c[13, a : a + n], c[14, a : a + n]
-    # one array stored per loop: LLVM checks aliasing at run time and vectorises (q is a
-    # fresh allocation, known not to alias the arguments)
-    _axpy(d0, g0, e)
-    _axpy(d1, g1, e)
-    _axpy(d2, g2, e)
-    _axpy(d3, g3, e)
-    _axpy(d4, g4, e)
-    qq = q[o : o + n]
-    for s in range(n):
-        x0, x1, x2, x3, x4 = d0[s], d1[s], d2[s], d3[s], d4[s]
-        qq[s] = (
-            x0 * (c00[s] * x0 + c01[s] * x1 + c02[s] * x2 + c03[s] * x3 + c04[s] * x4)
-            + x1 * (c11[s] * x1 + c12[s] * x2 + c13[s] * x3 + c14[s] * x4)
-            + x2 * (c22[s] * x2 + c23[s] * x3 + c24[s] * x4)
-            + x3 * (c33[s] * x3 + c34[s] * x4)
-            + x4 * c44[s] * x4
+def _update5(d: np.ndarray, row: int, g: np.ndarray, e: float, a: int) -> None:
+    """p = 5, m = 1: ``d += G^T V^-1 e`` over the ring (slot ``s``: table ``a + s``), one
+    component per loop: one array stored per loop, so LLVM checks aliasing at run time and
+    vectorises (the five components stored in one loop are too many pairs to check: the loop
+    stays scalar, measured twice as slow)."""
+    for j in range(5):
+        for s in range(d.shape[2]):
+            d[row, j, s] += g[0, j, _u(a + s)] * e
+
+
+@numba.njit(cache=True, inline="always")
+def _quad5(d: np.ndarray, row: int, c: np.ndarray, q: np.ndarray, a: int) -> None:
+    """p = 5: ``q[s] = d^T C^-1 d`` over the ring (packed upper triangle ``c``, off-diagonal
+    terms doubled, table ``a + s``); ``q`` is a fresh allocation, known not to alias the
+    arguments: nothing to check, the loop over candidates vectorises."""
+    for s in range(d.shape[2]):
+        t = _u(a + s)
+        x0, x1, x2, x3, x4 = d[row, 0, s], d[row, 1, s], d[row, 2, s], d[row, 3, s], d[row, 4, s]
+        q[s] = (
+            x0 * (c[0, t] * x0 + c[1, t] * x1 + c[2, t] * x2 + c[3, t] * x3 + c[4, t] * x4)
+            + x1 * (c[5, t] * x1 + c[6, t] * x2 + c[7, t] * x3 + c[8, t] * x4)
+            + x2 * (c[9, t] * x2 + c[10, t] * x3 + c[11, t] * x4)
+            + x3 * (c[12, t] * x3 + c[13, t] * x4)
+            + x4 * c[14, t] * x4
         )
+
+
+@numba.njit(cache=True, inline="always")
+def _ring1(d: np.ndarray, row: int, g: np.ndarray, c: np.ndarray, q: np.ndarray, e: float,
+           a: int) -> None:  # fmt: skip
+    """p = 1, m = 1 over the ring (table ``a + s``): d += g e, q = c d^2, in one loop (one
+    array of the arguments stored)."""
+    for s in range(d.shape[2]):
+        t = _u(a + s)
+        x = d[row, 0, s] + g[0, 0, t] * e
+        d[row, 0, s] = x
+        q[s] = c[0, t] * x * x
+
+
+@numba.njit(cache=True, inline="always")
+def _mean_generic(dr: np.ndarray, er: np.ndarray, gvr: np.ndarray, ctr: np.ndarray,
+                  q: np.ndarray, a: int) -> None:  # fmt: skip
+    """Any ``m``, ``p``: one row's ``d += G^T V^-1 e`` and ``q = d^T C^-1 d`` over the ring."""
+    p, w = dr.shape
+    for j in range(p):
+        for i in range(er.shape[0]):
+            _axpy(dr[j], gvr[i, j, a : a + w], er[i])
+    q[:] = 0.0
+    t = 0
+    for j in range(p):
+        for l_ in range(j, p):
+            _quad(q, ctr[t, a : a + w], dr[j], dr[l_])
+            t += 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -125,9 +140,9 @@ def _mean_rows(
     hi: int,
     d: np.ndarray,  # (R, p, W) float64, updated in place
     e: np.ndarray,  # (R, m) float64
-    gvr: np.ndarray,  # (m, p, W): G(a)^T V^-1 reversed over age
+    gvr: np.ndarray,  # (m, p, 2 W): G(a)^T V^-1 reversed over age, twice over
     cir: np.ndarray,  # (p, p, W): C(a)^+ reversed over age
-    ctr: np.ndarray,  # (p (p + 1) / 2, W): its upper triangle, off-diagonal doubled
+    ctr: np.ndarray,  # (p (p + 1) / 2, 2 W): its upper triangle, off-diagonal doubled, twice
     identr: np.ndarray,  # (W,) bool: age identifiable, reversed
     start: np.ndarray,  # (R,) int64: update index of each row's (re)start
     k: int,
@@ -138,7 +153,7 @@ def _mean_rows(
     _, p, w = d.shape
     m = e.shape[1]
     slot0 = k % w
-    q = np.empty(w)
+    q = np.empty(w)  # l of each slot
     # Identifiable ages are min_age..W-1: C(a) is a sum of positive semi-definite terms, so
     # once non-zero it stays non-zero.
     min_age = w
@@ -146,45 +161,32 @@ def _mean_rows(
         if identr[w - 1 - a]:
             min_age = a
             break
+    a0 = w - 1 - slot0  # slot s reads table a0 + s (age slot0 - s, mod W, reversed)
     for row in range(lo, hi):
-        dr = d[row]
         for j in range(p):
-            dr[j, slot0] = 0.0
-        # d(t; theta) += G(t - theta)^T V^-1 e(t), and q = d^T C^-1 d (symmetric form),
-        # segment by segment (see the module docstring)
-        a0, a1 = w - 1 - slot0, slot0 + 1  # table offset of segment A, its length
-        if m == 1 and p == 5:
-            ei = e[row, 0]
-            _seg5(dr, gvr[0], ctr, q, ei, 0, a0, a1)
-            _seg5(dr, gvr[0], ctr, q, ei, a1, 0, w - a1)
-        elif m == 1 and p == 1:
-            ei = e[row, 0]
-            _seg1(dr[0, :a1], gvr[0, 0, a0:], ctr[0, a0:], q[:a1], ei)
-            _seg1(dr[0, a1:], gvr[0, 0, : w - a1], ctr[0, : w - a1], q[a1:], ei)
-        else:
-            for j in range(p):
-                for i in range(m):
-                    ei = e[row, i]
-                    _axpy(dr[j, :a1], gvr[i, j, a0:], ei)
-                    _axpy(dr[j, a1:], gvr[i, j, : w - a1], ei)
-            for s in range(w):
-                q[s] = 0.0
-            t = 0
-            for j in range(p):
-                for l_ in range(j, p):
-                    _quad(q[:a1], ctr[t, a0:], dr[j, :a1], dr[l_, :a1])
-                    _quad(q[a1:], ctr[t, : w - a1], dr[j, a1:], dr[l_, a1:])
-                    t += 1
+            d[row, j, slot0] = 0.0
         # The candidates are the ages min_age..min(k - start, W - 1): one interval of slots in
-        # each ring segment; the first maximum in slot order (numpy's argmax over slots).
+        # each ring segment, s0..s1-1 in A and s2..s3-1 in B
         hi_age = min(k - start[row], w - 1)
+        s0, s1 = max(0, slot0 - hi_age), slot0 - min_age + 1
+        s2, s3 = max(slot0 + 1, slot0 + w - hi_age), min(w, slot0 + w - min_age + 1)
+        # d(t; theta) += G(t - theta)^T V^-1 e(t), and q = d^T C^-1 d (symmetric form), in
+        # one loop over the ring each (the doubled tables, see the module docstring)
+        if m == 1 and p == 5:
+            _update5(d, row, gvr, e[row, 0], a0)
+            _quad5(d, row, ctr, q, a0)
+        elif m == 1 and p == 1:
+            _ring1(d, row, gvr, ctr, q, e[row, 0], a0)
+        else:
+            _mean_generic(d[row], e[row], gvr, ctr, q, a0)
+        # the first maximum in slot order (numpy's argmax over slots)
         best = -np.inf
         best_s = -1
-        for s in range(max(0, slot0 - hi_age), slot0 - min_age + 1):
+        for s in range(s0, s1):
             if q[s] > best:
                 best = q[s]
                 best_s = s
-        for s in range(max(slot0 + 1, slot0 + w - hi_age), min(w, slot0 + w - min_age + 1)):
+        for s in range(s2, s3):
             if q[s] > best:
                 best = q[s]
                 best_s = s
@@ -201,7 +203,7 @@ def _mean_rows(
         for j in range(p):
             acc = 0.0
             for l_ in range(p):
-                acc += cir[j, l_, ia] * dr[l_, best_s]
+                acc += cir[j, l_, ia] * d[row, l_, best_s]
             nu[row, j] = acc
 
 
@@ -212,8 +214,24 @@ def _variance_value(x: float, n: float) -> float:
     return n * (lm - 1.0 - np.log(lm))  # type: ignore[no-any-return]
 
 
-@numba.njit(cache=True, nogil=True)
-def _variance_rows(
+@numba.njit(cache=True, inline="always")
+def _reaches(sr: np.ndarray, s0: int, s1: int, top: int, m: int, floor: float) -> int:
+    """How many candidates of slots ``s0..s1-1`` (``m (top - s + 1)`` samples each) the
+    pruning test of :func:`_variance_core` lets through with the reference ``floor`` (branch
+    free: the loop vectorises). None: every candidate's value is below ``floor``."""
+    cnt = 0
+    for s in range(s0, s1):
+        n = float(m * (top - s + 1))
+        x = sr[s]
+        dx = x - n
+        q = dx * dx * (1.0 + 1e-9) + 1e-9 * (x + n)
+        pruned = (q < np.inf) & (q <= floor * (x + n))
+        cnt += int(np.int64(x > n) > np.int64(pruned))  # x > n and not pruned
+    return cnt
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _variance_core(
     lo: int,
     hi: int,
     s_: np.ndarray,  # (R, W) float64: sum of e^T V^-1 e per slot, updated in place
@@ -222,6 +240,7 @@ def _variance_rows(
     start: np.ndarray,  # (R,) int64
     k: int,
     hint: np.ndarray,  # (R,) int64: the slot that won the step before (-1: none), updated
+    floor: float,  # -inf (exact), or > 0: a statistic below it need not be exact
     stat: np.ndarray,  # (R,) out
     theta: np.ndarray,  # (R,) out
     lam: np.ndarray,  # (R,) out: lambda_hat of the winner
@@ -241,26 +260,37 @@ def _variance_rows(
         for s in range(w):
             sr[s] += qv
         hi_age = min(k - start[row], w - 1)
+        # candidates: ages 0..min(k - start, W - 1), one slot interval per ring segment, in
+        # slot order (ties to the first slot, as numpy's argmax)
+        sa, sb = max(0, slot0 - hi_age), max(slot0 + 1, slot0 + w - hi_age)
+        if floor > -np.inf and (
+            _reaches(sr, sa, slot0 + 1, slot0, m, floor) + _reaches(sr, sb, w, slot0 + w, m, floor)
+            == 0
+        ):
+            # every candidate below the floor (no logarithm): reported as 0 at age 0
+            hint[row] = -1
+            stat[row] = 0.0
+            theta[row] = k
+            lam[row] = 0.0
+            continue
         # The pruning reference: the exact statistic of the slot that won the step before,
         # if it is still a candidate (a value some candidate has, so at most the maximum; the
-        # result does not depend on it, only the number of logarithms does).
-        ref = -np.inf
+        # result does not depend on it, only the number of logarithms does), and the floor.
+        ref = floor
         hs = hint[row]
         if 0 <= hs < w:
             age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
             n_h = float(m * (age_h + 1))
             if age_h <= hi_age and s_[row, hs] > n_h:
-                ref = _variance_value(s_[row, hs], n_h)
-        # candidates: ages 0..min(k - start, W - 1), one slot interval per ring segment, in
-        # slot order (ties to the first slot, as numpy's argmax)
+                ref = max(floor, _variance_value(s_[row, hs], n_h))
         best = -np.inf
         best_s = -1
         best_lam = 0.0
         for seg in range(2):
             if seg == 0:
-                s0, s1, top = max(0, slot0 - hi_age), slot0 + 1, slot0
+                s0, s1, top = sa, slot0 + 1, slot0
             else:
-                s0, s1, top = max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w
+                s0, s1, top = sb, w, slot0 + w
             for s in range(s0, s1):
                 n = float(m * (top - s + 1))  # samples of the candidate (age top - s)
                 x = sr[s]
@@ -289,8 +319,28 @@ def _variance_rows(
         lam[row] = best_lam
 
 
+@numba.njit(cache=True, nogil=True)
+def _variance_rows(
+    lo: int,
+    hi: int,
+    s_: np.ndarray,
+    e: np.ndarray,
+    vinv: np.ndarray,
+    start: np.ndarray,
+    k: int,
+    hint: np.ndarray,
+    stat: np.ndarray,
+    theta: np.ndarray,
+    lam: np.ndarray,
+) -> None:
+    """:func:`_variance_core` exact (no floor): the detector class's and the analytical
+    check's step, whose statistic is reported."""
+    _variance_core(lo, hi, s_, e, vinv, start, k, hint, -np.inf, stat, theta, lam)
+
+
 _mean_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_mean_rows.py_func)
 _variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_variance_rows.py_func)
+_variance_floor_inline = _variance_core  # the monitor's pairs: only ">= the threshold" is used
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

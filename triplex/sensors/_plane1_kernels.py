@@ -34,9 +34,11 @@ run-major: row ``3 r + p`` is run ``r``'s pair ``p``) only):
   (3B,), (3B, p), (3B,).
 - ``pair_var = (s, start, hint, alarm, jump_time, jump_size, alarm_time)``: state of the
   variance GLR: (3B, W), (3B,), (3B,), (3B,) bool, (3B,), (3B, 1), (3B,).
-- ``pair_tables = (gvr, cir, ctr, identr, vinv)``: the mean GLR's tables (1, p, W),
-  (p, p, W), (p (p + 1) / 2, W), (W,) bool (see :mod:`~triplex.sensors._glrt_kernels`) and
-  ``V^-1`` (1, 1) of the variance GLR.
+- ``pair_tables = (gvr, cir, ctr, identr, vinv)``: the mean GLR's tables (1, p, 2 W),
+  (p, p, W), (p (p + 1) / 2, 2 W), (W,) bool (see :mod:`~triplex.sensors._glrt_kernels`) and
+  ``V^-1`` (1, 1) of the variance GLR. The pairs' variance GLR runs with its threshold as the
+  floor: its ``hint`` differs from the exact kernel's (it orders pruning only), every output
+  is the same.
 - ``pair_params = (q, r, threshold, variance_threshold, variance)``: the filters' process
   and measurement noise variances, the two thresholds, the variance test on (bool).
 - ``model_state = (clear, calm, offset_x, offset_p)``: state of the analytical check: in-range
@@ -78,7 +80,12 @@ from typing import Any
 import numba
 import numpy as np
 
-from triplex.sensors._glrt_kernels import _latch_rows, _mean_rows_inline, _variance_rows_inline
+from triplex.sensors._glrt_kernels import (
+    _latch_rows,
+    _mean_rows_inline,
+    _variance_floor_inline,
+    _variance_rows_inline,
+)
 from triplex.sensors._kalman_kernels import scalar_predict, scalar_update
 
 __all__ = [
@@ -650,7 +657,10 @@ def _pair_tests(
     if variance:
         vth = np.empty(m3, dtype=np.int64)
         vlam = np.empty((m3, 1))
-        _variance_rows_inline(0, m3, s_, e, vinv, vstart, k, hint, vstat, vth, vlam[:, 0])
+        # only vstat >= vthr is used (the decision, the latch): below the threshold the
+        # statistic need not be exact, and no logarithm is taken for it
+        _variance_floor_inline(0, m3, s_, e, vinv, vstart, k, hint, vthr, vstat, vth,
+                               vlam[:, 0])  # fmt: skip
         _latch_rows(0, m3, vthr, k, vstat, vth, vlam, v_alarm, v_jt, v_js, v_at)
         for i in range(m3):
             vjump[i] = v_jt[i] if v_alarm[i] else vth[i]

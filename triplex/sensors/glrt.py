@@ -280,13 +280,16 @@ class GLRDetector(_Streaming):
         # Pseudo-inverse: at young ages fewer than p directions are identifiable and the GLR
         # maximises the likelihood over the others (l is then chi-square with rank(C(a)) dof).
         self._cinv = np.linalg.pinv(self._info, rcond=_RCOND, hermitian=True)
-        # The kernel's tables, reversed over age and candidate-major (see _glrt_kernels).
-        self._gvr = np.ascontiguousarray(self._gv[::-1].transpose(2, 1, 0))  # (m, p, W)
+        # The kernel's tables, reversed over age and candidate-major, the update's two stored
+        # twice over (2 W: one loop over the ring, see _glrt_kernels).
+        gvr = self._gv[::-1].transpose(2, 1, 0)  # (m, p, W)
+        self._gvr = np.ascontiguousarray(np.concatenate([gvr, gvr], axis=2))  # (m, p, 2 W)
         self._cir = np.ascontiguousarray(self._cinv[::-1].transpose(1, 2, 0))  # (p, p, W)
         self._identr = np.ascontiguousarray(self._identifiable[::-1])
         iu = np.triu_indices(self.dof)
         twice = np.where(iu[0] == iu[1], 1.0, 2.0)[:, None]
-        self._ctr = np.ascontiguousarray(self._cir[iu] * twice)  # (p (p + 1) / 2, W)
+        ctr = self._cir[iu] * twice  # (p (p + 1) / 2, W)
+        self._ctr = np.ascontiguousarray(np.concatenate([ctr, ctr], axis=1))  # (.., 2 W)
         self._init_state()
 
     @property
