@@ -14,19 +14,26 @@ counts and the gates they drive are compared exactly.
 from __future__ import annotations
 
 import math
+import pickle
 from typing import Any
 
+import numba
 import numpy as np
 import pytest
 
 from triplex._kernels import cabs, cdiv, cmul
+from triplex.errors import ConfigError
+from triplex.loop._identification_kernels import identification_step, update_due
 from triplex.loop.identification import (
+    TABLE_BLOCK,
+    GinvTable,
     HarmonicDemodulator,
     IdentificationConfig,
     IdentificationResult,
     OnlineIdentifier,
     PhasorEstimate,
     _basis,
+    ginv_table,
 )
 
 W = (135.72, 271.44)
@@ -264,3 +271,174 @@ def test_complex_arithmetic_is_numpys() -> None:
                 assert near(got, float(want)), (i, got, want)
             else:  # the special values: numpy's class of result (inf, NaN)
                 assert math.isnan(got) == math.isnan(want) or math.isinf(got), (i, got, want)
+
+
+# --------------------------------------------------------------------------------------------
+# The table of inverse Gram matrices and the step's argument tuples (a frame kernel's view)
+# --------------------------------------------------------------------------------------------
+
+
+def _gram_inverses(dt: float, w: Any, n: int, offset: bool, samples: int) -> Any:
+    """The inverse Gram matrix after each sample as the demodulator computed it per sample
+    before the table (verbatim: ``HarmonicDemodulator._advance``), zeros before the window is
+    full."""
+    p = 2 * len(w) + (1 if offset else 0)
+    gram = np.zeros((p, p))
+    out = np.zeros((samples, p, p))
+    for k in range(samples):
+        slot = k % n
+        if k >= n:
+            bb = _basis(np.array([k, k - n], dtype=np.int64), dt, w, offset)
+            gram += np.outer(bb[0], bb[0]) - np.outer(bb[1], bb[1])
+        else:
+            bb = _basis(np.array([k], dtype=np.int64), dt, w, offset)
+            gram += np.outer(bb[0], bb[0])
+        if slot == n - 1:
+            bw = _basis(np.arange(k + 1 - n, k + 1, dtype=np.int64), dt, w, True)
+            if not offset:
+                bw = bw[:, 1:]
+            gram = bw.T @ bw
+        if k + 1 >= n:
+            out[k] = np.asarray(np.linalg.inv(gram), dtype=np.float64)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("omegas", "window", "offset"),
+    [(W, 93, True), (W[:1], 100, False), ((*W, 3 * W[0]), 93, True), (W, 1500, True)],
+)
+def test_the_inverse_gram_table_is_the_per_sample_inverse_bit_for_bit(
+    omegas: tuple[float, ...], window: int, offset: bool
+) -> None:
+    """The table grown in uneven steps (within a window, across a re-sum, doubling; a window
+    longer than the first block) against the per-sample numpy computation it replaced: every
+    bit of every matrix (numpy against numpy: the same functions on the same numbers)."""
+    table = GinvTable(5e-4, omegas, window, offset)
+    assert table.inv.shape[0] == 0
+    for upto in (1, 50, TABLE_BLOCK, TABLE_BLOCK + 1, 3 * TABLE_BLOCK):
+        inv = table.cover(upto)
+        assert inv.shape[0] >= upto and inv.shape[0] // TABLE_BLOCK in (1, 2, 4)
+    assert inv.shape[0] == 4 * TABLE_BLOCK  # doubled from 2 blocks for 3
+    ref = _gram_inverses(5e-4, np.asarray(omegas), window, offset, 3 * TABLE_BLOCK + 7)
+    np.testing.assert_array_equal(inv[: ref.shape[0]].view(np.int64), ref.view(np.int64))
+    assert not inv[window - 2].any() and inv[window - 1].any()  # zeros until the window is full
+
+
+def test_the_table_is_shared_and_pickles_as_its_settings() -> None:
+    """Two demodulators of the same settings share one table; a pickled one gets the process's
+    shared table again (not a copy of its matrices); other settings, another table."""
+    a = HarmonicDemodulator(5e-4, W, 93)
+    b = HarmonicDemodulator(5e-4, W, 93)
+    c = HarmonicDemodulator(5e-4, W, 94)
+    assert a._table is b._table and a._table is not c._table
+    assert a._table is ginv_table(5e-4, W, 93, True)
+    assert pickle.loads(pickle.dumps(a))._table is a._table
+    assert a._table.inv.shape[0] >= TABLE_BLOCK  # computed at construction
+
+
+@pytest.mark.parametrize(("window", "every"), [(93, 93), (93, 40), (93, 200), (100, 1), (5, 7)])
+def test_update_due_is_the_sample_counter_it_replaced(window: int, every: int) -> None:
+    """``update_due(k)`` against the counter the identifier kept: incremented at each sample,
+    an update when the window is full and it reached ``update_every``, then back to 0."""
+    since = 0
+    for k in range(1000):
+        since += 1
+        want = k + 1 >= window and since >= every
+        if want:
+            since = 0
+        assert update_due(k, window, every) == want, k
+
+
+def _bits(x: Any) -> Any:
+    """An array's bits (floats and complex as integers: -0.0 is not 0.0, NaN is NaN)."""
+    x = np.asarray(x)
+    return x.view(np.int64) if x.dtype.kind in "fc" else x
+
+
+@numba.njit
+def _frames(
+    frames: int, chunks: Any, k: int, state: Any, params: Any, tables: Any, ft: Any,
+    delta: Any, adapt: Any, only: Any, outputs: Any,
+) -> None:  # fmt: skip
+    """A frame kernel's use of the step: every frame, the rows chunk by chunk."""
+    for f in range(frames):
+        for c in range(chunks.shape[0] - 1):
+            inputs = (ft[f], delta[f], adapt[f], only[f])
+            identification_step(chunks[c], chunks[c + 1], k + f, state, params, tables, inputs,
+                                outputs)  # fmt: skip
+
+
+def test_a_frame_kernel_calling_the_step_equals_update() -> None:
+    """``_step_args`` then the step called from a compiled loop over 700 frames and two row
+    chunks, then ``_step_done``: every state array and the last frame's outputs the bits of 700
+    calls of :meth:`OnlineIdentifier.update` (holds, steady-window gates, a partial reset in
+    between: the tuples are asked for again after it)."""
+    rng = np.random.default_rng(8)
+    cfg = _random_config(rng, 2)
+    b = 7
+    ref, new = OnlineIdentifier(cfg), OnlineIdentifier(cfg)
+    for ident in (ref, new):
+        ident.reset(b, k_op=np.full(2, -1e5), c_op=np.full(2, -40.0))
+    frames = 350
+    n = cfg.n_harmonics
+    for part in range(2):
+        t = (np.arange(frames) + part * frames)[:, None] * cfg.dt
+        ft = np.cos(135.72 * t) * 300.0 + rng.standard_normal((frames, b)) * 30.0
+        de = np.sin(135.72 * t) * 1e-3 + np.cos(271.44 * t) * 4e-4 + 2e-5
+        de = de + rng.standard_normal((frames, b)) * 1e-6
+        adapt = rng.random((frames, b)) > 0.1
+        only = rng.random((frames, b)) > 0.5
+        for f in range(frames):
+            last = ref.update(ft[f], de[f], adapt[f], only[f])
+        k, state, params, tables = new._step_args(frames)
+        assert k == part * frames and tables[0].shape[0] >= k + frames
+        outputs = (
+            np.empty((b, n), np.complex128), np.empty((b, n), np.complex128), np.empty((b, 2)),
+            np.empty(b), np.empty((b, n), np.bool_), np.empty((b, n)), np.empty((b, n)),
+            np.empty((b, n), np.bool_),
+        )  # fmt: skip
+        _frames(frames, np.array([0, 3, b]), k, state, params, tables, ft, de, adapt, only,
+                outputs)  # fmt: skip
+        new._step_done(frames)
+        assert new.n_samples == ref.n_samples == (part + 1) * frames
+        offsets = np.stack([last.ft_offset, last.delta_offset], axis=1)
+        wants = (last.ft_phasor, last.delta_phasor, offsets, last.misfit_ratio, last.allowed,
+                 last.k_op, last.c_op, last.converged)  # fmt: skip
+        for i, (got, want) in enumerate(zip(outputs, wants, strict=True)):
+            np.testing.assert_array_equal(_bits(got), _bits(want), err_msg=str(i))
+        for i, (got, want) in enumerate(zip(state, ref._step_args()[1], strict=True)):
+            np.testing.assert_array_equal(_bits(got), _bits(want), err_msg=str(i))
+        m = np.arange(b) % 3 == 0
+        ref.reset(mask=m)
+        new.reset(mask=m)
+    assert np.all(ref.k_op != -1e5)  # every run adapted
+
+
+def test_the_step_refuses_a_sample_beyond_its_table() -> None:
+    """A ``k`` the table does not hold is an ``IndexError`` (not a read past the array); a
+    ``k`` before the window is full reads no matrix."""
+    ident = OnlineIdentifier(_random_config(np.random.default_rng(1), 1))
+    ident.reset(2)
+    _, state, params, tables = ident._step_args()
+    ins = (np.zeros(2), np.zeros(2), np.ones(2, np.bool_), np.ones(2, np.bool_))
+    outs = (
+        np.empty((2, 1), np.complex128), np.empty((2, 1), np.complex128), np.empty((2, 2)),
+        np.empty(2), np.empty((2, 1), np.bool_), np.empty((2, 1)), np.empty((2, 1)),
+        np.empty((2, 1), np.bool_),
+    )  # fmt: skip
+    short = (tables[0][:1],)
+    identification_step(0, 2, 0, state, params, short, ins, outs)  # window not full: no read
+    assert np.isnan(outs[3]).all()
+    with pytest.raises(IndexError, match="beyond the inverse Gram table"):
+        identification_step(0, 2, tables[0].shape[0], state, params, tables, ins, outs)
+
+
+def test_step_args_refuses_more_than_three_harmonics() -> None:
+    """Four harmonics (9 coefficients) keep the numpy path: no compiled step to hand out."""
+    cfg = IdentificationConfig(secondary_path=(1.0, 1.0, 1.0, 1.0),
+                               omegas=(100.0, 200.0, 300.0, 400.0))  # fmt: skip
+    ident = OnlineIdentifier(cfg)
+    ident.reset(1)
+    with pytest.raises(ConfigError, match="at most 7 coefficients"):
+        ident._step_args()
+    assert ident.update(np.ones(1), np.ones(1)).ready is False

@@ -20,11 +20,12 @@ Algorithm:
 1. **Demodulation** (:class:`HarmonicDemodulator`): a sliding-window least-squares fit of an
    offset plus ``cos``/``sin`` at every ``omega_n`` to the last ``window`` samples of ``F_t`` and
    ``Delta``. The data sums are updated recursively (O(1) per sample, ring buffer, re-summed
-   exactly once per window so rounding cannot drift) and the small Gram matrix, common to all
-   runs, is solved each sample. Unlike a plain moving average of ``x exp(-j omega t)``, the fit
-   is exact for any offset plus harmonics although one period (92.59 samples at 2 kHz) is not a
-   whole number of samples: a manoeuvre load (offset) or the other harmonic does not leak into
-   the phasor.
+   exactly once per window so rounding cannot drift); the inverse of the small Gram matrix,
+   common to all runs and a function of the sample index alone, is computed ahead into a table
+   (:class:`GinvTable`), so that a sample is one compiled call. Unlike a plain moving average
+   of ``x exp(-j omega t)``, the fit is exact for any offset plus harmonics although one period
+   (92.59 samples at 2 kHz) is not a whole number of samples: a manoeuvre load (offset) or the
+   other harmonic does not leak into the phasor.
 2. **Normalised complex LMS** at every ``update_every`` samples, per harmonic::
 
        g <- (1 - leakage) g - mu * conj(Hm D) E / |Hm D|^2  =  (1 - leakage) g - mu E / (Hm D)
@@ -65,6 +66,7 @@ Example: identify the gain of a static harmonic "plant" ``E = (A + H g) D`` with
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -87,6 +89,7 @@ from triplex.loop._identification_kernels import (
     demod_estimate,
     demod_step,
     identification_step,
+    update_due,
 )
 from triplex.loop.config import OMEGA_B
 
@@ -161,6 +164,106 @@ def _basis(idx: NDArray[np.int64], dt: float, omegas: FloatArray, offset: bool) 
     return flat
 
 
+TABLE_BLOCK = 4096
+"""Samples of inverse Gram matrices a table computes at least at once (2.05 s at 2 kHz, about
+5 ms and 0.8 MB for two harmonics); it grows by doubling beyond."""
+
+
+class GinvTable:
+    """The inverse Gram matrices of a fit by sample index since the reset (``k = 0`` first):
+    ``inv[k]`` (p, p) is the inverse after sample ``k`` (zeros while ``k + 1 < window``: never
+    read). The Gram matrix is common to every run and a function of ``k`` alone, but not
+    periodic in its bits (``cos(k dt w)`` at ``k`` and ``k + period`` differ in the last bits),
+    so the table is indexed by ``k`` itself; it grows ahead (:meth:`cover`). One table serves
+    every demodulator of the same ``dt``, ``omegas``, window and offset (:func:`ginv_table`).
+
+    The numbers are those the demodulator computed per sample (``tests/test_identification_
+    step.py`` pins them bit for bit): after the sample ``k`` that fills the ring buffer in index
+    order (``k % N == N - 1``) the Gram matrix is re-summed, ``bw.T @ bw`` of the window's
+    regressors ``bw`` (N, p), so rounding cannot accumulate; after each other sample it is the
+    previous one plus the newest sample's outer product minus the one of the sample leaving the
+    window (elementwise, in sample order: ``np.add.accumulate``); then ``np.linalg.inv`` of each.
+    """
+
+    def __init__(self, dt: float, omegas: tuple[float, ...], window: int, fit_offset: bool) -> None:
+        self._key = (dt, omegas, window, fit_offset)
+        self._dt, self._n, self._offset = dt, window, fit_offset
+        self._w = np.asarray(omegas, dtype=np.float64)
+        p = 2 * len(omegas) + (1 if fit_offset else 0)
+        self.inv: FloatArray = np.zeros((0, p, p))
+        self._gram: FloatArray = np.zeros((p, p))  # after the last sample tabulated
+        self._lock = threading.Lock()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as its settings: unpickled, the receiving process's shared table."""
+        return (ginv_table, self._key)
+
+    def cover(self, upto: int) -> FloatArray:
+        """The table, grown (by at least :data:`TABLE_BLOCK` samples, or doubled) to hold at
+        least samples ``0 .. upto - 1``."""
+        if upto <= self.inv.shape[0]:
+            return self.inv
+        with self._lock:
+            have = self.inv.shape[0]
+            if upto <= have:
+                return self.inv
+            new = max(upto, 2 * have, TABLE_BLOCK)
+            grams = self._grams(have, new)
+            inv = np.zeros_like(grams)
+            ready = np.arange(have, new) + 1 >= self._n
+            inv[ready] = np.linalg.inv(grams[ready])  # each matrix alone: numpy's gesv loop
+            self.inv = np.concatenate([self.inv, inv])
+            return self.inv
+
+    def _grams(self, have: int, new: int) -> FloatArray:
+        """The Gram matrices after samples ``have .. new - 1`` (zeros before the window is
+        full), continuing from :attr:`_gram`."""
+        n = self._n
+        grams = np.zeros((new - have, *self._gram.shape))
+        k = max(have, n - 1)  # before, every sample's matrix is replaced by the first re-sum
+        start = max(k - n, 0)
+        full = _basis(np.arange(start, new, dtype=np.int64), self._dt, self._w, True)
+        cols = full if self._offset else full[:, 1:]
+        outer = cols[:, :, None] * cols[:, None, :]  # np.outer of each sample's regressors
+        gram = self._gram
+        while k < new:
+            if k % n == n - 1:
+                bw = full[k + 1 - n - start : k + 1 - start]
+                if not self._offset:
+                    bw = bw[:, 1:]
+                gram = bw.T @ bw
+                grams[k - have] = gram
+                k += 1
+            end = min(new, k + n - 1 - k % n)  # up to the next re-sum
+            if end > k:
+                inc = outer[k - start : end - start] - outer[k - n - start : end - n - start]
+                acc = np.add.accumulate(np.concatenate([gram[None], inc]), axis=0)
+                grams[k - have : end - have] = acc[1:]
+                gram = acc[-1].copy()
+                k = end
+        self._gram = gram
+        return grams
+
+
+_TABLES: dict[tuple[float, tuple[float, ...], int, bool], GinvTable] = {}
+_TABLES_LOCK = threading.Lock()
+MAX_TABLES = 16
+"""Tables :func:`ginv_table` keeps (the oldest is dropped beyond: its users keep their own)."""
+
+
+def ginv_table(dt: float, omegas: tuple[float, ...], window: int, fit_offset: bool) -> GinvTable:
+    """The shared :class:`GinvTable` of a fit (created on first use)."""
+    key = (dt, omegas, window, fit_offset)
+    with _TABLES_LOCK:
+        table = _TABLES.get(key)
+        if table is None:
+            if len(_TABLES) >= MAX_TABLES:
+                del _TABLES[next(iter(_TABLES))]
+            table = GinvTable(dt, omegas, window, fit_offset)
+            _TABLES[key] = table
+    return table
+
+
 @dataclass(frozen=True, slots=True)
 class PhasorEstimate:
     """Least-squares phasors over the last window (``x ~ offset + sum Re(X_n exp(j w_n t))``).
@@ -186,8 +289,10 @@ class HarmonicDemodulator:
     channel and returns ``X_n = a_n - j b_n``. Exact for any offset plus the listed harmonics,
     whatever the window's length relative to the period (a plain moving average of
     ``x exp(-j w t)`` over 93 samples at 2 kHz leaks 0.4 % of the ``2 w`` image and of an offset).
-    Cost per sample is O(B C n) plus one ``(2n+1)``-square solve shared by the whole batch; the
-    running sums are recomputed exactly from the ring buffer once per window.
+    Cost per sample is O(B C n); the ``(2n+1)``-square Gram matrix of the fit, common to every
+    run and a function of the sample index alone, is inverted ahead into a table
+    (:class:`GinvTable`, shared by every demodulator of the same settings); the running sums are
+    recomputed exactly from the ring buffer once per window.
 
     >>> dem = HarmonicDemodulator(5e-4, (OMEGA_B, 2 * OMEGA_B), window=93)
     >>> dem.reset(1, 1)
@@ -219,11 +324,12 @@ class HarmonicDemodulator:
                     f"window: {self.window} samples give an ill-conditioned fit at omegas "
                     f"{list(self.omegas)} (condition number {cond:.3g}); use a longer window"
                 )
+        self._table = ginv_table(self.dt, self.omegas, self.window, self.fit_offset)
+        self._table.cover(TABLE_BLOCK)
         self._buf: FloatArray = np.zeros((0, self.window, 0))  # (B, window, C), ring buffer
         self._sums: FloatArray = np.zeros((0, 0, self._p))
         self._sq: FloatArray = np.zeros((0, 0))  # running sum of squares, per run and channel
-        self._gram: FloatArray = np.zeros((self._p, self._p))
-        self._ginv: FloatArray = np.zeros((self._p, self._p))  # its inverse, once ready
+        self._ginv: FloatArray = np.zeros((self._p, self._p))  # the inverse Gram, once ready
         self._start: NDArray[np.int64] = np.zeros(0, dtype=np.int64)  # per run, since reset
         self._k = 0
 
@@ -259,7 +365,6 @@ class HarmonicDemodulator:
         self._buf = np.zeros((b, self.window, c))
         self._sums = np.zeros((b, c, self._p))
         self._sq = np.zeros((b, c))
-        self._gram = np.zeros((self._p, self._p))
         self._ginv = np.zeros((self._p, self._p))
         self._start = np.zeros(b, dtype=np.int64)
         self._k = 0
@@ -279,28 +384,14 @@ class HarmonicDemodulator:
         )  # fmt: skip
         return self.estimate()
 
-    def _advance(self) -> int:
-        """The shared part of a sample: the Gram matrix of the fit (common to every run, a
-        function of the sample index alone) and its inverse once the window is full. Returns
-        the index of the sample."""
-        n = self.window
+    def _advance(self, frames: int = 1) -> int:
+        """The shared part of ``frames`` samples: the sample count, and the inverse Gram
+        matrix of the fit after the last (:class:`GinvTable`) once the window is full. Returns
+        the index of the first sample."""
         k = self._k
-        slot = k % n
-        if k >= n:
-            bb = _basis(np.array([k, k - n], dtype=np.int64), self.dt, self._w, self.fit_offset)
-            self._gram += np.outer(bb[0], bb[0]) - np.outer(bb[1], bb[1])
-        else:
-            bb = _basis(np.array([k], dtype=np.int64), self.dt, self._w, self.fit_offset)
-            self._gram += np.outer(bb[0], bb[0])
-        self._k = k + 1
-        if slot == n - 1:
-            # Ring buffer full in index order: re-sum exactly, so rounding cannot accumulate.
-            bw = _basis(np.arange(self._k - n, self._k, dtype=np.int64), self.dt, self._w, True)
-            if not self.fit_offset:
-                bw = bw[:, 1:]
-            self._gram = bw.T @ bw
-        if self._k >= n:
-            self._ginv = np.asarray(np.linalg.inv(self._gram), dtype=np.float64)  # symmetric
+        self._k = k + frames
+        if self._k >= self.window:
+            self._ginv = self._table.cover(self._k)[self._k - 1]
         return k
 
     def estimate(self) -> PhasorEstimate:
@@ -645,6 +736,11 @@ class OnlineIdentifier:
     relative displacement of every run, shape ``(B,)`` each; apply the returned gains from the
     next sample on. The batch size is fixed by :meth:`reset` or by the first :meth:`update`.
     See the module docstring for the algorithm and its stability limit.
+
+    Up to three harmonics a sample is one call of the compiled step
+    (:func:`~triplex.loop._identification_kernels.identification_step`, its arguments in that
+    module's docstring); :meth:`_step_args` hands its state, parameters and table to a compiled
+    frame kernel that calls it itself, :meth:`_step_done` counts the samples it processed.
     """
 
     def __init__(self, config: IdentificationConfig) -> None:
@@ -663,7 +759,12 @@ class OnlineIdentifier:
         self._g: ComplexArray = np.zeros((0, config.n_harmonics), dtype=np.complex128)
         self._ratio: FloatArray = np.zeros((0, config.n_harmonics))
         self._hold: NDArray[np.int64] = np.zeros((0, config.n_harmonics), dtype=np.int64)
-        self._since = 0
+        self._params = (
+            float(config.dt), self._omega, self._h, 1.0 - float(config.leakage),
+            float(config.mu), self._k_limits, self._c_limits, float(config.min_excitation),
+            float(config.max_misfit), float(config.min_signal), float(config.converged_tol),
+            int(config.converged_hold), int(self._n_update),
+        )  # fmt: skip
 
     @property
     def batch(self) -> int:
@@ -730,10 +831,9 @@ class OnlineIdentifier:
         self._batch = b
         self._ratio = np.full((b, n), np.nan)
         self._hold = np.zeros((b, n), dtype=np.int64)
-        self._since = 0
         if self._demod._p <= MAX_COEFFICIENTS:  # load the compiled step now (no rows)
             none = np.empty(0)
-            self._step(none, none, None, None, 0, False)
+            self._step(none, none, None, None, 0)
 
     def _per_run(self, x: ArrayLike, name: str, b: int) -> FloatArray:
         n = self.config.n_harmonics
@@ -790,16 +890,11 @@ class OnlineIdentifier:
             self.reset(f.shape[0])
         if self._demod._p > MAX_COEFFICIENTS:
             return self._update_numpy(f, d, mask, only)
-        dem = self._demod
-        k = dem._advance()
-        ready = dem.n_samples >= dem.window
-        self._since += 1
-        updated = ready and self._since >= self._n_update
-        if updated:
-            self._since = 0
+        k = self._demod.n_samples
         e, dd, offsets, misfit, allowed, k_op, c_op, converged = self._step(
-            f, d, mask, only, k, updated
+            f, d, mask, only, f.shape[0]
         )
+        self._step_done(1)
         return IdentificationResult(
             k_op=k_op,
             c_op=c_op,
@@ -810,22 +905,47 @@ class OnlineIdentifier:
             delta_offset=offsets[:, 1],
             residual_ratio=self._ratio.copy(),
             converged=converged,
-            ready=ready,
-            updated=bool(updated),
+            ready=k + 1 >= self._demod.window,
+            updated=bool(update_due(k, self._demod.window, self._n_update)),
             misfit_ratio=misfit,
             allowed=allowed,
         )
 
+    def _step_args(self, frames: int = 1) -> tuple[int, tuple[Any, ...], tuple[Any, ...],
+                                                    tuple[Any, ...]]:  # fmt: skip
+        """``(k, state, params, tables)`` of
+        :func:`~triplex.loop._identification_kernels.identification_step` for the next
+        ``frames`` samples (the first is ``k``, the next ``k + 1``, ...; the table of inverse
+        Gram matrices covers them all), for a compiled frame kernel to call the step itself on
+        its own inputs and outputs (:meth:`update` calls it so). After the kernel has advanced
+        every row by ``frames`` samples, call :meth:`_step_done` with ``frames``. Only when
+        the fit has at most :data:`~triplex.loop._identification_kernels.MAX_COEFFICIENTS`
+        coefficients (three harmonics); the state is the identifier's own arrays, updated in
+        place (a :meth:`reset`, also one with ``mask``, replaces some: ask again after one)."""
+        dem = self._demod
+        if dem._p > MAX_COEFFICIENTS:
+            raise ConfigError(
+                f"omegas: the compiled step fits at most {MAX_COEFFICIENTS} coefficients "
+                f"(three harmonics), this identifier {dem._p}"
+            )
+        k = dem.n_samples
+        state = (dem._buf, dem._sums, dem._sq, dem._start, self._g, self._ratio, self._hold)
+        return k, state, self._params, (dem._table.cover(k + frames),)
+
+    def _step_done(self, frames: int = 1) -> None:
+        """Count ``frames`` samples that the compiled step has processed on every row (after
+        :meth:`_step_args`)."""
+        self._demod._advance(frames)
+
     def _step(
         self, f: FloatArray, d: FloatArray, mask: BoolArray | None, only: BoolArray | None,
-        k: int, updated: bool,
+        b: int,
     ) -> tuple[Any, ...]:  # fmt: skip
         """The compiled step (:func:`~triplex.loop._identification_kernels.identification_step`)
-        on every row of ``f``, ``d`` (none: it loads the kernel, at :meth:`reset`, so that no
-        frame compiles it); its outputs ``(e, d, offsets, misfit, allowed, k_op, c_op,
-        converged)``."""
-        dem = self._demod
-        b, n = f.shape[0], self.config.n_harmonics
+        on the ``b`` rows of ``f``, ``d`` (none: it loads the kernel, at :meth:`reset`, so that
+        no frame compiles it); its outputs ``(e, d, offsets, misfit, allowed, k_op, c_op,
+        converged)``. The sample count is the caller's (:meth:`_step_done`)."""
+        n = self.config.n_harmonics
         e = np.empty((b, n), dtype=np.complex128)
         dd = np.empty((b, n), dtype=np.complex128)
         offsets = np.empty((b, 2))
@@ -834,18 +954,13 @@ class OnlineIdentifier:
         k_op = np.empty((b, n))
         c_op = np.empty((b, n))
         converged = np.empty((b, n), dtype=np.bool_)
-        cfg, c = self.config, np.ascontiguousarray
+        c = np.ascontiguousarray
         yes = np.ones(b, dtype=np.bool_)
-        identification_step(
-            0, b, dem._buf, dem._sums, dem._sq, dem._start, self._g, self._ratio, self._hold,
-            k, dem._ginv, updated,
-            cfg.dt, self._omega, self._h, 1.0 - cfg.leakage, cfg.mu, self._k_limits,
-            self._c_limits, cfg.min_excitation, cfg.max_misfit, cfg.min_signal,
-            cfg.converged_tol, cfg.converged_hold,
-            c(f), c(d), yes if mask is None else c(mask), yes if only is None else c(only),
-            e, dd, offsets, misfit, allowed, k_op, c_op, converged,
-        )  # fmt: skip
-        return e, dd, offsets, misfit, allowed, k_op, c_op, converged
+        inputs = (c(f), c(d), yes if mask is None else c(mask), yes if only is None else c(only))
+        outputs = (e, dd, offsets, misfit, allowed, k_op, c_op, converged)
+        k, state, params, tables = self._step_args()
+        identification_step(0, b, k, state, params, tables, inputs, outputs)
+        return outputs
 
     def _update_numpy(
         self, f: FloatArray, d: FloatArray, mask: BoolArray | None, only: BoolArray | None
@@ -854,14 +969,12 @@ class OnlineIdentifier:
         est = self._demod.update(np.stack([f, d], axis=1))
         e = est.phasors[:, 0, :]
         dd = est.phasors[:, 1, :]
-        self._since += 1
-        updated = est.ready and self._since >= self._n_update
+        updated = update_due(self._demod.n_samples - 1, self._demod.window, self._n_update)
         with np.errstate(divide="ignore", invalid="ignore"):
             misfit = est.misfit[:, 1] / np.max(np.abs(dd), axis=1)
         n = dd.shape[1]
         allowed = np.zeros((f.shape[0], n), dtype=np.bool_)
         if updated:
-            self._since = 0
             gate = np.ones((f.shape[0], n), dtype=np.bool_) if mask is None else mask[:, None]
             if math.isfinite(self.config.max_misfit):
                 steady = (misfit <= self.config.max_misfit)[:, None]  # NaN: not steady
