@@ -10,11 +10,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from triplex.errors import DimensionError, NonFiniteError
+from triplex.system._words_kernels import gain_decode_rows, gain_encode_rows
 from triplex.system.words import (
     HEADER,
     NODE,
     OMITTED,
     FrameKind,
+    GainCodec,
     WordError,
     check_words,
     crc32_rows,
@@ -103,3 +106,59 @@ def test_the_sequence_number_is_covered_by_the_crc() -> None:
     HEADER.pack_into(data, 0, b"TX", FrameKind.SENSOR, 0, 1, 5, 1, 1)
     _, ok = decode_frame(bytes(data), FrameKind.SENSOR, 5, 0, 1, 1, 1)
     assert not ok.any()
+
+
+# -- the gain codec: its compiled steps ---------------------------------------------------------
+REF = np.array([[-1.0e5, -800.0], [-5.0e4, -900.0], [0.0, 3.0]])
+
+
+def _numpy_encode(c: GainCodec, g: np.ndarray) -> np.ndarray:
+    """The expression :meth:`GainCodec.encode` was: ``(g - reference) / scale`` quantized."""
+    return c.quantizer.encode((g - c.reference) / c.scale)
+
+
+def _numpy_decode(c: GainCodec, w: np.ndarray) -> np.ndarray:
+    """The expression :meth:`GainCodec.decode` was."""
+    q = c.quantizer
+    return np.asarray(c.reference + c.scale * (np.asarray(w, np.float64) - q.mid_word) * q.lsb)
+
+
+@pytest.mark.parametrize("shape", [(3, 2), (1, 3, 2), (7, 3, 2), (2, 5, 3, 2), (0, 3, 2)])
+def test_the_compiled_codec_gives_the_numpy_expressions_bits(shape: tuple[int, ...]) -> None:
+    """Encode (gains within and far beyond the window, a zero reference, halves of an LSB
+    exactly) and decode (integer words, the voter's float words, halves included) give the
+    numpy expressions' words and gains bit for bit, in their shape: sums and products each
+    rounded once, as numpy's."""
+    c = GainCodec(REF, span=0.5, bits=12)
+    rng = np.random.default_rng(7)
+    g = REF * (1 + rng.normal(0, 0.4, shape)) + rng.normal(0, 1, shape)
+    g.reshape(-1)[: min(2, g.size)] = [1e300, -1e300][: min(2, g.size)]
+    a, b = c.encode(g), _numpy_encode(c, g)
+    assert a.shape == b.shape and a.dtype == np.int64 and np.array_equal(a, b)
+    w = rng.integers(0, 4096, shape)
+    for words in (w, w + rng.choice([0.0, 0.5, 0.25], shape)):
+        x, y = c.decode(words), _numpy_decode(c, words)
+        assert x.shape == y.shape and x.tobytes() == y.tobytes()
+    half = (np.arange(-40, 40) + 0.5) * c.quantizer.lsb
+    g = REF + half[:, None, None] * c.scale
+    np.testing.assert_array_equal(c.encode(g), _numpy_encode(c, g))
+
+
+def test_the_codec_steps_take_a_row_range_and_the_codec_refuses_what_it_refused() -> None:
+    """``gain_encode_rows``, ``gain_decode_rows`` on rows 1 .. 2 of 4 write those rows only;
+    a NaN gain (counted by the step) and a complex one are refused by the codec as before."""
+    c = GainCodec(REF, span=0.5, bits=12)
+    q = c.quantizer
+    g = np.tile(REF, (4, 1, 1)) * 1.1
+    out = np.full((4, 3, 2), -7, dtype=np.int64)
+    assert gain_encode_rows(1, 3, g, REF, c.scale, q.lsb, q.mid_word, q.max_word, out) == 0
+    assert (out[[0, 3]] == -7).all() and np.array_equal(out[1:3], c.encode(g[1:3]))
+    back = np.full((4, 3, 2), -7.0)
+    gain_decode_rows(1, 3, out, REF, c.scale, float(q.mid_word), q.lsb, back)
+    assert (back[[0, 3]] == -7.0).all() and np.array_equal(back[1:3], c.decode(out[1:3]))
+    g[2, 0, 0] = np.nan
+    assert gain_encode_rows(0, 4, g, REF, c.scale, q.lsb, q.mid_word, q.max_word, out) == 1
+    with pytest.raises(NonFiniteError, match="finite"):
+        c.encode(g)
+    with pytest.raises(DimensionError, match="real numbers"):
+        c.encode(REF + 1j)

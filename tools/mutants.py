@@ -456,9 +456,9 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "gain-codec-offset",
-        "triplex/system/words.py",
-        "self.scale * (w - q.mid_word) * q.lsb",
-        "self.scale * (w - q.mid_word + 1) * q.lsb",
+        "triplex/system/_words_kernels.py",
+        "return reference + scale * (w - mid) * lsb",
+        "return reference + scale * (w - mid + 1) * lsb",
         "GainCodec.decode: one LSB off",
         ("tests/test_system.py::test_gain_words_round_trip_within_half_an_lsb",),
     ),

@@ -54,12 +54,14 @@ from typing import Any
 import numpy as np
 
 from triplex._arrays import BoolArray, FloatArray, IntArray
-from triplex.errors import ConfigError, DimensionError
+from triplex.errors import ConfigError, DimensionError, NonFiniteError
 from triplex.loop.config import LoopConfig
 from triplex.loop.control import ActuatorModel, numerator_parts
 from triplex.processors._output_check_kernels import (
+    identified_ratio,
+    identified_step,
     plausible_step,
-    read_back_step,
+    read_back_rows,
     small_gain_ratio,
 )
 from triplex.system.words import GainCodec
@@ -152,6 +154,53 @@ def _codec_parameters(decode: Any, m: int) -> tuple[FloatArray, FloatArray, floa
     return ref.reshape(-1), scale, float(q.mid_word), float(q.lsb)
 
 
+PlantParameters = tuple[
+    Any, FloatArray, float, float, float, FloatArray, FloatArray, FloatArray, float, float, int,
+    int, int,
+]  # fmt: skip
+"""The types of :attr:`IdentifiedPlant.params` (``h`` complex128 first)."""
+
+
+def _plant_parameters(plant: IdentifiedPlant, encode: Any, decode: Any) -> PlantParameters | None:
+    """:attr:`IdentifiedPlant.params` (None unless ``encode``, ``decode`` are one codec's)."""
+    n = plant._w.shape[0]
+    codec = _codec_parameters(decode, 2 * n)
+    if codec is None or getattr(encode, "__func__", None) is not GainCodec.encode:
+        return None
+    if getattr(encode, "__self__", None) is not getattr(decode, "__self__", None):
+        return None
+    if plant._ref.shape != (n,):
+        return None
+    h = np.ascontiguousarray(np.broadcast_to(plant._h, (n,)), dtype=np.complex128)
+    word_top = decode.__self__.quantizer.max_word
+    return (
+        h, np.ascontiguousarray(plant._w), plant._min, plant._mu, plant._leak,
+        np.ascontiguousarray(plant._ref, dtype=np.float64), *codec, int(word_top),
+        int(plant._top), int(plant._rounding),
+    )  # fmt: skip
+
+
+def _phasor_arrays(
+    rows: int, n_words: int, n: int, voted: Any, e: Any, d: Any, adapt: Any
+) -> tuple[IntArray, Any, Any, BoolArray]:
+    """``voted`` (rows, n_words) int64, ``e``, ``d`` (rows, n) complex128 and ``adapt`` (rows,
+    n) bool (from (rows,), or all True for None) as the compiled steps take them, checked."""
+    v = np.ascontiguousarray(voted, dtype=np.int64)
+    ee = np.ascontiguousarray(e, dtype=np.complex128)
+    dd = np.ascontiguousarray(d, dtype=np.complex128)
+    if v.shape != (rows, n_words) or ee.shape != (rows, n) or dd.shape != (rows, n):
+        raise DimensionError(
+            f"voted, e, d: expected {(rows, n_words)}, {(rows, n)}, {(rows, n)}, got {v.shape}, "
+            f"{ee.shape}, {dd.shape}"
+        )
+    a = np.ones((rows, n), dtype=np.bool_) if adapt is None else np.asarray(adapt, dtype=np.bool_)
+    if a.ndim == 1 and a.shape == (rows,):
+        a = np.broadcast_to(a[:, None], (rows, n))
+    if a.shape != (rows, n):
+        raise DimensionError(f"adapt: expected {(rows,)} or {(rows, n)}, got {a.shape}")
+    return v, ee, dd, np.ascontiguousarray(a)
+
+
 class IdentifiedPlant:
     """The plant at the harmonics as the processor's identification sees it, and whether the
     intended gains moved on it as the identification's law moves them.
@@ -205,6 +254,11 @@ class IdentifiedPlant:
         self._ref = np.abs(g[:, 0] + 1j * self._w * g[:, 1])
         self._encode, self._decode = encode, decode
         self._top = 2**bits - 1
+        self.params = _plant_parameters(self, encode, decode)
+        """The compiled steps' plant parameters ``(h, omegas, min_excitation, mu, leakage,
+        design_abs, reference, scale, mid, lsb, word_top, top, rounding)``
+        (:mod:`triplex.processors._output_check_kernels`) when ``encode`` and ``decode`` are one
+        :class:`~triplex.system.words.GainCodec`'s; None for any other codec (numpy)."""
 
     def gains(self, words: IntArray) -> Any:
         """Complex gains ``K + j w C`` ``(R, n)`` of words ``(R, 2 n)``."""
@@ -229,6 +283,25 @@ class IdentifiedPlant:
         A word at a rail the frame before says only that its gain is at or beyond the rail
         (the codec saturates, the identifier does not): the law then allows any word from the
         rail to the one it gives from the rail."""
+        words = [np.asarray(x) for x in (intended, previous, voted)]
+        if self.params is not None and all(x.dtype.kind in "iu" for x in words):
+            r = words[0].shape[0]
+            args = _phasor_arrays(r, words[0].shape[1], len(self._w), words[2], e, d, adapt)
+            out = np.empty(r)
+            i, p = (np.ascontiguousarray(x, dtype=np.int64) for x in words[:2])
+            if p.shape != i.shape:
+                raise DimensionError(f"previous: expected {i.shape}, got {p.shape}")
+            v, ee, dd, mask = args
+            if not identified_ratio(0, r, *self.params, i, p, v, ee, dd, bool(updated), mask, out):
+                return out
+        return self._ratio(intended, previous, voted, e, d, updated, adapt)
+
+    def _ratio(
+        self, intended: IntArray, previous: IntArray, voted: IntArray, e: Any, d: Any,
+        updated: bool, adapt: BoolArray,
+    ) -> FloatArray:  # fmt: skip
+        """:meth:`ratio` in numpy (any codec; and what raises when a law's gain is not
+        finite)."""
         ok = np.isfinite(e) & np.isfinite(d) & (np.abs(d) > self._min)
         q = np.where(ok, e, 0.0) / np.where(ok, d, 1.0)
         law = np.asarray(previous)
@@ -260,6 +333,15 @@ def small_gain_bound(
     w = small_gain_grid(cc.dt, np.asarray(cc.omegas))
     a0, b = numerator_parts(cfg, w, actuator)
     return SmallGainBound(a0, b, w, cfg.plant.m_eff, design, decode)
+
+
+_NO_PLANT: PlantParameters = (
+    np.zeros(0, dtype=np.complex128), np.zeros(0), 0.0, 0.0, 0.0, np.zeros(0), np.zeros(0),
+    np.zeros(0), 0.0, 1.0, 0, 0, 0,
+)  # fmt: skip
+"""The plant parameters :func:`identified_step` takes without a plant (never read)."""
+_NO_PHASORS = np.zeros((0, 0), dtype=np.complex128)
+_NO_ADAPT = np.zeros((0, 0), dtype=np.bool_)
 
 
 class GainOutputCheck:
@@ -309,6 +391,15 @@ class GainOutputCheck:
                 self.bound._design, *self.bound.codec, self.limit,
                 np.zeros((0, n_words), dtype=np.int64),
             )  # fmt: skip
+        self.plant_params = _NO_PLANT if self.plant is None else self.plant.params
+        """:attr:`IdentifiedPlant.params` of ``plant`` (placeholders of the same types without a
+        plant: :func:`identified_step` then only keeps the words); None for a plant with another
+        codec (numpy)."""
+        if self.plant_params is not None:  # load the kernel now
+            self._step(0, np.zeros((0, n_words), dtype=np.int64), None, None, None, False, None)
+        none = np.zeros((0, n_words), dtype=np.int64)
+        read_back_rows(0, 0, none, none, self.stuck[:0], 1, 1, 1, 1, self.differs_for[:0], none,
+                       none, none, self.wrapped[:0], self.stuck[:0])  # fmt: skip
 
     @property
     def withheld(self) -> BoolArray:
@@ -360,23 +451,48 @@ class GainOutputCheck:
         ``adapt`` (R,) the rows it let adapt (``e`` None: the identifier has not run, no change
         is due); latch ``implausible`` above ``plant_limit``; return the rows that withhold.
         (The first frame, and a frame after :meth:`reset`, has nothing to compare with.)"""
-        w = np.asarray(intended, dtype=np.int64)
-        if self.plant is not None and e is not None:
+        w = np.ascontiguousarray(intended, dtype=np.int64)
+        if w.shape != (self.rows, self.n_words):
+            raise DimensionError(f"intended: expected {(self.rows, self.n_words)}, got {w.shape}")
+        if self.plant_params is not None:
+            self._step(self.rows, w, voted, e, d, updated, adapt)
+            return self.withheld
+        assert self.plant is not None
+        if e is not None:
             prev = np.where(self.has_previous[:, None], self.previous, w)
             mask = np.ones(self.rows, dtype=np.bool_) if adapt is None else adapt
             v = np.asarray(voted, dtype=np.int64)
             # between updates the law keeps the words: a row whose words did not change has
             # ratio 0 exactly, so only the rows that changed are computed
             rows = np.ones(self.rows, dtype=np.bool_) if updated else (w != prev).any(axis=1)
-            self.predicted = np.zeros(self.rows)
+            self.predicted[:] = 0.0
             if rows.any():
                 self.predicted[rows] = self.plant.ratio(
                     w[rows], prev[rows], v[rows], e[rows], d[rows], updated, mask[rows]
                 )
             self.implausible |= self.predicted > self.plant_limit
-        self.previous = w.copy()
+        self.previous[...] = w
         self.has_previous[:] = True
         return self.withheld
+
+    def _step(
+        self, rows: int, w: IntArray, voted: Any, e: Any, d: Any, updated: bool, adapt: Any
+    ) -> None:
+        """:func:`identified_step` on rows ``0 .. rows - 1`` (``e`` None: no phasors)."""
+        assert self.plant_params is not None
+        n = self.plant_params[1].shape[0]
+        has_phasors = self.plant is not None and e is not None
+        if has_phasors:
+            args = _phasor_arrays(rows, self.n_words, n, voted, e, d, adapt)
+        else:
+            args = (w[:0], _NO_PHASORS, _NO_PHASORS, _NO_ADAPT)
+        v, ee, dd, mask = args
+        bad = identified_step(
+            0, rows, self.previous, self.has_previous, self.predicted, self.implausible,
+            *self.plant_params, self.plant_limit, w, v, ee, dd, has_phasors, bool(updated), mask,
+        )  # fmt: skip
+        if bad:  # the codec refuses a gain that is not finite (the numpy path raised there)
+            raise NonFiniteError("x: expected finite values, got NaN or infinity")
 
     def read_back(self, intended: IntArray, sent: IntArray, omitted: BoolArray) -> BoolArray:
         """The words ``(R, n_words)`` sent against those intended; ``omitted`` (R,): frames a
@@ -390,8 +506,8 @@ class GainOutputCheck:
                 f"{now.shape}"
             )
         skip = np.ascontiguousarray(np.asarray(omitted, dtype=np.bool_).reshape(self.rows))
-        read_back_step(
-            meant, now, skip, self.wrap_frames, self.stuck_frames, self.stuck_lsb,
+        read_back_rows(
+            0, self.rows, meant, now, skip, self.wrap_frames, self.stuck_frames, self.stuck_lsb,
             2**self.bits - 1, self.differs_for, self.unchanged, self.intended_then, self.sent,
             self.wrapped, self.stuck,
         )  # fmt: skip

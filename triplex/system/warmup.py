@@ -37,6 +37,7 @@ KERNEL_MODULES = (
     "triplex.actuators._servovalve_kernels",
     "triplex.processors._voting_kernels",
     "triplex.processors._output_check_kernels",
+    "triplex.system._words_kernels",
     "triplex.sensors._glrt_kernels",
     "triplex.sensors._kalman_kernels",
     "triplex.sensors._monitor_kernels",

@@ -51,6 +51,7 @@ receiver expects (another frame index, a stale frame) is an omission for every r
 from __future__ import annotations
 
 import enum
+import math
 import struct
 from dataclasses import dataclass
 from typing import Any
@@ -61,6 +62,7 @@ from numpy.typing import ArrayLike
 from triplex._arrays import BoolArray, FloatArray, IntArray
 from triplex.errors import TriplexError
 from triplex.quantizer import Quantizer
+from triplex.system._words_kernels import gain_decode_rows, gain_encode_rows
 
 __all__ = [
     "FLAG_BITS",
@@ -275,6 +277,11 @@ class GainCodec:
     span: float = 0.5
     bits: int = 12
 
+    def __post_init__(self) -> None:
+        # load the compiled steps now: a channel's process loads them as it starts, not
+        # within its first frame's deadline
+        self.decode(self.encode(np.zeros((0, *np.shape(self.reference)))))
+
     @property
     def quantizer(self) -> Quantizer:
         """The offset-binary quantizer of the normalised gain."""
@@ -287,11 +294,53 @@ class GainCodec:
         return np.asarray(self.span * np.where(mag > 0, mag, 1.0), dtype=np.float64)
 
     def encode(self, gains: FloatArray) -> IntArray:
-        """Gains ``(..., n, 2)`` to words of the same shape (saturating)."""
-        return self.quantizer.encode((gains - self.reference) / self.scale)
+        """Gains ``(..., n, 2)`` to words of the same shape (saturating).
+
+        The compiled :func:`~triplex.system._words_kernels.gain_encode_rows`; gains numpy would
+        not subtract from the reference in float64 (a complex, a string array; integers or
+        ``float32`` with a reference of that type) go through numpy's expression, as do
+        non-finite ones, so that they raise (or round) as they did."""
+        g = np.asarray(gains)
+        ref, scale = _codec_arrays(self)
+        q = self.quantizer
+        if g.dtype.kind in "biuf" and np.result_type(g.dtype, ref.dtype) == np.float64:
+            x, r, s = _rows(g, ref, scale)
+            out = np.empty(x.shape, dtype=np.int64)
+            bad = gain_encode_rows(0, x.shape[0], x, r, s, q.lsb, q.mid_word, q.max_word, out)
+            if not bad:
+                return out.reshape(np.broadcast_shapes(g.shape, ref.shape))
+        return q.encode((gains - self.reference) / self.scale)
 
     def decode(self, words: Any) -> FloatArray:
-        """Words (integers, or the voter's float output in word units) back to gains."""
+        """Words (integers, or the voter's float output in word units) back to gains (the
+        compiled :func:`~triplex.system._words_kernels.gain_decode_rows`)."""
         q = self.quantizer
         w = np.asarray(words, dtype=np.float64)
-        return np.asarray(self.reference + self.scale * (w - q.mid_word) * q.lsb)
+        ref, scale = _codec_arrays(self)
+        x, r, s = _rows(w, ref, scale)
+        out = np.empty(x.shape)
+        gain_decode_rows(0, x.shape[0], x, r, s, float(q.mid_word), q.lsb, out)
+        return out.reshape(np.broadcast_shapes(w.shape, ref.shape))
+
+
+def _codec_arrays(codec: GainCodec) -> tuple[np.ndarray, FloatArray]:
+    """The codec's reference (as given) and scale, the arrays its expressions use."""
+    return np.asarray(codec.reference), codec.scale
+
+
+def _rows(
+    x: np.ndarray, reference: np.ndarray, scale: FloatArray
+) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    """``x`` (as float64) broadcast against the reference as rows ``(R, A, B)`` of the
+    reference's shape ``(A, B)`` (a 1-D reference is ``(1, B)``, a scalar ``(1, 1)``), and the
+    reference and scale as ``(A, B)`` float64, every array C-contiguous (the kernels' input)."""
+    shape = np.broadcast_shapes(x.shape, reference.shape)
+    k = reference.ndim
+    tail = shape[len(shape) - k :]
+    a = math.prod(tail[:-1]) if k >= 2 else 1
+    b = tail[-1] if k >= 1 else 1
+    rows = math.prod(shape[: len(shape) - k])
+    xs = np.ascontiguousarray(np.broadcast_to(x, shape), dtype=np.float64).reshape(rows, a, b)
+    ref = np.ascontiguousarray(np.broadcast_to(reference, tail), dtype=np.float64).reshape(a, b)
+    sc = np.ascontiguousarray(np.broadcast_to(scale, tail), dtype=np.float64).reshape(a, b)
+    return xs, ref, sc
