@@ -280,7 +280,9 @@ class GainCodec:
     def __post_init__(self) -> None:
         # load the compiled steps now: a channel's process loads them as it starts, not
         # within its first frame's deadline
-        self.decode(self.encode(np.zeros((0, *np.shape(self.reference)))))
+        none, one = np.zeros((0, 1, 1)), np.ones((1, 1))
+        gain_encode_rows(0, 0, none, one, one, 1.0, 1, 1, np.zeros((0, 1, 1), dtype=np.int64))
+        gain_decode_rows(0, 0, none, one, one, 1.0, 1.0, none)
 
     @property
     def quantizer(self) -> Quantizer:
@@ -301,31 +303,33 @@ class GainCodec:
         ``float32`` with a reference of that type) go through numpy's expression, as do
         non-finite ones, so that they raise (or round) as they did."""
         g = np.asarray(gains)
-        ref, scale = _codec_arrays(self)
-        q = self.quantizer
+        ref, scale, lsb, mid, top = self._steps()
         if g.dtype.kind in "biuf" and np.result_type(g.dtype, ref.dtype) == np.float64:
             x, r, s = _rows(g, ref, scale)
             out = np.empty(x.shape, dtype=np.int64)
-            bad = gain_encode_rows(0, x.shape[0], x, r, s, q.lsb, q.mid_word, q.max_word, out)
-            if not bad:
+            if not gain_encode_rows(0, x.shape[0], x, r, s, lsb, mid, top, out):
                 return out.reshape(np.broadcast_shapes(g.shape, ref.shape))
-        return q.encode((gains - self.reference) / self.scale)
+        return self.quantizer.encode((gains - self.reference) / self.scale)
 
     def decode(self, words: Any) -> FloatArray:
         """Words (integers, or the voter's float output in word units) back to gains (the
         compiled :func:`~triplex.system._words_kernels.gain_decode_rows`)."""
-        q = self.quantizer
         w = np.asarray(words, dtype=np.float64)
-        ref, scale = _codec_arrays(self)
+        ref, scale, lsb, mid, _ = self._steps()
         x, r, s = _rows(w, ref, scale)
         out = np.empty(x.shape)
-        gain_decode_rows(0, x.shape[0], x, r, s, float(q.mid_word), q.lsb, out)
+        gain_decode_rows(0, x.shape[0], x, r, s, float(mid), lsb, out)
         return out.reshape(np.broadcast_shapes(w.shape, ref.shape))
 
-
-def _codec_arrays(codec: GainCodec) -> tuple[np.ndarray, FloatArray]:
-    """The codec's reference (as given) and scale, the arrays its expressions use."""
-    return np.asarray(codec.reference), codec.scale
+    def _steps(self) -> tuple[np.ndarray, FloatArray, float, int, int]:
+        """The reference (as given), :attr:`scale`, and the quantizer's ``lsb``, ``mid_word``,
+        ``max_word``: what the steps take, worked out at the first call (a frozen codec)."""
+        steps = self.__dict__.get("_cached_steps")
+        if steps is None:
+            q = self.quantizer
+            steps = (np.asarray(self.reference), self.scale, q.lsb, q.mid_word, q.max_word)
+            object.__setattr__(self, "_cached_steps", steps)
+        return steps
 
 
 def _rows(
@@ -334,8 +338,14 @@ def _rows(
     """``x`` (as float64) broadcast against the reference as rows ``(R, A, B)`` of the
     reference's shape ``(A, B)`` (a 1-D reference is ``(1, B)``, a scalar ``(1, 1)``), and the
     reference and scale as ``(A, B)`` float64, every array C-contiguous (the kernels' input)."""
-    shape = np.broadcast_shapes(x.shape, reference.shape)
     k = reference.ndim
+    a = math.prod(reference.shape[:-1]) if k >= 2 else 1
+    b = reference.shape[-1] if k >= 1 else 1
+    if a * b and x.ndim >= k and x.shape[x.ndim - k :] == reference.shape:  # the usual case
+        xs = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, a, b)
+        ref = np.ascontiguousarray(reference, dtype=np.float64).reshape(a, b)
+        return xs, ref, np.ascontiguousarray(scale, dtype=np.float64).reshape(a, b)
+    shape = np.broadcast_shapes(x.shape, reference.shape)
     tail = shape[len(shape) - k :]
     a = math.prod(tail[:-1]) if k >= 2 else 1
     b = tail[-1] if k >= 1 else 1
