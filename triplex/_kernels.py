@@ -120,8 +120,10 @@ def row_matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def controller_step(
-    state: np.ndarray,  # (R, ns)
+def controller_rows(
+    lo: int,
+    hi: int,
+    state: np.ndarray,  # (R, ns) in: x; out (new): A x + b delta
     delta: np.ndarray,  # (R,)
     gains: np.ndarray,  # (R, n, 2)
     cy: np.ndarray,  # (n, 2, ns)
@@ -130,15 +132,16 @@ def controller_step(
     db: float,
     a: np.ndarray,  # (ns, ns)
     b: np.ndarray,  # (ns,)
-) -> tuple[np.ndarray, np.ndarray]:
-    """One sample of :meth:`~triplex.loop.control.DiscreteController.step` for every row:
-    ``y = Cy x + Dy delta``, the command ``cb x + db delta + sum(gains y)`` and the new state
-    ``A x + b delta``, each sum in a fixed order."""
-    rows, ns = state.shape
+    new: np.ndarray,  # (R, ns) out (may not be ``state``)
+    command: np.ndarray,  # (R,) out
+) -> None:
+    """One sample of :meth:`~triplex.loop.control.DiscreteController.step` for rows
+    ``lo..hi-1``: ``y = Cy x + Dy delta``, the command ``cb x + db delta + sum(gains y)`` and
+    the new state ``A x + b delta``, each sum in a fixed order (the one implementation: the
+    frame kernel calls it on its chunk of runs)."""
+    ns = state.shape[1]
     n = cy.shape[0]
-    new = np.empty((rows, ns))
-    command = np.empty(rows)
-    for r in range(rows):
+    for r in range(lo, hi):
         d = delta[r]
         hdc = 0.0
         for i in range(n):
@@ -156,4 +159,23 @@ def controller_step(
             for s in range(ns):
                 acc += state[r, s] * a[i, s]
             new[r, i] = acc + d * b[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def controller_step(
+    state: np.ndarray,  # (R, ns)
+    delta: np.ndarray,  # (R,)
+    gains: np.ndarray,  # (R, n, 2)
+    cy: np.ndarray,  # (n, 2, ns)
+    dy: np.ndarray,  # (n, 2)
+    cb: np.ndarray,  # (ns,)
+    db: float,
+    a: np.ndarray,  # (ns, ns)
+    b: np.ndarray,  # (ns,)
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`controller_rows` on every row, into new arrays ``(new state, command)``."""
+    rows, ns = state.shape
+    new = np.empty((rows, ns))
+    command = np.empty(rows)
+    controller_rows(0, rows, state, delta, gains, cy, dy, cb, db, a, b, new, command)
     return new, command

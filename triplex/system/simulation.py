@@ -27,6 +27,7 @@ from triplex._arrays import FloatArray, check_positive
 from triplex.errors import ConfigError, ScenarioError, TriplexError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.loop.config import OMEGA_B
+from triplex.system.compiled import CompiledFrame, compiled_frame_applies
 from triplex.system.config import SystemConfig
 from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, step_frame
 from triplex.system.node import VotingNode
@@ -237,6 +238,7 @@ class Simulation:
         deadline: float | None = None,
         recorders: Sequence[Recorder] = (),
         disturbances: Sequence[Any] | None = None,
+        compiled: bool | None = None,
     ) -> None:
         if not isinstance(system, SystemConfig):
             raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
@@ -292,6 +294,16 @@ class Simulation:
         else:
             self._bank = BatchedChannels(system, batch, injector)
         self.k = 0
+        applies = compiled_frame_applies(self._bank, self._recorders)
+        if compiled and not applies:
+            raise ConfigError(
+                "compiled: the compiled frame needs the batched engine, the metrics alone (no "
+                "traces, no recorders of your own) and no asymmetric fault"
+            )
+        self.compiled = applies if compiled is None else bool(compiled)
+        """:meth:`run` advances the frames in blocks with the compiled frame
+        (:mod:`triplex.system.compiled`; the same bits as :meth:`step` frame by frame)."""
+        self._frame: CompiledFrame | None = None
         self._processes: tuple[ChannelProcess, ...] | None = None
         self.timing = {"setup": time.perf_counter() - t0, "frames": 0.0, "metrics": 0.0}
 
@@ -324,14 +336,37 @@ class Simulation:
         self.timing["frames"] += time.perf_counter() - t0
         return frame
 
-    def run(self) -> None:
-        """Run the remaining frames."""
+    def run(self, progress: Callable[[int], object] | None = None) -> None:
+        """Run the remaining frames; ``progress`` (see :func:`simulate`) is called with the
+        frames run so far every :data:`PROGRESS_EVERY` frames and after the last one."""
         while not self.done:
-            self.step()
+            if self.compiled:
+                self._run_block(min(self.n_steps, (self.k // PROGRESS_EVERY + 1) * PROGRESS_EVERY))
+            else:
+                self.step()
+            if progress is not None and (self.k % PROGRESS_EVERY == 0 or self.done):
+                progress(self.k)
+
+    def _run_block(self, k1: int) -> None:
+        """Frames ``k`` to ``k1 - 1`` (or to the end of the noise streams' block) in one call of
+        the compiled frame."""
+        self._check_open()
+        t0 = time.perf_counter()
+        try:
+            if self._frame is None:
+                assert isinstance(self._bank, BatchedChannels)
+                self._frame = CompiledFrame(self.physics, self._bank, self.node, self._metrics)
+            self.k = self._frame.run(self.k, k1)
+        except BaseException:
+            self.close()
+            raise
+        self.timing["frames"] += time.perf_counter() - t0
 
     def close(self) -> tuple[ChannelProcess, ...]:
         """Stop the channels (the process engine's processes end); what became of them."""
         if self._processes is None:
+            if self._frame is not None:
+                self._frame.close()
             self._processes = self._bank.close()
         return self._processes
 
@@ -388,6 +423,7 @@ def simulate(
     deadline: float | None = None,
     progress: Callable[[int], None] | None = None,
     disturbances: Sequence[Any] | None = None,
+    compiled: bool | None = None,
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
@@ -465,13 +501,7 @@ def simulate(
     """
     with Simulation(
         system, faults, duration, seeds, disturbance, traces, engine=engine, deadline=deadline,
-        disturbances=disturbances,
+        disturbances=disturbances, compiled=compiled,
     ) as sim:  # fmt: skip
-        if progress is None:
-            sim.run()
-        else:
-            while not sim.done:
-                sim.step()
-                if sim.k % PROGRESS_EVERY == 0 or sim.done:
-                    progress(sim.k)
+        sim.run(progress)
         return sim.result()
