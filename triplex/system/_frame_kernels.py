@@ -84,7 +84,7 @@ a run, 93 % of it the GLR windows) stays in the second-level cache over its fram
 ISOLATED_SHIFT = 3  # the node's status word: bit c flagged, bit c + 3 isolated
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _sense(lo: int, hi: int, k: int, t: float, ph: Any, noise: Any, fl: Any, ch: Any,
            sc: Any) -> None:  # fmt: skip
     """Phase 1: the words every receiver got this frame (``sc`` scratch)."""
@@ -128,7 +128,7 @@ def _sense(lo: int, hi: int, k: int, t: float, ph: Any, noise: Any, fl: Any, ch:
                 received[b, r, s] = 0 if omit[b, s] else words[b, s, r]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _monitor(lo: int, hi: int, k_mon: int, ph: Any, ch: Any, mon: Any, sc: Any) -> float:
     """Phase 2a: SM(1), plane 1 once per run, the pair locator, fail-passive; returns the
     largest innovation the monitor's GLRs took (their input limit, checked by the caller)."""
@@ -189,7 +189,7 @@ def _monitor(lo: int, hi: int, k_mon: int, ph: Any, ch: Any, mon: Any, sc: Any) 
     return worst
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _adapt(lo: int, hi: int, k: int, k_id: int, ch: Any, mon: Any, idn: Any, pr: Any,
            sc: Any) -> bool:  # fmt: skip
     """Phase 3a: the processors' identification (once per run) under the adaptation hold, at
@@ -226,7 +226,7 @@ def _adapt(lo: int, hi: int, k: int, k_id: int, ch: Any, mon: Any, idn: Any, pr:
     return updated
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _intended(lo: int, hi: int, t: float, fl: Any, pr: Any, sc: Any) -> None:
     """Phase 3b: the words the processors intend (their gains after a ``compute`` fault, coded)
     and what they send (after the controller faults), ``(B, n_words, 3)``."""
@@ -257,7 +257,7 @@ def _intended(lo: int, hi: int, t: float, fl: Any, pr: Any, sc: Any) -> None:
                           fl[4], fl[3], sent, chans, sent)  # fmt: skip
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _checks(lo: int, hi: int, t: float, fl: Any, ck: Any, sc: Any, has_phasors: bool,
             updated: bool) -> None:  # fmt: skip
     """Phase 3c: the processors' own checks of what they send (plane 2's fail-silence), the
@@ -310,7 +310,7 @@ def _checks(lo: int, hi: int, t: float, fl: Any, ck: Any, sc: Any, has_phasors: 
             missing[b, c] = omit[b, c] or omitting[b, c] or withheld[r]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _command(lo: int, hi: int, vframe: int, nd: Any, pr: Any, ch: Any, mon: Any,
              sc: Any) -> None:  # fmt: skip
     """Phase 4: the voting node, the controllers (once per run) and the command words."""
@@ -361,7 +361,7 @@ def _command(lo: int, hi: int, vframe: int, nd: Any, pr: Any, ch: Any, mon: Any,
             cwords[b, c] = 0 if omit[b, c] else (zero if failsafe[r] else w0)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _actuate(lo: int, hi: int, k: int, t: float, servo_k: int, ph: Any, fl: Any, ch: Any,
              mon: Any, rec: Any, sc: Any) -> None:  # fmt: skip
     """Phase 5: the lanes' faults, the servovalve, the plant; then the metrics recorder."""
@@ -391,7 +391,7 @@ def _actuate(lo: int, hi: int, k: int, t: float, servo_k: int, ph: Any, fl: Any,
     _record(lo, hi, k, t, ch, mon, rec, sc, y7, st_active, status, miscompare)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _record(lo: int, hi: int, k: int, t: float, ch: Any, mon: Any, rec: Any, sc: Any, y7: Any,
             active: Any, servo_status: Any, miscompare: Any) -> None:  # fmt: skip
     """The metrics recorder's frame (:meth:`~triplex.system.recorders.MetricsRecorder.record`)
@@ -423,7 +423,7 @@ def _record(lo: int, hi: int, k: int, t: float, ch: Any, mon: Any, rec: Any, sc:
                  *rec_b)  # fmt: skip
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def frame_rows(lo: int, hi: int, k: int, dt: float, counters: Any, ph: Any, noise: Any,
                fl: Any, ch: Any, mon: Any, idn: Any, pr: Any, ck: Any, nd: Any, rec: Any,
                sc: Any) -> float:  # fmt: skip
