@@ -3,8 +3,8 @@
 Both run the same compiled step of every part; the compiled frame only calls them in the
 frame's order with the time loop inside. Every metric of every run is compared as its 64-bit
 pattern (``-0.0`` differs from ``0.0``), with a fault of every kind of every plane in its own
-run, batches of more than one chunk of runs (:data:`~triplex.system._frame_kernels.FRAME_CHUNK`)
-and more than one thread.
+run, batches of many chunks of runs (:data:`~triplex.system._frame_kernels.FRAME_CHUNK`, set to
+:data:`CHUNK` here) and more than one thread.
 """
 
 from __future__ import annotations
@@ -19,13 +19,21 @@ from faults import Fault
 from faults.catalogue import REFERENCE_SIZES
 from triplex.errors import ConfigError
 from triplex.system import reference_system, simulate
-from triplex.system._frame_kernels import FRAME_CHUNK
+from triplex.system import _frame_kernels
 from triplex.system.simulation import PROGRESS_EVERY, Simulation, SimulationResult
 
 # Identification from 20 ms on, so that short runs exercise the processors' gain words too.
 SYSTEM = dataclasses.replace(reference_system(), identify_after=0.02)
 DT = SYSTEM.loop.controller.dt
 ONSET = 0.1
+CHUNK = 4
+"""Runs per chunk in these tests (an argument of the kernel, not compiled in): the batches
+below span many chunks and several ranges per thread."""
+
+
+@pytest.fixture(autouse=True)
+def _small_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_frame_kernels, "FRAME_CHUNK", CHUNK)
 
 
 def _bits(v: np.ndarray) -> np.ndarray:
@@ -74,7 +82,7 @@ def _pair(system: object, faults: list[Fault], seeds: range, duration: float = 0
 def test_every_fault_kind_gives_the_python_frame_loops_bits() -> None:
     faults = _every_kind()
     n = faults[0].at.shape[0]
-    assert n > 2 * FRAME_CHUNK  # more than one chunk: the threads' ranges
+    assert n > 8 * CHUNK  # many chunks: the threads' ranges
     python, compiled = _pair(SYSTEM, faults, range(100, 100 + n))
     _same(python, compiled)
     # the faults did act: most kinds are detected within the 0.2 s after their onset
@@ -105,7 +113,7 @@ def test_a_run_alone_gives_its_row_of_a_compiled_batch() -> None:
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
 def test_one_thread_and_two_give_the_same_bits() -> None:
-    seeds = range(3 * FRAME_CHUNK * 4)  # several ranges per thread
+    seeds = range(3 * CHUNK * 4)  # several ranges per thread
     hardover = REFERENCE_SIZES[("actuator", "hardover")]
     faults = [Fault("actuator", 1, "hardover", at=0.03, **hardover)]
     before = numba.get_num_threads()
@@ -140,3 +148,15 @@ def test_progress_is_called_at_the_same_frames_as_the_python_loop() -> None:
     if want[-1] != n:
         want.append(n)
     assert calls[True] == calls[False] == want
+
+
+def test_frames_stepped_in_python_then_run_compiled_give_the_same_bits() -> None:
+    faults = _every_kind()[::5]  # a fault of every plane
+    n = faults[0].at.shape[0]
+    python = simulate(SYSTEM, faults, duration=0.2, seeds=range(n), compiled=False)
+    with Simulation(SYSTEM, faults, duration=0.2, seeds=range(n), compiled=True) as sim:
+        for _ in range(37):  # into the identification (from 20 ms) and a block's middle
+            sim.step()
+        sim.run()
+        mixed = sim.result()
+    _same(python, mixed)

@@ -77,9 +77,13 @@ from triplex.system._words_kernels import gain_decode_value, gain_encode_value
 
 __all__ = ["FRAME_CHUNK", "frame_rows", "run_frames"]
 
-FRAME_CHUNK = 16
-"""Runs per parallel task of :func:`run_frames`: small enough that a chunk's state (about 30 KB
-a run, 93 % of it the GLR windows) stays in the second-level cache over its frames."""
+FRAME_CHUNK = 64
+"""Runs a chunk of :func:`run_frames` advances frame after frame. A chunk's state is about 30 KB
+a run (93 % of it the GLR windows): 16 runs stay in this machine's 512 KiB second-level cache,
+64 in its third-level one, but the steps' fixed cost per call (tens of microseconds a frame,
+whatever the rows) is shared by more runs: at B = 10,000 (reference system, fault-free, 2 threads)
+16 runs gave 308,380 run-steps/s, 64 runs 400,281 and 256 runs 396,998 (``python
+benchmarks/frame_chunk.py``)."""
 
 ISOLATED_SHIFT = 3  # the node's status word: bit c flagged, bit c + 3 isolated
 

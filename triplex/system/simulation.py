@@ -340,8 +340,9 @@ class Simulation:
         """Run the remaining frames; ``progress`` (see :func:`simulate`) is called with the
         frames run so far every :data:`PROGRESS_EVERY` frames and after the last one."""
         while not self.done:
-            if self.compiled:
-                self._run_block(min(self.n_steps, (self.k // PROGRESS_EVERY + 1) * PROGRESS_EVERY))
+            if self.compiled:  # to the next progress call, or as far as the noise block goes
+                every = self.n_steps if progress is None else PROGRESS_EVERY
+                self._run_block(min(self.n_steps, (self.k // every + 1) * every))
             else:
                 self.step()
             if progress is not None and (self.k % PROGRESS_EVERY == 0 or self.done):
