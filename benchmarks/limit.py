@@ -12,9 +12,12 @@ logs apart; as the code is written, numba without ``fastmath``, so no FMA contra
 - plane-1 mean GLR (``_glrt_kernels._mean_rows``, per pair): ``W (2 p m + p^2 + 2 p - 1)`` for
   ``d += G^T V^-1 e`` and the quadratic form (``_seg5``: 10 + 34 per candidate at p = 5), ``W``
   for the argmax, ``2 p^2`` for ``nu_hat`` of the winner;
-- variance GLR (``_variance_rows``, per pair or residual): ``10 + 3 W + 9 pos + 4 L`` and
+- variance GLR (``_variance_core``, per pair or residual): ``10 + 3 W + 9 pos + 4 L`` and
   ``L + V`` divisions, ``L`` logs, where ``pos`` is the candidates above their mean, ``L`` the
-  logs the exact pruning leaves (the hint's one included) and ``V`` the new maxima:
+  logs the exact pruning leaves (the hint's one included) and ``V`` the new maxima; the
+  monitor's pairs first scan their candidates against the variance threshold (their floor:
+  below it the statistic decides nothing) at :data:`REACH_FLOPS` each, and a row none of whose
+  candidates can reach it takes no logarithm:
   data-dependent, so **measured** by :func:`pruning` (an exact replica of the kernel's
   candidate loop on a short run);
 - the analytical check's mean and variance GLR per residual (W_a, p_a = 1: ``_seg1``);
@@ -95,11 +98,20 @@ def variance_glr_flops(w: int, pos: float, logs: float) -> float:
     return 10.0 + 3.0 * w + 9.0 * pos + 4.0 * logs
 
 
-def _replay(det: Any, hint: np.ndarray, k: int) -> tuple[list[tuple[int, int, int, int]], float]:
-    """The variance kernel's candidate loop (``_variance_rows``) replayed in Python on a
-    detector's state after its step ``k``, from the hint it had before: per row the counts
-    ``(candidates, pos, logs, wins)``, and how far the pruned maximum is from the full one
-    (relative), whose slot must be the detector's new hint."""
+REACH_FLOPS = 8.0
+"""Flops per candidate of the monitor's pairs' branch-free pass against their variance floor
+(``_glrt_kernels._reaches``: ``n``, ``x - n``, ``q``'s 4, the floor's product and compare)."""
+
+
+def _replay(
+    det: Any, hint: np.ndarray, k: int, floor: float = -math.inf
+) -> tuple[list[tuple[int, int, int, int, int]], float]:
+    """The variance kernel's candidate loop (``_variance_core``) replayed in Python on a
+    detector's state after its step ``k``, from the hint it had before, with its ``floor`` (the
+    monitor's pairs: the variance threshold, below which the statistic need not be exact;
+    -inf: exact): per row the counts ``(candidates, pos, logs, wins, reach)`` (``reach``: the
+    candidates the floor's branch-free pass scanned), and how far the pruned maximum is from
+    the full one where it decides (relative), whose slot must be the detector's new hint."""
     s_, start, new_hint = det._s, det._start, det._hint
     w = s_.shape[1]
     slot0 = k % w
@@ -107,22 +119,36 @@ def _replay(det: Any, hint: np.ndarray, k: int) -> tuple[list[tuple[int, int, in
     for row in range(s_.shape[0]):
         sr = s_[row].tolist()
         hi_age = min(k - int(start[row]), w - 1)
-        best, pos, logs, wins, cand, ref, best_s = -math.inf, 0, 0, 0, 0, -math.inf, -1
+        segments = ((max(0, slot0 - hi_age), slot0 + 1, slot0),
+                    (max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w))  # fmt: skip
         full, full_s = -math.inf, -1
+        reach, through = 0, 0
+        for s0, s1, top in segments:
+            for s in range(s0, s1):
+                n, x = float(top - s + 1), sr[s]
+                exact = n * (x / n - 1.0 - math.log(x / n)) if x > n else 0.0
+                if exact > full:
+                    full, full_s = exact, s
+                if floor > -math.inf:
+                    reach += 1
+                    q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
+                    through += int(x > n and not (q < math.inf and q <= floor * (x + n)))
+        if floor > -math.inf and through == 0:  # gated: no logarithm, reported as 0
+            counts.append((reach, 0, 0, 0, reach))
+            if full >= floor or int(new_hint[row]) != -1:
+                worst = math.inf  # the replica is not the kernel's loop
+            continue
+        best, pos, logs, wins, cand, ref, best_s = -math.inf, 0, 0, 0, 0, floor, -1
         hs = int(hint[row])
         if 0 <= hs < w:
             age_h = slot0 - hs if hs <= slot0 else slot0 - hs + w
             if age_h <= hi_age and sr[hs] > age_h + 1.0:
                 lm = sr[hs] / (age_h + 1.0)
-                ref, logs = (age_h + 1.0) * (lm - 1.0 - math.log(lm)), 1
-        for s0, s1, top in ((max(0, slot0 - hi_age), slot0 + 1, slot0),
-                            (max(slot0 + 1, slot0 + w - hi_age), w, slot0 + w)):  # fmt: skip
+                ref, logs = max(floor, (age_h + 1.0) * (lm - 1.0 - math.log(lm))), 1
+        for s0, s1, top in segments:
             for s in range(s0, s1):
                 cand += 1
                 n, x = float(top - s + 1), sr[s]
-                exact = n * (x / n - 1.0 - math.log(x / n)) if x > n else 0.0
-                if exact > full:
-                    full, full_s = exact, s
                 v = 0.0
                 if x > n:
                     pos += 1
@@ -130,13 +156,16 @@ def _replay(det: Any, hint: np.ndarray, k: int) -> tuple[list[tuple[int, int, in
                     q = (x - n) * (x - n) * (1.0 + 1e-9) + 1e-9 * (x + n)
                     if q < math.inf and q <= r * (x + n):
                         continue
-                    v = exact
+                    v = n * (x / n - 1.0 - math.log(x / n))
                     logs += 1
                 if v > best:
                     best, wins, best_s = v, wins + 1, s
-        counts.append((cand, pos, logs, wins))
-        worst = max(worst, abs(best - full) / max(abs(full), 1e-300))
-        if best_s != full_s or best_s != int(new_hint[row]):
+        counts.append((cand, pos, logs, wins, reach))
+        if full >= floor:  # where the statistic decides, it is exact
+            worst = max(worst, abs(best - full) / max(abs(full), 1e-300))
+            if best_s != full_s:
+                worst = math.inf
+        if best_s != int(new_hint[row]):
             worst = math.inf  # the replica is not the kernel's loop
     return counts, worst
 
@@ -152,12 +181,12 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
     from triplex.system import reference_system
     from triplex.system.simulation import Simulation
 
-    counts: dict[str, list[tuple[int, int, int, int]]] = {"pairs": [], "analytical": []}
+    counts: dict[str, list[tuple[int, int, int, int, int]]] = {"pairs": [], "analytical": []}
     worst = 0.0
     with Simulation(reference_system(), duration=frames * 5e-4, seeds=[seed]) as sim:
         for frame in range(frames):
             mon = sim._bank.channel._monitor  # type: ignore[attr-defined]
-            dets = {}
+            dets, floors = {}, {"pairs": float(mon.variance_threshold), "analytical": -math.inf}
             if mon._batch is not None:
                 dets = {"pairs": mon._var, "analytical": mon._check._var}
             hints = {key: det._hint.copy() for key, det in dets.items()}
@@ -165,13 +194,14 @@ def pruning(frames: int = 1600, seed: int = 1) -> dict[str, dict[str, float]]:
             if frame < 700:
                 continue
             for key, det in dets.items():
-                rows, w = _replay(det, hints[key], det._k - 1)
+                rows, w = _replay(det, hints[key], det._k - 1, floors[key])
                 counts[key].extend(rows)
                 worst = max(worst, w)
     out = {"replica": {"max_rel_diff": worst}}
     for key, rows in counts.items():
-        a = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
-        out[key] = dict(zip(("candidates", "pos", "logs", "wins"), a.mean(axis=0), strict=True))
+        a = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+        names = ("candidates", "pos", "logs", "wins", "reach")
+        out[key] = dict(zip(names, a.mean(axis=0), strict=True))
     return out
 
 
@@ -180,7 +210,8 @@ def flops_per_run_step(d: Dims, pr: dict[str, dict[str, float]]) -> dict[str, fl
     pp, pa = pr["pairs"], pr["analytical"]
     parts = {
         "plane-1 mean GLR": d.pairs * mean_glr_flops(d.w, d.p),
-        "plane-1 variance GLR": d.pairs * variance_glr_flops(d.w, pp["pos"], pp["logs"]),
+        "plane-1 variance GLR": d.pairs
+        * (variance_glr_flops(d.w, pp["pos"], pp["logs"]) + REACH_FLOPS * pp["reach"]),
         "analytical mean GLR": d.residuals * mean_glr_flops(d.w_a, 1),
         "analytical variance GLR": d.residuals * variance_glr_flops(d.w_a, pa["pos"], pa["logs"]),
     }

@@ -18,8 +18,7 @@ import pytest
 from faults import Fault
 from faults.catalogue import REFERENCE_SIZES
 from triplex.errors import ConfigError
-from triplex.system import reference_system, simulate
-from triplex.system import _frame_kernels
+from triplex.system import _frame_kernels, reference_system, simulate
 from triplex.system.simulation import PROGRESS_EVERY, Simulation, SimulationResult
 
 # Identification from 20 ms on, so that short runs exercise the processors' gain words too.

@@ -40,7 +40,6 @@ from __future__ import annotations
 from typing import Any
 
 import numba
-import numpy as np
 
 from faults._inject_kernels import (
     actuator_step,
@@ -236,7 +235,8 @@ def _intended(lo: int, hi: int, t: float, fl: Any, pr: Any, sc: Any) -> None:
     and what they send (after the controller faults), ``(B, n_words, 3)``."""
     table, chans = fl[0], fl[1]
     kind, chn, at, until, burst, every, width, params = table
-    own, ref_k, g_ref, g_scale, g_lsb, g_mid, g_top = pr[0], pr[1], pr[2], pr[3], pr[4], pr[5], pr[6]
+    own, ref_k, g_ref, g_scale = pr[0], pr[1], pr[2], pr[3]
+    g_lsb, g_mid, g_top = pr[4], pr[5], pr[6]
     gk, intended, sent, errors = sc[17], sc[18], sc[19], sc[57]
     nb = own.shape[1]
     for b in range(lo, hi):
@@ -422,9 +422,12 @@ def _record(lo: int, hi: int, k: int, t: float, ch: Any, mon: Any, rec: Any, sc:
                 s_flag[b, c, s] = lone[s] or by_model[b, s] or proven[b, c, s]
                 s_iso[b, c, s] = isolated[b, s]
     nd_flagged, nd_isolated, nd_status = sc[28], sc[29], sc[30]
-    record_frame(lo, hi, k, t, up, s_flag, s_iso, s_status, nd_flagged, nd_isolated, nd_status,
-                 miscompare, active, servo_status, fs, omit, f_t, delta, *rec_a, proven,
-                 *rec_b)  # fmt: skip
+    # the recorder's state as its class passes it: (first .. fault_peak), then proven_at,
+    # proven_by, proof_split (mypy cannot count a tuple's star)
+    record_frame(  # type: ignore[call-arg]
+        lo, hi, k, t, up, s_flag, s_iso, s_status, nd_flagged, nd_isolated, nd_status,
+        miscompare, active, servo_status, fs, omit, f_t, delta, *rec_a, proven, *rec_b,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -37,6 +37,7 @@ from triplex.system.recorders import MetricsRecorder
 
 __all__ = ["CompiledFrame", "compiled_frame_applies"]
 
+
 def compiled_frame_applies(bank: object, recorders: tuple[object, ...]) -> bool:
     """Whether :class:`CompiledFrame` can run this simulation (the module docstring)."""
     if not isinstance(bank, BatchedChannels) or len(recorders) != 1:
@@ -174,7 +175,7 @@ class CompiledFrame:
         ch = self.channel
         ident = ch._ident
         assert ident is not None
-        k, state, params, tables = ident._step_args(max(1, frames))
+        _, state, params, tables = ident._step_args(max(1, frames))
         s = ch.system
         return (
             True,
@@ -346,4 +347,3 @@ def _scratch(b: int, n_words: int, substeps: int) -> tuple[np.ndarray, ...]:
         ((rows, n_branches), c16), ((rows, n_branches), o), ((b,), i),
     ]  # fmt: skip
     return tuple(np.zeros(s, dtype=t) for s, t in shapes)
-
