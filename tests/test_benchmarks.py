@@ -115,9 +115,14 @@ def test_the_limit_is_the_measured_rate_over_the_counted_flops() -> None:
     pr = out["pruning"]
     assert pr["replica"]["max_rel_diff"] < 1e-12
     for key in ("pairs", "analytical"):
-        c = pr[key]
-        assert c["candidates"] == 100.0  # steady state: the whole window
-        assert 0 < c["logs"] <= c["pos"] < c["candidates"]
+        assert pr[key]["candidates"] == 100.0  # steady state: the whole window
+    # the monitor's pairs scan every candidate against their floor (the variance threshold),
+    # and fault-free no row of this run can reach it: no exact loop, no logarithm
+    c = pr["pairs"]
+    assert c["reach"] == 100.0 and c["pos"] == c["logs"] == 0.0
+    # the analytical check's statistic is reported: exact, pruned against its running maximum
+    c = pr["analytical"]
+    assert c["reach"] == 0.0 and 0 < c["logs"] <= c["pos"] < c["candidates"]
     parts = out["parts"]
     assert parts["plane-1 mean GLR"] == 3 * 4550
     assert parts["analytical mean GLR"] == 3 * 502

@@ -643,8 +643,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "agree-no-proof",
         "triplex/system/_agreement_kernels.py",
-        "proven[g] = n_ok >= 2 and lo != hi",
-        "proven[g] = n_ok >= 3 and lo != hi",
+        "return word, n_ok >= 2 and lo != hi, n_ok > 0",
+        "return word, n_ok >= 3 and lo != hi, n_ok > 0",
         "SM(1): a proof needs all three copies (a lost relay hides a two-faced sender)",
         ("tests/test_agreement.py",),
         k="prove",
@@ -652,8 +652,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "agree-median-lower",
         "triplex/system/_agreement_kernels.py",
-        "words[g] = total - lo - hi",
-        "words[g] = lo",
+        "word = total - lo - hi",
+        "word = lo",
         "SM(1): three valid copies that differ give the lowest, not their median",
         ("tests/test_agreement.py",),
         k="compiled_decision",

@@ -28,7 +28,7 @@ import numpy as np
 from triplex.errors import NonFiniteError
 from triplex.loop._identification_kernels import MAX_COEFFICIENTS
 from triplex.sensors.monitor import SensorStatus
-from triplex.system import _frame_kernels as fk
+import triplex.system._frame_kernels as fk
 from triplex.system.channel import IDENTIFY_STEADY_UPDATES
 from triplex.system.engines import BatchedChannels
 from triplex.system.node import VotingNode
