@@ -25,10 +25,10 @@ from typing import Any
 import numba
 import numpy as np
 
+import triplex.system._frame_kernels as fk
 from triplex.errors import NonFiniteError
 from triplex.loop._identification_kernels import MAX_COEFFICIENTS
 from triplex.sensors.monitor import SensorStatus
-import triplex.system._frame_kernels as fk
 from triplex.system.channel import IDENTIFY_STEADY_UPDATES
 from triplex.system.engines import BatchedChannels
 from triplex.system.node import VotingNode
