@@ -84,6 +84,33 @@ def test_the_step_on_chunks_of_runs_is_the_monitors_update_bit_for_bit() -> None
     assert r.isolated[4].tolist() == [False, False, True]
 
 
+def _spoil(arrays: tuple[np.ndarray, ...]) -> None:
+    """Junk in the step's scratch: NaN, -7, True."""
+    for a in arrays:
+        a[...] = np.nan if a.dtype.kind == "f" else (True if a.dtype.kind == "b" else -7)
+
+
+def test_the_steps_scratch_carries_nothing_from_a_call_to_the_next() -> None:
+    """The scratch the monitor preallocates for the step (after the 14 state arrays of
+    ``_decide_state``) spoiled before every chunk's call: every field still bit for bit as
+    ``update`` (each call writes what it reads), and the scratch is what the step used (the
+    spoiled values are gone from the rows it wrote)."""
+    b, steps = 3, 80
+    y, f, c = _stream(b, steps, 5)
+    ref, hand = SensorMonitor(CONFIG, MODEL), SensorMonitor(CONFIG, MODEL)
+    hand._allocate(b)
+    scratch = hand._decide_state[14:]
+    assert len(scratch) == 28
+    for k in range(steps):
+        r = ref.update(y[:, k], f[:, k], c[:, k])
+        _spoil(scratch)
+        h = _by_hand(hand, np.ascontiguousarray(y[:, k]), f[:, k], c[:, k], [(0, 1), (1, 3)])
+        for name, v in h.items():
+            u = np.asarray(getattr(r, name))
+            assert u.dtype == v.dtype and u.tobytes() == v.tobytes(), (k, name)
+    assert not np.isnan(scratch[0]).any()  # the pairs' innovations, every row written
+
+
 def test_a_run_alone_equals_its_row_of_a_parallel_batch() -> None:
     """A batch above PARALLEL_RUNS (the parallel driver, chunks of RUN_CHUNK runs): the
     first and the last run alone give their rows bit for bit."""

@@ -92,8 +92,9 @@ def _update5(d: np.ndarray, row: int, g: np.ndarray, e: float, a: int) -> None:
 @numba.njit(cache=True, inline="always")
 def _quad5(d: np.ndarray, row: int, c: np.ndarray, q: np.ndarray, a: int) -> None:
     """p = 5: ``q[s] = d^T C^-1 d`` over the ring (packed upper triangle ``c``, off-diagonal
-    terms doubled, table ``a + s``); ``q`` is a fresh allocation, known not to alias the
-    arguments: nothing to check, the loop over candidates vectorises."""
+    terms doubled, table ``a + s``); ``q`` is scratch that aliases none of the arguments
+    (a fresh allocation, or the sensor monitor's preallocated row): the loop over candidates
+    vectorises (LLVM checks the aliasing at run time when it cannot prove it)."""
     for s in range(d.shape[2]):
         t = _u(a + s)
         x0, x1, x2, x3, x4 = d[row, 0, s], d[row, 1, s], d[row, 2, s], d[row, 3, s], d[row, 4, s]
@@ -150,10 +151,22 @@ def _mean_rows(
     theta: np.ndarray,  # (R,) out: theta_hat, -1 if no candidate
     nu: np.ndarray,  # (R, p) out: nu_hat, 0 if no candidate
 ) -> None:
+    _mean_core(lo, hi, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu,
+               np.empty(d.shape[2]))  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mean_core(
+    lo: int, hi: int, d: np.ndarray, e: np.ndarray, gvr: np.ndarray, cir: np.ndarray,
+    ctr: np.ndarray, identr: np.ndarray, start: np.ndarray, k: int, stat: np.ndarray,
+    theta: np.ndarray, nu: np.ndarray,
+    q: np.ndarray,  # (W,) scratch: l of each slot
+) -> None:  # fmt: skip
+    """:func:`_mean_rows` with its scratch ``q`` passed in (the sensor monitor's step passes
+    a preallocated row: no allocation per call)."""
     _, p, w = d.shape
     m = e.shape[1]
     slot0 = k % w
-    q = np.empty(w)  # l of each slot
     # Identifiable ages are min_age..W-1: C(a) is a sum of positive semi-definite terms, so
     # once non-zero it stays non-zero.
     min_age = w
@@ -338,7 +351,7 @@ def _variance_rows(
     _variance_core(lo, hi, s_, e, vinv, start, k, hint, -np.inf, stat, theta, lam)
 
 
-_mean_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_mean_rows.py_func)
+_mean_rows_inline = _mean_core  # the sensor monitor's step: q preallocated
 _variance_rows_inline = numba.njit(cache=True, nogil=True, inline="always")(_variance_rows.py_func)
 _variance_floor_inline = _variance_core  # the monitor's pairs: only ">= the threshold" is used
 

@@ -57,7 +57,18 @@ run-major: row ``3 r + p`` is run ``r``'s pair ``p``) only):
 - ``state = (count, isolated, isolated_at, by_check, onset, failed, failed_at, last, flat,
   over, by_model, unlocated, since_pair, age)``: the monitor's own state, (B, 3) int64,
   bool, int64, bool, int64; (B,) bool, int64; (B, 3) float64, int64, int64, bool; (B,) int64
-  (three); ``age`` counts the updates since each run's (re)start.
+  (three); ``age`` counts the updates since each run's (re)start; then, flat (numba's
+  ``prange`` takes no nested tuples), the step's scratch, preallocated once by
+  :func:`~triplex.sensors.monitor._scratch` so that a step allocates nothing (any values on
+  entry; a step writes every row it reads, rows ``lo..hi-1`` / ``3 lo..3 hi-1`` only, or row
+  ``lo`` of the per-call ones: chunks of runs never share a row): the pairs' ``e`` (3B, 1),
+  ``stat`` (3B,), ``jump`` (3B,) int64, ``vstat`` (3B,), ``vjump`` (3B,) int64, ``theta``
+  (3B,) int64, ``nu`` (3B, p), ``vtheta`` (3B,) int64, ``vlam`` (3B, 1), ``q`` (B, W); the
+  model's ``testable``, ``confirmed``, ``quiet`` (B, 3) bool, ``jump`` (B, 3) int64,
+  ``variance_statistic`` (B, 3), its GLRs' ``e`` (3B, 1), ``stat`` (3B,), ``theta`` (3B,)
+  int64, ``nu`` (3B, 1), ``vs`` (3B,), ``vtheta`` (3B,) int64, ``vlam`` (3B, 1), ``rail``
+  (B, 3) bool, ``q`` (B, Wa); the decision's ``pon``, ``since`` (B, 3) int64, ``out``,
+  ``out_of_use`` (B, 3) bool.
 - ``outputs = (values, selected, valid, alarm, ratio, inlane, status, can_isolate,
   can_detect, model_alarm, model_statistic)``: written for the rows, as the fields of
   :class:`~triplex.sensors.monitor.SensorMonitorResult`: (B, 3) float64, (B,) float64, (B,)
@@ -186,11 +197,42 @@ def decide(
     since_pair: np.ndarray,  # (B,) in place: steps since the remaining pair last exceeded
     proven: np.ndarray,  # (B, 3) bool: the sender proven two-faced (agreement): fails its check
 ) -> None:
-    pon = np.empty(3, dtype=np.int64)
-    since = np.empty(3, dtype=np.int64)
-    out = np.empty(3, dtype=np.bool_)
-    out_of_use = np.empty(3, dtype=np.bool_)
-    for r in range(y.shape[0]):
+    _decide_rows(
+        y, stat, jump, vstat, vjump, variance, threshold, variance_threshold, persistence,
+        failed_persistence, range_limit, range_samples, flatline_samples, k, count, isolated,
+        isolated_at, by_check, onset, failed, failed_at, last, flat, over, values, selected,
+        valid, alarm, ratio, inlane, status, can_isolate, can_detect, use_model, a_alarm,
+        a_test, a_conf, a_quiet, a_jump, model_window, model_wait, onset_tolerance, by_model,
+        unlocated, since_pair, proven, np.empty(3, dtype=np.int64), np.empty(3, dtype=np.int64),
+        np.empty(3, dtype=np.bool_), np.empty(3, dtype=np.bool_), 0, y.shape[0],
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def _decide_rows(
+    y: np.ndarray, stat: np.ndarray, jump: np.ndarray, vstat: np.ndarray, vjump: np.ndarray,
+    variance: bool, threshold: float, variance_threshold: float, persistence: int,
+    failed_persistence: int, range_limit: float, range_samples: int, flatline_samples: int,
+    k: int, count: np.ndarray, isolated: np.ndarray, isolated_at: np.ndarray,
+    by_check: np.ndarray, onset: np.ndarray, failed: np.ndarray, failed_at: np.ndarray,
+    last: np.ndarray, flat: np.ndarray, over: np.ndarray, values: np.ndarray,
+    selected: np.ndarray, valid: np.ndarray, alarm: np.ndarray, ratio: np.ndarray,
+    inlane: np.ndarray, status: np.ndarray, can_isolate: np.ndarray, can_detect: np.ndarray,
+    use_model: bool, a_alarm: np.ndarray, a_test: np.ndarray, a_conf: np.ndarray,
+    a_quiet: np.ndarray, a_jump: np.ndarray, model_window: int, model_wait: int,
+    onset_tolerance: int, by_model: np.ndarray, unlocated: np.ndarray, since_pair: np.ndarray,
+    proven: np.ndarray,
+    pon: np.ndarray,  # (3,) int64 scratch: each pair's onset
+    since: np.ndarray,  # (3,) int64 scratch
+    out: np.ndarray,  # (3,) bool scratch
+    out_of_use: np.ndarray,  # (3,) bool scratch
+    lo: int,
+    hi: int,
+) -> None:  # fmt: skip
+    """:func:`decide` (the arguments as there) on rows ``lo..hi-1`` of them, with its scratch
+    passed in: the sensor monitor's step passes its whole arrays and preallocated rows (no
+    allocation, no slice per call: each slice costs reference counting)."""
+    for r in range(lo, hi):
         n_iso = int(isolated[r, 0]) + int(isolated[r, 1]) + int(isolated[r, 2])
         code = 0
         for p in range(3):
@@ -519,12 +561,6 @@ def _revise(
     return True
 
 
-# decide compiled a second time for the step (numba cannot inline it): a dispatcher of this
-# module only, so that compiling the step adds no signature to decide, which
-# triplex.sensors._monitor_kernels re-exports for the warm-up
-_decide_rows = numba.njit(cache=True, nogil=True)(decide.py_func)
-
-
 @numba.njit(cache=True, nogil=True)
 def analytical_rows(
     k: int,
@@ -550,6 +586,29 @@ def analytical_rows(
     residual's offset filter, the mean and variance GLR (eq. 10-11) with their latches, and
     the verdicts (:class:`~triplex.sensors.analytical.AnalyticalResult`). Returns the largest
     ``|e|`` fed to the GLRs."""
+    m3 = 3 * y.shape[0]
+    i8 = np.int64
+    scratch = (np.empty((m3, 1)), np.empty(m3), np.empty(m3, dtype=i8), np.empty((m3, 1)),
+               np.zeros(m3), np.zeros(m3, dtype=i8), np.zeros((m3, 1)),
+               np.empty(3, dtype=np.bool_), np.empty(mean[0].shape[2]))  # fmt: skip
+    return _analytical_core(0, y.shape[0], k, residual, y, inhibit, age, model_state, mean, var,
+                            tables, params, statistic, variance_statistic, alarm, jump_time,
+                            testable, confirmed, quiet, scratch)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def _analytical_core(
+    lo: int, hi: int, k: int, residual: np.ndarray, y: np.ndarray, inhibit: np.ndarray,
+    age: np.ndarray,
+    model_state: Any, mean: Any, var: Any, tables: Any, params: Any, statistic: np.ndarray,
+    variance_statistic: np.ndarray, alarm: np.ndarray, jump_time: np.ndarray,
+    testable: np.ndarray, confirmed: np.ndarray, quiet: np.ndarray,
+    scratch: Any,  # (e (3n, 1), stat (3n,), theta (3n,) int64, nu (3n, 1), vs (3n,),
+    #                vth (3n,) int64, vlam (3n, 1), rail (3,) bool, q (Wa,)): any values
+) -> float:  # fmt: skip
+    """:func:`analytical_rows` (the arguments as there) on rows ``lo..hi-1`` (pairs
+    ``3 lo..3 hi-1``) of them, with its scratch (the same rows) passed in: the sensor
+    monitor's step passes its whole arrays (no allocation, no slice per call)."""
     clear, calm, offset_x, offset_p = model_state
     d, start, m_alarm, m_jt, m_js, m_at = mean
     s_, vstart, hint, v_alarm, v_jt, v_js, v_at = var
@@ -557,12 +616,9 @@ def analytical_rows(
     thr, vthr, variance, range_limit, settle, after, hold, min_age, quiet_at, offset, oq, orr = (
         params
     )
-    n = y.shape[0]
-    m3 = 3 * n
-    e = np.empty((m3, 1))
-    rail = np.empty(3, dtype=np.bool_)
+    e, stat, theta, nu, vs, vth, vlam, rail, q = scratch
     worst = 0.0
-    for r in range(n):
+    for r in range(lo, hi):
         n_out = 0
         for j in range(3):
             rail[j] = range_limit > 0.0 and abs(y[r, j]) >= range_limit
@@ -583,20 +639,15 @@ def analytical_rows(
                 ei = residual[r, j] if ok else 0.0
             e[3 * r + j, 0] = ei
             worst = max(worst, abs(ei))
-    stat = np.empty(m3)
-    theta = np.empty(m3, dtype=np.int64)
-    nu = np.empty((m3, 1))
-    _mean_rows_inline(0, m3, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu)
-    vs = np.zeros(m3)
-    vth = np.zeros(m3, dtype=np.int64)
-    vlam = np.zeros((m3, 1))
-    if variance:
-        _variance_rows_inline(0, m3, s_, e, vinv, vstart, k, hint, vs, vth, vlam[:, 0])
+    a, b = 3 * lo, 3 * hi
+    _mean_rows_inline(a, b, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu, q)
+    if variance:  # (without the variance test vs, vth, vlam are not read)
+        _variance_rows_inline(a, b, s_, e, vinv, vstart, k, hint, vs, vth, vlam[:, 0])
     # the latches first (each row's own state): the same as row by row
-    _latch_rows(0, m3, thr, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
+    _latch_rows(a, b, thr, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
     if variance:
-        _latch_rows(0, m3, vthr, k, vs, vth, vlam, v_alarm, v_jt, v_js, v_at)
-    for r in range(n):
+        _latch_rows(a, b, vthr, k, vs, vth, vlam, v_alarm, v_jt, v_js, v_at)
+    for r in range(lo, hi):
         for j in range(3):
             i = 3 * r + j
             jump = m_jt[i] if m_alarm[i] else theta[i]
@@ -625,45 +676,48 @@ def _pair_innovations(
     lo: int, hi: int, y: np.ndarray, bias: np.ndarray, bias_var: np.ndarray, q: float,
     rv: float, e: np.ndarray,
 ) -> None:  # fmt: skip
-    """Runs ``lo..hi-1``: the pair differences through the pair filters (eq. 9); ``e``
-    (3 (hi - lo), 1) gets the innovations, run-major. ``S = P + R`` is positive (``R > 0``)."""
+    """Runs ``lo..hi-1``: the pair differences through the pair filters (eq. 9); rows
+    ``3 lo..3 hi-1`` of ``e`` (3 B, 1) get the innovations, run-major. ``S = P + R`` is
+    positive (``R > 0``)."""
     for r in range(lo, hi):
         for p in range(3):
             z = y[r, p] - y[r, (p + 1) % 3]
             x, pp = scalar_predict(bias[r, p], bias_var[r, p], 1.0, q)
             xn, pn, ei, _, _, _ = scalar_update(x, pp, z, 1.0, rv)
             bias[r, p], bias_var[r, p] = xn, pn
-            e[3 * (r - lo) + p, 0] = ei
+            e[3 * r + p, 0] = ei
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _pair_tests(
-    k: int, e: np.ndarray, mean: Any, var: Any, tables: Any, threshold: float, vthr: float,
-    variance: bool, stat: np.ndarray, jump: np.ndarray, vstat: np.ndarray, vjump: np.ndarray,
+    a: int, b: int, k: int, e: np.ndarray, mean: Any, var: Any, tables: Any, threshold: float,
+    vthr: float, variance: bool, stat: np.ndarray, jump: np.ndarray, vstat: np.ndarray,
+    vjump: np.ndarray, theta: np.ndarray, nu: np.ndarray, vth: np.ndarray, vlam: np.ndarray,
+    q: np.ndarray,
 ) -> None:  # fmt: skip
-    """The pairs' mean and variance GLR on the innovations ``e`` (rows of the sliced state),
-    latched; ``stat``, ``vstat`` the statistics, ``jump``, ``vjump`` the reported jump times
-    (latched once alarmed)."""
+    """The pairs' mean and variance GLR on the innovations ``e``, rows ``a..b-1`` of the
+    state, latched; ``stat``, ``vstat`` the statistics, ``jump``, ``vjump`` the reported jump
+    times (latched once alarmed); ``theta``, ``nu``, ``vth``, ``vlam`` (rows as ``e``) and
+    ``q`` (W,) scratch. Without the variance test ``vstat`` and ``vjump`` are zeros."""
     d, start, m_alarm, m_jt, m_js, m_at = mean
     s_, vstart, hint, v_alarm, v_jt, v_js, v_at = var
     gvr, cir, ctr, identr, vinv = tables
-    m3 = e.shape[0]
-    theta = np.empty(m3, dtype=np.int64)
-    nu = np.empty((m3, d.shape[1]))
-    _mean_rows_inline(0, m3, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu)
-    _latch_rows(0, m3, threshold, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
-    for i in range(m3):
+    _mean_rows_inline(a, b, d, e, gvr, cir, ctr, identr, start, k, stat, theta, nu, q)
+    _latch_rows(a, b, threshold, k, stat, theta, nu, m_alarm, m_jt, m_js, m_at)
+    for i in range(a, b):
         jump[i] = m_jt[i] if m_alarm[i] else theta[i]
     if variance:
-        vth = np.empty(m3, dtype=np.int64)
-        vlam = np.empty((m3, 1))
         # only vstat >= vthr is used (the decision, the latch): below the threshold the
         # statistic need not be exact, and no logarithm is taken for it
-        _variance_floor_inline(0, m3, s_, e, vinv, vstart, k, hint, vthr, vstat, vth,
+        _variance_floor_inline(a, b, s_, e, vinv, vstart, k, hint, vthr, vstat, vth,
                                vlam[:, 0])  # fmt: skip
-        _latch_rows(0, m3, vthr, k, vstat, vth, vlam, v_alarm, v_jt, v_js, v_at)
-        for i in range(m3):
+        _latch_rows(a, b, vthr, k, vstat, vth, vlam, v_alarm, v_jt, v_js, v_at)
+        for i in range(a, b):
             vjump[i] = v_jt[i] if v_alarm[i] else vth[i]
+    else:
+        for i in range(a, b):
+            vstat[i] = 0.0
+            vjump[i] = 0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -678,7 +732,7 @@ def monitor_step(
     bias, bias_var = pair
     q, rv, threshold, vthr, variance = pair_params
     (count, isolated, isolated_at, by_check, onset, failed, failed_at, last, flat, over,
-     by_model, unlocated, since_pair, age) = state  # fmt: skip
+     by_model, unlocated, since_pair, age) = state[:14]  # fmt: skip
     (values, selected, valid, alarm, ratio, inlane, status, can_isolate, can_detect,
      model_alarm, model_statistic) = outputs  # fmt: skip
     persistence, failed_persistence, range_limit, range_samples, flatline_samples = (
@@ -686,53 +740,38 @@ def monitor_step(
         decide_params[4],
     )  # fmt: skip
     model_window, model_wait, onset_tolerance = decide_params[5], decide_params[6], decide_params[7]
-    n = hi - lo
     a, b = 3 * lo, 3 * hi
-    e = np.empty((3 * n, 1))
-    _pair_innovations(lo, hi, y, bias, bias_var, q, rv, e)
-    stat = np.empty(3 * n)
-    jump = np.empty(3 * n, dtype=np.int64)
-    vstat = np.zeros(3 * n)
-    vjump = np.zeros(3 * n, dtype=np.int64)
-    m0, m1, m2, m3, m4, m5 = pair_mean
-    v0, v1, v2, v3, v4, v5, v6 = pair_var
-    _pair_tests(
-        k, e, (m0[a:b], m1[a:b], m2[a:b], m3[a:b], m4[a:b], m5[a:b]),
-        (v0[a:b], v1[a:b], v2[a:b], v3[a:b], v4[a:b], v5[a:b], v6[a:b]), pair_tables,
-        threshold, vthr, variance, stat, jump, vstat, vjump,
-    )  # fmt: skip
+    # the scratch rows of these runs (any values on entry): nothing allocated per call
+    (pe, pstat, pjump, pvstat, pvjump, ptheta, pnu, pvth, pvlam, pq, a_test, a_conf, a_quiet,
+     a_jump, a_vstat, x0, x1, x2, x3, x4, x5, x6, x7, a_q, pon, since, out,
+     out_of_use) = state[14:]  # fmt: skip
+    _pair_innovations(lo, hi, y, bias, bias_var, q, rv, pe)
+    _pair_tests(a, b, k, pe, pair_mean, pair_var, pair_tables, threshold, vthr, variance, pstat,
+                pjump, pvstat, pvjump, ptheta, pnu, pvth, pvlam, pq[lo])  # fmt: skip
     use_model = model_params[0]
-    a_test = np.zeros((n, 3), dtype=np.bool_)
-    a_conf = np.zeros((n, 3), dtype=np.bool_)
-    a_quiet = np.zeros((n, 3), dtype=np.bool_)
-    a_jump = np.zeros((n, 3), dtype=np.int64)
-    a_alarm = model_alarm[lo:hi]
-    a_stat = model_statistic[lo:hi]
     worst = 0.0
     if use_model:
-        c0, c1, c2, c3 = model_state
-        n0, n1, n2, n3, n4, n5 = model_mean
-        w0, w1, w2, w3, w4, w5, w6 = model_var
-        worst = analytical_rows(
-            k, residual[lo:hi], y[lo:hi], inhibit[lo:hi], age[lo:hi],
-            (c0[lo:hi], c1[lo:hi], c2[lo:hi], c3[lo:hi]),
-            (n0[a:b], n1[a:b], n2[a:b], n3[a:b], n4[a:b], n5[a:b]),
-            (w0[a:b], w1[a:b], w2[a:b], w3[a:b], w4[a:b], w5[a:b], w6[a:b]), model_tables,
-            model_params[1:], a_stat, np.empty((n, 3)), a_alarm, a_jump, a_test, a_conf,
-            a_quiet,
+        worst = _analytical_core(
+            lo, hi, k, residual, y, inhibit, age, model_state, model_mean, model_var,
+            model_tables, model_params[1:], model_statistic, a_vstat, model_alarm, a_jump,
+            a_test, a_conf, a_quiet, (x0, x1, x2, x3, x4, x5, x6, x7[lo], a_q[lo]),
         )  # fmt: skip
     else:
-        a_alarm[:] = False
-        a_stat[:] = 0.0
+        for r in range(lo, hi):
+            for j in range(3):
+                model_alarm[r, j] = False
+                model_statistic[r, j] = 0.0
+                a_test[r, j] = False
+                a_conf[r, j] = False
+                a_quiet[r, j] = False
+                a_jump[r, j] = 0
     _decide_rows(
-        y[lo:hi], stat, jump, vstat, vjump, variance, threshold, vthr, persistence,
-        failed_persistence, range_limit, range_samples, flatline_samples, k, count[lo:hi],
-        isolated[lo:hi], isolated_at[lo:hi], by_check[lo:hi], onset[lo:hi], failed[lo:hi],
-        failed_at[lo:hi], last[lo:hi], flat[lo:hi], over[lo:hi], values[lo:hi],
-        selected[lo:hi], valid[lo:hi], alarm[lo:hi], ratio[lo:hi], inlane[lo:hi],
-        status[lo:hi], can_isolate[lo:hi], can_detect[lo:hi], use_model, a_alarm, a_test,
-        a_conf, a_quiet, a_jump, model_window, model_wait, onset_tolerance, by_model[lo:hi],
-        unlocated[lo:hi], since_pair[lo:hi], proven[lo:hi],
+        y, pstat, pjump, pvstat, pvjump, variance, threshold, vthr, persistence,
+        failed_persistence, range_limit, range_samples, flatline_samples, k, count, isolated,
+        isolated_at, by_check, onset, failed, failed_at, last, flat, over, values, selected,
+        valid, alarm, ratio, inlane, status, can_isolate, can_detect, use_model, model_alarm,
+        a_test, a_conf, a_quiet, a_jump, model_window, model_wait, onset_tolerance, by_model,
+        unlocated, since_pair, proven, pon[lo], since[lo], out[lo], out_of_use[lo], lo, hi,
     )  # fmt: skip
     for r in range(lo, hi):
         age[r] += 1

@@ -141,6 +141,25 @@ ADC_RAIL = 5e-3 - 1.5 * (10e-3 / 4096)
 """Default ``range_limit`` (m): half an LSB inside the positive rail of the 12-bit ADC over
 +/-5 mm (see :class:`SensorMonitorConfig`)."""
 
+
+def _scratch(b: int, p: int, w: int, wa: int) -> tuple[Any, ...]:
+    """The compiled step's scratch for ``b`` runs (see
+    :mod:`triplex.sensors._plane1_kernels`): preallocated once, so that a step allocates
+    nothing; any values on entry (each step writes what it reads)."""
+    m3, i8, f8, b1 = 3 * b, np.int64, np.float64, np.bool_
+    pair = (np.zeros((m3, 1)), np.zeros(m3), np.zeros(m3, i8), np.zeros(m3), np.zeros(m3, i8),
+            np.zeros(m3, i8), np.zeros((m3, p)), np.zeros(m3, i8), np.zeros((m3, 1)),
+            np.zeros((b, w)))  # fmt: skip
+    model = (np.zeros((b, 3), b1), np.zeros((b, 3), b1), np.zeros((b, 3), b1),
+             np.zeros((b, 3), i8), np.zeros((b, 3), f8),
+             np.zeros((m3, 1)), np.zeros(m3), np.zeros(m3, i8), np.zeros((m3, 1)), np.zeros(m3),
+             np.zeros(m3, i8), np.zeros((m3, 1)), np.zeros((b, 3), b1),
+             np.zeros((b, wa)))  # fmt: skip
+    decide = (np.zeros((b, 3), i8), np.zeros((b, 3), i8), np.zeros((b, 3), b1),
+              np.zeros((b, 3), b1))  # fmt: skip
+    return pair + model + decide  # flat: numba's prange takes no nested tuples
+
+
 # The analytical check's arguments of the compiled step when there is no model (not read).
 _NO_MODEL = (
     (np.zeros((0, 3), np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))),
@@ -552,6 +571,7 @@ class SensorMonitor:
             self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
             self._failed, self._failed_at, self._last, self._flat, self._over, self._by_model,
             self._unlocated, self._since_pair, self._age,
+            *_scratch(b, g._d.shape[1], c.window, c.analytical_window),
         )  # fmt: skip
 
     def _model_args(self, b: int) -> tuple[Any, ...]:
@@ -710,9 +730,11 @@ class SensorMonitor:
             y, rm.statistic, rm.jump_time, rv.statistic, rv.jump_time, c.variance_test,
             float(self.threshold), float(self.variance_threshold), c.persistence,
             c.failed_persistence, float(c.range_limit), c.range_samples, c.flatline_samples, k,
-            *self._decide_state[:10], values, selected, valid, alarm, ratio, inlane, status,
-            can_isolate, can_detect, self._check is not None, a_alarm, a_test, a_conf, a_quiet,
-            a_jump, c.analytical_window, c.analytical_wait, c.analytical_onset_tolerance,
+            self._count, self._isolated, self._isolated_at, self._by_check, self._onset,
+            self._failed, self._failed_at, self._last, self._flat, self._over, values, selected,
+            valid, alarm, ratio, inlane, status, can_isolate, can_detect,
+            self._check is not None, a_alarm, a_test, a_conf, a_quiet, a_jump,
+            c.analytical_window, c.analytical_wait, c.analytical_onset_tolerance,
             self._by_model, self._unlocated, self._since_pair, pv,
         )  # fmt: skip
         self._k += 1
