@@ -269,6 +269,18 @@ class CompiledFrame:
             ident._step_done(id_frames)
         return k1
 
+    def load(self) -> None:
+        """Load the compiled frame (from numba's cache, or compile it) with these parts' types,
+        running no frame: what :class:`~triplex.system.simulation.Simulation` does while it
+        sets up, so that the first block's time is the frames' own."""
+        ch, p = self.channel, self.physics
+        streams = p._streams
+        idn = self._identification_args(1)
+        counters = (0, 0, 0, 0, 0, 0)
+        fk.run_frames(0, 0, 0, 0, fk.FRAME_CHUNK, ch.dt, counters, self._ph,
+                      (streams._buf, streams._fbuf, 0), self._fl, self._ch, self._mon, idn,
+                      self._pr, self._ck, self._nd, self._rec, self._sc)  # fmt: skip
+
     def _tasks(self) -> list[tuple[int, int]]:
         """Ranges of runs for the threads: four per thread (a descheduled thread's share is
         taken by the others), whole chunks; one range when one thread runs or the batch is a

@@ -304,6 +304,9 @@ class Simulation:
         """:meth:`run` advances the frames in blocks with the compiled frame
         (:mod:`triplex.system.compiled`; the same bits as :meth:`step` frame by frame)."""
         self._frame: CompiledFrame | None = None
+        if self.compiled:  # its kernel loaded now (setup), its arrays gathered at run()
+            assert isinstance(self._bank, BatchedChannels)
+            CompiledFrame(self.physics, self._bank, self.node, self._metrics).load()
         self._processes: tuple[ChannelProcess, ...] | None = None
         self.timing = {"setup": time.perf_counter() - t0, "frames": 0.0, "metrics": 0.0}
 
