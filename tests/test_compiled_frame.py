@@ -136,6 +136,8 @@ def test_the_compiled_frame_runs_by_default_where_it_applies_and_only_there() ->
         assert not sim.compiled  # each receiver its own words: one monitor per channel
     with pytest.raises(ConfigError, match="compiled: the compiled frame needs"):
         Simulation(SYSTEM, duration=0.01, seeds=[1], traces=True, compiled=True)
+    with pytest.raises(ConfigError, match=r"compiled: expected True, False or None, got 'no'"):
+        Simulation(SYSTEM, duration=0.01, seeds=[1], compiled="no")  # type: ignore[arg-type]
 
 
 def test_progress_is_called_at_the_same_frames_as_the_python_loop() -> None:

@@ -75,9 +75,7 @@ class CompiledFrame:
             check._allocate(b)
         if check.sensor._batch is None:
             check.sensor._allocate(b)
-        rows = 3 * b
         n_words = ch.n_words
-        self._rows = rows
         # the arrays the Python loop rebinds every frame, bound to the kernel's (in place)
         ch._servo_flag = np.ascontiguousarray(ch._servo_flag, dtype=np.bool_).copy()
         physics._flag = np.array(physics._flag, dtype=np.bool_)
@@ -205,11 +203,9 @@ class CompiledFrame:
     def _check_args(self) -> tuple[Any, ...]:
         chk = self.channel._check
         bound = chk.bound
-        if bound is not None and bound.codec is not None:
-            plaus = (True, (chk.checked, chk.ratio, chk.implausible, bound._q, bound._design,
-                            *bound.codec, chk.limit))  # fmt: skip
-        else:  # compiled_frame_applies: only with the codec's plausibility check
-            raise ValueError("the compiled frame needs the plausibility check's codec")
+        assert bound is not None and bound.codec is not None  # compiled_frame_applies
+        plaus = (True, (chk.checked, chk.ratio, chk.implausible, bound._q, bound._design,
+                        *bound.codec, chk.limit))  # fmt: skip
         rb = (chk.wrap_frames, chk.stuck_frames, chk.stuck_lsb, 2**chk.bits - 1, chk.differs_for,
               chk.unchanged, chk.intended_then, chk.sent, chk.wrapped, chk.stuck)  # fmt: skip
         assert chk.plant_params is not None  # compiled_frame_applies

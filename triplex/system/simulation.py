@@ -294,6 +294,8 @@ class Simulation:
         else:
             self._bank = BatchedChannels(system, batch, injector)
         self.k = 0
+        if compiled is not None and not isinstance(compiled, bool | np.bool_):
+            raise ConfigError(f"compiled: expected True, False or None, got {compiled!r}")
         applies = compiled_frame_applies(self._bank, self._recorders)
         if compiled and not applies:
             raise ConfigError(
