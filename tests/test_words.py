@@ -13,6 +13,7 @@ from hypothesis.extra.numpy import arrays
 from triplex.errors import DimensionError, NonFiniteError
 from triplex.system._words_kernels import gain_decode_rows, gain_encode_rows
 from triplex.system.words import (
+    _ZLIB_ROWS,
     HEADER,
     NODE,
     OMITTED,
@@ -26,10 +27,14 @@ from triplex.system.words import (
     garble_frame,
 )
 
+# rows on both sides of the switch from one zlib call a row to the vectorised table
+_ROWS = st.one_of(st.integers(1, 8), st.integers(_ZLIB_ROWS - 1, _ZLIB_ROWS + 2))
 
-@given(arrays(np.uint8, st.tuples(st.integers(1, 8), st.integers(0, 24))), st.binary(max_size=9))
+
+@given(arrays(np.uint8, st.tuples(_ROWS, st.integers(0, 24))), st.binary(max_size=9))
 def test_crc32_of_every_row_equals_zlib(rows: np.ndarray, prefix: bytes) -> None:
     got = crc32_rows(rows, prefix)
+    assert got.dtype == np.uint32 and got.shape == (rows.shape[0],)
     assert [int(c) for c in got] == [zlib.crc32(prefix + r.tobytes()) for r in rows]
 
 

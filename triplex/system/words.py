@@ -53,6 +53,7 @@ from __future__ import annotations
 import enum
 import math
 import struct
+import zlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -168,22 +169,22 @@ def _crc_table() -> np.ndarray:
 
 
 _TABLE = _crc_table()
-
-
-def _crc_update(crc: int, data: bytes) -> int:
-    """The CRC-32 register (pre-inversion) after ``data``, one scalar stream."""
-    for byte in data:
-        crc = int(_TABLE[(crc ^ byte) & 0xFF]) ^ (crc >> 8)
-    return crc
+_ZLIB_ROWS = 64  # rows up to which one zlib call a row beats the vectorised table
 
 
 def crc32_rows(data: np.ndarray, prefix: bytes = b"") -> np.ndarray:
     """CRC-32 of ``prefix`` followed by every row of a ``uint8`` array ``(B, L)`` (equal to
-    :func:`zlib.crc32` of ``prefix + row``), vectorised over rows: a loop over the ``L`` bytes,
-    not over runs. The common ``prefix`` is run once, as a scalar."""
+    :func:`zlib.crc32` of ``prefix + row``). The common ``prefix`` is run once. Up to
+    :data:`_ZLIB_ROWS` rows, each row is one :func:`zlib.crc32` call; above, the table is
+    vectorised over rows (a loop over the ``L`` bytes, not over runs). Both are the same
+    integers: a channel process's batch of a few runs paid about 90 us a frame for the
+    vectorised loop's 2L numpy calls (measured by cProfile of the process engine)."""
     rows = np.asarray(data, dtype=np.uint8)
-    start = _crc_update(0xFFFFFFFF, prefix)
-    crc = np.full(rows.shape[0], start, dtype=np.uint32)
+    start = zlib.crc32(prefix)
+    if rows.shape[0] <= _ZLIB_ROWS:
+        rows = np.ascontiguousarray(rows)
+        return np.array([zlib.crc32(r, start) for r in rows], dtype=np.uint32)
+    crc = np.full(rows.shape[0], start ^ 0xFFFFFFFF, dtype=np.uint32)
     for j in range(rows.shape[1]):
         crc = _TABLE[(crc ^ rows[:, j]) & np.uint32(0xFF)] ^ (crc >> np.uint32(8))
     return np.asarray(crc ^ np.uint32(0xFFFFFFFF), dtype=np.uint32)
