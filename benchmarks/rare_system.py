@@ -1,16 +1,28 @@
-"""Importance sampling of the whole system's false alarms with the campaign's tilt (a shift of
-one sensor's noise over the last window of each run): how efficient it is at the reference
-system's own rate.
+"""The reference system's false alarms per flight hour by importance sampling, against brute
+force of the same wall time (issue 21's headline).
 
-``python benchmarks/rare_system.py [--runs 1000] [--shift 1.0] [--window 100]``
+``python benchmarks/rare_system.py [--runs 1000] [--tilt signature|shift] [--seconds 0.5]``
 
-The reference system, fault-free, 0.5 s runs (1000 frames), seeds ``SeedSequence(2026,
-spawn_key=(7, i))``: sensor 1's noise shifted by ``--shift`` standard deviations (both signs) over
-the last ``--window`` frames, a fifth of the runs untilted (:meth:`triplex.rare.Tilt.defensive`).
-It prints the share of runs that alarm in plane 1, the weighted P(a false alarm in a run), its
-interval, the effective event runs and the rate per flight hour's upper bound, and the brute-force
-bound of the same runs (no alarm in ``--runs`` untilted runs). A plain script, not part of
-``python -m benchmarks``.
+The reference system, fault-free, runs of ``--seconds`` (0.5 s: 1000 frames), seeds
+``SeedSequence(2026, spawn_key=(stage, i))`` (``--stage``, default 8). The event is a false
+alarm in any plane (``p.c.false_alarms > 0`` for any plane and channel). Three timed steps,
+in this order:
+
+1. **Brute force's rate.** ``--bf-runs`` untilted runs (seeds ``spawn_key=(9, i)``; default
+   as many as ``--runs``: the same batch), timed: the runs a second brute force makes on this
+   machine now.
+2. **Importance sampling.** ``--runs`` runs under the tilt, timed from the start of the
+   simulation to the last weight: ``signature`` (default,
+   :meth:`triplex.rare.SignatureTilt.for_monitor`: a mixture over every GLR candidate's
+   sphere of dominating points) or ``shift`` (the campaign's simple tilt: sensor 1 shifted
+   one sigma, both signs, over the last 100 frames, a fifth untilted).
+3. **Same wall time.** Brute force given the importance sampling's wall time makes
+   ``wall x rate`` runs; with no alarm in them (the reference rate is far below their
+   reach) its one-sided 95 % upper bound is ``1 - 0.05^(1/N)`` per run. The ratio of that
+   bound per flight hour to the weighted one-sided 95 % upper bound
+   (:func:`triplex.rare.weighted_estimate`) is the figure printed last.
+
+A plain script, not part of ``python -m benchmarks`` (about a minute).
 """
 
 from __future__ import annotations
@@ -20,33 +32,59 @@ import time
 
 import numpy as np
 
-from triplex.rare import Tilt, binomial_estimate, weighted_estimate
-from triplex.system import reference_system, simulate
+from triplex.rare import SignatureTilt, Tilt, binomial_estimate, weighted_estimate
+from triplex.system import SimulationResult, reference_system, simulate
+
+
+def _any_false_alarm(r: SimulationResult) -> np.ndarray:
+    keys = [
+        f"{p}.{c}.false_alarms" for p in ("sensor", "controller", "actuator") for c in (1, 2, 3)
+    ]
+    return np.any([r.metrics[k] > 0 for k in keys], axis=0)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000)
-    ap.add_argument("--shift", type=float, default=1.0)
-    ap.add_argument("--window", type=int, default=100)
+    ap.add_argument("--bf-runs", type=int, default=None)
+    ap.add_argument("--seconds", type=float, default=0.5)
+    ap.add_argument("--tilt", choices=("signature", "shift"), default="signature")
+    ap.add_argument("--stage", type=int, default=8, help="the runs' seeds: spawn_key (stage, i)")
     a = ap.parse_args(argv)
-    system, n = reference_system(), 1000
-    seeds = [np.random.SeedSequence(2026, spawn_key=(7, i)) for i in range(a.runs)]
-    tilt = Tilt.shift_over(n - a.window, n, [a.shift, 0.0, 0.0]).mirrored().defensive(0.2)
+    a.bf_runs = a.runs if a.bf_runs is None else a.bf_runs
+    system = reference_system()
+    n = round(a.seconds / system.loop.controller.dt)
+    simulate(system, duration=0.01, seeds=[0])  # load the compiled kernels before timing
+    seeds = [np.random.SeedSequence(2026, spawn_key=(9, i)) for i in range(a.bf_runs)]
     t0 = time.perf_counter()
-    r = simulate(system, duration=0.5, seeds=seeds, tilt=tilt)
-    secs = time.perf_counter() - t0
-    hit = np.any([r.metrics[f"sensor.{c}.false_alarms"] > 0 for c in (1, 2, 3)], axis=0)
-    e = weighted_estimate(r.metrics["log_weight"], hit, run_seconds=0.5, weight_bound=5.0)
-    bf = binomial_estimate(0, a.runs, run_seconds=0.5)
-    print(f"{a.runs} runs of 0.5 s in {secs:.1f} s, sensor 1 shifted {a.shift} sigma over the "
-          f"last {a.window} frames (both signs, 0.2 untilted)")  # fmt: skip
-    print(f"runs that alarm in plane 1: {hit.mean():.1%}")
+    bf = simulate(system, duration=a.seconds, seeds=seeds)
+    bf_rate = a.bf_runs / (time.perf_counter() - t0)
+    bf_seen = int(_any_false_alarm(bf).sum())
+    if a.tilt == "signature":
+        tilt: Tilt | SignatureTilt = SignatureTilt.for_monitor(system.monitor, n)
+        SignatureTilt.for_monitor(system.monitor, 4).run_log_weights([0, 1], 4)  # compile
+    else:
+        tilt = Tilt.shift_over(n - 100, n, [1.0, 0.0, 0.0]).mirrored().defensive(0.2)
+    seeds = [np.random.SeedSequence(2026, spawn_key=(a.stage, i)) for i in range(a.runs)]
+    t0 = time.perf_counter()
+    r = simulate(system, duration=a.seconds, seeds=seeds, tilt=tilt)
+    wall = time.perf_counter() - t0
+    hit = _any_false_alarm(r)
+    e = weighted_estimate(r.metrics["log_weight"], hit, run_seconds=a.seconds)
+    same = binomial_estimate(0, max(2, int(wall * bf_rate)), run_seconds=a.seconds)
+    print(f"brute force: {a.bf_runs} runs of {a.seconds} s at {bf_rate:.0f} runs/s "
+          f"({bf_seen} with a false alarm)")  # fmt: skip
+    print(f"importance sampling ({a.tilt}): {a.runs} runs in {wall:.1f} s "
+          f"(frames {r.timing['frames']:.1f} s, weights {r.timing['metrics']:.1f} s); "
+          f"{hit.mean():.1%} of them alarm")  # fmt: skip
     lo, hi = e.interval
-    print(f"weighted P(a false alarm in a run) {e.p:.3g} [{lo:.3g}, {hi:.3g}], "
-          f"{e.ess_events:.1f} effective of {e.events} event runs, largest weight share "
-          f"{e.max_share:.2f}; per flight hour upper {e.rate_upper:.3g}")  # fmt: skip
-    print(f"brute force with no alarm in {a.runs} runs: per flight hour upper {bf.rate_upper:.3g}")
+    print(f"P(a false alarm in a run) {e.p:.3g} [{lo:.3g}, {hi:.3g}] (95 %), one-sided upper "
+          f"{e.upper:.3g}; {e.ess_events:.1f} effective of {e.events} event runs, largest "
+          f"weight share {e.max_share:.2f}")  # fmt: skip
+    print(f"per flight hour: {e.rate_per_hour:.3g}, one-sided 95 % upper {e.rate_upper:.3g}")
+    ratio = same.rate_upper / e.rate_upper
+    print(f"brute force of the same {wall:.1f} s: {same.runs} runs, no alarm: upper "
+          f"{same.rate_upper:.3g} per flight hour; ratio {ratio:.3g}")  # fmt: skip
     return 0
 
 

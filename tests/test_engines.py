@@ -66,7 +66,17 @@ def _both(faults: list[Fault], n: int, **kw: float) -> tuple[SimulationResult, S
     return batched, procs
 
 
+ASYMMETRIC = [
+    ("sensor", 1, "asymmetric", ONSET, {"to3": 20}),
+    ("sensor", 2, "asymmetric", ONSET, {"to1": 20, "to3": -20}),
+    ("sensor", 3, "asymmetric", ONSET, {"to1": 2, "to2": -3, "to3": 40}),
+]
+
+
 def test_every_fault_kind_gives_the_same_bits_in_both_engines() -> None:
+    """Every reference fault on every channel, a garbled burst on each channel, and a
+    two-faced sensor word of each sensor (each channel runs its own monitor on the words it
+    received), one per run, and a fault-free run."""
     specs = []
     for (plane, kind), params in REFERENCE_SIZES.items():
         at = 0.05 if (plane, kind) == ("controller", "stuck") else ONSET
@@ -74,6 +84,7 @@ def test_every_fault_kind_gives_the_same_bits_in_both_engines() -> None:
             specs.append((plane, ch, kind, at, dict(params)))
     for ch in (1, 2, 3):
         specs.append(("channel", ch, "garble", ONSET, {}))
+    specs += ASYMMETRIC
     faults = _one_per_run(specs)
     for i, f in enumerate(faults):  # garble transient: 5 frames
         if f.kind == "garble":
@@ -89,30 +100,20 @@ def test_every_fault_kind_gives_the_same_bits_in_both_engines() -> None:
     # The faults did act: most kinds are detected within the 0.2 s after their onset.
     det = [
         np.isfinite(batched.metrics[f"{p}.{c}.detected_at"][i])
-        for i, (p, c, *_) in enumerate(specs)
-        if p != "channel"
+        for i, (p, c, kind, *_) in enumerate(specs)
+        if p != "channel" and kind != "asymmetric"
     ]
     assert sum(det) >= 36, sum(det)
-    assert batched.metrics["channel.1.omitted_frames"][len(specs) - 3] == 5
-
-
-def test_asymmetric_sensor_words_give_the_same_bits_in_both_engines() -> None:
-    # Each channel runs its own monitor on the words it received (no shared monitor here).
-    specs = [
-        ("sensor", 1, "asymmetric", ONSET, {"to3": 20}),
-        ("sensor", 2, "asymmetric", ONSET, {"to1": 20, "to3": -20}),
-        ("sensor", 3, "asymmetric", ONSET, {"to1": 2, "to2": -3, "to3": 40}),
-    ]
-    batched, procs = _both(_one_per_run(specs), len(specs) + 1)
-    _same(batched, procs)
     m = batched.metrics
+    assert m["channel.1.omitted_frames"][len(specs) - 6] == 5
     # SM(1): every channel proves each two-faced sender at its onset frame and isolates it
+    first = len(specs) - 3
     for i in range(3):
-        assert m[f"sensor.{i + 1}.proven_at"][i] == ONSET
-        assert m[f"sensor.{i + 1}.proven_by"][i] == 3
-        assert m[f"sensor.{i + 1}.isolated_by"][i] == 3
-    assert np.isnan(m["sensor.1.proven_at"][3])  # the fault-free run proves nothing
-    assert m["sensor.proof_split_frames"].tolist() == [0, 0, 0, 0]
+        assert m[f"sensor.{i + 1}.proven_at"][first + i] == ONSET
+        assert m[f"sensor.{i + 1}.proven_by"][first + i] == 3
+        assert m[f"sensor.{i + 1}.isolated_by"][first + i] == 3
+    assert np.isnan(m["sensor.1.proven_at"][-1])  # the fault-free run proves nothing
+    assert (m["sensor.proof_split_frames"] == 0).all()
 
 
 @pytest.mark.slow  # about 11 s (three channel processes)

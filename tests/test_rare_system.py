@@ -48,7 +48,9 @@ def test_a_tilted_simulation_reports_each_runs_exact_log_weight() -> None:
 
 def test_bad_tilts_are_one_line_errors() -> None:
     system = reference_system()
-    with pytest.raises(ConfigError, match=r"tilt: expected a triplex.rare.Tilt or None"):
+    with pytest.raises(
+        ConfigError, match=r"tilt: expected a triplex.rare.Tilt, a SignatureTilt or None"
+    ):
         simulate(system, duration=0.01, tilt="shift")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"tilt: expected the three sensors' noise \(width 3\)"):
         simulate(system, duration=0.01, tilt=Tilt.shift_over(0, 5, [1.0]))

@@ -3,7 +3,9 @@
 :mod:`~triplex.rare.tilt` (tilted Gaussian noise streams and each run's exact likelihood ratio),
 :mod:`~triplex.rare.estimate` (the weighted estimate, its interval, effective sample size and rate
 per flight hour), :mod:`~triplex.rare.sampling` (runs under a tilt, scored), and
-:mod:`~triplex.rare.cross_entropy` (choosing a tilt by multilevel cross-entropy);
+:mod:`~triplex.rare.cross_entropy` (choosing a tilt by multilevel cross-entropy),
+:mod:`~triplex.rare.signature` (the whole system's plane-1 false alarms: a mixture over every
+GLR candidate's sphere of dominating points);
 :mod:`~triplex.rare.glr` drives plane 1's GLR tests and sensor monitor with such draws and gives
 their closed-form tilts. The method and its validation: ``docs/explanation/rare-events.md``.
 """
@@ -26,6 +28,7 @@ from triplex.rare.glr import (
     pair_functionals,
 )
 from triplex.rare.sampling import Score, ScoredRuns, estimate_event, sample_scores
+from triplex.rare.signature import SignatureDraws, SignatureTilt, sensor_patterns
 from triplex.rare.tilt import (
     Seed,
     Tilt,
@@ -48,6 +51,8 @@ __all__ = [
     "Score",
     "ScoredRuns",
     "Seed",
+    "SignatureDraws",
+    "SignatureTilt",
     "Tilt",
     "TiltedDraws",
     "apply_tilt",
@@ -66,6 +71,7 @@ __all__ = [
     "run_log_weights",
     "run_seeds",
     "sample_scores",
+    "sensor_patterns",
     "standard_normals",
     "tilted_normals",
     "weighted_estimate",

@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 
 from triplex._arrays import FloatArray, IntArray, check_int
 from triplex.errors import ConfigError, DimensionError
-from triplex.rare._kernels import apply_rows, log_weight_rows
+from triplex.rare._kernels import apply_rows, log_weight_rows, tilt_block
 
 __all__ = [
     "Seed",
@@ -257,6 +257,20 @@ class Tilt:
     def steps(self) -> int:
         """The shortest run the tilt fits: the largest ``stop``."""
         return int(self.stop.max())
+
+    def prepare(self, seeds: Sequence[Seed]) -> IntArray:
+        """Each run's component (:func:`choose_components`): the state :meth:`apply_block`
+        takes (the interface :class:`~triplex.rare.signature.SignatureTilt` shares)."""
+        return choose_components(seeds, self)
+
+    def apply_block(self, buf: np.ndarray, k: int, n: int, component: IntArray) -> None:
+        """Steps ``k .. k + n - 1`` of every run's draws (``buf[b, 0 .. n - 1]``) tilted in
+        place by its component (the physics' streams, block after block)."""
+        tilt_block(buf, k, n, component, self.start, self.stop, self.shift, self.scale)
+
+    def run_log_weights(self, seeds: Sequence[Seed], steps: int) -> FloatArray:
+        """:func:`run_log_weights` of this tilt."""
+        return run_log_weights(seeds, steps, self)
 
     def _identity(self) -> np.ndarray:
         empty = self.start == self.stop

@@ -46,8 +46,8 @@ from triplex.loop.closed_loop import Disturbance
 from triplex.loop.config import LoopConfig
 from triplex.loop.plant import N_STATES, continuous_matrices, zoh_matrices
 from triplex.quantizer import Quantizer
-from triplex.rare._kernels import tilt_block
-from triplex.rare.tilt import Tilt, choose_components
+from triplex.rare.signature import SignatureTilt
+from triplex.rare.tilt import Tilt
 from triplex.system.config import SystemConfig
 from triplex.system.warmup import warm_up
 
@@ -112,13 +112,13 @@ class _Streams:
         width: int,
         block: int = 512,
         fault_draws: bool = True,
-        tilt: Tilt | None = None,
+        tilt: Tilt | SignatureTilt | None = None,
     ) -> None:
         self.seeds = tuple(seeds)
         # importance sampling (triplex.rare): the sensors' draws tilted, each run by its own
         # component of the mixture (the fault noise never)
         self.tilt = tilt
-        self.component = None if tilt is None else choose_components(self.seeds, tilt)
+        self.component = None if tilt is None else tilt.prepare(self.seeds)
         self.fault_draws = fault_draws  # False: no fault needs draws, the fault stream is zero
         kids = [_children(s) for s in self.seeds]
         self._gens = [np.random.default_rng(k[0]) for k in kids]
@@ -126,6 +126,8 @@ class _Streams:
         self.width = width
         b = max(1, len(self.seeds))
         self.block = max(16, min(block, (1 << 22) // (b * width)))
+        if getattr(tilt, "whole_run", False):  # a tilt of whole intervals: the run in one block
+            self.block = max(self.block, tilt.steps)  # type: ignore[union-attr]
         self._k0 = 0
         self._n = 0  # valid steps in the buffers
         self._buf = np.zeros((len(seeds), self.block, width))
@@ -145,8 +147,7 @@ class _Streams:
             for b, g in enumerate(self._gens):
                 g.standard_normal(shape, out=self._buf[b])
             if self.tilt is not None:
-                t = self.tilt
-                tilt_block(self._buf, k, n, self.component, t.start, t.stop, t.shift, t.scale)
+                self.tilt.apply_block(self._buf, k, n, self.component)  # type: ignore[arg-type]
             if self.fault_draws:  # its own generators: the other draws do not depend on it
                 for b, fg in enumerate(self._fault_gens):
                     fg.standard_normal(shape, out=self._fbuf[b])
@@ -198,7 +199,7 @@ class Physics:
         injector: FaultInjector,
         n_steps: int,
         which: IntArray | None = None,
-        tilt: Tilt | None = None,
+        tilt: Tilt | SignatureTilt | None = None,
     ) -> None:
         warm_up()  # compiled kernels loaded now, not in the first frame
         cfg = system.loop

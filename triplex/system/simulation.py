@@ -27,7 +27,8 @@ from triplex._arrays import FloatArray, check_positive
 from triplex.errors import ConfigError, ScenarioError, TriplexError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
 from triplex.loop.config import OMEGA_B
-from triplex.rare.tilt import Tilt, run_log_weights
+from triplex.rare.signature import SignatureTilt
+from triplex.rare.tilt import Tilt
 from triplex.system.compiled import CompiledFrame, compiled_frame_applies
 from triplex.system.config import SystemConfig
 from triplex.system.engines import ENGINES, BatchedChannels, ChannelBank, step_frame
@@ -241,7 +242,7 @@ class Simulation:
         recorders: Sequence[Recorder] = (),
         disturbances: Sequence[Any] | None = None,
         compiled: bool | None = None,
-        tilt: Tilt | None = None,
+        tilt: Tilt | SignatureTilt | None = None,
     ) -> None:
         if not isinstance(system, SystemConfig):
             raise ConfigError("system: expected a SystemConfig (see triplex.reference_system())")
@@ -280,8 +281,14 @@ class Simulation:
             raise ConfigError(f"duration: expected at least 2 controller periods, got {duration}")
 
         t0 = time.perf_counter()
-        if tilt is not None and not isinstance(tilt, Tilt):
-            raise ConfigError(f"tilt: expected a triplex.rare.Tilt or None, got {tilt!r}")
+        if tilt is not None and not isinstance(tilt, Tilt | SignatureTilt):
+            raise ConfigError(
+                f"tilt: expected a triplex.rare.Tilt, a SignatureTilt or None, got {tilt!r}"
+            )
+        if isinstance(tilt, SignatureTilt) and tilt.steps != self.n_steps:
+            raise ConfigError(
+                f"tilt: a SignatureTilt of runs of {tilt.steps} frames, the run has {self.n_steps}"
+            )
         self.tilt = tilt
         """The importance-sampling tilt of the sensors' noise (:mod:`triplex.rare`), or None."""
         self.physics = Physics(
@@ -409,7 +416,7 @@ class Simulation:
         t0 = time.perf_counter()
         values = self._metrics.metrics(self.duration)
         if self.tilt is not None:  # each run's likelihood ratio, from its own draws again
-            values["log_weight"] = run_log_weights(self.seeds, self.n_steps, self.tilt)
+            values["log_weight"] = self.tilt.run_log_weights(self.seeds, self.n_steps)
         self.timing["metrics"] = time.perf_counter() - t0
         tr: dict[str, FloatArray] = {}
         if self._trace is not None:
@@ -448,7 +455,7 @@ def simulate(
     progress: Callable[[int], None] | None = None,
     disturbances: Sequence[Any] | None = None,
     compiled: bool | None = None,
-    tilt: Tilt | None = None,
+    tilt: Tilt | SignatureTilt | None = None,
 ) -> SimulationResult:
     """Run a batch of the triplex system, one run per seed, and measure what faults did.
 
@@ -520,7 +527,8 @@ def simulate(
 
     A batch of runs gives, run for run, exactly the numbers of the same seeds run alone.
 
-    ``tilt`` (a :class:`triplex.rare.Tilt` of width 3): importance sampling. Each run's three
+    ``tilt`` (a :class:`triplex.rare.Tilt` of width 3, or a
+    :class:`triplex.rare.SignatureTilt` of the run's frames): importance sampling. Each run's three
     sensor-noise draws are drawn from its component of the tilt's mixture instead of the
     standard normal (the fault noise never), and the metric ``log_weight`` is each run's exact
     ``log p / q`` of those draws (:func:`triplex.rare.run_log_weights`): a weighted mean of an
