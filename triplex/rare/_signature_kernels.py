@@ -141,6 +141,7 @@ def signature_log_weight_rows(  # type: ignore[no-untyped-def]
     zt,
     patterns,
     sig,
+    gram,
     basis,
     rank,
     use_age,
@@ -159,17 +160,20 @@ def signature_log_weight_rows(  # type: ignore[no-untyped-def]
     onset ``theta`` and age ``a`` (``use_age[a]``) whose end ``theta + a >= first``; ``v_j``
     (``x_j``) the
     coordinates ``M_a' sum_{i <= a} sig[i] y[theta + i]`` of the sensor (cross) pattern's series
-    ``y = zt[b] . c`` (accumulated over the ages of one onset), ``prob_j = exp(log_prob[theta +
+    ``y = zt[b] . c`` (accumulated age by age for every onset at once, so that the loops over
+    onsets are the inner ones; ``|v_j|^2 = d' G_a d`` with ``gram[a] = M_a M_a'``), ``prob_j = exp(log_prob[theta +
     a])``, ``lambda = exp(log_defensive)`` (``-inf``: none). Log-sum-exp with a running largest
     term; a term whose bound (:func:`_log_bound`) lies :data:`_SKIP` below it, or below the
     term of the run's own component ``own[b] = (pattern, start, stop)`` (pattern -1: none),
     computed first, is not evaluated."""
     rows, steps, width = zt.shape
     w, p = sig.shape
-    y = np.empty((steps, 2))
-    d = np.empty((2, p))
-    n2 = np.zeros(2)
+    y = np.empty((2, steps + w))
+    dd = np.empty((2, p, steps))
+    n2 = np.empty((2, steps))
     hs = 1 if cross == 1.0 else 2  # a cross spread of 1 leaves its coordinates as p has them
+    plain = spread == 1.0 and cross == 1.0  # the bound is then -r^2/2 + r x: tested squared
+    half = 0.5 * radius * radius
     for b in range(rows):
         top = log_defensive
         total = 1.0 if log_defensive > -np.inf else 0.0
@@ -178,33 +182,43 @@ def signature_log_weight_rows(  # type: ignore[no-untyped-def]
             ref = max(ref, _own_term(zt[b], patterns[own[b, 0]], sig, basis, rank, own[b, 1],
                                      own[b, 2], radius, spread, cross, log_prob))  # fmt: skip
         for c in range(patterns.shape[0]):
-            for k in range(steps):
-                for h in range(hs):
+            for h in range(hs):
+                for k in range(steps):
                     s = 0.0
                     for i in range(width):
                         s += patterns[c, h, i] * zt[b, k, i]
-                    y[k, h] = s
-            for theta in range(steps):
-                d[:, :] = 0.0
-                for a in range(min(w, steps - theta)):
-                    t = theta + a
-                    for h in range(hs):
-                        for m in range(p):
-                            d[h, m] += sig[a, m] * y[t, h]
-                    if t < first or not use_age[a]:
+                    y[h, k] = s
+                y[h, steps:] = 0.0
+                dd[h] = 0.0
+            # age by age, every onset at once: dd[h, :, theta] = sum_{i <= a} sig[i] y[theta + i]
+            for a in range(min(w, steps)):
+                n_on = steps - a  # onsets whose candidate of age a ends within the run
+                for h in range(hs):
+                    for m in range(p):
+                        g = sig[a, m]
+                        for th in range(n_on):
+                            dd[h, m, th] += g * y[h, th + a]
+                if not use_age[a] or a + n_on <= first:
+                    continue
+                for h in range(hs):  # |M_a' d|^2 = d' G_a d, G_a = M_a M_a' symmetric
+                    n2[h, :n_on] = 0.0
+                    for m in range(p):
+                        for n in range(m, p):
+                            coef = gram[a, m, n] * (1.0 if n == m else 2.0)
+                            for th in range(n_on):
+                                n2[h, th] += coef * dd[h, m, th] * dd[h, n, th]
+                for th in range(max(0, first - a), n_on):
+                    t = th + a
+                    x2 = n2[0, th]
+                    y2 = n2[1, th] if hs == 2 else 0.0
+                    lim = max(top, ref) - _SKIP - log_prob[t]
+                    if plain:
+                        lim += half
+                        if lim > 0.0 and x2 * radius * radius < lim * lim:
+                            continue
+                    elif _log_bound(rank[a], x2, y2, radius, spread, cross) < lim:
                         continue
-                    for h in range(hs):
-                        x2 = 0.0
-                        for q in range(rank[a]):
-                            s = 0.0
-                            for m in range(p):
-                                s += basis[a, m, q] * d[h, m]
-                            x2 += s * s
-                        n2[h] = x2
-                    bound = _log_bound(rank[a], n2[0], n2[1], radius, spread, cross)
-                    if log_prob[t] + bound < max(top, ref) - _SKIP:
-                        continue
-                    term = log_prob[t] + _log_ratio(rank[a], n2[0], n2[1], radius, spread, cross)
+                    term = log_prob[t] + _log_ratio(rank[a], x2, y2, radius, spread, cross)
                     if term > top:
                         total = total * math.exp(top - term) + 1.0
                         top = term

@@ -307,10 +307,11 @@ class SignatureTilt:
         out = np.empty(z.shape[0])
         log_def = float(np.log(self.defensive))
         use = self._use_age()
+        gram = np.ascontiguousarray(np.einsum("wpq,wnq->wpn", self._basis, self._basis))
 
         def rows(lo: int, hi: int) -> None:
             signature_log_weight_rows(
-                z[lo:hi], self.patterns, self.signature, self._basis, self._rank, use,
+                z[lo:hi], self.patterns, self.signature, gram, self._basis, self._rank, use,
                 self.first, self.radius, self.spread, self.cross, log_def, self._log_prob,
                 own[lo:hi], out[lo:hi],
             )  # fmt: skip
