@@ -13,7 +13,7 @@ import pytest
 from triplex.apps.cli import main
 from triplex.campaign.plan import case_tilt, load_plan, run_seed
 from triplex.campaign.results import read_runs
-from triplex.rare import run_log_weights, weighted_estimate
+from triplex.rare import SignatureTilt, run_log_weights, weighted_estimate
 
 SYSTEM = "system: paper\nmonitor:\n  false_alarm: 0.1\n"
 CAMPAIGN = """\
@@ -67,8 +67,8 @@ def test_the_summary_weighs_the_false_alarms_by_each_run(sampled: Path) -> None:
     assert imp["any"]["probability_ci"] == list(e.interval)
     assert imp["any"]["per_hour"] == e.rate_per_hour
     assert imp["any"]["event_runs"] == int(hit.sum())
-    assert imp["tilt"] == {"sensors": [1], "shift": 0.3, "window_s": 0.03, "start_s": None,
-                           "mirrored": True, "defensive": 0.2}  # fmt: skip
+    assert imp["tilt"] == {"kind": "shift", "sensors": [1], "shift": 0.3, "window_s": 0.03,
+                           "start_s": None, "mirrored": True, "defensive": 0.2}  # fmt: skip
     assert set(imp["per_plane"]) == {"sensor", "controller", "actuator"}
     report = (sampled / "report.html").read_text()
     assert "Importance sampling (sensors [1] shifted 0.3 sigma over the last 0.03 s" in report
@@ -93,6 +93,9 @@ def test_a_sampled_run_replays_bit_for_bit(
          "sampling.start: expected the 0.03 s window to end within the run's 0.2 s, got a "
          "start at 0.18 s"),
         ("  method: importance\n  sensors: [4]\n", 7, "sampling.sensors"),
+        ("  method: importance\n  tilt: signature\n  defensive: 0.0\n", 8,
+         "sampling.defensive: expected a fraction in (0, 1) with tilt signature, got 0.0"),
+        ("  method: importance\n  tilt: scale\n", 7, "sampling.tilt"),
     ],
 )  # fmt: skip
 def test_a_bad_sampling_block_is_one_line_naming_its_line(
@@ -117,6 +120,11 @@ def test_sampling_is_part_of_the_campaign_hash_and_its_absence_changes_nothing(
     (tmp_path / "b.yaml").write_text(plain + "sampling:\n  method: importance\n")
     a, b = load_plan(tmp_path / "a.yaml"), load_plan(tmp_path / "b.yaml")
     assert a.campaign_hash != b.campaign_hash and a.sampling is None and b.sampling is not None
+    # ``tilt: shift`` written out is the campaign without the key; the signature tilt another
+    (tmp_path / "c.yaml").write_text(plain + "sampling:\n  method: importance\n  tilt: shift\n")
+    (tmp_path / "d.yaml").write_text(plain + "sampling:\n  method: importance\n  tilt: signature\n")
+    c, d = load_plan(tmp_path / "c.yaml"), load_plan(tmp_path / "d.yaml")
+    assert c.campaign_hash == b.campaign_hash != d.campaign_hash
     root = Path(__file__).resolve().parents[1]
     shipped = json.loads((root / "examples" / "quickstart-summary.json").read_text())
     assert (
@@ -165,3 +173,24 @@ def test_a_weighted_missed_detection_is_inside_the_brute_force_interval(tmp_path
     assert f["importance"]["within_s"] == 0.05
     html = (tmp_path / "tilted" / "report.html").read_text()
     assert "Weighted misses: sensor.1.bias not detected within 0.05 s" in html
+
+
+def test_a_campaign_under_the_signature_tilt_weighs_every_run(tmp_path: Path) -> None:
+    """``tilt: signature`` on the raised-rate system: each run's ``log_weight`` is the
+    signature tilt's, the summary says which tilt, and the weighted false alarms come from
+    those columns."""
+    (tmp_path / "raised.yaml").write_text(SYSTEM)
+    text = CAMPAIGN.split("sampling:")[0] + "sampling:\n  method: importance\n  tilt: signature\n"
+    (tmp_path / "c.yaml").write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "c.yaml"), "--out", str(out), "--workers", "1"]) == 0
+    plan = load_plan(tmp_path / "c.yaml")
+    tilt = case_tilt(plan, 0)
+    assert isinstance(tilt, SignatureTilt) and tilt.steps == plan.steps(0) == 400
+    seeds = [run_seed(plan.entropy, 0, r) for r in range(plan.seeds)]
+    got = read_runs(out).column("log_weight").to_numpy()
+    assert np.array_equal(got.view(np.int64), tilt.run_log_weights(seeds, 400).view(np.int64))
+    imp = json.loads((out / "summary.json").read_text())["cases"][0]["false_alarms"]["importance"]
+    assert imp["tilt"] == {"kind": "signature", "radius_sigma": tilt.radius,
+                           "components": tilt.components, "defensive": 0.2}  # fmt: skip
+    assert "the signature tilt: every GLR candidate of plane 1" in (out / "report.html").read_text()

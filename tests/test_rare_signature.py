@@ -152,9 +152,12 @@ def _check_level(
     cfg = dataclasses.replace(
         reference_system().monitor, analytical=False, threshold=threshold, variance_threshold=60.0
     )
-    seeds = [np.random.SeedSequence(9, spawn_key=(int(threshold), i)) for i in range(bf_runs)]
-    f = _flags(cfg, standard_normals(seeds, N_STEPS, 3))
-    bf = binomial_estimate(int(f.sum()), bf_runs)
+    seen = 0
+    for lo in range(0, bf_runs, 20000):  # in chunks: 200,000 runs' draws are 1 GB at once
+        seeds = [np.random.SeedSequence(9, spawn_key=(int(threshold), i))
+                 for i in range(lo, min(bf_runs, lo + 20000))]  # fmt: skip
+        seen += int(_flags(cfg, standard_normals(seeds, N_STEPS, 3)).sum())
+    bf = binomial_estimate(seen, bf_runs)
     t = SignatureTilt.for_monitor(cfg, N_STEPS)
     seeds = [np.random.SeedSequence(11, spawn_key=(int(threshold), i)) for i in range(is_runs)]
     z, d = t.tilted(seeds)

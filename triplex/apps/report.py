@@ -413,10 +413,14 @@ def _importance_html(fa: Mapping[str, Any]) -> str:
         else ""
     )
     t = imp["tilt"]
+    if t.get("kind") == "signature":
+        how = (f"the signature tilt: every GLR candidate of plane 1, radius "
+               f"{t['radius_sigma']:.2f} sigma, {t['components']} components")  # fmt: skip
+    else:
+        how = f"sensors {t['sensors']} shifted {t['shift']} sigma over the last {t['window_s']} s"
     return (
-        f"<p>Importance sampling (sensors {t['sensors']} shifted {t['shift']} sigma over the "
-        f"last {t['window_s']} s, {t['defensive']:g} of the runs untilted); the counts above are "
-        f"of the tilted runs. Weighted: P(a false alarm in a run) "
+        f"<p>Importance sampling ({how}, {t['defensive']:g} of the runs untilted); the counts "
+        f"above are of the tilted runs. Weighted: P(a false alarm in a run) "
         f"{_p_ci(a['probability'], a['probability_ci'])}, per flight hour "
         f"{_fmt(a['per_hour'], '.3g')} (upper {_fmt(a['per_hour_upper'], '.3g')}); "
         f"{_fmt(a['effective_event_runs'], '.1f')} effective of {a['event_runs']} event runs, "

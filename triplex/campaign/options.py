@@ -14,7 +14,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 from triplex.errors import ConfigError
+from triplex.rare.signature import SignatureTilt
 from triplex.rare.tilt import Tilt
+from triplex.sensors.monitor import SensorMonitorConfig
 
 __all__ = ["SIDES", "SamplingOptions", "SummaryOptions"]
 
@@ -64,6 +66,13 @@ class SamplingOptions:
     its exact likelihood ratio, so the estimate is unbiased whatever the tilt, and the tilt
     only decides its variance (its effective sample size says how well it was chosen).
 
+    ``tilt: signature`` draws the runs from :class:`triplex.rare.SignatureTilt` built for the
+    system's sensor monitor instead (every GLR candidate's sphere of dominating points, the
+    tilt for plane 1's false alarms at the reference rate, :mod:`triplex.rare.signature`); of
+    the fields above only ``defensive`` applies (in (0, 1)). The simple shift estimates the
+    reference system's false alarms nine orders of magnitude low
+    (``benchmarks/rare_system.py --tilt shift``): it is for raised rates and missed detections.
+
     For false alarms, a shift at the end, mirrored: a jump the pairs' GLR looks for. For a
     missed detection, a shift against the fault from its onset over its declared delay, not
     mirrored (a bias of ``+b`` on sensor ``c``: ``sensors: [c]``, ``shift: -b / noise_std``):
@@ -71,6 +80,7 @@ class SamplingOptions:
     """
 
     method: Literal["importance"] = "importance"
+    tilt: Literal["shift", "signature"] = "shift"
     sensors: tuple[int, ...] = (1,)
     shift: float = 0.3
     window: float = 0.03
@@ -81,6 +91,13 @@ class SamplingOptions:
     def __post_init__(self) -> None:
         if self.method != "importance":
             raise ConfigError(f"method: expected importance, got {self.method!r}")
+        if self.tilt not in ("shift", "signature"):
+            raise ConfigError(f"tilt: expected shift or signature, got {self.tilt!r}")
+        if self.tilt == "signature" and not 0.0 < self.defensive < 1.0:
+            raise ConfigError(
+                f"defensive: expected a fraction in (0, 1) with tilt signature, got "
+                f"{self.defensive!r}"
+            )
         if not self.sensors or any(s not in (1, 2, 3) for s in self.sensors):
             raise ConfigError(f"sensors: expected sensors among 1, 2, 3, got {self.sensors!r}")
         if not (math.isfinite(self.shift) and self.shift != 0.0):
@@ -94,8 +111,13 @@ class SamplingOptions:
         if not 0.0 <= self.defensive < 1.0:
             raise ConfigError(f"defensive: expected a fraction in [0, 1), got {self.defensive!r}")
 
-    def tilt(self, frames: int, rate_hz: float) -> Tilt:
-        """The tilt of a run of ``frames`` frames at ``rate_hz``."""
+    def tilt_for(
+        self, frames: int, rate_hz: float, monitor: SensorMonitorConfig
+    ) -> Tilt | SignatureTilt:
+        """The tilt of a run of ``frames`` frames at ``rate_hz`` of a system whose sensor
+        monitor is ``monitor``."""
+        if self.tilt == "signature":
+            return SignatureTilt.for_monitor(monitor, frames, defensive=self.defensive)
         w = max(1, round(self.window * rate_hz))
         if w > frames:
             raise ConfigError(

@@ -39,6 +39,7 @@ from faults.model import KINDS, Fault, FaultError
 from triplex._yaml import Lines, line_of, load_yaml
 from triplex.errors import ConfigError, ScenarioError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
+from triplex.rare.signature import SignatureTilt
 from triplex.rare.tilt import Tilt
 from triplex.system.config import SystemConfig, reference_system
 from triplex.system.simulation import check_faults
@@ -212,11 +213,12 @@ class Plan:
         return round(duration * self.system.loop.controller.rate_hz)
 
 
-def case_tilt(plan: Plan, case: int) -> Tilt | None:
+def case_tilt(plan: Plan, case: int) -> Tilt | SignatureTilt | None:
     """The tilt of case ``case``'s runs (:attr:`Plan.sampling`), or None."""
     if plan.sampling is None:
         return None
-    return plan.sampling.tilt(plan.steps(case), plan.system.loop.controller.rate_hz)
+    rate = plan.system.loop.controller.rate_hz
+    return plan.sampling.tilt_for(plan.steps(case), rate, plan.system.monitor)
 
 
 def sweep_where(plan: Plan) -> str:
@@ -943,7 +945,7 @@ def _sampling(
             table.duration(i) if table is not None else cases[i].duration for i in range(len(cases))
         }
         for d in sorted(durations):
-            opts.tilt(round(d * rate), rate)
+            opts.tilt_for(round(d * rate), rate, system.monitor)
     except ConfigError as e:  # at the field the message names
         raise _err(source, lines, ["sampling", str(e).split(":", 1)[0]], str(e)) from None
     return opts
@@ -981,7 +983,11 @@ def plan_from_text(
     randoms = _random_fields(base, lines, source, system, cases)
     # the summary block only says how the figures are stated: not part of what was run; a
     # campaign without sampling hashes as before the block existed (its results resume)
-    skip = {"summary"} | ({"sampling"} if base.sampling is None else set())
+    skip: dict[str, Any] = {"summary": True}
+    if base.sampling is None:
+        skip["sampling"] = True
+    elif base.sampling.tilt == "shift":  # a shift tilt hashes as before ``tilt:`` existed
+        skip["sampling"] = {"tilt"}
     payload = {
         "campaign": base.model_dump(mode="json", exclude=skip),
         "system": _canonical(system),

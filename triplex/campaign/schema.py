@@ -385,6 +385,11 @@ class Sampling(_Model):
     """Importance sampling (:class:`triplex.campaign.options.SamplingOptions`)."""
 
     method: Literal["importance"] = Field(description="importance: the sensors' noise tilted")
+    tilt: Literal["shift", "signature"] = Field(
+        default="shift",
+        description="shift: one window shifted (the fields below); signature: toward every GLR "
+        "candidate of plane 1 (triplex.rare.SignatureTilt; only defensive applies)",
+    )
     sensors: list[Annotated[int, Field(ge=1, le=3)]] = Field(
         default_factory=lambda: [1], min_length=1, description="the sensors whose noise is shifted"
     )

@@ -52,6 +52,7 @@ from scipy import stats
 
 from faults.model import KINDS, PLANES
 from triplex.rare.estimate import Estimate, weighted_estimate
+from triplex.rare.signature import SignatureTilt
 
 from .options import SummaryOptions
 from .plan import Case, Plan, case_tilt
@@ -302,16 +303,23 @@ def _importance_entry(plan: Plan, c: Case, rows: pa.Table) -> dict[str, Any]:
         return _weighted(plan, c, lw, np.asarray(event, dtype=np.bool_))
 
     o = plan.sampling
-    return {
-        "method": o.method,
-        "tilt": {
+    tilt = case_tilt(plan, c.index)
+    if isinstance(tilt, SignatureTilt):
+        how: dict[str, Any] = {"kind": "signature", "radius_sigma": tilt.radius,
+                               "components": tilt.components, "defensive": o.defensive}  # fmt: skip
+    else:
+        how = {
+            "kind": "shift",
             "sensors": list(o.sensors),
             "shift": o.shift,
             "window_s": o.window,
             "start_s": o.start,
             "mirrored": o.mirrored,
             "defensive": o.defensive,
-        },
+        }
+    return {
+        "method": o.method,
+        "tilt": how,
         "any": est(np.any(list(units.values()), axis=0)),
         "per_plane": {
             p: est(np.any([units[f"{p}.{ch}"] for ch in (1, 2, 3)], axis=0)) for p in PLANES

@@ -158,14 +158,13 @@ def signature_log_weight_rows(  # type: ignore[no-untyped-def]
     :class:`~triplex.rare.signature.SignatureTilt`: ``q / p = lambda + sum_j prob_j
     exp(_log_ratio(|v_j|^2, |x_j|^2))``, the sum over every pattern pair ``patterns[c]`` (2, 3),
     onset ``theta`` and age ``a`` (``use_age[a]``) whose end ``theta + a >= first``; ``v_j``
-    (``x_j``) the
-    coordinates ``M_a' sum_{i <= a} sig[i] y[theta + i]`` of the sensor (cross) pattern's series
-    ``y = zt[b] . c`` (accumulated age by age for every onset at once, so that the loops over
-    onsets are the inner ones; ``|v_j|^2 = d' G_a d`` with ``gram[a] = M_a M_a'``), ``prob_j = exp(log_prob[theta +
-    a])``, ``lambda = exp(log_defensive)`` (``-inf``: none). Log-sum-exp with a running largest
-    term; a term whose bound (:func:`_log_bound`) lies :data:`_SKIP` below it, or below the
-    term of the run's own component ``own[b] = (pattern, start, stop)`` (pattern -1: none),
-    computed first, is not evaluated."""
+    (``x_j``) the coordinates ``M_a' sum_{i <= a} sig[i] y[theta + i]`` of the sensor (cross)
+    pattern's series ``y = zt[b] . c`` (accumulated age by age for every onset at once, so that
+    the loops over onsets are the inner ones; ``|v_j|^2 = d' G_a d`` with ``gram[a] = M_a
+    M_a'``), ``prob_j = exp(log_prob[theta + a])``, ``lambda = exp(log_defensive)`` (``-inf``:
+    none). Log-sum-exp with a running largest term; a term whose bound (:func:`_log_bound`)
+    lies :data:`_SKIP` below it, or below the term of the run's own component ``own[b] =
+    (pattern, start, stop)`` (pattern -1: none), computed first, is not evaluated."""
     rows, steps, width = zt.shape
     w, p = sig.shape
     y = np.empty((2, steps + w))
