@@ -14,9 +14,11 @@ import numpy as np
 
 __all__ = ["log_phi", "signature_log_weight_rows", "signature_runs"]
 
-_SKIP = 40.0
-"""A term this far below the largest (log) adds less than ``e^-40`` of it: skipped. Over the
-reference run's 3e5 components the skipped terms change a weight by at most 1.3e-12 of it."""
+_SKIP = 30.0
+"""A term this far below the largest (log) adds less than ``e^-30`` of it: skipped. Over the
+reference run's 166,458 components the skipped terms raise a weight by at most 1.6e-8 of it
+(never lower it: an upper bound stays one). With 40 the weights took 4.5 ms a run on one core,
+with 30 2.5 ms: a quarter of the terms had to be evaluated, not about 1 %."""
 
 
 @numba.njit(cache=True, nogil=True)
