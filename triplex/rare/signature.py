@@ -20,7 +20,8 @@ point: given that it alarms, the direction of the projection is uniform on it.
 dominating points. Runs that alarm through the others carry weights of ``exp(r^2 (1 - cos))``
 with ``r^2`` = 64 for the reference monitor: ``python benchmarks/rare_system.py --tilt shift``
 measured 2.1 effective event runs of 517 and an estimate nine orders of magnitude low. The
-mixture here draws each run's direction uniformly on its candidate's sphere, so its density is rotation invariant within the span and
+mixture here draws each run's direction uniformly on its candidate's sphere, so its density
+is rotation invariant within the span and
 ``q_j / p (z) = exp(-r^2 / 2) Phi_rho(r |Q_j' y|)`` in closed form, with ``y = c . z``, ``Q_j``
 an orthonormal basis of the span over the candidate's steps, and ``Phi_rho(x) = E exp(x u_1)``
 over the unit sphere of ``R^rho`` (``cosh x``, ``sinh x / x``, ``3 (x cosh x - sinh x) / x^3``
