@@ -1,5 +1,5 @@
-"""Compiled kernels of :mod:`triplex.rare.signature` (numba): the signature tilt's shift applied
-to a block of draws, and each run's log likelihood ratio under the sphere mixture.
+"""Compiled kernels of :mod:`triplex.rare.signature` (numba): the signature tilt applied to
+whole runs of draws, and each run's log likelihood ratio under the sphere mixture.
 
 As in :mod:`triplex.rare._kernels`: each row (run) on its own, in one order, no ``fastmath``,
 serial: a run's weight is the same bits alone or in any batch.
