@@ -258,6 +258,10 @@ class Tilt:
         """The shortest run the tilt fits: the largest ``stop``."""
         return int(self.stop.max())
 
+    whole_run = False
+    """A tilt of steps one at a time: the physics streams it block by block
+    (:attr:`triplex.rare.SignatureTilt.whole_run` is True)."""
+
     def prepare(self, seeds: Sequence[Seed]) -> IntArray:
         """Each run's component (:func:`choose_components`): the state :meth:`apply_block`
         takes (the interface :class:`~triplex.rare.signature.SignatureTilt` shares)."""

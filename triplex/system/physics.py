@@ -126,8 +126,8 @@ class _Streams:
         self.width = width
         b = max(1, len(self.seeds))
         self.block = max(16, min(block, (1 << 22) // (b * width)))
-        if getattr(tilt, "whole_run", False):  # a tilt of whole intervals: the run in one block
-            self.block = max(self.block, tilt.steps)  # type: ignore[union-attr]
+        if tilt is not None and tilt.whole_run:  # a tilt of whole intervals: the run in one block
+            self.block = max(self.block, tilt.steps)
         self._k0 = 0
         self._n = 0  # valid steps in the buffers
         self._buf = np.zeros((len(seeds), self.block, width))
