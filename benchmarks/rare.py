@@ -10,10 +10,18 @@ force, in the same run (issue 21, points 1-3, at the detector level).
    interval, batch means); importance sampling: runs of 50 steps, the event at the last, under
    the dominating-point mixture (:func:`triplex.rare.jump_tilt`, 100 components). Printed: both
    estimates with 95 % intervals, relative errors, whether the weighted estimate is inside the
-   brute-force interval and their difference in combined standard errors (where brute force is
-   the more precise, near 1e-2, "inside" tests the weighted estimate's precision, not its
-   correctness; the difference tests both), and the ratios of samples (runs), run-steps and
-   wall time.
+   brute-force interval and their difference in combined standard errors, and the ratios of
+   samples (runs), run-steps and wall time.
+
+   The weighted runs per level (:data:`GLR_LEVELS`, :data:`PAIR_LEVELS`) are chosen so that the
+   weighted standard error is at most 0.7 of brute force's (0.46 to 0.68 measured). "Inside the
+   brute-force interval" is then a test a correct estimator passes at least 89 % of the time
+   (``|z| < 1.96 / sqrt(1 + r^2)`` for the ratio ``r`` of the standard errors). With the 4000 runs of
+   the lowest level at every level, the weighted estimate's relative error stays 4 % while
+   brute force's falls to 0.8 % near 1e-2 (``r`` = 4.75), and "inside" would pass a correct
+   estimator 31 % of the time: it would test its precision, not its correctness. Near 1e-2
+   the weighted runs therefore cost as many run-steps as brute force; at the lowest level,
+   where the comparison matters, they cost 100 (the GLR) and 50 (the pairs) times fewer.
 2. ``pair``: the same for the sensor monitor's pairs (:class:`~triplex.sensors.monitor.
    SensorMonitor` with the bias signature alone, no variance test; three sensors' 5 um noise;
    any pair alarming), thresholds 13.25, 18.0, 23.7.
@@ -58,6 +66,10 @@ from triplex.sensors.glrt import GLRDetector
 from triplex.sensors.monitor import SensorMonitorConfig
 
 W = 50
+GLR_LEVELS = ((11.2, 400_000), (15.9, 60_000), (20.7, 4000))
+"""The GLR's thresholds (per-step rates near 1e-2, 1e-3, 1e-4) and weighted runs at each."""
+PAIR_LEVELS = ((13.25, 256_000), (18.0, 32_000), (23.7, 4000))
+"""The pairs' thresholds and weighted runs at each."""
 
 
 def _row(name: str, e: Estimate) -> dict[str, Any]:
@@ -146,6 +158,25 @@ def _pair_is(eps: float, runs: int) -> Estimate:
     return estimate_event(score, 1.0, tilt, W, runs, entropy=11)
 
 
+def _times(x: float) -> str:
+    return f"{x:,.0f}x" if x >= 10 else f"{x:.2f}x"
+
+
+def _table(out: dict[str, Any]) -> None:
+    """The per-step levels as the markdown table of ``docs/explanation/rare-events.md``."""
+    print("\n| test | threshold | brute force | weighted (runs, rel. error) | inside | difference "
+          "| fewer samples, run-steps |\n| --- | --- | --- | --- | --- | --- | --- |")  # fmt: skip
+    for test in ("glr", "pair"):
+        for r in out[test]:
+            b, w = r["brute"], r["weighted"]
+            print(
+                f"| {test} | {r['eps']} | {b['p']:.3g} [{b['interval'][0]:.3g}, "
+                f"{b['interval'][1]:.3g}] | {w['p']:.3g} ({w['runs']:,}, {w['rel_error']:.1%}) | "
+                f"{'yes' if r['inside'] else 'no'} | {r['z']:+.2f} se | "
+                f"{r['sample_ratio']:,.0f}x, {_times(r['run_step_ratio'])} |"
+            )
+
+
 def per_run(quick: bool, eps: float) -> dict[str, Any]:
     """A false alarm anywhere in a run of 200 steps at threshold ``eps``, and brute force of
     the same wall time."""
@@ -206,17 +237,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (a smoke run)")
     ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--table", action="store_true", help="print the per-step levels as markdown")
     args = ap.parse_args()
     q = args.quick
     out: dict[str, Any] = {"glr": [], "pair": []}
     print("mean GLR, W = 50, per step")
-    for eps in (11.2, 15.9, 20.7):
+    for eps, n in GLR_LEVELS:
         out["glr"].append(_level("glr", eps, _glr_bf, _glr_is, 2000 if q else 20000, 1000,
-                                 500 if q else 4000))  # fmt: skip
+                                 max(500, n // 100) if q else n))  # fmt: skip
     print("sensor monitor pairs, W = 50, any pair per step")
-    for eps in (13.25, 18.0, 23.7):
+    for eps, n in PAIR_LEVELS:
         out["pair"].append(_level("pair", eps, _pair_bf, _pair_is, 1000 if q else 10000, 1000,
-                                  500 if q else 4000))  # fmt: skip
+                                  max(500, n // 100) if q else n))  # fmt: skip
+    if args.table:
+        _table(out)
     print("false alarm per run")
     out["run"] = [per_run(q, eps) for eps in (44.0, 52.0)]
     print("missed detection")

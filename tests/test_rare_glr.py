@@ -231,21 +231,63 @@ def test_bad_arguments_are_refused() -> None:
         Tilt.shift_over(0, 1, [1.0]).defensive(1.0)
 
 
+def _inside(e: Estimate, bf: Estimate) -> bool:
+    """The weighted estimate inside the brute-force interval, with the weighted standard error
+    at most 0.7 of brute force's: a correct estimator passes at least 89 % of the time
+    (``|z| < 1.96 / sqrt(1 + 0.7^2)``), so a failure says more than chance."""
+    assert e.se <= 0.7 * bf.se, (e.se, bf.se)
+    return bf.interval[0] <= e.p <= bf.interval[1]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("eps", "lo", "hi"), [(16.0, 5e-4, 2e-3), (20.5, 5e-5, 2e-4)])
-def test_the_glr_per_step_rate_at_1e_3_and_1e_4_is_inside_brute_force(
-    eps: float, lo: float, hi: float
+@pytest.mark.parametrize(
+    ("eps", "lo", "hi", "runs"),
+    [(11.2, 5e-3, 2e-2, 400_000), (15.9, 5e-4, 2e-3, 60_000), (20.7, 5e-5, 2e-4, 4000)],
+)
+def test_the_glr_per_step_rate_at_three_levels_is_inside_brute_force(
+    eps: float, lo: float, hi: float, runs: int
 ) -> None:
-    """W = 50 (the benchmark's window): 20,000 brute-force runs of 1000 steps (1.9e7 step
-    samples) against 4000 importance-sampling runs of 50 steps: the estimate inside the
-    brute-force interval, with 4,750 times fewer samples and 95 times fewer run-steps."""
+    """W = 50 (``benchmarks/rare.py``'s levels): 20,000 brute-force runs of 1000 steps (1.9e7
+    step samples) against weighted runs of 50 steps, as many as make the weighted standard
+    error at most 0.7 of brute force's (near 1e-2 as many run-steps as brute force; near
+    1e-4, 4000 runs: 4,755 times fewer samples, 100 times fewer run-steps): the estimate
+    inside the brute-force interval."""
     w = 50
     det = GLRDetector(w, eps, 1.0)
     fr = []
     for c in range(20):
-        z = standard_normals(run_seeds(100 + c, 1000, stage=9), 1000, 1)
+        z = standard_normals(run_seeds(100 + c * 1000, 1000, stage=9), 1000, 1)
         fr.append(glr_statistics(det, z)[:, w - 1 :] >= eps)
     bf = per_step_estimate(np.concatenate(fr))
-    e = estimate_event(_last_step(det), eps, jump_tilt(w, eps, w), w, 4000, entropy=10)
+    e = estimate_event(_last_step(det), eps, jump_tilt(w, eps, w), w, runs, entropy=10)
     assert lo < bf.p < hi
-    assert bf.interval[0] <= e.p <= bf.interval[1]
+    assert _inside(e, bf)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("eps", "lo", "hi", "runs"),
+    [(13.25, 5e-3, 2e-2, 256_000), (18.0, 5e-4, 2e-3, 32_000), (23.7, 3e-5, 2e-4, 4000)],
+)
+def test_the_monitor_pairs_at_three_levels_are_inside_brute_force(
+    eps: float, lo: float, hi: float, runs: int
+) -> None:
+    """The sensor monitor's pairs at W = 50 (bias signature, any pair): 10,000 brute-force
+    runs of 1000 steps against weighted runs of 50 steps; near 1e-4, 4000 runs (2,378 times
+    fewer samples, 50 times fewer run-steps). The estimate inside the brute-force interval."""
+    cfg = SensorMonitorConfig(window=50, harmonics=(), variance_test=False, lsb=0.0,
+                              threshold=eps, analytical=False)  # fmt: skip
+    fr = []
+    for c in range(10):
+        z = standard_normals(run_seeds(200 + c * 1000, 1000, stage=9), 1000, 3)
+        fr.append(monitor_trace(cfg, z).pair_alarm[:, 49:].any(axis=2))
+    bf = per_step_estimate(np.concatenate(fr))
+    tilt = jump_tilt(50, eps, 50, functionals=pair_functionals(cfg.noise_std),
+                     variance=cfg.pair_noise_var)  # fmt: skip
+
+    def score(x: np.ndarray) -> np.ndarray:
+        return monitor_trace(cfg, x).pair_alarm[:, -1].any(axis=1).astype(float)
+
+    e = estimate_event(score, 1.0, tilt, 50, runs, entropy=11)
+    assert lo < bf.p < hi
+    assert _inside(e, bf)
