@@ -5,15 +5,17 @@ replay bit for bit, and bad blocks refused in one line with the file's line."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from triplex.apps.cli import main
-from triplex.campaign.plan import case_tilt, load_plan, run_seed
+from triplex.campaign.plan import case_miss, case_tilt, load_plan, pilot_entropy, run_seed
 from triplex.campaign.results import read_runs
-from triplex.rare import SignatureTilt, run_log_weights, weighted_estimate
+from triplex.rare import SignatureTilt, Tilt, estimate_event, run_log_weights, weighted_estimate
+from triplex.rare.missed import MISSED_LEVEL, miss_score, missed_detection_tilt
 
 SYSTEM = "system: paper\nmonitor:\n  false_alarm: 0.1\n"
 CAMPAIGN = """\
@@ -146,16 +148,22 @@ summary:
 
 def test_a_weighted_missed_detection_is_inside_the_brute_force_interval(tmp_path: Path) -> None:
     """A sensor bias of one noise standard deviation, missed within 50 ms in about a third of
-    the runs: 600 runs by brute force, 300 with sensor 1's noise shifted 0.3 sigma against the
-    bias over the 50 ms from its onset; each estimate inside the other's 95 % interval, and
-    more of the tilted runs miss."""
+    the runs: 600 runs by brute force; 300 with sensor 1's noise shifted 0.3 sigma against the
+    bias over the 50 ms from its onset (by hand), and 300 under the cross-entropy tilt. Each
+    weighted estimate inside brute force's 95 % interval and brute force's inside each of
+    theirs; more of the hand-tilted runs miss, and the fitted tilt's estimate rests on more
+    effective event runs (136.5 against 32.9: at a third the event is not rare, and the fit
+    stays near the untilted noise)."""
     brute = MISSED.replace("SEEDS", "600")
     tilted = MISSED.replace("SEEDS", "300").replace("name: missed", "name: missed-tilted") + (
         "sampling:\n  method: importance\n  sensors: [1]\n  shift: -0.3\n  start: 0.1\n"
         "  window: 0.05\n  mirrored: false\n"
     )
+    fitted = MISSED.replace("SEEDS", "300").replace("name: missed", "name: missed-fitted") + (
+        "sampling:\n  method: importance\n  tilt: cross-entropy\n"
+    )
     out = {}
-    for name, text in (("brute", brute), ("tilted", tilted)):
+    for name, text in (("brute", brute), ("tilted", tilted), ("fitted", fitted)):
         (tmp_path / f"{name}.yaml").write_text(text)
         report = [] if name == "tilted" else ["--no-report"]
         assert main(["run", str(tmp_path / f"{name}.yaml"), "--out", str(tmp_path / name),
@@ -173,6 +181,117 @@ def test_a_weighted_missed_detection_is_inside_the_brute_force_interval(tmp_path
     assert f["importance"]["within_s"] == 0.05
     html = (tmp_path / "tilted" / "report.html").read_text()
     assert "Weighted misses: sensor.1.bias not detected within 0.05 s" in html
+    assert "shifted -0.3 sigma over 0.05 s from 0.1 s" in html
+    fit = out["fitted"]["cases"][0]["faults"][0]["importance"]["missed"]
+    assert 1 - hi <= fit["probability"] <= 1 - lo, (fit, bf)
+    assert fit["probability_ci"][0] <= k / m <= fit["probability_ci"][1], (fit, k, m)
+    assert fit["effective_event_runs"] > 4 * miss["effective_event_runs"]
+
+
+def test_a_rare_missed_detection_under_the_cross_entropy_tilt(tmp_path: Path) -> None:
+    """A sensor bias of two noise standard deviations, missed within 50 ms: too rare for brute
+    force (about 3e-14). 500 runs under the cross-entropy tilt (fitted on the monitor alone in
+    6 stages of 2000 pilot runs: sensor 1 against its fault, sensor 3 with it, and the image
+    with sensors 2 and 3 exchanged). Each run's ``log_weight`` is the tilt's; the summary and
+    the report say what was fitted; the campaign's estimate (3.9e-14 [2.0e-14, 6.9e-14], 11.3
+    effective event runs of 175) agrees with the monitor alone's under the same tilt (4000
+    runs, other seeds: 2.9e-14) within 3 combined standard errors."""
+    text = MISSED.replace("SEEDS", "500").replace("5.0e-6", "1.0e-5") + (
+        "sampling:\n  method: importance\n  tilt: cross-entropy\n"
+    )
+    (tmp_path / "c.yaml").write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "c.yaml"), "--out", str(out), "--workers", "1",
+                 "--quiet"]) in (0, 1)  # fmt: skip
+    plan = load_plan(tmp_path / "c.yaml")
+    miss = case_miss(plan, 0)
+    assert (miss.onset, miss.stop) == (200, 301)  # 0.1 s to 0.15 s at 2 kHz, both ends in
+    fit = missed_detection_tilt(plan.system.monitor, miss, entropy=pilot_entropy(plan))
+    tilt = case_tilt(plan, 0)
+    assert isinstance(tilt, Tilt) and tilt.components == 3 and tilt.max_weight == 5.0
+    assert fit.reached and len(fit.levels) == 6 and fit.runs == 12000
+    v = fit.shift
+    assert v[0] < -0.4 and v[2] > 0.4 and abs(v[1]) < 0.1, v  # quiets the pair (3, 1)
+    assert np.array_equal(tilt.shift[1], v[[0, 2, 1]])  # and its image quiets (1, 2)
+    seeds = [run_seed(plan.entropy, 0, r) for r in range(plan.seeds)]
+    got = read_runs(out).column("log_weight").to_numpy()
+    want = tilt.run_log_weights(seeds, plan.steps(0))
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    case = json.loads((out / "summary.json").read_text())["cases"][0]
+    how = case["false_alarms"]["importance"]["tilt"]
+    assert how == {"kind": "cross-entropy", "fault": "sensor.1.bias", "window_s": [0.1, 0.1505],
+                   "shift_sigma": [float(x) for x in v], "exchanged": True,
+                   "levels": list(fit.levels), "reached": True, "pilot_runs": 12000,
+                   "defensive": 0.2}  # fmt: skip
+    m = case["faults"][0]["importance"]["missed"]
+    alone = estimate_event(miss_score(plan.system.monitor, miss), MISSED_LEVEL, tilt, miss.stop,
+                           4000, entropy=77)  # fmt: skip
+    assert 1e-15 < alone.p < 1e-12 and m["effective_event_runs"] > 10
+    assert abs(m["probability"] - alone.p) <= 3 * math.hypot(m["standard_error"], alone.se)
+    html = (out / "report.html").read_text()
+    assert "the cross-entropy tilt toward sensor.1.bias missed" in html
+
+
+@pytest.mark.parametrize(
+    ("fault", "extra", "line", "message"),
+    [
+        ("{plane: sensor, channel: 1, kind: stuck, at: 0.1}", "", 9,
+         "sampling.tilt: cross-entropy expected one sensor bias or drift fault in each case, "
+         "case 'all' has ['sensor.1.stuck']"),
+        ("{plane: actuator, channel: 1, kind: open_coil, at: 0.1}", "", 9,
+         "case 'all' has none"),
+        ("{plane: sensor, channel: 2, kind: bias, at: 0.1, size: 1.0e-5, every: 0.05, "
+         "width: 0.01}", "", 9,
+         "sampling.tilt: cross-entropy expected a fault without bursts, faults[0] has every/width"),
+        ("{plane: sensor, channel: 2, kind: bias, at: 0.1, size: 1.0e-5}",
+         "  pilot_runs: 99\n", 10, "sampling.pilot_runs"),
+    ],
+)  # fmt: skip
+def test_a_bad_cross_entropy_block_is_one_line_naming_its_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], fault: str, extra: str, line: int,
+    message: str,
+) -> None:  # fmt: skip
+    text = (f"name: bad\nduration: 0.2\nfaults:\n  - {fault}\nsweep:\n  seeds: 2\nsampling:\n"
+            f"  method: importance\n  tilt: cross-entropy\n{extra}")  # fmt: skip
+    (tmp_path / "c.yaml").write_text(text)
+    assert main(["run", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"c.yaml:{line}" in err and message in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_pilot_runs_is_in_the_hash_of_the_cross_entropy_tilt_alone(tmp_path: Path) -> None:
+    """``pilot_runs`` changes what a cross-entropy campaign runs, so its hash; the other tilts
+    never read it, and a shift or signature campaign hashes as before the field existed."""
+    fault = "faults:\n  - {plane: sensor, channel: 1, kind: bias, at: 0.1, size: 1.0e-5}\n"
+    plain = (
+        "name: h\nduration: 0.2\n" + fault + "sweep:\n  seeds: 2\nsampling:\n  method: importance\n"
+    )
+    hashes = {}
+    for tilt in ("shift", "signature", "cross-entropy"):
+        for extra in ("", "  pilot_runs: 500\n"):
+            path = tmp_path / f"{tilt}{len(extra)}.yaml"
+            path.write_text(plain + f"  tilt: {tilt}\n" + extra)
+            hashes[tilt, bool(extra)] = load_plan(path).campaign_hash
+    assert hashes["shift", False] == hashes["shift", True]
+    assert hashes["signature", False] == hashes["signature", True]
+    assert hashes["cross-entropy", False] != hashes["cross-entropy", True]
+    assert len({hashes[t, False] for t in ("shift", "signature", "cross-entropy")}) == 3
+
+
+def test_a_drawn_fault_field_is_refused_under_the_cross_entropy_tilt(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = (
+        "name: bad\nduration: 0.2\nfaults:\n  - {plane: sensor, channel: 2, kind: bias, "
+        "at: 0.1, size: 1.0e-5}\nsweep:\n  seeds: 2\n  random:\n    faults.0.at: "
+        "{uniform: [0.05, 0.1]}\nsampling:\n  method: importance\n  tilt: cross-entropy\n"
+    )
+    (tmp_path / "c.yaml").write_text(text)
+    assert main(["run", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "c.yaml:11" in err, err
+    assert "faults[0].at is drawn at random" in err, err
 
 
 def test_a_campaign_under_the_signature_tilt_weighs_every_run(tmp_path: Path) -> None:

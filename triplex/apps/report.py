@@ -416,6 +416,16 @@ def _importance_html(fa: Mapping[str, Any]) -> str:
     if t.get("kind") == "signature":
         how = (f"the signature tilt: every GLR candidate of plane 1, radius "
                f"{t['radius_sigma']:.2f} sigma, {t['components']} components")  # fmt: skip
+    elif t.get("kind") == "cross-entropy":
+        shift = ", ".join(f"{v:+.2f}" for v in t["shift_sigma"])
+        lo, hi = t["window_s"]
+        short = "" if t["reached"] else ", the last level short of the event"
+        how = (f"the cross-entropy tilt toward {t['fault']} missed: the sensors' noise shifted "
+               f"({shift}) sigma and its image with the other two exchanged, {lo:g}-{hi:g} s, "
+               f"{len(t['levels'])} stages, {t['pilot_runs']} pilot runs{short}")  # fmt: skip
+    elif t.get("start_s") is not None:
+        how = (f"sensors {t['sensors']} shifted {t['shift']} sigma over {t['window_s']} s from "
+               f"{t['start_s']} s")  # fmt: skip
     else:
         how = f"sensors {t['sensors']} shifted {t['shift']} sigma over the last {t['window_s']} s"
     return (

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from triplex.errors import ConfigError
+from triplex.rare.cross_entropy import CrossEntropyResult
+from triplex.rare.missed import SensorMiss, missed_detection_tilt
 from triplex.rare.signature import SignatureTilt
 from triplex.rare.tilt import Tilt
 from triplex.sensors.monitor import SensorMonitorConfig
@@ -73,26 +75,43 @@ class SamplingOptions:
     reference system's false alarms nine orders of magnitude low
     (``benchmarks/rare_system.py --tilt shift``): it is for raised rates and missed detections.
 
-    For false alarms, a shift at the end, mirrored: a jump the pairs' GLR looks for. For a
-    missed detection, a shift against the fault from its onset over its declared delay, not
-    mirrored (a bias of ``+b`` on sensor ``c``: ``sensors: [c]``, ``shift: -b / noise_std``):
-    the summary weighs each fault's misses too.
+    ``tilt: cross-entropy`` is for a missed detection: each case's one sensor ``bias`` or
+    ``drift`` fault (fixed, no bursts), missed when not flagged within the summary's
+    ``max_delay`` (the rest of the run without one). The shift of the three sensors' noise over
+    that window is fitted by multilevel cross-entropy on the system's own sensor monitor,
+    ``pilot_runs`` runs a stage on pilot seeds of the campaign's entropy
+    (:func:`triplex.rare.missed.missed_detection_tilt`); of the fields above only ``defensive``
+    applies.
+
+    By hand, for false alarms, a shift at the end, mirrored: a jump the pairs' GLR looks for.
+    For a missed detection, a shift against the fault from its onset over its declared delay,
+    not mirrored (a bias of ``+b`` on sensor ``c``: ``sensors: [c]``, ``shift: -b /
+    noise_std``): the summary weighs each fault's misses too.
     """
 
     method: Literal["importance"] = "importance"
-    tilt: Literal["shift", "signature"] = "shift"
+    tilt: Literal["shift", "signature", "cross-entropy"] = "shift"
     sensors: tuple[int, ...] = (1,)
     shift: float = 0.3
     window: float = 0.03
     start: float | None = None
     mirrored: bool = True
     defensive: float = 0.2
+    pilot_runs: int = 2000
 
     def __post_init__(self) -> None:
         if self.method != "importance":
             raise ConfigError(f"method: expected importance, got {self.method!r}")
-        if self.tilt not in ("shift", "signature"):
-            raise ConfigError(f"tilt: expected shift or signature, got {self.tilt!r}")
+        if self.tilt not in ("shift", "signature", "cross-entropy"):
+            raise ConfigError(
+                f"tilt: expected shift, signature or cross-entropy, got {self.tilt!r}"
+            )
+        if isinstance(self.pilot_runs, bool) or not (
+            isinstance(self.pilot_runs, int) and self.pilot_runs >= 100
+        ):
+            raise ConfigError(
+                f"pilot_runs: expected a whole number of runs >= 100, got {self.pilot_runs!r}"
+            )
         if self.tilt == "signature" and not 0.0 < self.defensive < 1.0:
             raise ConfigError(
                 f"defensive: expected a fraction in (0, 1) with tilt signature, got "
@@ -111,13 +130,27 @@ class SamplingOptions:
         if not 0.0 <= self.defensive < 1.0:
             raise ConfigError(f"defensive: expected a fraction in [0, 1), got {self.defensive!r}")
 
+    def fit(
+        self, monitor: SensorMonitorConfig, miss: SensorMiss, entropy: int
+    ) -> CrossEntropyResult:
+        """With ``tilt: cross-entropy``: the fit toward ``miss`` (cached: the same bits each
+        call), its pilot seeds ``run_seeds(entropy, pilot_runs, stage)``."""
+        return missed_detection_tilt(monitor, miss, runs=self.pilot_runs, entropy=entropy)
+
     def tilt_for(
-        self, frames: int, rate_hz: float, monitor: SensorMonitorConfig
-    ) -> Tilt | SignatureTilt:
+        self, frames: int, rate_hz: float, monitor: SensorMonitorConfig,
+        miss: SensorMiss | None = None, entropy: int = 0,
+    ) -> Tilt | SignatureTilt:  # fmt: skip
         """The tilt of a run of ``frames`` frames at ``rate_hz`` of a system whose sensor
-        monitor is ``monitor``."""
+        monitor is ``monitor`` (with ``tilt: cross-entropy``, toward the missed detection
+        ``miss``, its pilot runs seeded by ``entropy``)."""
         if self.tilt == "signature":
             return SignatureTilt.for_monitor(monitor, frames, defensive=self.defensive)
+        if self.tilt == "cross-entropy":
+            if miss is None:
+                raise ConfigError("tilt: cross-entropy needs the case's sensor fault")
+            t = self.fit(monitor, miss, entropy).tilt
+            return t.defensive(self.defensive) if self.defensive > 0.0 else t
         w = max(1, round(self.window * rate_hz))
         if w > frames:
             raise ConfigError(

@@ -39,6 +39,7 @@ from faults.model import KINDS, Fault, FaultError
 from triplex._yaml import Lines, line_of, load_yaml
 from triplex.errors import ConfigError, ScenarioError
 from triplex.loop.closed_loop import Disturbance, Harmonic, Manoeuvre
+from triplex.rare.missed import SensorMiss
 from triplex.rare.signature import SignatureTilt
 from triplex.rare.tilt import Tilt
 from triplex.system.config import SystemConfig, reference_system
@@ -218,7 +219,58 @@ def case_tilt(plan: Plan, case: int) -> Tilt | SignatureTilt | None:
     if plan.sampling is None:
         return None
     rate = plan.system.loop.controller.rate_hz
-    return plan.sampling.tilt_for(plan.steps(case), rate, plan.system.monitor)
+    miss = case_miss(plan, case) if plan.sampling.tilt == "cross-entropy" else None
+    return plan.sampling.tilt_for(
+        plan.steps(case), rate, plan.system.monitor, miss, pilot_entropy(plan)
+    )
+
+
+_PILOT_CHILD = 2**32 - 3
+"""The spawn key of the cross-entropy tilt's pilot seeds (beside the runs' ``(case, run)``)."""
+
+
+def pilot_entropy(plan: Plan) -> int:
+    """The entropy of the cross-entropy tilt's pilot runs: a child of the campaign's entropy
+    of its own, so no pilot run is a campaign run (cases with the same fault share the fit)."""
+    seq = np.random.SeedSequence(plan.entropy, spawn_key=(_PILOT_CHILD,))
+    return int(seq.generate_state(2, np.uint64)[0])
+
+
+def case_miss(plan: Plan, case: int) -> SensorMiss:
+    """The missed detection that ``tilt: cross-entropy`` aims case ``case``'s runs at."""
+    rate = plan.system.loop.controller.rate_hz
+    return _miss_of(plan.cases[case], rate, plan.steps(case), plan.summary.max_delay, plan.random)
+
+
+def _miss_of(
+    case: Case, rate: float, frames: int, max_delay: float | None, random: Sequence[RandomField]
+) -> SensorMiss:
+    """:func:`case_miss` from its parts (a :class:`ConfigError` on ``tilt`` if the case has no
+    one fixed sensor bias or drift fault to aim at)."""
+    sensor = [(j, f) for j, f in enumerate(case.faults) if f["plane"] == "sensor"]
+    kinds = [f"sensor.{f['channel']}.{f['kind']}" for _, f in sensor]
+    if len(sensor) != 1 or sensor[0][1]["kind"] not in ("bias", "drift"):
+        raise ConfigError(
+            f"tilt: cross-entropy expected one sensor bias or drift fault in each case, case "
+            f"{case.label!r} has {kinds or 'none'}"
+        )
+    j, f = sensor[0]
+    if f.get("every") is not None or f.get("width") is not None:
+        raise ConfigError(
+            f"tilt: cross-entropy expected a fault without bursts, faults[{j}] has every/width"
+        )
+    drawn = [rf.field for rf in random if rf.fault == j]
+    if drawn:
+        raise ConfigError(
+            f"tilt: cross-entropy expected the fault's fields fixed in each case, "
+            f"faults[{j}].{drawn[0]} is drawn at random"
+        )
+    at = float(f["at"])  # before the run's end: every case's onsets are checked so
+    delay = max_delay if max_delay is not None else frames / rate - at
+    amount = float(f["size"] if f["kind"] == "bias" else f["rate"])
+    until = f.get("until")
+    return SensorMiss(f["channel"], f["kind"], amount, at, None if until is None else float(until),
+                      float(delay), rate, frames)  # fmt: skip
 
 
 def sweep_where(plan: Plan) -> str:
@@ -930,10 +982,12 @@ def _random_fields(
 
 
 def _sampling(
-    base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: Sequence[Case]
-) -> SamplingOptions | None:
+    base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: Sequence[Case],
+    random: Sequence[RandomField],
+) -> SamplingOptions | None:  # fmt: skip
     """The ``sampling:`` block as :class:`SamplingOptions`, its window checked against every
-    case's duration (None without one)."""
+    case's duration, and with ``tilt: cross-entropy`` every case's fault (None without one;
+    the cross-entropy fit itself runs with the case's first batch, not here)."""
     if base.sampling is None:
         return None
     try:
@@ -944,8 +998,13 @@ def _sampling(
         durations = {
             table.duration(i) if table is not None else cases[i].duration for i in range(len(cases))
         }
-        for d in sorted(durations):
-            opts.tilt_for(round(d * rate), rate, system.monitor)
+        if opts.tilt == "cross-entropy":
+            delay = None if base.summary is None else base.summary.max_delay
+            for c in cases:
+                _miss_of(c, rate, round(c.duration * rate), delay, random)
+        else:
+            for d in sorted(durations):
+                opts.tilt_for(round(d * rate), rate, system.monitor)
     except ConfigError as e:  # at the field the message names
         raise _err(source, lines, ["sampling", str(e).split(":", 1)[0]], str(e)) from None
     return opts
@@ -987,7 +1046,9 @@ def plan_from_text(
     if base.sampling is None:
         skip["sampling"] = True
     elif base.sampling.tilt == "shift":  # a shift tilt hashes as before ``tilt:`` existed
-        skip["sampling"] = {"tilt"}
+        skip["sampling"] = {"tilt", "pilot_runs"}
+    elif base.sampling.tilt == "signature":  # and a signature tilt as before ``pilot_runs``
+        skip["sampling"] = {"pilot_runs"}
     payload = {
         "campaign": base.model_dump(mode="json", exclude=skip),
         "system": _canonical(system),
@@ -1010,5 +1071,5 @@ def plan_from_text(
         groups=cases.members(),
         summary=_summary(base, lines, source),
         sweep_line=line_of(lines, ("sweep",)),
-        sampling=_sampling(base, lines, source, system, cases),
+        sampling=_sampling(base, lines, source, system, cases, randoms),
     )

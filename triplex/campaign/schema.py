@@ -385,10 +385,13 @@ class Sampling(_Model):
     """Importance sampling (:class:`triplex.campaign.options.SamplingOptions`)."""
 
     method: Literal["importance"] = Field(description="importance: the sensors' noise tilted")
-    tilt: Literal["shift", "signature"] = Field(
+    tilt: Literal["shift", "signature", "cross-entropy"] = Field(
         default="shift",
         description="shift: one window shifted (the fields below); signature: toward every GLR "
-        "candidate of plane 1 (triplex.rare.SignatureTilt; only defensive applies)",
+        "candidate of plane 1 (triplex.rare.SignatureTilt; only defensive applies); "
+        "cross-entropy: toward each case's sensor fault missed within summary.max_delay, "
+        "fitted on the system's sensor monitor (triplex.rare.missed; defensive and pilot_runs "
+        "apply)",
     )
     sensors: list[Annotated[int, Field(ge=1, le=3)]] = Field(
         default_factory=lambda: [1], min_length=1, description="the sensors whose noise is shifted"
@@ -402,6 +405,10 @@ class Sampling(_Model):
     defensive: float = Field(
         default=0.2, ge=0.0, lt=1.0, description="the fraction of runs left untilted"
     )
+    pilot_runs: int = Field(
+        default=2000, ge=100, le=1_000_000,
+        description="tilt cross-entropy: the pilot runs of each stage of the fit",
+    )  # fmt: skip
 
 
 class Campaign(_Model):
@@ -427,7 +434,8 @@ class Campaign(_Model):
     )
     sampling: Sampling | None = Field(
         default=None,
-        description="importance sampling of the false alarms (default: none, brute force)",
+        description="importance sampling of the false alarms or a sensor fault's missed "
+        "detections (default: none, brute force)",
     )
 
 

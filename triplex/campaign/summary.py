@@ -55,7 +55,7 @@ from triplex.rare.estimate import Estimate, weighted_estimate
 from triplex.rare.signature import SignatureTilt
 
 from .options import SummaryOptions
-from .plan import Case, Plan, case_tilt
+from .plan import Case, Plan, case_miss, case_tilt, pilot_entropy
 
 __all__ = [
     "SIZE_PARAMS",
@@ -307,6 +307,8 @@ def _importance_entry(plan: Plan, c: Case, rows: pa.Table) -> dict[str, Any]:
     if isinstance(tilt, SignatureTilt):
         how: dict[str, Any] = {"kind": "signature", "radius_sigma": tilt.radius,
                                "components": tilt.components, "defensive": o.defensive}  # fmt: skip
+    elif o.tilt == "cross-entropy":
+        how = _cross_entropy_entry(plan, c)
     else:
         how = {
             "kind": "shift",
@@ -324,6 +326,25 @@ def _importance_entry(plan: Plan, c: Case, rows: pa.Table) -> dict[str, Any]:
         "per_plane": {
             p: est(np.any([units[f"{p}.{ch}"] for ch in (1, 2, 3)], axis=0)) for p in PLANES
         },
+    }
+
+
+def _cross_entropy_entry(plan: Plan, c: Case) -> dict[str, Any]:
+    """What ``tilt: cross-entropy`` fitted for case ``c``: the fault it aims at, the window, the
+    shift of each sensor's noise (standard deviations), the stages' levels and pilot runs."""
+    assert plan.sampling is not None
+    miss = case_miss(plan, c.index)
+    fit = plan.sampling.fit(plan.system.monitor, miss, pilot_entropy(plan))
+    return {
+        "kind": "cross-entropy",
+        "fault": f"sensor.{miss.channel}.{miss.kind}",
+        "window_s": [miss.onset / miss.rate_hz, miss.stop / miss.rate_hz],
+        "shift_sigma": [float(v) for v in fit.shift],
+        "exchanged": True,
+        "levels": [float(v) for v in fit.levels],
+        "reached": fit.reached,
+        "pilot_runs": fit.runs,
+        "defensive": plan.sampling.defensive,
     }
 
 

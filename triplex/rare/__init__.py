@@ -5,7 +5,8 @@
 per flight hour), :mod:`~triplex.rare.sampling` (runs under a tilt, scored), and
 :mod:`~triplex.rare.cross_entropy` (choosing a tilt by multilevel cross-entropy),
 :mod:`~triplex.rare.signature` (the whole system's plane-1 false alarms: a mixture over every
-GLR candidate's sphere of dominating points);
+GLR candidate's sphere of dominating points), :mod:`~triplex.rare.missed` (a sensor fault's
+missed detection: the cross-entropy tilt fitted on the system's sensor monitor);
 :mod:`~triplex.rare.glr` drives plane 1's GLR tests and sensor monitor with such draws and gives
 their closed-form tilts. The method and its validation: ``docs/explanation/rare-events.md``.
 """
@@ -27,6 +28,7 @@ from triplex.rare.glr import (
     monitor_trace,
     pair_functionals,
 )
+from triplex.rare.missed import MISSED_LEVEL, SensorMiss, miss_score, missed_detection_tilt
 from triplex.rare.sampling import Score, ScoredRuns, estimate_event, sample_scores
 from triplex.rare.signature import SignatureDraws, SignatureTilt, sensor_patterns
 from triplex.rare.tilt import (
@@ -44,6 +46,7 @@ from triplex.rare.tilt import (
 )
 
 __all__ = [
+    "MISSED_LEVEL",
     "CrossEntropy",
     "CrossEntropyResult",
     "Estimate",
@@ -51,6 +54,7 @@ __all__ = [
     "Score",
     "ScoredRuns",
     "Seed",
+    "SensorMiss",
     "SignatureDraws",
     "SignatureTilt",
     "Tilt",
@@ -64,6 +68,8 @@ __all__ = [
     "glr_statistics",
     "jump_tilt",
     "log_weights",
+    "miss_score",
+    "missed_detection_tilt",
     "monitor_trace",
     "pair_functionals",
     "per_step_estimate",

@@ -25,6 +25,11 @@ delay window and the fit finds the shift that cancels the fault.
 A symmetric event (a GLR statistic is the same for ``z`` and ``-z``) has elites of both signs
 whose mean is near zero: ``mirror`` draws from the two mirror images, half each, and folds each
 elite's interval mean onto the side of the current shift (of the first component at the start).
+An event symmetric under exchanging two noise components ``(i, j)`` (a sensor fault missed
+because either of the sensor's two pairs stays quiet: the other two sensors play the same part)
+has elites near two images, and their mean lies between them, where neither is: ``exchange``
+draws from the shift and its exchanged image, half each, and folds each elite's interval mean
+onto the side with component ``i`` at most component ``j``.
 
 The tilt found is then used on **fresh** runs (other seeds): the estimate is unbiased whatever
 the tilt, the stages only choose it. Subset simulation (Au & Beck 2001) was the alternative; it
@@ -56,7 +61,9 @@ class CrossEntropy:
 
     ``runs`` per stage; ``rho`` the elite fraction; ``max_stages``; ``smoothing`` ``alpha`` in
     ``v_t = alpha v_hat + (1 - alpha) v_{t-1}`` (1: none); ``fit_scale`` also fits a scale;
-    ``mirror`` draws from both mirror images (a sign-symmetric event); ``chunk`` runs per
+    ``mirror`` draws from both mirror images (a sign-symmetric event); ``exchange`` ``(i, j)``
+    from the shift and its image with noise components ``i`` and ``j`` exchanged (an event
+    symmetric under the exchange; module docstring); ``chunk`` runs per
     batch; ``first_stage`` the seed stage of the first stage (stage ``t`` uses
     ``run_seeds(entropy, runs, first_stage + t)``; keep the estimate's stage outside).
     """
@@ -67,6 +74,7 @@ class CrossEntropy:
     smoothing: float = 1.0
     fit_scale: bool = False
     mirror: bool = False
+    exchange: tuple[int, int] | None = None
     chunk: int = 4096
     first_stage: int = 1
 
@@ -78,6 +86,13 @@ class CrossEntropy:
         if not 0.0 < self.rho < 1.0 or self.rho * self.runs < 1.0:
             raise ConfigError(
                 f"rho: expected a fraction in (0, 1) with rho * runs >= 1, got {self.rho!r}"
+            )
+        if self.exchange is not None and (
+            len(self.exchange) != 2 or self.exchange[0] == self.exchange[1]
+            or min(self.exchange) < 0
+        ):  # fmt: skip
+            raise ConfigError(
+                f"exchange: expected two distinct noise components (i, j), got {self.exchange!r}"
             )
         if not 0.0 < self.smoothing <= 1.0:
             raise ConfigError(f"smoothing: expected a number in (0, 1], got {self.smoothing!r}")
@@ -96,8 +111,21 @@ class CrossEntropyResult(NamedTuple):
     reached: bool
 
 
+def _exchanged(x: FloatArray, pair: tuple[int, int]) -> FloatArray:
+    """``x`` (..., d) with its last axis' components ``pair`` exchanged."""
+    out = np.array(x, dtype=np.float64)
+    i, j = pair
+    out[..., [i, j]] = out[..., [j, i]]
+    return out
+
+
 def _tilt(start: int, stop: int, v: FloatArray, s: FloatArray, cfg: CrossEntropy) -> Tilt:
-    t = Tilt.shift_over(start, stop, v, s if cfg.fit_scale else None)
+    sc = s if cfg.fit_scale else None
+    t = Tilt.shift_over(start, stop, v, sc)
+    if cfg.exchange is not None:
+        image = Tilt.shift_over(start, stop, _exchanged(v, cfg.exchange),
+                                None if sc is None else _exchanged(sc, cfg.exchange))  # fmt: skip
+        t = Tilt.mixture([t, image])
     return t.mirrored() if cfg.mirror else t
 
 
@@ -152,6 +180,10 @@ def cross_entropy(
     v = np.zeros(width) if initial is None else np.array(initial, dtype=np.float64).reshape(-1)
     if v.shape != (width,):
         raise DimensionError(f"initial: expected shape ({width},), got {v.shape}")
+    if cfg.exchange is not None and max(cfg.exchange) >= width:
+        raise ConfigError(
+            f"exchange: expected noise components below the width {width}, got {cfg.exchange}"
+        )
     s = np.ones(width)
     levels: list[float] = []
     spent = 0
@@ -169,9 +201,15 @@ def cross_entropy(
         if cfg.mirror:
             ref = v if (v != 0.0).any() else np.ones(width)
             e1 = e1 * np.where(e1 @ ref < 0.0, -1.0, 1.0)[:, None]
+        m2e = m2[elite]
+        if cfg.exchange is not None:
+            i, j = cfg.exchange
+            flip = (e1[:, i] > e1[:, j])[:, None]
+            e1 = np.where(flip, _exchanged(e1, cfg.exchange), e1)
+            m2e = np.where(flip, _exchanged(m2e, cfg.exchange), m2e)
         v_hat = (w[:, None] * e1).sum(axis=0) / w.sum()
         if cfg.fit_scale:
-            var = (w[:, None] * (m2[elite] - 2.0 * v_hat * e1 + v_hat**2)).sum(axis=0) / w.sum()
+            var = (w[:, None] * (m2e - 2.0 * v_hat * e1 + v_hat**2)).sum(axis=0) / w.sum()
             s = cfg.smoothing * np.sqrt(np.maximum(var, 1e-12)) + (1.0 - cfg.smoothing) * s
         v = cfg.smoothing * v_hat + (1.0 - cfg.smoothing) * v
         if gamma >= level:
