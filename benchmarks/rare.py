@@ -14,14 +14,15 @@ force, in the same run (issue 21, points 1-3, at the detector level).
    samples (runs), run-steps and wall time.
 
    The weighted runs per level (:data:`GLR_LEVELS`, :data:`PAIR_LEVELS`) are chosen so that the
-   weighted standard error is at most 0.7 of brute force's (0.46 to 0.68 measured). "Inside the
-   brute-force interval" is then a test a correct estimator passes at least 89 % of the time
-   (``|z| < 1.96 / sqrt(1 + r^2)`` for the ratio ``r`` of the standard errors). With the 4000 runs of
-   the lowest level at every level, the weighted estimate's relative error stays 4 % while
-   brute force's falls to 0.8 % near 1e-2 (``r`` = 4.75), and "inside" would pass a correct
-   estimator 31 % of the time: it would test its precision, not its correctness. Near 1e-2
-   the weighted runs therefore cost as many run-steps as brute force; at the lowest level,
-   where the comparison matters, they cost 100 (the GLR) and 50 (the pairs) times fewer.
+   weighted standard error is at most 0.7 of brute force's. "Inside the brute-force interval"
+   is then a test a correct estimator passes at least 89 % of the time (``|z| < 1.96 / sqrt(1 +
+   r^2)`` for the ratio ``r`` of the standard errors). With the 4000 runs of the lowest level
+   at every level, the weighted estimate's relative error stays 4 % while brute force's falls
+   to 0.8 % near 1e-2 (``r`` = 4.75), and "inside" would pass a correct estimator 31 % of the
+   time: it would test its precision, not its correctness. Near 1e-2 the weighted runs
+   therefore cost about as many run-steps as brute force; at the lowest level, where the
+   comparison matters, 100 times fewer (both tests: 20,000 brute-force runs of 1000 steps
+   against 4000 weighted runs of 50).
 2. ``pair``: the same for the sensor monitor's pairs (:class:`~triplex.sensors.monitor.
    SensorMonitor` with the bias signature alone, no variance test; three sensors' 5 um noise;
    any pair alarming), thresholds 13.25, 18.0, 23.7.
@@ -68,7 +69,7 @@ from triplex.sensors.monitor import SensorMonitorConfig
 W = 50
 GLR_LEVELS = ((11.2, 400_000), (15.9, 60_000), (20.7, 4000))
 """The GLR's thresholds (per-step rates near 1e-2, 1e-3, 1e-4) and weighted runs at each."""
-PAIR_LEVELS = ((13.25, 256_000), (18.0, 32_000), (23.7, 4000))
+PAIR_LEVELS = ((13.25, 300_000), (18.0, 40_000), (23.7, 4000))
 """The pairs' thresholds and weighted runs at each."""
 
 
@@ -247,7 +248,7 @@ def main() -> None:
                                  max(500, n // 100) if q else n))  # fmt: skip
     print("sensor monitor pairs, W = 50, any pair per step")
     for eps, n in PAIR_LEVELS:
-        out["pair"].append(_level("pair", eps, _pair_bf, _pair_is, 1000 if q else 10000, 1000,
+        out["pair"].append(_level("pair", eps, _pair_bf, _pair_is, 1000 if q else 20000, 1000,
                                   max(500, n // 100) if q else n))  # fmt: skip
     if args.table:
         _table(out)

@@ -267,18 +267,18 @@ def test_the_glr_per_step_rate_at_three_levels_is_inside_brute_force(
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("eps", "lo", "hi", "runs"),
-    [(13.25, 5e-3, 2e-2, 256_000), (18.0, 5e-4, 2e-3, 32_000), (23.7, 3e-5, 2e-4, 4000)],
+    [(13.25, 5e-3, 2e-2, 300_000), (18.0, 5e-4, 2e-3, 40_000), (23.7, 3e-5, 2e-4, 4000)],
 )
 def test_the_monitor_pairs_at_three_levels_are_inside_brute_force(
     eps: float, lo: float, hi: float, runs: int
 ) -> None:
-    """The sensor monitor's pairs at W = 50 (bias signature, any pair): 10,000 brute-force
-    runs of 1000 steps against weighted runs of 50 steps; near 1e-4, 4000 runs (2,378 times
-    fewer samples, 50 times fewer run-steps). The estimate inside the brute-force interval."""
+    """The sensor monitor's pairs at W = 50 (bias signature, any pair): 20,000 brute-force
+    runs of 1000 steps against weighted runs of 50 steps; near 1e-4, 4000 runs (4,755 times
+    fewer samples, 100 times fewer run-steps). The estimate inside the brute-force interval."""
     cfg = SensorMonitorConfig(window=50, harmonics=(), variance_test=False, lsb=0.0,
                               threshold=eps, analytical=False)  # fmt: skip
     fr = []
-    for c in range(10):
+    for c in range(20):
         z = standard_normals(run_seeds(200 + c * 1000, 1000, stage=9), 1000, 3)
         fr.append(monitor_trace(cfg, z).pair_alarm[:, 49:].any(axis=2))
     bf = per_step_estimate(np.concatenate(fr))

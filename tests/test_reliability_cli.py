@@ -240,6 +240,23 @@ def test_counts_out_of_range_in_a_summary_name_their_line(
     )
 
 
+def test_a_summary_under_importance_sampling_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Its counts are of tilted runs: not a coverage."""
+    data = json.loads(SUMMARY.read_text())
+    data["cases"][0]["false_alarms"]["importance"] = {"method": "importance"}
+    text = json.dumps(data, indent=2)
+    f = _copy(tmp_path, EXAMPLE.read_text(), summary=text)
+    s_path = tmp_path / "examples" / "quickstart-summary.json"
+    n = _line(text, '"importance": {')
+    assert _bad(f, capsys, tmp_path) == (
+        f"{s_path}:{n}: cases.0.false_alarms.importance: a campaign under importance sampling: "
+        "its counts are of tilted runs, not the coverage; measure coverage with the campaign "
+        "without its sampling: block"
+    )
+
+
 def test_an_unknown_key_and_a_bad_mission_are_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -20,6 +20,10 @@ run one trial; the campaign's mix of fault kinds stands for the failure modes' m
 - *explicit* (detected but not covered: the plane knows, and goes failed or fail-passive):
   the rest.
 
+A campaign under importance sampling (``sampling:``) is refused: its counts are of runs drawn
+from the tilted noise, which makes misses or alarms commoner on purpose, and only its weighted
+entries (``importance``) estimate the untilted system. Coverage is a brute-force measurement.
+
 Channel faults (plane ``channel``: a whole channel, the three planes' units at once) are a
 common cause, not a unit failure of one plane, and are left out (listed in ``skipped``).
 
@@ -184,6 +188,13 @@ def _case(
     if not isinstance(case, dict):
         raise _fail(source, text, ["cases", i], "expected a case (a JSON object)")
     runs = _count(source, text, case, ["cases", i, "runs"], 2**62, "the case's runs")
+    fa = case.get("false_alarms")
+    if isinstance(fa, dict) and "importance" in fa:
+        raise _fail(
+            source, text, ["cases", i, "false_alarms", "importance"],
+            "a campaign under importance sampling: its counts are of tilted runs, not the "
+            "coverage; measure coverage with the campaign without its sampling: block",
+        )  # fmt: skip
     faults = case.get("faults")
     if not isinstance(faults, list):
         raise _fail(source, text, ["cases", i, "faults"], "expected a list of faults")
