@@ -14,6 +14,7 @@ import pytest
 from triplex.apps.cli import main
 from triplex.campaign.plan import case_miss, case_tilt, load_plan, pilot_entropy, run_seed
 from triplex.campaign.results import read_runs
+from triplex.campaign.summary import format_summary
 from triplex.rare import SignatureTilt, Tilt, estimate_event, run_log_weights, weighted_estimate
 from triplex.rare.missed import MISSED_LEVEL, miss_score, missed_detection_tilt
 
@@ -98,6 +99,10 @@ def test_a_sampled_run_replays_bit_for_bit(
         ("  method: importance\n  tilt: signature\n  defensive: 0.0\n", 8,
          "sampling.defensive: expected a fraction in (0, 1) with tilt signature, got 0.0"),
         ("  method: importance\n  tilt: scale\n", 7, "sampling.tilt"),
+        ("  method: importance\n  tilt: signature\n  shift: 0.5\n", 8,
+         "sampling.shift: does not apply with tilt signature (it reads defensive)"),
+        ("  method: importance\n  pilot_runs: 500\n", 7,
+         "sampling.pilot_runs: applies only with tilt cross-entropy"),
     ],
 )  # fmt: skip
 def test_a_bad_sampling_block_is_one_line_naming_its_line(
@@ -219,10 +224,10 @@ def test_a_rare_missed_detection_under_the_cross_entropy_tilt(tmp_path: Path) ->
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
     case = json.loads((out / "summary.json").read_text())["cases"][0]
     how = case["false_alarms"]["importance"]["tilt"]
-    assert how == {"kind": "cross-entropy", "fault": "sensor.1.bias", "window_s": [0.1, 0.1505],
-                   "shift_sigma": [float(x) for x in v], "exchanged": True,
-                   "levels": list(fit.levels), "reached": True, "pilot_runs": 12000,
-                   "defensive": 0.2}  # fmt: skip
+    assert how == {"kind": "cross-entropy", "fault": "sensor.1.bias", "window_s": [0.1, 0.15],
+                   "shift_s": [0.1, 0.15], "shift_sigma": [float(x) for x in v],
+                   "exchanged": True, "levels": list(fit.levels), "reached": True,
+                   "pilot_runs": 2000, "pilot_runs_total": 12000, "defensive": 0.2}  # fmt: skip
     m = case["faults"][0]["importance"]["missed"]
     alone = estimate_event(miss_score(plan.system.monitor, miss), MISSED_LEVEL, tilt, miss.stop,
                            4000, entropy=77)  # fmt: skip
@@ -230,6 +235,52 @@ def test_a_rare_missed_detection_under_the_cross_entropy_tilt(tmp_path: Path) ->
     assert abs(m["probability"] - alone.p) <= 3 * math.hypot(m["standard_error"], alone.se)
     html = (out / "report.html").read_text()
     assert "the cross-entropy tilt toward sensor.1.bias missed" in html
+    assert "0.1-0.15 s, 6 stages of 2000 pilot runs" in html
+    text = format_summary(json.loads((out / "summary.json").read_text()))
+    (line,) = [x for x in text.splitlines() if "P(sensor.1.bias not detected within 0.05 s)" in x]
+    assert line.endswith(
+        f"{m['effective_event_runs']:.1f} effective of {m['event_runs']} event runs"
+    )
+    assert m["effective_event_runs"] >= 10  # so not flagged (the false alarms' line is)
+
+
+def test_each_case_of_a_grid_runs_under_its_own_fitted_tilt(tmp_path: Path) -> None:
+    """A grid over the bias: each case is its own group (a batch never mixes two cases' tilts),
+    each run's ``log_weight`` is its own case's tilt's, and a run of the second case replays
+    bit for bit."""
+    text = MISSED.replace("SEEDS", "40\n  grid:\n    faults.0.size: [5.0e-6, 7.5e-6]") + (
+        "sampling:\n  method: importance\n  tilt: cross-entropy\n  pilot_runs: 500\n"
+    )
+    (tmp_path / "c.yaml").write_text(text)
+    plan = load_plan(tmp_path / "c.yaml")
+    assert plan.groups == ((0,), (1,))
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "c.yaml"), "--out", str(out), "--workers", "1", "--quiet",
+                 "--no-report"]) in (0, 1)  # fmt: skip
+    got = read_runs(out).column("log_weight").to_numpy()
+    tilts = [case_tilt(plan, c) for c in (0, 1)]
+    assert tilts[0] is not None and tilts[1] is not None
+    assert not np.array_equal(tilts[0].shift, tilts[1].shift)
+    for c, tilt in enumerate(tilts):
+        seeds = [run_seed(plan.entropy, c, r) for r in range(plan.seeds)]
+        want = tilt.run_log_weights(seeds, plan.steps(c))
+        assert np.array_equal(got[c * 40 : (c + 1) * 40].view(np.int64), want.view(np.int64))
+    assert main(["replay", str(out), "57", "--out", str(tmp_path / "replay")]) == 0
+
+
+def test_the_delay_is_in_the_hash_of_the_cross_entropy_tilt_alone(tmp_path: Path) -> None:
+    """``summary.max_delay`` is the window the cross-entropy tilt is fitted to, so another
+    delay is another campaign (stored runs are never reused under another tilt); for the other
+    tilts it only says how the figures are stated."""
+    hashes = {}
+    for tilt in ("shift", "cross-entropy"):
+        for delay in ("0.05", "0.03"):
+            path = tmp_path / f"{tilt}{delay}.yaml"
+            path.write_text(MISSED.replace("SEEDS", "2").replace("0.05", delay)
+                            + f"sampling:\n  method: importance\n  tilt: {tilt}\n")  # fmt: skip
+            hashes[tilt, delay] = load_plan(path).campaign_hash
+    assert hashes["shift", "0.05"] == hashes["shift", "0.03"]
+    assert hashes["cross-entropy", "0.05"] != hashes["cross-entropy", "0.03"]
 
 
 @pytest.mark.parametrize(
@@ -245,6 +296,13 @@ def test_a_rare_missed_detection_under_the_cross_entropy_tilt(tmp_path: Path) ->
          "sampling.tilt: cross-entropy expected a fault without bursts, faults[0] has every/width"),
         ("{plane: sensor, channel: 2, kind: bias, at: 0.1, size: 1.0e-5}",
          "  pilot_runs: 99\n", 10, "sampling.pilot_runs"),
+        ("{plane: sensor, channel: 2, kind: bias, at: 0.1, size: 1.0e-5}",
+         "  window: 0.02\n", 10,
+         "sampling.window: does not apply with tilt cross-entropy (it reads defensive and "
+         "pilot_runs)"),
+        ("{plane: sensor, channel: 2, kind: bias, at: 0.1999, size: 1.0e-5}", "", 9,
+         "sampling.tilt: cross-entropy expected faults[0] on a frame: at: expected an onset at "
+         "or before the run's last frame (0.1995 s at 2000 Hz), got 0.1999 s"),
     ],
 )  # fmt: skip
 def test_a_bad_cross_entropy_block_is_one_line_naming_its_line(
@@ -260,23 +318,17 @@ def test_a_bad_cross_entropy_block_is_one_line_naming_its_line(
     assert not (tmp_path / "o").exists()
 
 
-def test_pilot_runs_is_in_the_hash_of_the_cross_entropy_tilt_alone(tmp_path: Path) -> None:
-    """``pilot_runs`` changes what a cross-entropy campaign runs, so its hash; the other tilts
-    never read it, and a shift or signature campaign hashes as before the field existed."""
+def test_pilot_runs_is_in_the_hash_of_the_cross_entropy_tilt(tmp_path: Path) -> None:
+    """``pilot_runs`` changes what a cross-entropy campaign runs, so its hash (the other tilts
+    refuse the field, and hash as before it existed: ``skip`` in the plan)."""
     fault = "faults:\n  - {plane: sensor, channel: 1, kind: bias, at: 0.1, size: 1.0e-5}\n"
-    plain = (
-        "name: h\nduration: 0.2\n" + fault + "sweep:\n  seeds: 2\nsampling:\n  method: importance\n"
-    )
-    hashes = {}
-    for tilt in ("shift", "signature", "cross-entropy"):
-        for extra in ("", "  pilot_runs: 500\n"):
-            path = tmp_path / f"{tilt}{len(extra)}.yaml"
-            path.write_text(plain + f"  tilt: {tilt}\n" + extra)
-            hashes[tilt, bool(extra)] = load_plan(path).campaign_hash
-    assert hashes["shift", False] == hashes["shift", True]
-    assert hashes["signature", False] == hashes["signature", True]
-    assert hashes["cross-entropy", False] != hashes["cross-entropy", True]
-    assert len({hashes[t, False] for t in ("shift", "signature", "cross-entropy")}) == 3
+    plain = f"name: h\nduration: 0.2\n{fault}sweep:\n  seeds: 2\nsampling:\n  method: importance\n"
+    hashes = []
+    for extra in ("  tilt: cross-entropy\n", "  tilt: cross-entropy\n  pilot_runs: 500\n",
+                  "  tilt: shift\n", "  tilt: signature\n"):  # fmt: skip
+        (tmp_path / "c.yaml").write_text(plain + extra)
+        hashes.append(load_plan(tmp_path / "c.yaml").campaign_hash)
+    assert len(set(hashes)) == 4
 
 
 def test_a_drawn_fault_field_is_refused_under_the_cross_entropy_tilt(

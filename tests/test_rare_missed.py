@@ -33,6 +33,16 @@ def test_the_window_runs_from_the_onset_to_the_last_frame_within_the_delay() -> 
     assert _miss(delay=0.2).stop == 400  # no later than the run's end
 
 
+def test_a_fault_that_ends_in_the_window_is_shifted_against_while_it_lasts() -> None:
+    """``until`` 0.12 s: present on frames 200 .. 239, so the shift ends at 240 (a shift past the
+    fault's end would be a jump of its own), while a detection still counts to frame 300."""
+    m = _miss(until=0.12)
+    assert (m.onset, m.shift_stop, m.stop) == (200, 240, 301)
+    assert _miss(until=0.12025).shift_stop == 241  # half a frame later: one frame more
+    assert _miss(until=0.5).shift_stop == 301  # past the window: the window
+    assert _miss().shift_stop == 301
+
+
 def test_the_offsets_are_the_fault_on_its_frames() -> None:
     b = _miss().offsets()
     assert b.shape == (301,) and (b[:200] == 0.0).all() and (b[200:] == 1e-5).all()
@@ -46,7 +56,8 @@ def test_the_offsets_are_the_fault_on_its_frames() -> None:
 @pytest.mark.parametrize(
     ("kw", "field"),
     [({"channel": 4}, "channel"), ({"kind": "stuck"}, "kind"), ({"amount": 0.0}, "amount"),
-     ({"delay": 0.0}, "delay"), ({"at": 0.2}, "at")],
+     ({"delay": 0.0}, "delay"), ({"at": 0.2}, "at"), ({"at": 0.19951}, "at"),
+     ({"until": 0.1}, "until")],
 )  # fmt: skip
 def test_a_bad_miss_is_refused(kw: dict[str, object], field: str) -> None:
     with pytest.raises(ConfigError, match=f"^{field}: expected"):

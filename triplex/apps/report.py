@@ -390,10 +390,12 @@ def _missed_html(faults: Sequence[Mapping[str, Any]]) -> str:
             continue
         m = imp["missed"]
         within = "" if imp["within_s"] is None else f" within {imp['within_s']:g} s"
+        few = " <b>fewer than 10: not to be relied on</b>" if m["effective_event_runs"] < 10 else ""
         parts.append(
             f"{html.escape(f['fault'])} not detected{within}: "
             f"{_p_ci(m['probability'], m['probability_ci'])} "
-            f"({_fmt(m['effective_event_runs'], '.1f')} effective of {m['event_runs']} event runs)"
+            f"({_fmt(m['effective_event_runs'], '.1f')} effective of {m['event_runs']} event "
+            f"runs{few})"
         )
     return f"<p>Weighted misses: {'; '.join(parts)}.</p>" if parts else ""
 
@@ -418,11 +420,11 @@ def _importance_html(fa: Mapping[str, Any]) -> str:
                f"{t['radius_sigma']:.2f} sigma, {t['components']} components")  # fmt: skip
     elif t.get("kind") == "cross-entropy":
         shift = ", ".join(f"{v:+.2f}" for v in t["shift_sigma"])
-        lo, hi = t["window_s"]
+        lo, hi = t["shift_s"]
         short = "" if t["reached"] else ", the last level short of the event"
         how = (f"the cross-entropy tilt toward {t['fault']} missed: the sensors' noise shifted "
                f"({shift}) sigma and its image with the other two exchanged, {lo:g}-{hi:g} s, "
-               f"{len(t['levels'])} stages, {t['pilot_runs']} pilot runs{short}")  # fmt: skip
+               f"{len(t['levels'])} stages of {t['pilot_runs']} pilot runs{short}")  # fmt: skip
     elif t.get("start_s") is not None:
         how = (f"sensors {t['sensors']} shifted {t['shift']} sigma over {t['window_s']} s from "
                f"{t['start_s']} s")  # fmt: skip

@@ -81,7 +81,8 @@ class SamplingOptions:
     that window is fitted by multilevel cross-entropy on the system's own sensor monitor,
     ``pilot_runs`` runs a stage on pilot seeds of the campaign's entropy
     (:func:`triplex.rare.missed.missed_detection_tilt`); of the fields above only ``defensive``
-    applies.
+    applies (a campaign file that sets another is refused). Each case is fitted, and batched,
+    on its own, and the summary's ``max_delay`` is part of the campaign's hash.
 
     By hand, for false alarms, a shift at the end, mirrored: a jump the pairs' GLR looks for.
     For a missed detection, a shift against the fault from its onset over its declared delay,

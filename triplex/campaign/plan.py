@@ -62,6 +62,7 @@ from .schema import (
     Expect,
     HarmonicSpec,
     ManoeuvreSpec,
+    Sampling,
 )
 from .system_file import load_system, system_from_text
 
@@ -269,8 +270,11 @@ def _miss_of(
     delay = max_delay if max_delay is not None else frames / rate - at
     amount = float(f["size"] if f["kind"] == "bias" else f["rate"])
     until = f.get("until")
-    return SensorMiss(f["channel"], f["kind"], amount, at, None if until is None else float(until),
-                      float(delay), rate, frames)  # fmt: skip
+    end = None if until is None else float(until)
+    try:
+        return SensorMiss(f["channel"], f["kind"], amount, at, end, float(delay), rate, frames)
+    except ConfigError as e:  # an onset after the last frame: the fault is never on a frame
+        raise ConfigError(f"tilt: cross-entropy expected faults[{j}] on a frame: {e}") from None
 
 
 def sweep_where(plan: Plan) -> str:
@@ -981,6 +985,19 @@ def _random_fields(
     return out
 
 
+def _groups_of(cases: CaseTable, sampling: Sampling | None) -> tuple[tuple[int, ...], ...]:
+    """The cases that share batches: a group's cases differ only in fault values, and run in
+    one batch under one tilt; under ``tilt: cross-entropy`` each case has a tilt of its own
+    (fitted to its own fault), so each case is a group."""
+    if sampling is not None and sampling.tilt == "cross-entropy":
+        return tuple((c,) for c in range(len(cases)))
+    return cases.members()
+
+
+_ONLY = {"signature": ("defensive",), "cross-entropy": ("defensive", "pilot_runs")}
+"""The fields of ``sampling:`` that each tilt other than ``shift`` reads (besides the tilt)."""
+
+
 def _sampling(
     base: Campaign, lines: Lines, source: str, system: SystemConfig, cases: Sequence[Case],
     random: Sequence[RandomField],
@@ -990,6 +1007,18 @@ def _sampling(
     the cross-entropy fit itself runs with the case's first batch, not here)."""
     if base.sampling is None:
         return None
+    if base.sampling.tilt in _ONLY:
+        reads = _ONLY[base.sampling.tilt]
+        extra = sorted(base.sampling.model_fields_set - {"method", "tilt", *reads})
+        if extra:
+            raise _err(
+                source, lines, ["sampling", extra[0]],
+                f"sampling.{extra[0]}: does not apply with tilt {base.sampling.tilt} (it reads "
+                f"{' and '.join(reads)})",
+            )  # fmt: skip
+    elif "pilot_runs" in base.sampling.model_fields_set:
+        raise _err(source, lines, ["sampling", "pilot_runs"],
+                   "sampling.pilot_runs: applies only with tilt cross-entropy")  # fmt: skip
     try:
         spec = base.sampling.model_dump()
         opts = SamplingOptions(**{**spec, "sensors": tuple(spec["sensors"])})
@@ -1053,6 +1082,9 @@ def plan_from_text(
         "campaign": base.model_dump(mode="json", exclude=skip),
         "system": _canonical(system),
     }
+    if base.sampling is not None and base.sampling.tilt == "cross-entropy":
+        # the summary's max_delay is the window the tilt is fitted to: part of what runs
+        payload["missed_within"] = None if base.summary is None else base.summary.max_delay
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
     entropy = base.sweep.entropy if base.sweep.entropy is not None else _entropy(base.name)
     return Plan(
@@ -1068,7 +1100,7 @@ def plan_from_text(
         random=tuple(randoms),
         expect=base.expect,
         grid_paths=tuple(base.sweep.grid),
-        groups=cases.members(),
+        groups=_groups_of(cases, base.sampling),
         summary=_summary(base, lines, source),
         sweep_line=line_of(lines, ("sweep",)),
         sampling=_sampling(base, lines, source, system, cases, randoms),

@@ -330,20 +330,25 @@ def _importance_entry(plan: Plan, c: Case, rows: pa.Table) -> dict[str, Any]:
 
 
 def _cross_entropy_entry(plan: Plan, c: Case) -> dict[str, Any]:
-    """What ``tilt: cross-entropy`` fitted for case ``c``: the fault it aims at, the window, the
-    shift of each sensor's noise (standard deviations), the stages' levels and pilot runs."""
+    """What ``tilt: cross-entropy`` fitted for case ``c``: the fault it aims at, the window in
+    which a detection counts and the frames shifted (first and last frames' times, s), the
+    shift of each sensor's noise (standard deviations), the stages' levels, the pilot runs a
+    stage and in all."""
     assert plan.sampling is not None
     miss = case_miss(plan, c.index)
     fit = plan.sampling.fit(plan.system.monitor, miss, pilot_entropy(plan))
+    rate = miss.rate_hz
     return {
         "kind": "cross-entropy",
         "fault": f"sensor.{miss.channel}.{miss.kind}",
-        "window_s": [miss.onset / miss.rate_hz, miss.stop / miss.rate_hz],
+        "window_s": [miss.onset / rate, (miss.stop - 1) / rate],
+        "shift_s": [miss.onset / rate, (miss.shift_stop - 1) / rate],
         "shift_sigma": [float(v) for v in fit.shift],
         "exchanged": True,
         "levels": [float(v) for v in fit.levels],
         "reached": fit.reached,
-        "pilot_runs": fit.runs,
+        "pilot_runs": plan.sampling.pilot_runs,
+        "pilot_runs_total": fit.runs,
         "defensive": plan.sampling.defensive,
     }
 
@@ -754,6 +759,26 @@ def format_summary(summary: Mapping[str, Any]) -> str:
                 f"{_f(a['per_hour_upper'], '.3g')}; {_f(a['effective_event_runs'], '.1f')} "
                 f"effective of {a['event_runs']} event runs"
                 + (" (fewer than 10: not to be relied on)" if few else "")
+            )
+        for f in c["faults"]:
+            fi = f.get("importance")
+            if not fi:
+                continue
+            m, within = fi["missed"], fi["within_s"]
+            ci, few = m["probability_ci"], m["effective_event_runs"] < 10
+            lines.append(
+                f"{name}: importance-sampled P({f['fault']} not detected"
+                + ("" if within is None else f" within {within:g} s")
+                + f") {_f(m['probability'], '.3g')} [{_f(ci[0], '.3g')}, {_f(ci[1], '.3g')}]; "
+                f"{_f(m['effective_event_runs'], '.1f')} effective of {m['event_runs']} event runs"
+                + (" (fewer than 10: not to be relied on)" if few else "")
+            )
+        tilt = (imp or {}).get("tilt", {})
+        if tilt.get("kind") == "cross-entropy" and not tilt["reached"]:
+            lines.append(
+                f"{name}: the cross-entropy fit stopped short of the miss after "
+                f"{len(tilt['levels'])} stages (level {_f(tilt['levels'][-1], '.3g')} of -1): "
+                "the estimate is unbiased, its tilt poor"
             )
     verdict = "PASSED" if summary["passed"] else "FAILED"
     lines.append(f"{summary['name']}: {verdict} ({summary['runs']} runs; intervals {level})")

@@ -6,18 +6,23 @@ The event: a sensor fault (a ``bias`` of ``size`` m or a ``drift`` of ``rate`` m
 hold it alarm, so the score of a run is minus the largest, over the frames of the delay window,
 of the smaller of those two pairs' mean GLR statistics over their threshold
 (:class:`~triplex.sensors.monitor.SensorMonitorResult`'s ``pair_statistic``, >= 1 alarms). The
-fault is missed when the score is above -1, and :func:`~triplex.rare.cross_entropy.cross_entropy`
-raises its level in stages to -1. The family is a constant shift of the three sensors' noise
-(in standard deviations) over the window. A run misses the fault when either of the sensor's
-two pairs stays quiet, and the other two sensors play the same part in that, so the likeliest
-misses lie near two images of one shift, with those two sensors exchanged: the tilt draws from
-both, half each (``CrossEntropy.exchange``). On the reference monitor, a 2-sigma bias on sensor 1
-for 50 ms fits about ``(-0.5, 0, +0.55)`` sigma: sensor 1 against its fault and sensor 3 with it,
-which quiets the pair (3, 1) alone; a fit without the exchange found that image and left the
-other, pair (1, 2) quiet, as likely, to the defensive runs. On a monitor of window 50 the
-estimate then came out 6.5e-13 with 9.2 effective event runs against 1.09e-12 with 22.6 with the
-exchange, and on two half-spaces of one probability each it was half the exact value, with an
-interval that excluded it (``tests/test_rare_missed.py``).
+fault is missed when the score is above -1; :func:`~triplex.rare.cross_entropy.cross_entropy`
+raises its level in stages to -1 and takes the event as ``score >= -1``, which differs from it
+only where a statistic equals its threshold exactly (probability zero). The family is a constant
+shift of the three sensors' noise (in standard deviations) over the frames of the window on
+which the fault is present (a fault that ends inside the window, ``until``, is shifted against
+only while it lasts: a shift past its end would be a jump of its own).
+
+A run misses the fault when either of the sensor's two pairs stays quiet, and the other two
+sensors play the same part in that, so the likeliest misses lie near two images of one shift,
+with those two sensors exchanged: the tilt draws from both, half each
+(``CrossEntropy.exchange``). On the reference monitor, a 2-sigma bias on sensor 1 for 50 ms fits
+about ``(-0.5, 0, +0.55)`` sigma: sensor 1 against its fault and sensor 3 with it, which quiets
+the pair (3, 1) alone; a fit without the exchange found that image and left the other, pair (1,
+2) quiet, as likely, to the defensive runs. On a monitor of window 50 the estimate then came out
+6.5e-13 with 9.2 effective event runs against 1.09e-12 with 22.6 with the exchange, and on two
+half-spaces of one probability each it was half the exact value, with an interval that excluded
+it (``tests/test_rare_missed.py``).
 
 Why the monitor alone, not the whole system: the pairs test the differences of the three
 readings, in which the common displacement cancels. What is left is the three sensors' noise
@@ -48,8 +53,9 @@ from triplex.sensors.monitor import PAIRS, SensorMonitorConfig
 __all__ = ["MISSED_LEVEL", "SensorMiss", "miss_score", "missed_detection_tilt"]
 
 MISSED_LEVEL = -1.0
-"""The score's level: a missed detection is a score at or above it (no frame of the window with
-both of the sensor's pairs at their threshold)."""
+"""The score's level: a missed detection is a score above it (no frame of the window with both
+of the sensor's pairs at their threshold); the cross-entropy event ``score >= MISSED_LEVEL``
+adds only the runs exactly at the threshold (probability zero)."""
 
 
 @dataclass(frozen=True)
@@ -83,9 +89,13 @@ class SensorMiss:
             raise ConfigError(f"delay: expected a delay > 0 s, got {self.delay!r}")
         if not self.onset < self.frames:
             raise ConfigError(
-                f"at: expected an onset before the run's end ({self.frames / self.rate_hz:g} s), "
-                f"got {self.at:g} s"
+                f"at: expected an onset at or before the run's last frame "
+                f"({(self.frames - 1) / self.rate_hz:g} s at {self.rate_hz:g} Hz), got "
+                f"{self.at:g} s"
             )
+        if self.until is not None and not self.until > self.at:
+            raise ConfigError(f"until: expected an end after the onset {self.at:g} s, got "
+                              f"{self.until:g} s")  # fmt: skip
 
     @property
     def onset(self) -> int:
@@ -97,6 +107,15 @@ class SensorMiss:
         """One past the last frame of the window."""
         last = math.floor((self.at + self.delay) * self.rate_hz + 1e-9)
         return max(self.onset + 1, min(self.frames, last + 1))
+
+    @property
+    def shift_stop(self) -> int:
+        """One past the last frame of the window with the fault present (``stop`` for a fault
+        that lasts the window): the tilt shifts the noise on ``onset .. shift_stop - 1``."""
+        if self.until is None:
+            return self.stop
+        end = math.ceil(self.until * self.rate_hz - 1e-9)  # the first frame without it
+        return max(self.onset + 1, min(self.stop, end))
 
     def offsets(self) -> FloatArray:
         """The fault's addition to the sensor's reading (m) on frames ``0 .. stop - 1``."""
@@ -131,11 +150,12 @@ def miss_score(config: SensorMonitorConfig, miss: SensorMiss) -> Score:
 def missed_detection_tilt(
     config: SensorMonitorConfig, miss: SensorMiss, *, runs: int = 2000, entropy: int = 0
 ) -> CrossEntropyResult:
-    """The cross-entropy shift of the three sensors' noise over ``miss``'s window toward its
-    missed detection (module docstring), from ``runs`` pilot runs a stage (seeds
-    ``run_seeds(entropy, runs, stage)``, stages 1, 2, ...). Cached: a campaign asks for its
-    case's tilt once per batch and once per summary, and gets the same bits each time."""
+    """The cross-entropy shift of the three sensors' noise over ``miss``'s window (the frames
+    ``onset .. shift_stop - 1``) toward its missed detection (module docstring), from ``runs``
+    pilot runs a stage (seeds ``run_seeds(entropy, runs, stage)``, stages 1, 2, ...). Cached: a
+    campaign asks for its case's tilt once per batch and once per summary, and gets the same
+    bits each time."""
     others = tuple(k for k in range(3) if k != miss.channel - 1)
     settings = CrossEntropy(runs=runs, chunk=512, exchange=(others[0], others[1]))
     return cross_entropy(miss_score(config, miss), MISSED_LEVEL, miss.stop, miss.onset,
-                         miss.stop, width=3, settings=settings, entropy=entropy)  # fmt: skip
+                         miss.shift_stop, width=3, settings=settings, entropy=entropy)  # fmt: skip
