@@ -1023,15 +1023,16 @@ def _sampling(
         spec = base.sampling.model_dump()
         opts = SamplingOptions(**{**spec, "sensors": tuple(spec["sensors"])})
         rate = system.loop.controller.rate_hz
-        table = cases if isinstance(cases, CaseTable) else None
-        durations = {
-            table.duration(i) if table is not None else cases[i].duration for i in range(len(cases))
-        }
         if opts.tilt == "cross-entropy":
             delay = None if base.summary is None else base.summary.max_delay
             for c in cases:
                 _miss_of(c, rate, round(c.duration * rate), delay, random)
         else:
+            table = cases if isinstance(cases, CaseTable) else None
+            durations = {
+                table.duration(i) if table is not None else cases[i].duration
+                for i in range(len(cases))
+            }
             for d in sorted(durations):
                 opts.tilt_for(round(d * rate), rate, system.monitor)
     except ConfigError as e:  # at the field the message names
